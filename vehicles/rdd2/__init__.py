@@ -1,0 +1,1 @@
+"""RDD2 quadrotor (to come): parameters, cascaded controller, missions, criteria."""

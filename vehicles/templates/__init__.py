@@ -1,0 +1,1 @@
+"""Parameterised plant templates (to come): quadrotor and fixed-wing."""
