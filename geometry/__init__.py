@@ -22,6 +22,6 @@ Modules
 Conventions (stated once for the project in README.md): ENU world, FLU body,
 Hamilton quaternions ``[w, x, y, z]`` active body-to-world, tangents translation
 first and rotation last, right perturbation ``X Exp(xi)``, SI units, radians.
-No module here imports Drake; every function also runs on numpy object arrays of
-pydrake ``AutoDiffXd``.
+No module here imports Drake; every function except those of ``geodesy`` (float
+only) also runs on numpy object arrays of pydrake ``AutoDiffXd``.
 """

@@ -9,8 +9,8 @@ Frames and units
 * ENU: the local tangent frame of a :class:`GeodeticOrigin`, in metres: x East,
   y North, z Up along the ellipsoid normal at the origin, centred at the origin
   point (its altitude included). It is Cartesian, not curvilinear: a point at
-  the origin's altitude 1 km away has up = -0.078 m (about -d^2 / 2R), one
-  100 km away has up = -785 m.
+  the origin's altitude 1 km away has up of about -0.078 m (-d^2 / 2r with r the
+  radius of curvature in that direction), one 100 km away about -0.78 km.
 
 Every function takes scalars (and returns floats) or numpy arrays, broadcast
 against each other (and returns float64 arrays of the broadcast shape). Inside,
@@ -32,21 +32,22 @@ Methods and accuracy
   Earth's radius has a spacing of 0.93 nm, and plain float64 evaluation gives
   round trips of up to 7 nm. With the 80-bit x86 long double (``EXTENDED``
   below) geodetic -> ECEF -> geodetic round trips stay within 1e-9 m (measured
-  max 8e-10 m for -1 km..100 km, the rounding of the float64 ECEF output
-  itself); where long double is float64 they are a few nm.
+  max 8.6e-10 m over 2e5 random points from -1 km to 100 km, which is the
+  rounding of the float64 ECEF output itself); where long double is float64
+  they are a few nm.
 * :meth:`GeodeticOrigin.to_enu` does not form the difference of two ECEF
-  vectors of 6.4e6 m (that alone costs ~2 nm). It evaluates the offset from the
-  origin with difference formulas (``sin a - sin b = 2 cos((a+b)/2)
-  sin((a-b)/2)``, the same for ``N``), exact for any distance, so its rounding
-  error is ~1e-16 times the distance (1e-11 m at 100 km), in plain float64.
+  vectors of 6.4e6 m (rounding them to float64 alone costs up to 1.6 nm). It
+  evaluates the offset from the origin with difference formulas (``sin(a + d) - sin(a) = cos(a) sin(d) -
+  2 sin(a) sin^2(d/2)``, the same for cos and for ``N``), exact for any
+  distance, so its rounding error is ~2e-16 times the distance (2e-11 m at
+  100 km, 1e-9 m across the globe), in plain float64.
 * :meth:`GeodeticOrigin.to_geodetic` takes the closed-form solution in float64
   as a first guess and applies one Newton step on the accurate ``to_enu`` with
   the exact Jacobian (orthogonal columns ``(M+h) north``, ``(N+h) cos(lat)
   east``, ``up``), so ENU -> geodetic -> ENU round trips are limited only by the
   float64 resolution of the degrees: half a unit in the last place of a
-  latitude or longitude is 0.2-1.6 nm on the ground (below 0.8 nm for
-  |angle| < 128 deg). Measured: below 1e-9 m at 100 km about the reference
-  origin.
+  latitude or longitude is at most 0.8 nm on the ground below 128 deg and
+  1.6 nm above. Measured: below 8e-10 m within 100 km of the reference origin.
 
 Against the reference's spherical approximation
 -----------------------------------------------
@@ -58,22 +59,26 @@ due north and due east at 1 km and 100 km at the origin's altitude (local
 differs from the intended local point by (horizontal = ``|(de, dn)|``,
 vertical = ``du``):
 
-=============  ==================  ================
-point          horizontal [m]      vertical [m]
-=============  ==================  ================
-north 1 km     2.46                -0.0786
-north 100 km   246.                -785.
-east 1 km      1.44                -0.0783
-east 100 km    149.                -783.
-=============  ==================  ================
+=============  ==============  ============
+point          horizontal [m]  vertical [m]
+=============  ==============  ============
+north 1 km     2.46            -0.0782
+north 100 km   242             -782
+east 1 km      1.44            -0.0785
+east 100 km    140             -785
+=============  ==============  ============
 
 The horizontal part is the sphere's radius against the ellipsoid's radii of
-curvature at 40.4 deg (meridian M = 6362276 m: the sphere's north is 0.25 %
-long; prime vertical N = 6387129 m: its east 0.14 % short), plus 4 m of
-arc-against-chord at 100 km; the vertical part is the Earth's curvature the
-reference left out of ``up``. So the reference's "sub-metre to tens of km" did
-not hold (2.5 m at 1 km north). ``tests/geometry/test_geodesy.py``
-re-derives these numbers from the reference's formulas.
+curvature at 40.4 deg: a 1000 m north offset lands 997.54 m north (meridian
+radius M = 6362283 m), a 1000 m east offset 1001.44 m east (prime-vertical
+radius N = 6387132 m). At 100 km the radii account for -245.7 m north and
++143.9 m east; the growth of M along the meridian gives back about 8 m north,
+and the tangent plane's departure from the surface takes about 4 m from each
+(d^3 / 6r^2). The vertical
+part is the Earth's curvature that the reference left out of ``up``. So the
+reference's "sub-metre to tens of km" did not hold (2.5 m at 1 km north).
+``tests/geometry/test_geodesy.py`` recomputes this table from the reference's
+formulas and checks every entry to 5 %.
 """
 
 from __future__ import annotations
@@ -118,19 +123,19 @@ def _scalar_check(value: float, name: str, latitude: bool = False) -> None:
         raise ValueError(f"{name} must be finite, got {value!r}")
 
 
+def _first(bad: np.ndarray, a: np.ndarray) -> str:
+    i = tuple(int(j) for j in np.unravel_index(np.argmax(bad), a.shape))
+    return f"{float(a[i])!r}" + (f" at index {i}" if a.ndim else "")
+
+
 def _array_check(a: np.ndarray, name: str, latitude: bool = False) -> None:
     bad = ~np.isfinite(a)
     if bad.any():
-        i = np.unravel_index(np.argmax(bad), a.shape)
-        raise ValueError(f"{name} must be finite, got {float(a[i])!r}" + (f" at index {i}" if a.ndim else ""))
+        raise ValueError(f"{name} must be finite, got {_first(bad, a)}")
     if latitude:
         bad = np.abs(a) > 90.0
         if bad.any():
-            i = np.unravel_index(np.argmax(bad), a.shape)
-            raise ValueError(
-                f"{name} must be within [-90, 90] degrees, got {float(a[i])!r}"
-                + (f" at index {i}" if a.ndim else "")
-            )
+            raise ValueError(f"{name} must be within [-90, 90] degrees, got {_first(bad, a)}")
 
 
 def _inputs(values, names, latitude_index=None):
@@ -334,9 +339,14 @@ class GeodeticOrigin:
 
         ENU about this origin (x East, y North, z Up along the origin's
         ellipsoid normal; a point at the origin's altitude away from it has
-        negative up). Exact difference formulas: rounding error ~1e-16 x
+        negative up). Exact difference formulas: rounding error ~2e-16 x
         distance. Scalars give floats (a pure-``math`` path), arrays broadcast.
         """
+        if (  # the hot path: three valid Python floats
+            type(lat_deg) is float and type(lon_deg) is float and type(alt_m) is float
+            and -90.0 <= lat_deg <= 90.0 and math.isfinite(lon_deg) and math.isfinite(alt_m)
+        ):
+            return self._enu(_MATH, lat_deg, lon_deg, alt_m)
         scalar, (lat, lon, h) = _inputs((lat_deg, lon_deg, alt_m), ("lat_deg", "lon_deg", "alt_m"), 0)
         return self._enu(_MATH if scalar else _NP, lat, lon, h)
 
@@ -384,4 +394,5 @@ class GeodeticOrigin:
     def route_to_geodetic(self, rows) -> np.ndarray:
         """(N, 3) geodetic ``[lat_deg, lon_deg, alt_m]`` of (N, 3) local rows ``[e, n, u]`` [m]."""
         a = _rows(rows, "rows", "e, n, u")
+        _inputs((a[:, 0], a[:, 1], a[:, 2]), ("rows[:, 0] (e)", "rows[:, 1] (n)", "rows[:, 2] (u)"))
         return np.column_stack(self.to_geodetic(a[:, 0], a[:, 1], a[:, 2]))

@@ -31,7 +31,7 @@ import numpy as np
 
 from . import _series as series
 from . import _sek3, so3
-from ._scalar import matrix, values, vector
+from ._scalar import matrix, value_of, values, vector
 
 DIM = 9
 MATRIX_SIZE = 5
@@ -143,10 +143,11 @@ def over(rotation) -> _sek3.OverRotation:
 
 def _coupling(B) -> np.ndarray:
     b = matrix(B, 2, 2, "B")
-    bv = values(b)
-    scale = max(1.0, float(np.max(np.abs(bv))) ** 2)
-    if float(np.max(np.abs(bv @ bv))) > 1e-12 * scale:
-        raise ValueError(f"B must be a square-zero 2x2 coupling matrix (B @ B = 0), got {bv.tolist()}")
+    b11, b12, b21, b22 = (value_of(x) for x in b.ravel().tolist())
+    square = (b11 * b11 + b12 * b21, b12 * (b11 + b22), b21 * (b11 + b22), b21 * b12 + b22 * b22)
+    scale = max(1.0, b11 * b11, b12 * b12, b21 * b21, b22 * b22)
+    if max(abs(x) for x in square) > 1e-12 * scale:
+        raise ValueError(f"B must be a square-zero 2x2 coupling matrix (B @ B = 0), got {values(b).tolist()}")
     return b
 
 
@@ -177,12 +178,41 @@ def _increment_terms(xi, B):
     return omega, t2, trig, A, K
 
 
+def _cross(a, b):
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _increment(xi: np.ndarray, b):
+    """``(R, N)`` of ``Gamma(xi, B)`` in scalar arithmetic; ``b = (b11, b12, b21, b22)`` (the hot path)."""
+    v = xi.tolist()
+    rp, rv, w = v[0:3], v[3:6], v[6:9]
+    t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+    trig = so3.trig(xi, t2)
+    c1 = series.ONE_MINUS_COS(t2, *trig)
+    c2 = series.T_MINUS_SIN(t2, *trig)
+    c3 = series.COS_REMAINDER(t2, *trig)
+    b11, b12, b21, b22 = b
+    # K0 = I + B/2, K1 = c1 I + c2 B, K2 = c2 I + c3 B; A = [rho_v | rho_p]
+    K = (
+        ((1.0 + 0.5 * b11, 0.5 * b12), (0.5 * b21, 1.0 + 0.5 * b22)),
+        ((c1 + c2 * b11, c2 * b12), (c2 * b21, c1 + c2 * b22)),
+        ((c2 + c3 * b11, c3 * b12), (c3 * b21, c2 + c3 * b22)),
+    )
+    columns = []
+    for j in (0, 1):
+        g0, g1, g2 = ([rv[i] * k[0][j] + rp[i] * k[1][j] for i in range(3)] for k in K)
+        wg1 = _cross(w, g1)
+        wg2 = _cross(w, g2)
+        wwg2 = _cross(w, wg2)
+        columns.append([g0[i] + wg1[i] + wwg2[i] for i in range(3)])
+    R = so3.polynomial(w, 1.0, series.SINC(t2, *trig), c1)
+    return R, np.array(columns).T
+
+
 def mixed_increment(xi, B):
     """``Gamma(xi, B) = (Exp(omega), N)``: the increment's rotation and its 3x2 ``[v | p]`` block."""
     B = _coupling(B)
-    omega, _, _, A, (K0, K1, K2) = _increment_terms(xi, B)
-    O = so3.hat(omega)
-    return so3.exp(omega), A @ K0 + O @ (A @ K1) + O @ (O @ (A @ K2))
+    return _increment(vector(xi, 9, "xi"), B.ravel().tolist())
 
 
 def _increment_element(xi, B) -> np.ndarray:
@@ -236,11 +266,17 @@ def exp_mixed(X0, left, right, B) -> np.ndarray:
 
     ``left`` is the body-frame increment (composed on the right), ``right`` the
     world-frame increment (composed on the left), ``B`` the square-zero 2x2 time
-    coupling, ``[[0, dt], [0, 0]]`` for a step of ``dt`` seconds.
+    coupling, ``[[0, dt], [0, 0]]`` for a step of ``dt`` seconds. In parts:
+    ``R1 = R_r R0 R_l`` and ``[v1 | p1] = R_r R0 N_l + (R_r [v0 | p0] + N_r)(I + B)``.
     """
     B = _coupling(B)
-    L = _flow(_increment_element(right, -B), B)
-    return L @ _flow(matrix(X0, 5, 5, "X0"), B) @ _increment_element(left, B)
+    b = B.ravel().tolist()
+    R0, p0, v0 = parts(X0)
+    R_l, N_l = _increment(vector(left, 9, "left"), b)
+    R_r, N_r = _increment(vector(right, 9, "right"), [-x for x in b])
+    R_r0 = R_r @ R0
+    P1 = R_r0 @ N_l + (R_r @ np.column_stack([v0, p0]) + N_r) @ (np.eye(2) + B)
+    return from_parts(R_r0 @ R_l, P1[:, 1], P1[:, 0])
 
 
 def exp_mixed_jacobians(X0, left, right, B):

@@ -57,11 +57,12 @@ def chromium() -> str | None:
     return None
 
 
-def run(out=sys.stdout) -> int:
+def run(out=None) -> int:
     """Print the report; 0 when every required component imports, 1 otherwise."""
+    out = out or sys.stdout
     import geometry
 
-    print(f"flight-diagrams doctor", file=out)
+    print("flight-diagrams doctor", file=out)
     print(f"  python       {platform.python_version()} ({sys.executable})", file=out)
     print(f"  package      {Path(geometry.__file__).resolve().parent.parent}", file=out)
     missing = []

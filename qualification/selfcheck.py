@@ -55,7 +55,9 @@ def checks() -> list[tuple[str, float, float]]:
     return rows
 
 
-def run(out=sys.stdout) -> int:
+def run(out=None) -> int:
+    """Print the table; 0 when every residual is within its tolerance, 1 otherwise."""
+    out = out or sys.stdout
     rows = checks()
     width = max(len(name) for name, _, _ in rows)
     print(f"{'geometry self-check':<{width}}  {'residual':>10}  {'tolerance':>9}  verdict", file=out)

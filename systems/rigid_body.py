@@ -125,6 +125,11 @@ class RigidBodyParameters:
         hot = (m, 1.0 / m, g, k, tuple(J.ravel().tolist()), tuple(J_inv.ravel().tolist()))
         set_(self, "_hot", hot)
 
+    def __reduce__(self):
+        # Rebuild through __init__ so an unpickled copy is validated and read-only again.
+        args = (self.mass_kg, self.inertia_kg_m2, self.gravity_m_s2, self.quaternion_norm_gain)
+        return (type(self), args)
+
 
 def state_derivative(state, force_body, moment_body, params: RigidBodyParameters) -> np.ndarray:
     """The (13,) time derivative of ``state`` under the body wrench (gravity excluded)."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -392,6 +393,9 @@ def test_parameters_cache_a_read_only_inverse():
     with pytest.raises(dataclasses.FrozenInstanceError):
         P.mass_kg = 2.0
     assert P.gravity_m_s2 == 9.80665 and P.quaternion_norm_gain == 1.0
+    Q = pickle.loads(pickle.dumps(P))  # campaign workers receive parameters by pickle
+    np.testing.assert_array_equal(Q.inertia_inverse_kg_m2, P.inertia_inverse_kg_m2)
+    assert not Q.inertia_kg_m2.flags.writeable and not Q.inertia_inverse_kg_m2.flags.writeable
 
 
 @pytest.mark.parametrize("mass", [0.0, -1.0, math.nan, math.inf, "heavy"])
