@@ -16,6 +16,8 @@ Modules
     The primitives of each representation.
 ``analysis``
     Attitude potential, rotation angle, chart checks, quadratic forms, contraction residual.
+``linalg``
+    Symmetrize, fail-closed SPD solve, covariance transform, Joseph update.
 ``geodesy``
     WGS-84 geodetic, ECEF and local ENU about a :class:`~geometry.geodesy.GeodeticOrigin`.
 

@@ -13,17 +13,10 @@ import numpy as np
 
 from . import so3
 from ._scalar import matrix, scalar_math, value_of, vector
+from .linalg import symmetrize
 
 PRINCIPAL_LOG_MARGIN = 1e-6
 """Default distance (rad) from the cut locus at pi that counts as outside the principal-log domain."""
-
-
-def symmetrize(A) -> np.ndarray:
-    """``(A + A^T) / 2`` of a square matrix."""
-    a = np.asarray(A)
-    if a.ndim != 2 or a.shape[0] != a.shape[1]:
-        raise ValueError(f"A must be a square matrix, got shape {a.shape}")
-    return 0.5 * (a + a.T)
 
 
 def attitude_potential(R) -> float:

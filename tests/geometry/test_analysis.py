@@ -51,7 +51,6 @@ def test_contraction_residual_of_a_lyapunov_metric():
     rate = 0.2
     residual = analysis.contraction_residual(A, M, rate=rate)
     np.testing.assert_allclose(residual, -np.eye(2) + 2 * rate * M, atol=1e-14)
-    np.testing.assert_allclose(analysis.symmetrize([[1, 2, 3], [4, 5, 6], [7, 8, 9]])[0, 1], 3.0)
     with pytest.raises(ValueError, match="A must be a square matrix"):
         analysis.contraction_residual(np.zeros((2, 3)), M)
     with pytest.raises(ValueError, match=r"M must have shape \(2, 2\)"):

@@ -4,24 +4,10 @@ and the small-angle branches keep the derivatives finite."""
 
 import numpy as np
 import pytest
-from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.symbolic import Evaluate, Variable
+from truths import autodiff_value_and_jacobian, central_difference
 
 from geometry import analysis, quaternion, rotations, se3, se23, so3
-
-
-def autodiff(x):
-    return InitializeAutoDiff(np.asarray(x, float)).ravel()
-
-
-def jacobian_ad(f, x):
-    out = np.asarray(f(autodiff(x)), dtype=object).ravel()
-    return ExtractValue(out).ravel(), ExtractGradient(out)
-
-
-def central(f, x, h=1e-6):
-    x = np.asarray(x, float)
-    return np.array([(np.ravel(f(x + h * e)) - np.ravel(f(x - h * e))) / (2 * h) for e in np.eye(len(x))]).T
 
 
 CASES = [
@@ -46,20 +32,20 @@ CASES = [
 
 @pytest.mark.parametrize("name,f,x", CASES, ids=[c[0] for c in CASES])
 def test_autodiff_matches_float_path_and_central_differences(name, f, x):
-    value, grad = jacobian_ad(f, x)
+    value, grad = autodiff_value_and_jacobian(f, x)
     np.testing.assert_allclose(value, np.ravel(f(np.asarray(x, float))), atol=1e-15)
-    np.testing.assert_allclose(grad, central(f, x), atol=1e-7)
+    np.testing.assert_allclose(grad, central_difference(f, x), atol=1e-7)
 
 
 def test_derivatives_at_exactly_zero_are_finite_and_exact():
-    _, grad = jacobian_ad(so3.exp, [0.0, 0.0, 0.0])
+    _, grad = autodiff_value_and_jacobian(so3.exp, [0.0, 0.0, 0.0])
     # d Exp(v)/dv_i at 0 is hat(e_i)
     np.testing.assert_allclose(grad, np.column_stack([so3.hat(e).ravel() for e in np.eye(3)]), atol=0)
-    _, grad = jacobian_ad(lambda v: so3.log(so3.exp(v)), [0.0, 0.0, 0.0])
+    _, grad = autodiff_value_and_jacobian(lambda v: so3.log(so3.exp(v)), [0.0, 0.0, 0.0])
     np.testing.assert_allclose(grad, np.eye(3), atol=1e-15)
-    _, grad = jacobian_ad(lambda x: se3.log(se3.exp(x)), np.zeros(6))
+    _, grad = autodiff_value_and_jacobian(lambda x: se3.log(se3.exp(x)), np.zeros(6))
     np.testing.assert_allclose(grad, np.eye(6), atol=1e-15)
-    _, grad = jacobian_ad(quaternion.log, [1.0, 0.0, 0.0, 0.0])
+    _, grad = autodiff_value_and_jacobian(quaternion.log, [1.0, 0.0, 0.0, 0.0])
     assert np.all(np.isfinite(grad))
 
 

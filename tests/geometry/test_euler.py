@@ -1,6 +1,6 @@
 """Tests of geometry.euler: the 24 Euler conventions and the B321 helpers.
 
-Independent truths are written out here: elementary rotations, the Hamilton
+Independent truths (tests/truths.py): elementary rotations, the Hamilton
 quaternion-to-matrix formula, Rodrigues' formula, finite differences.
 """
 
@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
-from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
+from truths import Rx, Ry, Rz, autodiff_value_and_jacobian, central_difference, quat_to_matrix, rodrigues
 
 from geometry import euler
 
@@ -24,60 +24,7 @@ TAIT_BRYAN = {"123", "132", "213", "231", "312", "321"}
 # --- independent truths -------------------------------------------------------------------
 
 
-def Rx(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-def Ry(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def Rz(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 ELEMENTARY = {"1": Rx, "2": Ry, "3": Rz}
-
-
-def quat_to_matrix(q):
-    """Hamilton unit quaternion [w, x, y, z] to the active (body-to-world) matrix."""
-    w, x, y, z = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def rodrigues(v):
-    v = np.asarray(v, dtype=float)
-    t = float(np.linalg.norm(v))
-    K = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-    if t < 1e-12:
-        return np.eye(3) + K
-    return np.eye(3) + math.sin(t) / t * K + (1 - math.cos(t)) / t**2 * (K @ K)
-
-
-def ad_value_and_jacobian(f, x):
-    """Value and Jacobian of f at x through AutoDiffXd (inputs flattened to 1-D)."""
-    xa = InitializeAutoDiff(np.asarray(x, dtype=float)).flatten()
-    out = np.asarray(f(xa)).reshape(-1)
-    return ExtractValue(out).reshape(-1), ExtractGradient(out)
-
-
-def central_difference(f, x, h=1e-6):
-    x = np.asarray(x, dtype=float)
-    cols = []
-    for i in range(x.size):
-        d = np.zeros_like(x)
-        d[i] = h
-        cols.append((np.asarray(f(x + d)).reshape(-1) - np.asarray(f(x - d)).reshape(-1)) / (2 * h))
-    return np.stack(cols, axis=1)
 
 
 unit = st.floats(-1.0, 1.0, allow_nan=False)
@@ -270,7 +217,7 @@ def test_b321_rates_matrix_rejects_gimbal_lock():
 @pytest.mark.parametrize("sequence", ["B321", "S123", "B232", "S131", "B131"])
 def test_to_matrix_autodiff(sequence):
     f = lambda a: euler.to_matrix(a, sequence)  # noqa: E731
-    value, J = ad_value_and_jacobian(f, REFERENCE_ANGLES)
+    value, J = autodiff_value_and_jacobian(f, REFERENCE_ANGLES)
     np.testing.assert_allclose(value, f(np.array(REFERENCE_ANGLES)).reshape(-1), atol=1e-15)
     np.testing.assert_allclose(J, central_difference(f, REFERENCE_ANGLES), atol=1e-7)
 
@@ -279,14 +226,14 @@ def test_to_matrix_autodiff(sequence):
 def test_from_matrix_autodiff(sequence):
     R = euler.to_matrix(REFERENCE_ANGLES, sequence).reshape(-1)
     f = lambda r: euler.from_matrix(np.reshape(r, (3, 3)), sequence)  # noqa: E731
-    value, J = ad_value_and_jacobian(f, R)
+    value, J = autodiff_value_and_jacobian(f, R)
     np.testing.assert_allclose(value, REFERENCE_ANGLES, atol=1e-12)
     np.testing.assert_allclose(J, central_difference(f, R), atol=1e-7)
 
 
 def test_from_matrix_autodiff_finite_at_gimbal_lock():
     R = euler.to_matrix([0.4, PI / 2, -0.7], "B321").reshape(-1)
-    value, J = ad_value_and_jacobian(lambda r: euler.from_matrix(np.reshape(r, (3, 3)), "B321"), R)
+    value, J = autodiff_value_and_jacobian(lambda r: euler.from_matrix(np.reshape(r, (3, 3)), "B321"), R)
     assert value[0] == 0.0
     assert np.all(np.isfinite(J))
 
@@ -294,7 +241,7 @@ def test_from_matrix_autodiff_finite_at_gimbal_lock():
 def test_b321_helpers_autodiff():
     a = [0.3, -0.2, 0.4]
     for f in (euler.b321_to_quaternion, euler.b321_rates_matrix):
-        value, J = ad_value_and_jacobian(f, a)
+        value, J = autodiff_value_and_jacobian(f, a)
         np.testing.assert_allclose(value, f(np.array(a)).reshape(-1), atol=1e-15)
         np.testing.assert_allclose(J, central_difference(f, a), atol=1e-7)
 

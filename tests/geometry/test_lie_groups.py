@@ -6,6 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
+from truths import central_difference
 
 from geometry import lie, se2, se3, se23, so2, so3
 
@@ -31,11 +32,6 @@ def tangent(G, scale: float, seed: int, max_angle: float = 3.0) -> np.ndarray:
 
 def close(a, b, tol):
     np.testing.assert_allclose(np.asarray(a, float), np.asarray(b, float), rtol=0, atol=tol)
-
-
-def central_difference(f, x, h=1e-6):
-    cols = [(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(len(x))]
-    return np.array(cols).T
 
 
 SCALES = [1e-8, 1e-3, 0.3, 1.0, 2.0]

@@ -1,8 +1,9 @@
 """Tests of geometry.mrp (modified Rodrigues parameters, r = tan(theta/4) axis).
 
-Independent truths are written out here: axis-angle quaternions, the Hamilton
-product, the quaternion-to-matrix formula, Rodrigues' formula, the reference's
-product formula, finite differences.
+Independent truths: axis-angle quaternions, the Hamilton product, the
+quaternion-to-matrix formula, Rodrigues' formula and finite differences come from
+tests/truths.py; the MRP formulas and the reference's product formula are written
+out here.
 """
 
 from __future__ import annotations
@@ -12,7 +13,14 @@ import math
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
-from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
+from truths import (
+    autodiff_value_and_jacobian,
+    axis_angle_quaternion,
+    central_difference,
+    hamilton,
+    quat_to_matrix,
+    rodrigues,
+)
 
 from geometry import mrp
 
@@ -22,37 +30,6 @@ LEGACY_V = np.array([0.12, -0.08, 0.05])  # Tests/LieGroupsTests.mo
 
 
 # --- independent truths -------------------------------------------------------------------
-
-
-def hamilton(p, q):
-    pw, px, py, pz = p
-    qw, qx, qy, qz = q
-    return np.array(
-        [
-            pw * qw - px * qx - py * qy - pz * qz,
-            pw * qx + px * qw + py * qz - pz * qy,
-            pw * qy - px * qz + py * qw + pz * qx,
-            pw * qz + px * qy - py * qx + pz * qw,
-        ]
-    )
-
-
-def quat_to_matrix(q):
-    w, x, y, z = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def axis_angle_quaternion(v):
-    t = float(np.linalg.norm(v))
-    if t == 0.0:
-        return np.array([1.0, 0.0, 0.0, 0.0])
-    return np.concatenate([[math.cos(t / 2)], math.sin(t / 2) * np.asarray(v) / t])
 
 
 def axis_angle_mrp(v):
@@ -66,15 +43,6 @@ def quaternion_to_principal_mrp(q):
     return q[1:] / (1 + q[0])
 
 
-def rodrigues(v):
-    v = np.asarray(v, dtype=float)
-    t = float(np.linalg.norm(v))
-    K = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-    if t < 1e-12:
-        return np.eye(3) + K
-    return np.eye(3) + math.sin(t) / t * K + (1 - math.cos(t)) / t**2 * (K @ K)
-
-
 def reference_product(a, b):
     """The reference's Mrp.product: floored denominator, then the shadow switch."""
     a, b = np.asarray(a), np.asarray(b)
@@ -84,22 +52,6 @@ def reference_product(a, b):
         d = 1e-10
     r = ((1 - na) * b + (1 - nb) * a + 2 * np.cross(a, b)) / d
     return -r / (r @ r) if r @ r > 1 else r
-
-
-def ad_value_and_jacobian(f, x):
-    xa = InitializeAutoDiff(np.asarray(x, dtype=float)).flatten()
-    out = np.asarray(f(xa)).reshape(-1)
-    return ExtractValue(out).reshape(-1), ExtractGradient(out)
-
-
-def central_difference(f, x, h=1e-6):
-    x = np.asarray(x, dtype=float)
-    cols = []
-    for i in range(x.size):
-        d = np.zeros_like(x)
-        d[i] = h
-        cols.append((np.asarray(f(x + d)).reshape(-1) - np.asarray(f(x - d)).reshape(-1)) / (2 * h))
-    return np.stack(cols, axis=1)
 
 
 def vectors(bound):
@@ -315,23 +267,23 @@ def test_in_principal_chart():
     ],
 )
 def test_autodiff_matches_float_path_and_central_differences(name, f, x):
-    value, J = ad_value_and_jacobian(f, x)
+    value, J = autodiff_value_and_jacobian(f, x)
     np.testing.assert_allclose(value, np.asarray(f(np.asarray(x, float))).reshape(-1), atol=1e-15, err_msg=name)
     np.testing.assert_allclose(J, central_difference(f, x), atol=1e-7, err_msg=name)
 
 
 def test_autodiff_is_finite_at_zero():
-    _, J = ad_value_and_jacobian(mrp.exp, np.zeros(3))
+    _, J = autodiff_value_and_jacobian(mrp.exp, np.zeros(3))
     np.testing.assert_allclose(J, 0.25 * np.eye(3), atol=1e-15)
-    _, J = ad_value_and_jacobian(mrp.log, np.zeros(3))
+    _, J = autodiff_value_and_jacobian(mrp.log, np.zeros(3))
     np.testing.assert_allclose(J, 4.0 * np.eye(3), atol=1e-15)
-    _, J = ad_value_and_jacobian(lambda x: mrp.product(x[:3], x[3:]), np.zeros(6))
+    _, J = autodiff_value_and_jacobian(lambda x: mrp.product(x[:3], x[3:]), np.zeros(6))
     np.testing.assert_allclose(J, np.hstack([np.eye(3), np.eye(3)]), atol=1e-15)
 
 
 def test_autodiff_from_quaternion():
     q = axis_angle_quaternion([0.3, -0.2, 0.5])
-    value, J = ad_value_and_jacobian(mrp.from_quaternion, q)
+    value, J = autodiff_value_and_jacobian(mrp.from_quaternion, q)
     np.testing.assert_allclose(value, mrp.from_quaternion(q), atol=1e-15)
     np.testing.assert_allclose(J, central_difference(mrp.from_quaternion, q, h=1e-7), atol=1e-7)
 

@@ -1,10 +1,11 @@
 """Tests of systems.rigid_body: the 13-state rigid-body vector field and its energy.
 
-Independent truths are written out here: the Hamilton product, the unit
-quaternion-to-matrix formula, axis-angle quaternions, Newton's law in the world
-frame, the exact central difference of the (quadratic) mechanical energy, the
-analytic free-fall, principal-axis and axisymmetric torque-free solutions, the
-conserved world angular momentum, and finite differences.
+Independent truths: the Hamilton product, the unit quaternion-to-matrix formula,
+axis-angle quaternions, the cross-product matrix and finite differences come from
+tests/truths.py; written out here are Newton's law in the world frame, the exact
+central difference of the (quadratic) mechanical energy, the analytic free-fall,
+principal-axis and axisymmetric torque-free solutions, and the conserved world
+angular momentum.
 """
 
 from __future__ import annotations
@@ -16,9 +17,10 @@ import pickle
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings, strategies as st
-from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
+from pydrake.autodiffutils import ExtractGradient, ExtractValue
 from pydrake.symbolic import Variable
 from scipy.integrate import solve_ivp
+from truths import autodiff, axis_angle_quaternion, central_difference, hamilton, quat_to_matrix, skew
 
 from systems import rigid_body as rb
 
@@ -26,42 +28,6 @@ RTOL, ATOL = 1e-10, 1e-12  # integrator settings for the analytic trajectories
 
 
 # --- independent truths -------------------------------------------------------------------
-
-
-def hamilton(p, q):
-    pw, px, py, pz = p
-    qw, qx, qy, qz = q
-    return np.array(
-        [
-            pw * qw - px * qx - py * qy - pz * qz,
-            pw * qx + px * qw + py * qz - pz * qy,
-            pw * qy - px * qz + py * qw + pz * qx,
-            pw * qz + px * qy - py * qx + pz * qw,
-        ]
-    )
-
-
-def quat_to_matrix(q):
-    """Body-to-world matrix of a *unit* quaternion (the 1 - 2(..) form)."""
-    w, x, y, z = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def axis_angle_quaternion(v):
-    t = float(np.linalg.norm(v))
-    if t == 0.0:
-        return np.array([1.0, 0.0, 0.0, 0.0])
-    return np.concatenate([[math.cos(t / 2)], math.sin(t / 2) * np.asarray(v) / t])
-
-
-def skew(w):
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
 
 def energy(x, m, J, g):
@@ -346,17 +312,15 @@ def _f(z):
 
 def test_autodiff_matches_float_and_central_differences():
     z = np.concatenate([X_FULL, F_FULL, M_FULL])
-    za = InitializeAutoDiff(z).flatten()
+    za = autodiff(z)
     out = rb.state_derivative(za[:13], za[13:16], za[16:], P_FULL)
     assert out.shape == (13,) and out.dtype == object
     np.testing.assert_array_equal(ExtractValue(out).ravel(), _f(z))
-    h = 1e-6
-    fd = np.column_stack([(_f(z + h * e) - _f(z - h * e)) / (2 * h) for e in np.eye(len(z))])
-    np.testing.assert_allclose(ExtractGradient(out), fd, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(ExtractGradient(out), central_difference(_f, z, h=1e-6), rtol=0, atol=1e-6)
 
 
 def test_autodiff_energy_gradient():
-    xa = InitializeAutoDiff(X_FULL).flatten()
+    xa = autodiff(X_FULL)
     grad = ExtractGradient(np.array([rb.mechanical_energy(xa, P_FULL)])).ravel()
     expected = np.zeros(13)
     expected[2] = P_FULL.mass_kg * P_FULL.gravity_m_s2

@@ -1,0 +1,8 @@
+"""Puts this tests/ folder on sys.path, so that any test file can `from truths import ...`."""
+
+import sys
+from pathlib import Path
+
+_TESTS = str(Path(__file__).resolve().parent)
+if _TESTS not in sys.path:
+    sys.path.insert(0, _TESTS)
