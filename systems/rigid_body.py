@@ -16,9 +16,11 @@ the wrench power ``F_b.v_b + M_b.omega`` (the gyroscopic, transport and gravity 
 cancel, also for a non-unit ``q``, and the norm term does not enter the energy):
 :func:`power_balance_residual` is that lossless passivity certificate.
 
-Everything here runs on float arrays and on numpy object arrays of pydrake
-``AutoDiffXd`` or symbolic ``Expression`` (no branch depends on a value). Nothing
-here imports Drake. Reference: ``RigidBody/*`` of CogniPilot/modelica_models.
+The functions run on float arrays and on numpy object arrays of pydrake
+``AutoDiffXd`` or symbolic ``Expression`` (no branch depends on a value) and need
+no Drake; :class:`RigidBody6DOF` is the Drake LeafSystem over them, with the
+port layouts :data:`STATE`, :data:`WRENCH` and :data:`WORLD_VELOCITY`.
+Reference: ``RigidBody/*`` of CogniPilot/modelica_models.
 """
 
 from __future__ import annotations
@@ -27,9 +29,15 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.symbolic import Expression
+from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
 
 from geometry import quaternion
 from geometry._scalar import vector
+
+from .layouts import Field, VectorLayout
 
 STATE_SIZE = 13
 POSITION = slice(0, 3)
@@ -238,3 +246,89 @@ def power_balance_residual(state, state_dot, force_body, moment_body, params: Ri
         + wz * (j20 * ax + j21 * ay + j22 * az)
     )
     return translational + rotational + m * g * d[2] - wrench_power(state, force_body, moment_body)
+
+
+# --- the Drake system ------------------------------------------------------------------------
+
+STATE = VectorLayout(
+    "rigid_body_state",
+    [
+        Field("position_world", 3, "m", "centre of mass, ENU world frame"),
+        Field("velocity_body", 3, "m/s", "centre-of-mass velocity, FLU body frame"),
+        Field("attitude", 4, "1", "Hamilton quaternion [w, x, y, z], body to world"),
+        Field("angular_velocity_body", 3, "rad/s", "FLU body frame"),
+    ],
+)
+"""The 13-entry rigid-body state, in the order of :data:`STATE_SIZE` and the slices above."""
+
+WRENCH = VectorLayout(
+    "wrench",
+    [
+        Field("force_body", 3, "N", "non-gravity force, FLU body frame"),
+        Field("moment_body", 3, "N m", "moment about the centre of mass, FLU body frame"),
+    ],
+)
+
+WORLD_VELOCITY = VectorLayout("world_velocity", [Field("velocity_world", 3, "m/s", "ENU world frame")])
+
+
+def initial_state(position_world=(0.0, 0.0, 0.0), velocity_body=(0.0, 0.0, 0.0),
+                  attitude=(1.0, 0.0, 0.0, 0.0), angular_velocity_body=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """A packed 13-entry state; defaults: at the origin, at rest, level (identity attitude)."""
+    return STATE.pack(position_world=position_world, velocity_body=velocity_body, attitude=attitude,
+                      angular_velocity_body=angular_velocity_body)
+
+
+@TemplateSystem.define("RigidBody6DOF_", T_list=(float, AutoDiffXd, Expression))
+def RigidBody6DOF_(T):
+    class Impl(LeafSystem_[T]):
+        """A 6-DOF rigid body under a body-frame wrench, with gravity inside.
+
+        ::
+
+                     ┌────────────────┐ ──▶ state
+            wrench ─▶│ RigidBody6DOF  │
+                     └────────────────┘ ──▶ world_velocity
+
+        Input ``wrench`` (6): :data:`WRENCH`, force and moment in the FLU body
+        frame, gravity excluded. Continuous state (13) and output ``state``:
+        :data:`STATE` = ``[p_world, v_body, q_wxyz, omega_body]``. Output
+        ``world_velocity`` (3): ``R(q) v_body`` in ENU. The vector field is
+        :func:`state_derivative` (gravity ``(0, 0, -g)``, quaternion-norm
+        stabilisation); scalar types float, AutoDiffXd and Expression.
+        """
+
+        def _construct(self, params: RigidBodyParameters, x0=None, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self.params = params
+            self.x0 = initial_state() if x0 is None else np.asarray(x0, dtype=float)
+            if self.x0.shape != (STATE_SIZE,):
+                raise ValueError(f"x0 must be a {STATE_SIZE}-entry rigid-body state, got shape {self.x0.shape}")
+            self.DeclareContinuousState(BasicVector_[T](self.x0.tolist()), 3, 3, 7)
+            self.wrench_port = WRENCH.declare_input(self)
+            state_only = {self.xc_ticket()}
+            self.state_port = STATE.declare_output(self, self._calc_state, "state", state_only)
+            self.world_velocity_port = WORLD_VELOCITY.declare_output(
+                self, self._calc_world_velocity, "world_velocity", state_only
+            )
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other.params, other.x0, converter=converter)
+
+        def DoCalcTimeDerivatives(self, context, derivatives):
+            x = context.get_continuous_state_vector().CopyToVector()
+            w = self.wrench_port.Eval(context)
+            derivatives.get_mutable_vector().SetFromVector(state_derivative(x, w[:3], w[3:], self.params))
+
+        def _calc_state(self, context, output):
+            output.SetFromVector(context.get_continuous_state_vector().CopyToVector())
+
+        def _calc_world_velocity(self, context, output):
+            x = context.get_continuous_state_vector().CopyToVector()
+            output.SetFromVector(quaternion.to_matrix(x[ATTITUDE]) @ x[VELOCITY])
+
+    return Impl
+
+
+RigidBody6DOF = RigidBody6DOF_[None]
+"""The float instantiation; ``RigidBody6DOF_[AutoDiffXd]`` etc. for other scalars."""

@@ -1,0 +1,157 @@
+"""Event-driven ground contact of body-fixed points (legs, wheels) against the plane ``z = ground_z``.
+
+Pure functions give each point's height and world velocity from the rigid-body
+state, the spring-damper leg force law, and the body wrench of a set of world
+point forces. :class:`GroundContactEvents` declares, on any LeafSystem whose
+continuous state starts with the 13-entry rigid-body state, two witness
+functions per point: one for touchdown (height crossing from positive to
+non-positive) and one for lift-off. The integrator therefore localises every
+crossing instead of stepping across the force discontinuity, and a discrete
+state counts the touchdowns and lift-offs of each point.
+
+Frames: points in the FLU body frame (m); heights and forces in the ENU world
+frame (m, N); the returned wrench in the body frame. Everything except the
+events runs on float and AutoDiffXd (the contact gate ``h < ground`` compares a
+value, so symbolic Expression is not supported).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import UnrestrictedUpdateEvent, WitnessFunctionDirection
+
+
+def _positive(name: str, value, allow_zero: bool = False) -> float:
+    x = float(value)
+    ok = x >= 0.0 if allow_zero else x > 0.0
+    if not (math.isfinite(x) and ok):
+        raise ValueError(f"{name} must be finite and {'>=' if allow_zero else '>'} 0, got {value!r}")
+    return x
+
+
+def contact_points(points_body, name: str = "points_body") -> np.ndarray:
+    """``points_body`` as a read-only (n, 3) float array (m, FLU body frame)."""
+    a = np.array(points_body, dtype=float)
+    if a.ndim != 2 or a.shape[1] != 3 or a.shape[0] == 0 or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be a non-empty (n, 3) array of finite body-frame points in m, got {points_body!r}")
+    a.setflags(write=False)
+    return a
+
+
+def point_kinematics(R, position_world, velocity_body, angular_velocity_body, points_body):
+    """``(heights, world_velocities)`` of body points: ``h_i = p_z + (R r_i)_z``, ``v_i = R (v_b + omega x r_i)``.
+
+    ``R`` is the body-to-world matrix (3x3, nested lists or array); the other
+    vectors are sequences of 3 scalars (float or AutoDiffXd). Returns lists.
+    """
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = np.asarray(R).tolist()
+    pz = position_world[2]
+    u, v, w = velocity_body
+    p, q, r = angular_velocity_body
+    heights, velocities = [], []
+    for x, y, z in points_body.tolist():
+        heights.append(pz + r20 * x + r21 * y + r22 * z)
+        bx, by, bz = u + (q * z - r * y), v + (r * x - p * z), w + (p * y - q * x)
+        velocities.append(
+            (r00 * bx + r01 * by + r02 * bz, r10 * bx + r11 * by + r12 * bz, r20 * bx + r21 * by + r22 * bz)
+        )
+    return heights, velocities
+
+
+def body_wrench(R, points_body, forces_world):
+    """``(F_b, M_b)`` lists: the world point forces rotated into the body and their moments ``r_i x F_b,i``."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = np.asarray(R).tolist()
+    fx = fy = fz = mx = my = mz = 0.0
+    for (x, y, z), (gx, gy, gz) in zip(points_body.tolist(), forces_world):
+        bx = r00 * gx + r10 * gy + r20 * gz
+        by = r01 * gx + r11 * gy + r21 * gz
+        bz = r02 * gx + r12 * gy + r22 * gz
+        fx, fy, fz = fx + bx, fy + by, fz + bz
+        mx, my, mz = mx + (y * bz - z * by), my + (z * bx - x * bz), mz + (x * by - y * bx)
+    return [fx, fy, fz], [mx, my, mz]
+
+
+@dataclass(frozen=True)
+class LegContactParameters:
+    """Spring-damper contact of rigid legs on flat ground (per point)."""
+
+    stiffness_n_m: float
+    """Normal stiffness k (N/m), > 0."""
+    normal_damping_n_s_m: float
+    """Normal damping c (N s/m), >= 0."""
+    tangential_damping_n_s_m: float
+    """Viscous tangential damping c_t (N s/m), >= 0."""
+    ground_z_m: float = 0.0
+    """Height of the ground plane (m, world z)."""
+
+    def __post_init__(self):
+        _positive("stiffness_n_m", self.stiffness_n_m)
+        _positive("normal_damping_n_s_m", self.normal_damping_n_s_m, allow_zero=True)
+        _positive("tangential_damping_n_s_m", self.tangential_damping_n_s_m, allow_zero=True)
+        if not math.isfinite(float(self.ground_z_m)):
+            raise ValueError(f"ground_z_m must be finite, got {self.ground_z_m!r}")
+
+
+def leg_forces_world(heights, velocities_world, params: LegContactParameters):
+    """World forces of each leg: zero above ground; below it ``(-c_t v_x, -c_t v_y, max(0, k d - c v_z))``.
+
+    ``d = ground_z - h`` is the penetration; the normal force never pulls.
+    """
+    k, c, ct, g = params.stiffness_n_m, params.normal_damping_n_s_m, params.tangential_damping_n_s_m, params.ground_z_m
+    forces = []
+    for h, (vx, vy, vz) in zip(heights, velocities_world):
+        if h < g:
+            normal = k * (g - h) - c * vz
+            forces.append((-ct * vx, -ct * vy, normal if normal > 0 else 0.0))
+        else:
+            forces.append((0.0, 0.0, 0.0))
+    return forces
+
+
+class GroundContactEvents:
+    """Touchdown and lift-off witness functions and counters for the contact points of a LeafSystem.
+
+    Construct it inside the system's constructor (float systems only: events
+    with Python callbacks are float-only in Drake); return :attr:`witnesses`
+    from ``DoGetWitnessFunctions``. ``heights(context)`` must return the point
+    heights (m). The counts live in a discrete state group of ``2 n`` entries:
+    touchdowns of each point, then lift-offs (:meth:`counts`). Declare the same
+    group in every scalar type with :meth:`declare_counters` so that scalar
+    conversion keeps the state layout.
+    """
+
+    def __init__(self, system, names, heights, ground_z_m: float = 0.0, declare_events: bool = True):
+        self.names = tuple(names)
+        self.group = self.declare_counters(system, len(self.names))
+        self.witnesses = []
+        if not declare_events:
+            return
+        n = len(self.names)
+        for i, name in enumerate(self.names):
+            for kind, direction, slot in (
+                ("touchdown", WitnessFunctionDirection.kPositiveThenNonPositive, i),
+                ("lift-off", WitnessFunctionDirection.kNegativeThenNonNegative, n + i),
+            ):
+                event = UnrestrictedUpdateEvent(lambda context, e, state, slot=slot: self._count(state, slot))
+                self.witnesses.append(
+                    system.MakeWitnessFunction(
+                        f"{name} {kind}", direction, lambda context, i=i: heights(context)[i] - ground_z_m, event
+                    )
+                )
+
+    @staticmethod
+    def declare_counters(system, n: int) -> int:
+        return system.DeclareDiscreteState(2 * n)
+
+    def _count(self, state, slot: int) -> None:
+        counters = state.get_mutable_discrete_state(self.group)
+        counters.SetAtIndex(slot, counters.GetAtIndex(slot) + 1.0)
+
+    def counts(self, context) -> tuple[np.ndarray, np.ndarray]:
+        """``(touchdowns, liftoffs)`` per point so far."""
+        v = context.get_discrete_state(self.group).CopyToVector()
+        n = len(self.names)
+        return v[:n].astype(int), v[n:].astype(int)
