@@ -1,0 +1,104 @@
+"""Ground contact: point kinematics and wrench against numpy, the leg force law, and the
+touchdown/lift-off witness events on a bouncing body (counts and localisation)."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from geometry import quaternion
+from systems import contact
+from systems import rigid_body as rb
+
+LEGS = contact.contact_points([(0.17, -0.17, -0.1), (-0.17, 0.17, -0.1), (0.17, 0.17, -0.1), (-0.17, -0.17, -0.1)])
+
+
+def test_point_kinematics_and_body_wrench_against_numpy():
+    rng = np.random.default_rng(0)
+    q = quaternion.exp(rng.normal(size=3))
+    R = quaternion.to_matrix(q)
+    p, v, w = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)
+    h, vel = contact.point_kinematics(R, p, v, w, LEGS)
+    for i, r in enumerate(LEGS):
+        assert h[i] == pytest.approx((p + R @ r)[2], abs=1e-15)
+        np.testing.assert_allclose(vel[i], R @ (v + np.cross(w, r)), atol=1e-15)
+    forces = rng.normal(size=(4, 3))
+    F, M = contact.body_wrench(R, LEGS, forces)
+    np.testing.assert_allclose(F, R.T @ forces.sum(axis=0), atol=1e-14)
+    np.testing.assert_allclose(M, sum(np.cross(r, R.T @ f) for r, f in zip(LEGS, forces)), atol=1e-14)
+
+
+def test_leg_force_law_never_pulls():
+    params = contact.LegContactParameters(3000.0, 150.0, 25.0)
+    forces = contact.leg_forces_world([0.1, -0.01, -0.01, -0.001], [(1, 2, -1), (1, 2, -1), (0.5, 0, 2.0), (0, 0, 0)], params)
+    assert forces[0] == (0.0, 0.0, 0.0)
+    assert forces[1] == pytest.approx((-25.0, -50.0, 3000 * 0.01 + 150.0))
+    assert forces[2][2] == 0.0  # leaving the ground fast: the damper would pull, the clamp holds it at zero
+    assert forces[3] == pytest.approx((0.0, 0.0, 3.0))
+
+
+class BouncingBody(LeafSystem):
+    """A rigid body on four legs: the leg law plus the events, the smallest user of the module."""
+
+    def __init__(self, params, contact_params, z0):
+        super().__init__()
+        self.params, self.contact_params = params, contact_params
+        self.DeclareContinuousState(BasicVector(rb.initial_state(position_world=(0, 0, z0)).tolist()), 3, 3, 7)
+        self.events = contact.GroundContactEvents(self, [f"leg{i}" for i in range(4)], self.heights)
+
+    def heights(self, context):
+        x = context.get_continuous_state_vector().CopyToVector()
+        return contact.point_kinematics(quaternion.to_matrix(x[6:10]), x[0:3], x[3:6], x[10:13], LEGS)[0]
+
+    def DoGetWitnessFunctions(self, context):
+        return self.events.witnesses
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        x = context.get_continuous_state_vector().CopyToVector()
+        R = quaternion.to_matrix(x[6:10])
+        h, vel = contact.point_kinematics(R, x[0:3], x[3:6], x[10:13], LEGS)
+        F, M = contact.body_wrench(R, LEGS, contact.leg_forces_world(h, vel, self.contact_params))
+        derivatives.get_mutable_vector().SetFromVector(rb.state_derivative(x, F, M, self.params))
+
+
+def drop(damping, z0=1.1, t_end=3.0):
+    params = rb.RigidBodyParameters(2.0, np.diag([0.0217, 0.0217, 0.04]))
+    system = BouncingBody(params, contact.LegContactParameters(3000.0, damping, 25.0), z0)
+    simulator = Simulator(system)
+    context = simulator.get_mutable_context()
+    context.SetAccuracy(1e-7)
+    simulator.get_mutable_integrator().set_maximum_step_size(1e-3)
+    lowest = [np.inf]
+
+    def monitor(ctx):
+        lowest[0] = min(lowest[0], min(system.heights(ctx)))
+
+    simulator.set_monitor(monitor)
+    simulator.AdvanceTo(t_end)
+    return system, context, lowest[0]
+
+
+def test_landing_settles_at_static_deflection_with_one_touchdown_per_leg():
+    system, context, lowest = drop(damping=150.0)
+    z = context.get_continuous_state_vector().GetAtIndex(2)
+    assert z == pytest.approx(0.1 - 2.0 * 9.80665 / (4 * 3000.0), abs=1e-9)
+    touchdowns, liftoffs = system.events.counts(context)
+    assert touchdowns.tolist() == [1, 1, 1, 1] and liftoffs.tolist() == [0, 0, 0, 0]
+    assert lowest > -0.05
+
+
+def test_bounces_are_counted_and_localised():
+    system, context, _ = drop(damping=2.0, t_end=1.5)
+    touchdowns, liftoffs = system.events.counts(context)
+    assert np.all(touchdowns >= 2)  # an underdamped gear bounces
+    assert np.all((touchdowns - liftoffs >= 0) & (touchdowns - liftoffs <= 1))
+    assert len(set(touchdowns.tolist())) == 1  # a level drop: the four legs together
+
+
+def test_bad_points_and_parameters():
+    with pytest.raises(ValueError, match="points_body must be a non-empty \\(n, 3\\) array"):
+        contact.contact_points([(0, 0)])
+    with pytest.raises(ValueError, match="stiffness_n_m must be finite and > 0, got 0"):
+        contact.LegContactParameters(0.0, 1.0, 1.0)
+    with pytest.raises(ValueError, match="normal_damping_n_s_m must be finite and >= 0"):
+        contact.LegContactParameters(1.0, -1.0, 1.0)
