@@ -28,7 +28,7 @@ qualify: $(STAMP)
 	$(VENV)/bin/flight-diagrams selfcheck
 
 bench: $(STAMP)
-	$(PY) bench/geometry.py
+	for b in bench/[a-z]*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
 
 clean:
 	rm -rf $(VENV) artifacts .pytest_cache .hypothesis

@@ -6,23 +6,16 @@ Run: ``make bench`` or ``.venv/bin/python bench/geometry.py``. Nothing here asse
 
 from __future__ import annotations
 
-import sys
-import timeit
-from pathlib import Path
+import _harness
 
-# Run as a script, this file's folder comes first on sys.path and its name would shadow the
-# `geometry` package: drop that entry before importing the project.
-sys.path = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
+_harness.drop_script_dir()
 
 import numpy as np  # noqa: E402
 from scipy.spatial.transform import Rotation as SciRotation  # noqa: E402
 
 from geometry import geodesy, quaternion, rotations, se3, se23, so3  # noqa: E402
 
-
-def per_call_us(stmt, number: int, repeat: int = 5) -> float:
-    """Best-of-``repeat`` microseconds per call of the zero-argument callable ``stmt``."""
-    return min(timeit.repeat(stmt, number=number, repeat=repeat)) / number * 1e6
+per_call_us = _harness.per_call_us
 
 
 def main() -> None:

@@ -24,6 +24,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from geometry import checks
+
 TWO_PI = 2.0 * math.pi
 INFEASIBLE_LENGTH = 1e100
 """The length of an infeasible candidate (the reference's sentinel)."""
@@ -88,28 +90,11 @@ def wrap_angle(a: float) -> float:
     return math.atan2(math.sin(a), math.cos(a))
 
 
-def _finite(name: str, value) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number, got {value!r}") from None
-    if not math.isfinite(x):
-        raise ValueError(f"{name} must be finite, got {x}")
-    return x
-
-
 def _point(name: str, xy) -> tuple[float, float]:
     a = np.asarray(xy, dtype=float) if not isinstance(xy, np.ndarray) else xy.astype(float)
     if a.shape != (2,):
         raise ValueError(f"{name} must be an (x, y) pair in m, got {xy!r}")
-    return _finite(f"{name}[0]", a[0]), _finite(f"{name}[1]", a[1])
-
-
-def _radius(radius) -> float:
-    r = _finite("radius", radius)
-    if not r > 0.0:
-        raise ValueError(f"radius must be > 0 m, got {radius!r}")
-    return r
+    return checks.real(f"{name}[0]", a[0], "m"), checks.real(f"{name}[1]", a[1], "m")
 
 
 def _word(family: Family, alpha: float, beta: float, d: float):
@@ -161,9 +146,9 @@ def _word(family: Family, alpha: float, beta: float, d: float):
 def _boundary(start_xy, start_heading, goal_xy, goal_heading, radius):
     x0, y0 = _point("start_xy", start_xy)
     x1, y1 = _point("goal_xy", goal_xy)
-    th0 = _finite("start_heading", start_heading)
-    th1 = _finite("goal_heading", goal_heading)
-    return Pose(x0, y0, th0), Pose(x1, y1, th1), _radius(radius)
+    th0 = checks.real("start_heading", start_heading, "rad")
+    th1 = checks.real("goal_heading", goal_heading, "rad")
+    return Pose(x0, y0, th0), Pose(x1, y1, th1), checks.positive("radius", radius, "m")
 
 
 def _candidate(start: Pose, goal: Pose, radius: float, family: Family) -> DubinsPath:
@@ -248,7 +233,7 @@ def _walk(path: DubinsPath, start: Pose, r, clip) -> Pose:
 def evaluate(path: DubinsPath, fraction: float) -> Pose:
     """The pose at ``fraction`` in ``[0, 1]`` of the path's length."""
     _check_path(path)
-    f = _finite("fraction", fraction)
+    f = checks.real("fraction", fraction)
     if not 0.0 <= f <= 1.0:
         raise ValueError(f"fraction must be within [0, 1], got {fraction!r}")
     pose = _walk(path, path.start, f * path.length / path.radius, lambda r, lo, hi: min(max(r, lo), hi))

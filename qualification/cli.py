@@ -19,6 +19,8 @@ def _parser() -> argparse.ArgumentParser:
     sub.required = True
     sub.add_parser("doctor", help="versions, package location, optional tools; exit 1 if the core is unusable")
     sub.add_parser("selfcheck", help="a short numerical self-check of the geometry layer")
+    plots = sub.add_parser("plots", help="the planning gallery: CSV data and PNG figures")
+    plots.add_argument("--out", default="artifacts/planning", help="output folder (default: %(default)s)")
     return parser
 
 
@@ -33,7 +35,13 @@ def main(argv: list[str] | None = None) -> int:
             from . import selfcheck
 
             return selfcheck.run()
-    except ValueError as err:
+        if args.command == "plots":
+            from . import planning_plots
+
+            for path in planning_plots.write_all(args.out):
+                print(path)
+            return 0
+    except (ValueError, OSError) as err:
         print(f"flight-diagrams {args.command}: {err}", file=sys.stderr)
         return 2
     return 2

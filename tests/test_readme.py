@@ -21,6 +21,8 @@ def test_readme_python_example_runs():
     _, p1, v1 = namespace["se23"].parts(namespace["X1"])
     np.testing.assert_allclose(p1, [0.01, 0.0, 10.0], atol=1e-15)  # f cancels gravity: straight and level
     np.testing.assert_allclose(v1, [1.0, 0.0, 0.0], atol=1e-15)
+    assert namespace["dubins_polynomial"].junction_continuity_residual(namespace["smooth"]) < 1e-12
+    assert namespace["reference"].thrust_n > 0 and namespace["pose"].x > 0
 
 
 def test_quickstart_shows_exactly_the_two_make_commands():
