@@ -23,13 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import UnrestrictedUpdateEvent, WitnessFunctionDirection
 
-
-def _positive(name: str, value, allow_zero: bool = False) -> float:
-    x = float(value)
-    ok = x >= 0.0 if allow_zero else x > 0.0
-    if not (math.isfinite(x) and ok):
-        raise ValueError(f"{name} must be finite and {'>=' if allow_zero else '>'} 0, got {value!r}")
-    return x
+from geometry import checks
 
 
 def contact_points(points_body, name: str = "points_body") -> np.ndarray:
@@ -88,9 +82,9 @@ class LegContactParameters:
     """Height of the ground plane (m, world z)."""
 
     def __post_init__(self):
-        _positive("stiffness_n_m", self.stiffness_n_m)
-        _positive("normal_damping_n_s_m", self.normal_damping_n_s_m, allow_zero=True)
-        _positive("tangential_damping_n_s_m", self.tangential_damping_n_s_m, allow_zero=True)
+        checks.positive("stiffness_n_m", self.stiffness_n_m, "N/m")
+        checks.nonnegative("normal_damping_n_s_m", self.normal_damping_n_s_m, "N s/m")
+        checks.nonnegative("tangential_damping_n_s_m", self.tangential_damping_n_s_m, "N s/m")
         if not math.isfinite(float(self.ground_z_m)):
             raise ValueError(f"ground_z_m must be finite, got {self.ground_z_m!r}")
 

@@ -25,7 +25,6 @@ Reference: ``RigidBody/*`` of CogniPilot/modelica_models.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,7 +33,7 @@ from pydrake.symbolic import Expression
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from geometry import quaternion
+from geometry import checks, quaternion
 from geometry._scalar import vector
 
 from .layouts import Field, VectorLayout
@@ -52,21 +51,6 @@ ANGULAR_VELOCITY = slice(10, 13)
 STANDARD_GRAVITY_M_S2 = 9.80665
 INERTIA_SYMMETRY_TOLERANCE = 1e-12
 """Allowed |J_ij - J_ji| (kg m^2), as in the reference's validParameters."""
-
-
-def _read_only(a: np.ndarray) -> np.ndarray:
-    a.setflags(write=False)
-    return a
-
-
-def _nonnegative(name: str, value) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number >= 0, got {value!r}") from None
-    if not (math.isfinite(x) and x >= 0.0):
-        raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
-    return x
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,14 +73,9 @@ class RigidBodyParameters:
     """J^-1 (1/(kg m^2)), derived."""
 
     def __post_init__(self) -> None:
-        try:
-            m = float(self.mass_kg)
-        except (TypeError, ValueError):
-            raise ValueError(f"mass_kg must be a real number > 0, got {self.mass_kg!r}") from None
-        if not (math.isfinite(m) and m > 0.0):
-            raise ValueError(f"mass_kg must be finite and > 0, got {self.mass_kg!r}")
-        g = _nonnegative("gravity_m_s2", self.gravity_m_s2)
-        k = _nonnegative("quaternion_norm_gain", self.quaternion_norm_gain)
+        m = checks.positive("mass_kg", self.mass_kg, "kg")
+        g = checks.nonnegative("gravity_m_s2", self.gravity_m_s2, "m/s^2")
+        k = checks.nonnegative("quaternion_norm_gain", self.quaternion_norm_gain, "1/s")
 
         try:
             J = np.array(self.inertia_kg_m2, dtype=float)
@@ -127,8 +106,8 @@ class RigidBodyParameters:
         set_(self, "mass_kg", m)
         set_(self, "gravity_m_s2", g)
         set_(self, "quaternion_norm_gain", k)
-        set_(self, "inertia_kg_m2", _read_only(J))
-        set_(self, "inertia_inverse_kg_m2", _read_only(J_inv))
+        set_(self, "inertia_kg_m2", checks.readonly(J))
+        set_(self, "inertia_inverse_kg_m2", checks.readonly(J_inv))
         # Plain Python floats for the hot path (no numpy calls per evaluation).
         hot = (m, 1.0 / m, g, k, tuple(J.ravel().tolist()), tuple(J_inv.ravel().tolist()))
         set_(self, "_hot", hot)

@@ -98,7 +98,7 @@ def test_bounces_are_counted_and_localised():
 def test_bad_points_and_parameters():
     with pytest.raises(ValueError, match="points_body must be a non-empty \\(n, 3\\) array"):
         contact.contact_points([(0, 0)])
-    with pytest.raises(ValueError, match="stiffness_n_m must be finite and > 0, got 0"):
+    with pytest.raises(ValueError, match=r"stiffness_n_m must be > 0 N/m, got 0\.0"):
         contact.LegContactParameters(0.0, 1.0, 1.0)
-    with pytest.raises(ValueError, match="normal_damping_n_s_m must be finite and >= 0"):
+    with pytest.raises(ValueError, match=r"normal_damping_n_s_m must be >= 0 N s/m, got -1\.0"):
         contact.LegContactParameters(1.0, -1.0, 1.0)

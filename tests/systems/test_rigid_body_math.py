@@ -258,7 +258,8 @@ def test_newton_in_the_world_frame(x, F, M, P):
 def test_euler_equation(x, F, M, P):
     J, w = P.inertia_kg_m2, x[10:13]
     wd = rb.state_derivative(x, F, M, P)[10:13]
-    scale = np.linalg.norm(M) + np.linalg.norm(w) * np.linalg.norm(J @ w)
+    # max-abs, not the 2-norm: squaring a 1e-188 moment underflows to a zero scale
+    scale = np.max(np.abs(M)) + np.max(np.abs(w)) * np.max(np.abs(J @ w))
     np.testing.assert_allclose(J @ wd + np.cross(w, J @ w), M, rtol=0, atol=1e-12 * scale + 1e-300)
 
 

@@ -1,1 +1,10 @@
-"""Parameterised plant templates (to come): quadrotor and fixed-wing."""
+"""Parameterised plant templates: quadrotor and fixed-wing.
+
+:mod:`vehicles.templates.quadrotor` holds :class:`~vehicles.templates.quadrotor.QuadrotorParameters`
+(any rotor count >= 4, rotor positions and yaw ratios in command order, landing-gear
+points), the scalar-templated Drake plant ``QuadrotorPlant`` (rigid body, first-order
+asymmetric motors, drag, rate damping, event-driven gear contact), the pure functions
+it calls (``loads``, ``motor_speed_rates``, ``time_derivative``), ``make_simulator``
+and ``linearize_hover``. A named vehicle is an instance of the template's parameters,
+never a copy of its code.
+"""
