@@ -23,6 +23,6 @@ def per_call_us(stmt, number: int, repeat: int = 5) -> float:
 
 def print_table(rows, baseline_name: str) -> None:
     """``rows`` of ``(operation, us, baseline_us)``: prints each with its ratio to the baseline."""
-    print(f"{"operation":<48} {'us/call':>10}  {'ratio':>7}  (ratio to {baseline_name})")
+    print(f"{'operation':<48} {'us/call':>10}  {'ratio':>7}  (ratio to {baseline_name})")
     for name, t, base in rows:
         print(f"{name:<48} {t:10.3f}  {t / base:7.2f}")

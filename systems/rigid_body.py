@@ -118,8 +118,12 @@ class RigidBodyParameters:
         return (type(self), args)
 
 
-def state_derivative(state, force_body, moment_body, params: RigidBodyParameters) -> np.ndarray:
-    """The (13,) time derivative of ``state`` under the body wrench (gravity excluded)."""
+def state_derivative(state, force_body, moment_body, params: RigidBodyParameters, R=None) -> np.ndarray:
+    """The (13,) time derivative of ``state`` under the body wrench (gravity excluded).
+
+    ``R``, when given, is the raw matrix ``quaternion.to_matrix(q)`` of the state's
+    quaternion (3x3 array or nested rows), already computed by the caller.
+    """
     s = vector(state, STATE_SIZE, "state")
     _px, _py, _pz, u, v, w, qw, qx, qy, qz, wx, wy, wz = s.tolist()
     fx, fy, fz = vector(force_body, 3, "force_body").tolist()
@@ -127,7 +131,9 @@ def state_derivative(state, force_body, moment_body, params: RigidBodyParameters
     _, inv_m, g, k, (j00, j01, j02, j10, j11, j12, j20, j21, j22), (
         i00, i01, i02, i10, i11, i12, i20, i21, i22
     ) = params._hot
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = quaternion.to_matrix(s[ATTITUDE]).tolist()
+    if R is None:
+        R = quaternion.to_matrix(s[ATTITUDE])
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist() if isinstance(R, np.ndarray) else R
 
     # Translation: p' = R v_b; v_b' = F/m + R^T (0, 0, -g) - omega x v_b.
     pdx = r00 * u + r01 * v + r02 * w

@@ -16,12 +16,12 @@ import pickle
 
 import numpy as np
 import pytest
-from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import EventStatus
 from truths import autodiff_value_and_jacobian, central_difference
 
 from geometry import rotations
 from systems import rigid_body as rb
+from systems.simulation import make_simulator
 from vehicles.cubs2 import params as cubs2
 from vehicles.templates import fixed_wing as fw
 from vehicles.templates import trim as tr
@@ -56,14 +56,11 @@ def derivative(plant, x, u):
 
 
 def simulate(plant, x0, u, t_end, monitor=None):
-    """RK3 with error control (accuracy 1e-6, max step 1 ms), as the witness functions require."""
-    sim = Simulator(plant)
-    ctx = sim.get_mutable_context()
+    """make_simulator: RK3 with error control (accuracy 1e-6, max step 1 ms), as the witness functions require."""
+    ctx = plant.CreateDefaultContext()
     ctx.SetContinuousState(x0)
     plant.controls_port.FixValue(ctx, u)
-    ResetIntegratorFromFlags(sim, "runge_kutta3", 1e-3)
-    sim.get_mutable_integrator().set_target_accuracy(1e-6)
-    ctx.SetAccuracy(1e-6)
+    sim = make_simulator(plant, ctx)
     if monitor is not None:
         sim.set_monitor(monitor)
     sim.Initialize()

@@ -24,6 +24,7 @@ from scipy.integrate import solve_ivp
 from truths import axis_angle_quaternion, central_difference, quat_to_matrix
 
 from systems import rigid_body as rb
+from systems.simulation import make_simulator
 from vehicles.rdd2 import params as rdd2
 from vehicles.rdd2.params import RDD2
 from vehicles.templates import quadrotor as qt
@@ -74,7 +75,10 @@ def leg_heights(x):
 def simulate(params, x0, command, times, accuracy=1e-6, max_step_s=1e-3):
     """Outputs on the grid ``times`` (advancing to each), and the plant, simulator, context."""
     plant = QuadrotorPlant(params, x0)
-    sim = qt.make_simulator(plant, accuracy=accuracy, max_step_s=max_step_s, command=command)
+    context = plant.CreateDefaultContext()
+    if command is not None:
+        plant.command_port.FixValue(context, np.asarray(command, dtype=float))
+    sim = make_simulator(plant, context, accuracy=accuracy, max_step_s=max_step_s)
     ctx = sim.get_mutable_context()
     ports = {name: plant.GetOutputPort(name) for name in
              ("state", "rotor_speed", "world_velocity", "contact_force_world", "wrench", "specific_force_body")}
@@ -292,7 +296,9 @@ def test_power_balance_along_a_powered_trajectory():
     q = axis_angle_quaternion([0.2, -0.1, 0.7])
     plant = QuadrotorPlant(RDD2, state((0.0, 0.0, 50.0), v=(3.0, -2.0, 1.0), q=q, w=(0.3, -0.2, 0.5),
                                        rotors=W_HOVER))
-    sim = qt.make_simulator(plant, command=np.full(4, U_HOVER))
+    context = plant.CreateDefaultContext()
+    plant.command_port.FixValue(context, np.full(4, U_HOVER))
+    sim = make_simulator(plant, context)
     ctx = sim.get_mutable_context()
     wrench = plant.GetOutputPort("wrench")
     worst = 0.0

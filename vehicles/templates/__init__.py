@@ -4,7 +4,7 @@
 (any rotor count >= 4, rotor positions and yaw ratios in command order, landing-gear
 points), the scalar-templated Drake plant ``QuadrotorPlant`` (rigid body, first-order
 asymmetric motors, drag, rate damping, event-driven gear contact), the pure functions
-it calls (``loads``, ``motor_speed_rates``, ``time_derivative``), ``make_simulator``
+it calls (``loads``, ``motor_speed_rates``, ``time_derivative``)
 and ``linearize_hover``. A named vehicle is an instance of the template's parameters,
 never a copy of its code.
 """

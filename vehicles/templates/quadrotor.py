@@ -4,8 +4,8 @@
 ``n >= 4``, rotor positions and yaw ratios in command order, any set of gear
 points); a named vehicle is one instance of it (``vehicles.rdd2.params.RDD2``).
 :class:`QuadrotorPlant` is the scalar-templated Drake LeafSystem over the pure
-functions :func:`loads` and :func:`time_derivative`; :func:`make_simulator` sets
-up a simulator with the accuracy and step the landing gear needs, and
+functions :func:`loads` and :func:`time_derivative`; :func:`systems.simulation.make_simulator`
+sets up a simulator with the accuracy and step the landing gear needs, and
 :func:`linearize_hover` is Drake's ``Linearize`` at hover.
 Reference: ``Vehicles/Templates/QuadrotorPlant.mo`` of CogniPilot/modelica_models
 (rdd2.md §3.2).
@@ -23,7 +23,6 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.common.value import AbstractValue
-from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
 from pydrake.systems.primitives import Linearize
 from pydrake.systems.scalar_conversion import TemplateSystem
@@ -426,7 +425,7 @@ def motor_speed_rates(rotor_speed, rotor_command, params: QuadrotorParameters) -
 
 def _derivative_list(ld: Loads, rotor_command, params: QuadrotorParameters) -> list:
     x = ld.state
-    body = rb.state_derivative(np.array(x[:STATE_SIZE]), ld.force_body, ld.moment_body, params.rigid_body)
+    body = rb.state_derivative(np.array(x[:STATE_SIZE]), ld.force_body, ld.moment_body, params.rigid_body, ld.R)
     return body.tolist() + motor_speed_rates(x[STATE_SIZE:], rotor_command, params)
 
 
@@ -631,30 +630,6 @@ QuadrotorPlant = QuadrotorPlant_[None]
 
 
 # --- simulation and linearisation ---------------------------------------------------------
-
-
-def make_simulator(plant, context=None, accuracy: float = 1e-6, max_step_s: float = 1e-3,
-                   integrator: str = "runge_kutta3", command=None) -> Simulator:
-    """A Simulator for ``plant`` with error control: ``context.SetAccuracy``, target accuracy, maximum step.
-
-    The witnesses need a context accuracy (Drake refuses to advance without it);
-    the default 1 ms maximum step resolves the RDD2 gear's fastest mode
-    (1.3 ms, rdd2.md §3.2) and RK3 with error control keeps the rotor and
-    contact transients at ``accuracy``. ``context`` defaults to the plant's
-    default context; ``command`` (n values), when given, is fixed on the
-    ``rotor_command`` input. The simulator owns the context: read and change it
-    through ``simulator.get_mutable_context()``.
-    """
-    accuracy = positive("accuracy", accuracy)
-    max_step_s = positive("max_step_s", max_step_s)
-    context = plant.CreateDefaultContext() if context is None else context
-    if command is not None:
-        plant.get_input_port(plant.command_port.get_index()).FixValue(context, np.asarray(command, dtype=float))
-    simulator = Simulator(plant, context)
-    ResetIntegratorFromFlags(simulator, integrator, max_step_s)
-    simulator.get_mutable_integrator().set_target_accuracy(accuracy)
-    simulator.get_mutable_context().SetAccuracy(accuracy)
-    return simulator
 
 
 def linearize_hover(params: QuadrotorParameters, position_world=(0.0, 0.0, 10.0), yaw_rad: float = 0.0,
