@@ -1,0 +1,101 @@
+"""Avionics records: the port layouts every sensor, estimator and controller exchanges.
+
+Every sample carries ``timestamp_s`` (capture time, s), ``valid`` (1.0 or 0.0)
+and ``sequence`` (a sample counter that advances by one per new sample; a
+consumer fuses a sample once, when its sequence advances). Vectors are in the
+frame their name says: ``_world`` ENU, ``_body`` FLU; quaternions are Hamilton
+``[w, x, y, z]`` body to world; 3x3 matrices (covariances, the rotation) are
+stored row-major in 9 entries. SI units throughout.
+
+:data:`NAVIGATION_ESTIMATE` is what an estimator (or the truth) publishes for
+guidance and control: algorithm-independent state only; biases, covariance and
+tangent ordering stay private to the estimator.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from geometry import quaternion, rotations
+
+from .layouts import Field, VectorLayout
+
+MATRIX_LABELS = ("xx", "xy", "xz", "yx", "yy", "yz", "zx", "zy", "zz")
+
+
+def _header():
+    return [
+        Field("timestamp_s", 1, "s", "capture time"),
+        Field("valid", 1, "1", "1 when the sample is usable, 0 otherwise"),
+        Field("sequence", 1, "1", "sample counter: advances by one per new sample"),
+    ]
+
+
+def _matrix(name: str, unit: str, doc: str) -> Field:
+    return Field(name, 9, unit, doc + " (row-major 3x3)", labels=MATRIX_LABELS)
+
+
+IMU_SAMPLE = VectorLayout("imu_sample", _header() + [
+    Field("angular_velocity_body", 3, "rad/s", "gyroscope, FLU body frame"),
+    Field("specific_force_body", 3, "m/s^2", "accelerometer (non-gravity acceleration), FLU body frame"),
+])
+
+GPS_SAMPLE = VectorLayout("gps_sample", _header() + [
+    Field("position_valid", 1, "1", "1 when the position fix is usable"),
+    Field("velocity_valid", 1, "1", "1 when the velocity is usable"),
+    Field("geodetic", 3, "deg, deg, m", "latitude, longitude, altitude (WGS-84)", labels=("lat_deg", "lon_deg", "alt_m")),
+    Field("position_world", 3, "m", "ENU about the mission origin"),
+    Field("velocity_world", 3, "m/s", "ENU"),
+    _matrix("position_covariance_world", "m^2", "position noise covariance, ENU"),
+    _matrix("velocity_covariance_world", "m^2/s^2", "velocity noise covariance, ENU"),
+])
+
+MOCAP_SAMPLE = VectorLayout("mocap_sample", _header() + [
+    Field("position_world", 3, "m", "ENU"),
+    Field("attitude", 4, "1", "Hamilton quaternion [w, x, y, z], body to world"),
+    _matrix("position_covariance_world", "m^2", "position noise covariance, ENU"),
+    _matrix("attitude_covariance_body", "rad^2", "small-angle attitude noise covariance, FLU body frame"),
+])
+
+OPTICAL_FLOW_SAMPLE = VectorLayout("optical_flow_sample", _header() + [
+    Field("flow_rate", 2, "rad/s", "raw line-of-sight flow about the camera x, y axes (translation and rotation)",
+          labels=("x", "y")),
+    Field("velocity_body", 2, "m/s", "compensated planar body velocity (forward, left)", labels=("forward", "left")),
+    Field("velocity_covariance_body", 4, "m^2/s^2", "compensated velocity covariance (row-major 2x2)",
+          labels=("ff", "fl", "lf", "ll")),
+    Field("ground_distance_m", 1, "m", "slant range along the boresight to the plane"),
+    Field("ground_distance_variance_m2", 1, "m^2", "slant range variance"),
+    Field("integration_time_s", 1, "s", "flow integration interval"),
+    Field("quality", 1, "1", "feature quality in [0, 1]"),
+])
+
+NAVIGATION_ESTIMATE = VectorLayout("navigation_estimate", _header() + [
+    Field("position_world", 3, "m", "ENU"),
+    Field("velocity_world", 3, "m/s", "ENU"),
+    Field("acceleration_world", 3, "m/s^2", "ENU, gravity included (kinematic acceleration)"),
+    Field("attitude", 4, "1", "Hamilton quaternion [w, x, y, z], body to world, w >= 0"),
+    _matrix("rotation_world_body", "1", "body-to-world rotation matrix R(q)"),
+    Field("euler_rpy", 3, "rad", "roll, pitch, yaw of the B321 decomposition", labels=("roll", "pitch", "yaw")),
+    Field("angular_velocity_body", 3, "rad/s", "FLU body frame"),
+    Field("angular_velocity_world", 3, "rad/s", "ENU: R omega_body"),
+])
+
+
+def navigation_estimate(timestamp_s, position_world, velocity_world, acceleration_world, attitude,
+                        angular_velocity_body, valid: bool = True, sequence: int = 0) -> np.ndarray:
+    """A packed :data:`NAVIGATION_ESTIMATE` whose quaternion, matrix and Euler angles agree.
+
+    ``attitude`` is normalised and given the canonical sign ``w >= 0``; the matrix is
+    ``R(q)``, the Euler angles its B321 (yaw, pitch, roll) decomposition ordered
+    (roll, pitch, yaw), and the world angular velocity ``R omega_body``.
+    """
+    q = quaternion.canonical(quaternion.normalize(attitude))
+    R = quaternion.to_matrix(q)
+    yaw, pitch, roll = rotations.euler.from_matrix(R, "B321")
+    w = np.asarray(angular_velocity_body, dtype=float)
+    return NAVIGATION_ESTIMATE.pack(
+        timestamp_s=timestamp_s, valid=1.0 if valid else 0.0, sequence=sequence,
+        position_world=position_world, velocity_world=velocity_world, acceleration_world=acceleration_world,
+        attitude=q, rotation_world_body=R.ravel(), euler_rpy=[roll, pitch, yaw],
+        angular_velocity_body=w, angular_velocity_world=R @ w,
+    )
