@@ -21,6 +21,25 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("selfcheck", help="a short numerical self-check of the geometry layer")
     plots = sub.add_parser("plots", help="the planning gallery: CSV data and PNG figures")
     plots.add_argument("--out", default="artifacts/planning", help="output folder (default: %(default)s)")
+    compare = sub.add_parser(
+        "trajectory-compare",
+        help="compare 7-column trajectory logs with a gold log; exit 1 if a candidate fails a limit",
+        description="Interpolate each candidate log (time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad) at the gold "
+        "log's timestamps, check it against the limits, and write plots and a report. A log is LABEL=PATH or "
+        "PATH (label = file stem).",
+    )
+    compare.add_argument("gold", metavar="GOLD", help="the gold-standard log, [LABEL=]PATH")
+    compare.add_argument("candidates", metavar="CANDIDATE", nargs="+", help="a candidate log, [LABEL=]PATH")
+    compare.add_argument("--out", "--output", default="artifacts/compare", help="output folder (default: %(default)s)")
+    for option, dest, default in (
+        ("--duration-delta-max-s", "duration_delta_s", "0.25 s"),
+        ("--position-rmse-max-m", "position_rmse_m", "1.0 m"),
+        ("--position-p95-max-m", "position_p95_m", "2.0 m"),
+        ("--altitude-rmse-max-m", "altitude_rmse_m", "0.5 m"),
+        ("--attitude-p95-max-deg", "attitude_p95_deg", "15.0 deg"),
+    ):
+        compare.add_argument(option, dest=dest, type=float, default=None, metavar="LIMIT",
+                             help=f"pass limit (default: {default})")
     return parser
 
 
@@ -41,6 +60,11 @@ def main(argv: list[str] | None = None) -> int:
             for path in planning_plots.write_all(args.out):
                 print(path)
             return 0
+        if args.command == "trajectory-compare":
+            from . import trajectory_compare
+
+            limits = {k: v for k in trajectory_compare.LIMIT_FIELDS if (v := getattr(args, k)) is not None}
+            return trajectory_compare.run(args.gold, args.candidates, args.out, limits)
     except (ValueError, OSError) as err:
         print(f"flight-diagrams {args.command}: {err}", file=sys.stderr)
         return 2

@@ -11,6 +11,7 @@ from qualification import artifacts
 def test_csv_round_trip(tmp_path):
     data = np.array([[0.0, 1.0 / 3.0], [1e-300, -2.5e17]])
     path = artifacts.write_csv(tmp_path / "sub" / "a.csv", ["t", "x"], data)
+    assert path.stat().st_mode & 0o777 == 0o644
     rows = list(csv.reader(open(path)))
     assert rows[0] == ["t", "x"]
     np.testing.assert_array_equal(np.array(rows[1:], dtype=float), data)  # 17 significant digits: exact
