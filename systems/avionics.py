@@ -10,6 +10,12 @@ stored row-major in 9 entries. SI units throughout.
 :data:`NAVIGATION_ESTIMATE` is what an estimator (or the truth) publishes for
 guidance and control: algorithm-independent state only; biases, covariance and
 tangent ordering stay private to the estimator.
+
+The sensors that fill these records (:mod:`systems.sensors`) start from ``valid =
+0``, ``sequence = 0`` and advance ``sequence`` by one per sample taken; a frozen
+sensor repeats its record with the same ``sequence`` and ``timestamp_s``. The
+records' covariance fields are the covariances the noise was drawn from.
+:func:`is_new_sample` is the consumer's test.
 """
 
 from __future__ import annotations
@@ -21,6 +27,9 @@ from geometry import quaternion, rotations
 from .layouts import Field, VectorLayout
 
 MATRIX_LABELS = ("xx", "xy", "xz", "yx", "yy", "yz", "zx", "zy", "zz")
+
+TIMESTAMP_INDEX, VALID_INDEX, SEQUENCE_INDEX = 0, 1, 2
+"""Where the header fields sit in every packed record of this module (the first three entries)."""
 
 
 def _header():
@@ -58,8 +67,8 @@ MOCAP_SAMPLE = VectorLayout("mocap_sample", _header() + [
 ])
 
 OPTICAL_FLOW_SAMPLE = VectorLayout("optical_flow_sample", _header() + [
-    Field("flow_rate", 2, "rad/s", "raw line-of-sight flow about the camera x, y axes (translation and rotation)",
-          labels=("x", "y")),
+    Field("flow_rate", 2, "rad/s", "raw line-of-sight rate along image x (body forward) and y (body left), "
+          "translation and camera rotation included (systems.optical_flow)", labels=("x", "y")),
     Field("velocity_body", 2, "m/s", "compensated planar body velocity (forward, left)", labels=("forward", "left")),
     Field("velocity_covariance_body", 4, "m^2/s^2", "compensated velocity covariance (row-major 2x2)",
           labels=("ff", "fl", "lf", "ll")),
@@ -99,3 +108,14 @@ def navigation_estimate(timestamp_s, position_world, velocity_world, acceleratio
         attitude=q, rotation_world_body=R.ravel(), euler_rpy=[roll, pitch, yaw],
         angular_velocity_body=w, angular_velocity_world=R @ w,
     )
+
+
+def is_new_sample(record, last_sequence: float) -> bool:
+    """True when the packed ``record`` (any layout of this module) is a valid sample not yet fused.
+
+    A consumer keeps the ``sequence`` of the last record it looked at and fuses
+    ``record`` once: when its sequence differs from ``last_sequence`` and it is
+    ``valid`` (a frozen sensor repeats its sequence; a dropout advances it with
+    ``valid = 0``).
+    """
+    return record[SEQUENCE_INDEX] != last_sequence and record[VALID_INDEX] > 0.5
