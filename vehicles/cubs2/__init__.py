@@ -7,4 +7,27 @@ up). The plant is :class:`vehicles.templates.fixed_wing.FixedWingPlant`; level-f
 linearisation are in :mod:`vehicles.templates.trim`. Signs: positive elevator pitches the nose
 up (the B321 pitch decreases; B321 pitch is positive nose-down), positive aileron rolls right,
 positive rudder yaws the nose left (aerodynamically and on the tail wheel).
+
+The deployable outer loop (cubs2.md §4, §10) is :class:`vehicles.cubs2.outer_loop.OuterLoop`:
+a 50 Hz LeafSystem over the pure tick :func:`vehicles.cubs2.outer_loop.outer_loop_tick`
+(mocap smoother, :mod:`vehicles.cubs2.guidance` cross-track guidance, :mod:`vehicles.cubs2.tecs`
+total-energy control with anti-windup, attitude and stick mapping) with the takeoff phase
+(ground roll at full throttle, rotation above 1.2 x the 3.44 m/s stall speed, a climb-out at a
+fixed flight-path angle, a 1 s blended hand-over to TECS). It takes a
+:data:`systems.avionics.NAVIGATION_ESTIMATE` and puts out pilot-style sticks
+``(roll, pitch, yaw, throttle)``.
+
+:class:`vehicles.cubs2.surrogate.OnboardStabilizerSurrogate` is a **simulation fixture**: a
+proportional-only stand-in for the proprietary onboard stabilizer that this project does not
+have, held at 200 Hz, mapping the sticks and the plant state to the plant's ``controls``. Closed
+loops through it verify the outer loop and the stick boundary it assumes, nothing more.
+
+Pitch sign (cubs2.md §3): every pitch angle of the outer loop and the surrogate is a B321 pitch
+in ENU/FLU, **positive nose-down**, and a **positive pitch stick moves the nose down**; from the
+5 m/s trim, 0.5 s of stick +0.3 leaves the B321 pitch at 0.155 rad against 0.088 rad with the
+stick neutral and 0.023 rad with -0.3 (``test_pitch_sign_in_simulation_positive_stick_moves_the_nose_down``
+in ``tests/vehicles/test_cubs2_surrogate.py``). The reference math is kept as written (TECS asks
+for nose-down pitch when it wants more climb; harmless at its tiny pitch gain); the reference's
+"nose-up authority" and "protective dive" are named by what they do (nose-down authority,
+nose-up protection); changing the sign is a lead decision.
 """
