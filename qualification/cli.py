@@ -19,6 +19,12 @@ def _parser() -> argparse.ArgumentParser:
     sub.required = True
     sub.add_parser("doctor", help="versions, package location, optional tools; exit 1 if the core is unusable")
     sub.add_parser("selfcheck", help="a short numerical self-check of the geometry layer")
+    qualify = sub.add_parser("qualify", help="fly and qualify the missions of a vehicle (or all)")
+    qualify.add_argument("vehicle", choices=("rdd2", "cubs2", "all"))
+    qualify.add_argument("--mission", help="fly only this mission (default: all of the vehicle's)")
+    qualify.add_argument("--out", default="artifacts", help="artifact root (default: %(default)s)")
+    qualify.add_argument("--no-noise", action="store_true", help="fly every mission without sensor noise (diagnostic)")
+    qualify.add_argument("--seed", type=int, help="override every mission's noise seed")
     plots = sub.add_parser("plots", help="the planning gallery: CSV data and PNG figures")
     plots.add_argument("--out", default="artifacts/planning", help="output folder (default: %(default)s)")
     compare = sub.add_parser(
@@ -54,6 +60,11 @@ def main(argv: list[str] | None = None) -> int:
             from . import selfcheck
 
             return selfcheck.run()
+        if args.command == "qualify":
+            from . import qualify
+
+            options = qualify.Options(noise=not args.no_noise, seed=args.seed)
+            return qualify.run(args.vehicle, args.mission, args.out, options)
         if args.command == "plots":
             from . import planning_plots
 

@@ -1,0 +1,59 @@
+"""Recording a simulated diagram on a fixed output grid, post-event, into a :class:`qualification`-free table.
+
+At each output time the simulator advances to it and dispatches the events
+pending there (``Simulator.AdvancePendingEvents``), so a row shows the state
+*after* the discrete updates of that instant (a ``VectorLogSink`` sampled at a
+coinciding period would show the pre-update values; architecture.md §7). The
+recorded ports are named by their layouts' columns with a prefix.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Probe:
+    """One recorded output port: ``prefix`` + the port's layout column names."""
+
+    prefix: str
+    port: object
+    columns: tuple[str, ...]
+
+    @classmethod
+    def of(cls, prefix: str, port, layout) -> "Probe":
+        if port.size() != layout.size:
+            raise ValueError(f"probe {prefix}: port {port.get_name()} has {port.size()} entries, layout {layout.name} {layout.size}")
+        return cls(prefix, port, tuple(layout.columns(prefix)))
+
+
+def output_times(duration_s: float, step_s: float) -> np.ndarray:
+    """``0, step, 2 step, ..., duration`` computed as ``k * step`` (no accumulated rounding)."""
+    n = int(math.floor(duration_s / step_s + 1e-9))
+    return np.arange(n + 1) * step_s
+
+
+def record(simulator, probes, times, progress=None):
+    """``(columns, data)``: ``time_s`` and every probe's columns at each time (post-event).
+
+    ``progress(fraction)``, when given, is called about a hundred times.
+    """
+    columns = ("time_s",) + tuple(c for p in probes for c in p.columns)
+    data = np.empty((len(times), len(columns)))
+    context = simulator.get_context()
+    contexts = [p.port.get_system().GetMyContextFromRoot(context) for p in probes]
+    every = max(1, len(times) // 100)
+    for k, t in enumerate(times):
+        if t > context.get_time():
+            simulator.AdvanceTo(t)
+        simulator.AdvancePendingEvents()
+        row = [t]
+        for p, c in zip(probes, contexts):
+            row.extend(p.port.Eval(c))
+        data[k] = row
+        if progress is not None and (k % every == 0 or k == len(times) - 1):
+            progress((k + 1) / len(times))
+    return columns, data
