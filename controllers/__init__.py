@@ -1,5 +1,13 @@
-"""Reusable control laws (to come).
+"""Reusable control laws: pure functions first, then thin sampled LeafSystems.
 
-The multirotor log-linear SE_2(3)/SO(3) controller, the body-rate loop, rotor
-allocation and a sampled PID with anti-windup.
+``multirotor.log_linear``
+    The left-invariant SE_2(3) error, the bounded position integral, the LQR-designed outer
+    loop, the SO(3) attitude loop and the sampled controller.
+``multirotor.rate_loop``, ``multirotor.allocation``
+    The body-rate loop with moment limits; the rotor effectiveness matrix, its inverse, clipping.
+``pid``
+    A small sampled PID with anti-windup.
+``analysis``
+    Continuous-time equivalents of sampled loops for Drake's ``Linearize`` (which refuses mixed
+    continuous and discrete state), hover closed-loop eigenvalues.
 """

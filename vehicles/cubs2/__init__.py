@@ -1,4 +1,4 @@
-"""CUBS2 fixed-wing (to come): parameters, outer loop, stabilizer surrogate, missions.
+"""CUBS2 fixed-wing: parameters, outer loop, stabilizer surrogate, and the scenario files.
 
 :mod:`vehicles.cubs2.params` holds the plant's parameter set (cubs2.md §2.1) as one
 :class:`vehicles.templates.fixed_wing.FixedWingParameters` instance, ``CUBS2``, and the
