@@ -78,6 +78,14 @@ OPTICAL_FLOW_SAMPLE = VectorLayout("optical_flow_sample", _header() + [
     Field("quality", 1, "1", "feature quality in [0, 1]"),
 ])
 
+FLAT_REFERENCE = VectorLayout("flat_reference", [
+    Field("position_world", 3, "m", "reference position, ENU"),
+    Field("velocity_world", 3, "m/s", "reference velocity, ENU"),
+    Field("acceleration_world", 3, "m/s^2", "reference (kinematic) acceleration, ENU"),
+    Field("heading", 4, "1", "yaw-only reference attitude, Hamilton [w, x, y, z] body to world"),
+])
+"""The differentially flat reference a planner gives a multirotor controller (13)."""
+
 NAVIGATION_ESTIMATE = VectorLayout("navigation_estimate", _header() + [
     Field("position_world", 3, "m", "ENU"),
     Field("velocity_world", 3, "m/s", "ENU"),

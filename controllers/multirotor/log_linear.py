@@ -58,7 +58,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from geometry import _series as series
 from geometry import checks
 from geometry._scalar import FLOAT_MATH, OBJECT_MATH, value_of
-from systems.avionics import NAVIGATION_ESTIMATE
+from systems.avionics import FLAT_REFERENCE, NAVIGATION_ESTIMATE
 from systems.layouts import Field, VectorLayout
 
 from .rate_loop import RATE_COMMAND
@@ -90,14 +90,6 @@ MIN_THRUST_FOR_AXIS_N = 1e-3
 """Collective thrust (N) at or below which the thrust axis defaults to world +z."""
 
 # --- layouts ------------------------------------------------------------------------------
-
-FLAT_REFERENCE = VectorLayout("flat_reference", [
-    Field("position_world", 3, "m", "reference position, ENU"),
-    Field("velocity_world", 3, "m/s", "reference velocity, ENU"),
-    Field("acceleration_world", 3, "m/s^2", "reference (kinematic) acceleration, ENU"),
-    Field("heading", 4, "1", "yaw-only reference attitude, Hamilton [w, x, y, z] body to world"),
-])
-"""The differentially flat reference the controller tracks (13)."""
 
 LOG_LINEAR_STATUS = VectorLayout("log_linear_status", [
     *RATE_COMMAND.fields,
