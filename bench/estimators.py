@@ -1,0 +1,123 @@
+"""Estimator micro-benchmarks: microseconds per prediction and per correction for the ESKF and the UKF, whole
+ticks, and the fixed-lag wrapper; ratios against one ESKF prediction measured in the same process.
+
+Run: ``make bench`` or ``.venv/bin/python bench/estimators.py``. Nothing here asserts a time.
+"""
+
+from __future__ import annotations
+
+import _harness
+
+_harness.drop_script_dir()
+
+import numpy as np  # noqa: E402
+
+from estimators import eskf, ukf  # noqa: E402
+from estimators import strapdown as sd  # noqa: E402
+from estimators.fixed_lag import FixedLagEstimator  # noqa: E402
+
+per_call_us = _harness.per_call_us
+
+
+def _config() -> sd.EstimatorConfig:
+    return sd.EstimatorConfig(sample_period_s=0.01, gravity_world_m_s2=(0.0, 0.0, -9.81),
+                              initial_position_world_m=(0.0, 0.0, 2.0),
+                              initial_velocity_world_m_s=(1.0, 0.0, 0.0),
+                              initial_variances=sd.InitialVariances(0.04, 0.01, 0.0076, 1e-5, 1e-3))
+
+
+IMU = sd.ImuRecord(0.0, True, True, [0.02, -0.01, 0.05], [0.1, -0.2, 9.8])
+GPS = sd.GpsRecord(0.0, True, True, True, True, [0.05, -0.02, 2.01], [1.0, 0.01, 0.0], 0.25 * np.eye(3),
+                   0.01 * np.eye(3))
+MOCAP = sd.MocapRecord(0.0, True, True, [0.01, 0.0, 2.0], [1.0, 0.0, 0.0, 0.01], 1e-4 * np.eye(3), 1e-4 * np.eye(3))
+FLOW = sd.OpticalFlowRecord(0.0, True, True, [0.98, 0.01], 0.01 * np.eye(2), 2.0, 0.0025, 0.01, 1.0)
+
+
+def _warm(f) -> sd.EstimatorState:
+    f.step(False, IMU)
+    for _ in range(20):
+        f.step(False, IMU, gps=GPS)
+    return f.snapshot()
+
+
+def _rows(cls, base_us: float, number: int):
+    f = cls(_config())
+    s = _warm(f)
+    name = cls.name
+
+    def predict():
+        f.restore(s)
+        f.predict(IMU)
+
+    def correct(rec, mode=None):
+        def go():
+            f.restore(s)
+            f.correct(rec, mode=mode)
+        return go
+
+    def tick(**kw):
+        def go():
+            f.restore(s)
+            f.step(False, IMU, **kw)
+        return go
+
+    def publish():
+        f.restore(s)
+        f.tick(False, IMU, gps=GPS)
+
+    rows = [
+        (f"{name} predict", predict),
+        (f"{name} correct GPS joint (6 rows)", correct(GPS, "joint")),
+        (f"{name} correct GPS position (3 rows)", correct(GPS, "position")),
+        (f"{name} correct mocap (6 rows)", correct(MOCAP)),
+        (f"{name} correct optical flow (3 rows)", correct(FLOW)),
+        (f"{name} step, IMU only", tick()),
+        (f"{name} step, IMU + GPS", tick(gps=GPS)),
+        (f"{name} tick, IMU + GPS + publication", publish),
+    ]
+    return [(label, per_call_us(fn, number), base_us) for label, fn in rows]
+
+
+def _fixed_lag_rows(cls, base_us: float, number: int):
+    """A wrapper tick whose GPS record is 100 ms (10 ticks) late: one replay of 11 backend ticks."""
+    w = FixedLagEstimator(cls(_config()))
+    for n in range(30):
+        w.tick(False, IMU)
+    s = w.snapshot()
+    late = sd.GpsRecord(20 * 0.01, True, True, True, True, GPS.position_world, GPS.velocity_world,
+                        GPS.position_covariance_world, GPS.velocity_covariance_world)
+
+    def replay():
+        w.restore(s)
+        w.tick(False, IMU, gps=late)
+
+    def plain():
+        w.restore(s)
+        w.tick(False, IMU)
+
+    return [(f"fixed-lag({cls.name}) tick, no replay", per_call_us(plain, number), base_us),
+            (f"fixed-lag({cls.name}) tick, 100 ms late GPS (11 ticks)", per_call_us(replay, max(number // 10, 3)),
+             base_us)]
+
+
+def main() -> None:
+    f = eskf.EskfEstimator(_config())
+    s = _warm(f)
+    x, P = s.nominal, s.covariance
+    GQG = eskf.input_noise_covariance(f.config.process_noise)
+    g = f.config.gravity_world_m_s2
+    w, a = IMU.angular_velocity_body, IMU.specific_force_body
+    base = per_call_us(lambda: eskf.predict(x, P, w, a, g, 0.01, GQG), 3000)
+    pure = [
+        ("eskf.predict (pure function, baseline)", base, base),
+        ("eskf.predict_nominal (exp_mixed)", per_call_us(lambda: eskf.predict_nominal(x, w, a, g, 0.01), 3000), base),
+        ("ukf.predict (pure function, 31 points)", per_call_us(lambda: ukf.predict(x, P, w, a, g, 0.01, GQG), 300),
+         base),
+    ]
+    rows = pure + _rows(eskf.EskfEstimator, base, 1000) + _rows(ukf.UkfEstimator, base, 200)
+    rows += _fixed_lag_rows(eskf.EskfEstimator, base, 200) + _fixed_lag_rows(ukf.UkfEstimator, base, 50)
+    _harness.print_table(rows, "one ESKF predict")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,711 @@
+"""The 15-state error-state Kalman filter with local right error on SE_2(3) (estimation.md §5).
+
+Pure functions first, so verification code (reachable sets, linearised
+analyses) can call every piece on its own:
+
+* nominal discrete map :func:`predict_nominal` (the exact held-input strapdown
+  step, :func:`geometry.se23.exp_mixed`);
+* tangent transition :func:`continuous_transition` ``A(omega, f)``, noise input
+  :func:`noise_input_matrix` ``G``, :func:`process_noise_matrix` ``Q_c``,
+  :func:`discrete_transition` ``Phi(dt) = I + A dt + (A dt)^2/2 + (A dt)^3/6`` and
+  the Simpson process covariance :func:`discrete_process_covariance`; together
+  :func:`predict`;
+* measurement maps (``*_prediction``), Jacobians (``*_jacobian``), covariances
+  (``*_covariance``) and local residuals (``*_residual``) of GPS, mocap and the
+  seed-era optical flow, bundled per sensor by ``*_measurement`` as ``(r, H, R)``;
+* :func:`correct_linear`: NaN-safe admission, one Cholesky solve for gain and
+  NIS, the chi-square gate, the attitude trust region, :func:`~estimators.strapdown.inject`,
+  the Joseph update with the (possibly scaled) gain and the reset
+  ``P <- J_r(delta) P J_r(delta)^T`` (:func:`conjugate_reset`);
+* the covariance guards :func:`limit_covariance`, :func:`inflate_covariance`,
+  :func:`hold_covariance`.
+
+The error is right-local, ``X = X_hat Exp(xi)``, ``xi = [rho_p, rho_v, phi]``
+in body axes, biases additive; tangent order ``[dp, dv, phi, db_g, db_a]``.
+It is an *error-state* filter, not an invariant EKF: the additive biases break
+group-affinity, so ``A`` depends on the state through ``omega`` and ``f``.
+
+:class:`EskfEstimator` is the per-tick step of estimation.md §5.13 over these
+functions: admission, stale timers, anchor latch, the recovery ladder
+(inflation, anchor exclusivity), initialisation with seeding, prediction or
+covariance hold, variance limits, at most one correction (mocap, GPS joint,
+GPS position, GPS velocity, optical flow), the rejection clock, publication.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+import numpy as np
+
+from geometry import linalg, quaternion, se23, so3
+
+from . import strapdown as sd
+from .strapdown import (
+    ACCEL_BIAS,
+    ATTITUDE,
+    ERR_ATTITUDE,
+    GYRO_BIAS,
+    MAX_ATTITUDE_CORRECTION_RAD,
+    POSITION,
+    RANGE_DENOMINATOR_LIMIT,
+    TANGENT_LENGTH,
+    VELOCITY,
+    CorrectionReport,
+    EstimatorState,
+    Outcome,
+    Source,
+    _finite,
+    _readonly,
+    inject,
+    local_error,
+    range_to_plane,
+)
+
+__all__ = [
+    "predict_nominal", "continuous_transition", "noise_input_matrix", "process_noise_matrix",
+    "input_noise_covariance", "discrete_transition", "discrete_process_covariance", "predict",
+    "hold_covariance", "limit_covariance", "inflate_covariance", "reset_jacobian", "conjugate_reset",
+    "correct_linear", "LinearCorrection", "Measurement",
+    "gps_prediction", "gps_position_residual", "gps_velocity_residual", "gps_position_jacobian",
+    "gps_velocity_jacobian", "gps_jacobian", "gps_position_covariance", "gps_velocity_covariance",
+    "gps_measurement", "mocap_prediction", "mocap_residual", "mocap_jacobian", "mocap_covariance",
+    "mocap_measurement", "optical_flow_prediction", "optical_flow_residual", "optical_flow_jacobian",
+    "optical_flow_range_jacobian", "optical_flow_covariance", "optical_flow_measurement",
+    "inject", "local_error", "range_to_plane", "EskfEstimator",
+]
+
+_I3 = np.eye(3)
+_I15 = np.eye(TANGENT_LENGTH)
+
+# --- the nominal map -------------------------------------------------------------------------
+
+
+def predict_nominal(nominal, angular_velocity_measured, specific_force_measured, gravity_world, dt: float) -> np.ndarray:
+    """One exact held-input strapdown step of the 16-entry nominal state (estimation.md §5.4).
+
+    With ``omega = omega_m - b_g`` and ``f = f_m - b_a`` held over ``dt``:
+    ``q1 = normalize(q0 Exp(omega dt))``, ``v1 = v0 + g dt + R0 (I + C1 W + C2 W^2) f dt``,
+    ``p1 = p0 + v0 dt + g dt^2/2 + R0 (I/2 + C2 W + C3 W^2) f dt^2`` (``W = [omega dt]x``),
+    computed as ``exp_mixed(X0, [0, f dt, omega dt], [0, g dt, 0], [[0, dt], [0, 0]])``.
+    Biases are unchanged. A negative ``dt`` runs the map backwards.
+    """
+    x = np.asarray(nominal, dtype=float)
+    w = (np.asarray(angular_velocity_measured, dtype=float) - x[GYRO_BIAS]) * dt
+    f = (np.asarray(specific_force_measured, dtype=float) - x[ACCEL_BIAS]) * dt
+    g = np.asarray(gravity_world, dtype=float) * dt
+    q = x[ATTITUDE]
+    X0 = se23.from_parts(quaternion.to_matrix(q), x[POSITION], x[VELOCITY])
+    left = np.concatenate([np.zeros(3), f, w])
+    right = np.concatenate([np.zeros(3), g, np.zeros(3)])
+    X1 = se23.exp_mixed(X0, left, right, [[0.0, dt], [0.0, 0.0]])
+    out = x.copy()
+    out[POSITION] = X1[:3, 4]
+    out[VELOCITY] = X1[:3, 3]
+    out[ATTITUDE] = quaternion.normalize(quaternion.product(q, quaternion.exp(w)))
+    return out
+
+
+# --- tangent transition and process noise ---------------------------------------------------------
+
+
+def _noise_input() -> np.ndarray:
+    G = np.zeros((TANGENT_LENGTH, sd.PROCESS_NOISE_LENGTH))
+    G[3:6, 3:6] = -_I3   # velocity <- accelerometer noise
+    G[6:9, 0:3] = -_I3   # attitude <- gyroscope noise
+    G[9:12, 6:9] = _I3   # gyro bias <- its walk
+    G[12:15, 9:12] = _I3  # accel bias <- its walk
+    return _readonly(G)
+
+
+_G = _noise_input()
+_A_TEMPLATE = np.zeros((TANGENT_LENGTH, TANGENT_LENGTH))
+_A_TEMPLATE[0:3, 3:6] = _I3
+_A_TEMPLATE[3:6, 12:15] = -_I3
+_A_TEMPLATE[6:9, 9:12] = -_I3
+_readonly(_A_TEMPLATE)
+
+
+def noise_input_matrix() -> np.ndarray:
+    """``G`` (15x12), noise order ``[n_g, n_a, n_bg, n_ba]``: velocity ``-I n_a``, attitude ``-I n_g``, biases ``+I``."""
+    return _G.copy()
+
+
+def process_noise_matrix(process_noise: sd.ProcessNoise) -> np.ndarray:
+    """``Q_c = blockdiag(Q_g, Q_a, Q_bg, Q_ba)`` (12x12)."""
+    return process_noise.matrix()
+
+
+def input_noise_covariance(process_noise) -> np.ndarray:
+    """``G Q_c G^T`` (15x15) from a :class:`~estimators.strapdown.ProcessNoise` or a 12x12 ``Q_c``."""
+    Qc = process_noise.matrix() if isinstance(process_noise, sd.ProcessNoise) else np.asarray(process_noise, dtype=float)
+    return linalg.symmetrize(_G @ Qc @ _G.T)
+
+
+def continuous_transition(angular_velocity, specific_force) -> np.ndarray:
+    """``A(omega, f)`` (15x15) of the right-local error, ``omega``, ``f`` bias-corrected (estimation.md §5.5).
+
+    ``dp' = -[w]x dp + dv``; ``dv' = -[w]x dv - [f]x phi - db_a``; ``phi' = -[w]x phi - db_g``; biases constant.
+    """
+    A = _A_TEMPLATE.copy()
+    W = -so3.hat(angular_velocity)
+    A[0:3, 0:3] = W
+    A[3:6, 3:6] = W
+    A[6:9, 6:9] = W
+    A[3:6, 6:9] = -so3.hat(specific_force)
+    return A
+
+
+def _transitions(A, dt: float):
+    """``(Phi(dt), Phi(dt/2))`` from one set of powers of ``A dt``."""
+    M = A * dt
+    M2 = M @ M
+    M3 = M2 @ M
+    return _I15 + M + M2 / 2.0 + M3 / 6.0, _I15 + M / 2.0 + M2 / 8.0 + M3 / 48.0
+
+
+def discrete_transition(A, dt: float) -> np.ndarray:
+    """``Phi(dt) = I + A dt + (A dt)^2/2 + (A dt)^3/6`` (the reference's third-order polynomial)."""
+    return _transitions(np.asarray(A, dtype=float), dt)[0]
+
+
+def _simpson(Phi, Phi_half, GQG, dt: float) -> np.ndarray:
+    return linalg.symmetrize((dt / 6.0) * (GQG + 4.0 * (Phi_half @ GQG @ Phi_half.T) + Phi @ GQG @ Phi.T))
+
+
+def discrete_process_covariance(A, noise_covariance, dt: float) -> np.ndarray:
+    """``Q_d = sym(dt/6 [GQG^T + 4 Phi(dt/2) GQG^T Phi(dt/2)^T + Phi(dt) GQG^T Phi(dt)^T])`` (Simpson's rule).
+
+    ``noise_covariance`` is ``G Q_c G^T`` (:func:`input_noise_covariance`).
+    """
+    Phi, Phi_half = _transitions(np.asarray(A, dtype=float), dt)
+    return _simpson(Phi, Phi_half, np.asarray(noise_covariance, dtype=float), dt)
+
+
+def predict(nominal, covariance, angular_velocity_measured, specific_force_measured, gravity_world, dt: float,
+            noise_covariance):
+    """``(nominal, P)`` after one ESKF prediction: :func:`predict_nominal`, ``P <- sym(Phi P Phi^T + Q_d)``.
+
+    ``A`` is evaluated with the bias-corrected rates of the state before the step.
+    """
+    x = np.asarray(nominal, dtype=float)
+    w = np.asarray(angular_velocity_measured, dtype=float) - x[GYRO_BIAS]
+    f = np.asarray(specific_force_measured, dtype=float) - x[ACCEL_BIAS]
+    x1 = predict_nominal(x, angular_velocity_measured, specific_force_measured, gravity_world, dt)
+    Phi, Phi_half = _transitions(continuous_transition(w, f), dt)
+    Qd = _simpson(Phi, Phi_half, noise_covariance, dt)
+    P = np.asarray(covariance, dtype=float)
+    return x1, linalg.symmetrize(Phi @ P @ Phi.T + Qd)
+
+
+# --- covariance guards ---------------------------------------------------------------------------
+
+
+def hold_covariance(covariance, noise_covariance, dt: float, transitions=None) -> np.ndarray:
+    """``sym(Phi0 P Phi0^T + Q_d)`` with ``A0 = A(0, 0)``: the covariance grows while the IMU is unusable.
+
+    ``transitions`` optionally passes the cached ``(Phi0, Q_d0)``.
+    """
+    if transitions is None:
+        A0 = continuous_transition(np.zeros(3), np.zeros(3))
+        Phi0, Phi0_half = _transitions(A0, dt)
+        transitions = (Phi0, _simpson(Phi0, Phi0_half, noise_covariance, dt))
+    Phi0, Qd0 = transitions
+    P = np.asarray(covariance, dtype=float)
+    return linalg.symmetrize(Phi0 @ P @ Phi0.T + Qd0)
+
+
+def limit_covariance(covariance, bounds) -> np.ndarray:
+    """``D P D`` with ``D_i = sqrt(bound_i / P_ii)`` where ``P_ii > bound_i``, else 1 (keeps correlations and PSD)."""
+    P = np.asarray(covariance, dtype=float)
+    b = np.asarray(bounds, dtype=float)
+    d = np.diagonal(P)
+    if not np.any(d > b):
+        return P
+    D = np.sqrt(b / np.maximum(d, b))
+    return linalg.symmetrize(P * np.outer(D, D))
+
+
+def inflate_covariance(covariance, bounds, dt: float, time_constant_s: float) -> np.ndarray:
+    """Recovery stage 1: for the 6 position/velocity variances with ``0 < P_ii < bound_i``,
+    ``P_ii += min((s^2 - 1) P_ii, bound_i - P_ii)`` with ``s = exp(dt / tau)``; off-diagonals untouched."""
+    P = np.array(covariance, dtype=float)
+    s2m1 = math.expm1(2.0 * dt / time_constant_s)
+    for i in range(6):
+        p, b = P[i, i], bounds[i]
+        if 0.0 < p < b:
+            P[i, i] = p + min(s2m1 * p, b - p)
+    return P
+
+
+# --- correction ----------------------------------------------------------------------------------
+
+LinearCorrection = namedtuple("LinearCorrection", "nominal covariance outcome nis")
+"""Result of :func:`correct_linear`: corrected (or unchanged) nominal and covariance, outcome code, NIS."""
+Measurement = namedtuple("Measurement", "residual jacobian covariance")
+"""``(r, H, R)`` of one measurement in the residual's axes."""
+
+
+def reset_jacobian(delta) -> np.ndarray:
+    """``J_r(delta[0:9])`` (9x9), the SE_2(3) right Jacobian of the injected correction."""
+    return se23.right_jacobian(np.asarray(delta, dtype=float)[:9])
+
+
+def conjugate_reset(J9, covariance) -> np.ndarray:
+    """``sym(J P J^T)`` with ``J = blockdiag(J9, I6)``, computed blockwise."""
+    P = np.asarray(covariance, dtype=float)
+    J = np.asarray(J9, dtype=float)
+    out = np.empty_like(P)
+    A = J @ P[:9, :9] @ J.T
+    B = J @ P[:9, 9:]
+    out[:9, :9] = A
+    out[:9, 9:] = B
+    out[9:, :9] = B.T
+    out[9:, 9:] = P[9:, 9:]
+    return linalg.symmetrize(out)
+
+
+def correct_linear(nominal, covariance, residual, jacobian, measurement_covariance, innovation_gate: float = 0.0):
+    """The generic ESKF correction (estimation.md §5.9) -> :class:`LinearCorrection`.
+
+    Admission: a residual entry not below 1e30 in magnitude -> code 2; a covariance
+    diagonal outside (0, 1e30) or an entry not below 1e30 -> 5; then one Cholesky
+    solve ``S [K^T | w] = [(P H^T)^T | r]`` of ``S = sym(H P H^T + R)`` (failure -> 4,
+    NIS 0); ``NIS = r^T w``; gate ``NIS <= gate m`` (``gate <= 0`` disables; -> 3).
+    Accepted: ``delta = K r``; if ``|delta_phi| > 0.15`` the attitude gain rows are
+    scaled so it is 0.15 and ``delta`` recomputed; ``inject``; Joseph form with the
+    same gain; reset ``P <- sym(J_r P J_r^T)``. Rejected: state and covariance unchanged.
+    """
+    x = np.asarray(nominal, dtype=float)
+    P = np.asarray(covariance, dtype=float)
+    r = np.asarray(residual, dtype=float)
+    Rm = np.asarray(measurement_covariance, dtype=float)
+    if not sd.residual_finite(r):
+        return LinearCorrection(x, P, Outcome.REJECTED_NON_FINITE, 0.0)
+    if not sd.covariance_usable(Rm):
+        return LinearCorrection(x, P, Outcome.REJECTED_COVARIANCE, 0.0)
+    H = np.asarray(jacobian, dtype=float)
+    m = r.shape[0]
+    PHt = P @ H.T
+    S = linalg.symmetrize(H @ PHt + Rm)
+    sol, ok = linalg.solve_spd(S, np.column_stack([PHt.T, r]))
+    if not ok:
+        return LinearCorrection(x, P, Outcome.REJECTED_FACTORIZATION, 0.0)
+    w = sol[:, -1]
+    nis = float(r @ w)
+    if not sd.gate_passes(nis, m, innovation_gate):
+        return LinearCorrection(x, P, Outcome.REJECTED_GATE, nis)
+    K = sol[:, :-1].T
+    delta = K @ r
+    alpha = float(np.linalg.norm(delta[ERR_ATTITUDE]))
+    if alpha > MAX_ATTITUDE_CORRECTION_RAD:
+        K[ERR_ATTITUDE, :] *= MAX_ATTITUDE_CORRECTION_RAD / alpha
+        delta = K @ r
+    x1 = inject(x, delta)
+    F = _I15 - K @ H
+    P_post = linalg.symmetrize(linalg.joseph_update(F, P, K, Rm))
+    return LinearCorrection(x1, conjugate_reset(reset_jacobian(delta), P_post), Outcome.ACCEPTED, nis)
+
+
+# --- measurement models (residuals in the body axes of the local error) ------------------------
+
+
+def _selector(rows: int, blocks) -> np.ndarray:
+    H = np.zeros((rows, TANGENT_LENGTH))
+    for i, col in enumerate(blocks):
+        H[3 * i : 3 * i + 3, col : col + 3] = _I3
+    return _readonly(H)
+
+
+_H_GPS_POSITION = _selector(3, [0])
+_H_GPS_VELOCITY = _selector(3, [3])
+_H_GPS = _selector(6, [0, 3])
+_H_MOCAP = _selector(6, [0, 6])
+_NAN3 = _readonly(np.full(3, np.nan))
+_NAN33 = _readonly(np.full((3, 3), np.nan))
+
+
+def _rotate_covariance(R, cov) -> np.ndarray:
+    """``R^T cov R``, or all-NaN (an unusable covariance) when an entry is not below 1e30."""
+    c = np.asarray(cov, dtype=float)
+    if not _finite(c):
+        return _NAN33
+    return R.T @ c @ R
+
+
+def _attitude_matrix(nominal) -> np.ndarray:
+    return quaternion.to_matrix(nominal[ATTITUDE])
+
+
+def gps_prediction(nominal) -> np.ndarray:
+    """The GPS measurement map ``h(x) = [p; v]`` (world, 6)."""
+    x = np.asarray(nominal, dtype=float)
+    return np.concatenate([x[POSITION], x[VELOCITY]])
+
+
+def gps_position_residual(nominal, position_world) -> np.ndarray:
+    """``R_hat^T (p_m - p_hat)`` (body axes); NaN when the measurement is not finite."""
+    x = np.asarray(nominal, dtype=float)
+    p = np.asarray(position_world, dtype=float)
+    if not _finite(p):
+        return _NAN3.copy()
+    return _attitude_matrix(x).T @ (p - x[POSITION])
+
+
+def gps_velocity_residual(nominal, velocity_world) -> np.ndarray:
+    """``R_hat^T (v_m - v_hat)`` (body axes); NaN when the measurement is not finite."""
+    x = np.asarray(nominal, dtype=float)
+    v = np.asarray(velocity_world, dtype=float)
+    if not _finite(v):
+        return _NAN3.copy()
+    return _attitude_matrix(x).T @ (v - x[VELOCITY])
+
+
+def gps_position_jacobian() -> np.ndarray:
+    """``H = [I3, 0, 0, 0, 0]`` (3x15)."""
+    return _H_GPS_POSITION.copy()
+
+
+def gps_velocity_jacobian() -> np.ndarray:
+    """``H = [0, I3, 0, 0, 0]`` (3x15)."""
+    return _H_GPS_VELOCITY.copy()
+
+
+def gps_jacobian() -> np.ndarray:
+    """Joint position and velocity (6x15)."""
+    return _H_GPS.copy()
+
+
+def gps_position_covariance(nominal, position_covariance_world) -> np.ndarray:
+    """``R_hat^T Sigma_p R_hat``."""
+    return _rotate_covariance(_attitude_matrix(np.asarray(nominal, dtype=float)), position_covariance_world)
+
+
+def gps_velocity_covariance(nominal, velocity_covariance_world) -> np.ndarray:
+    """``R_hat^T Sigma_v R_hat``."""
+    return _rotate_covariance(_attitude_matrix(np.asarray(nominal, dtype=float)), velocity_covariance_world)
+
+
+def gps_measurement(nominal, position_world, velocity_world, position_covariance_world, velocity_covariance_world,
+                    mode: str = "joint") -> Measurement:
+    """``(r, H, R)`` of a GPS fix; ``mode`` ``joint`` (6 rows), ``position`` or ``velocity`` (3 rows)."""
+    x = np.asarray(nominal, dtype=float)
+    R = _attitude_matrix(x)
+    if mode == "position":
+        return Measurement(gps_position_residual(x, position_world), _H_GPS_POSITION,
+                           _rotate_covariance(R, position_covariance_world))
+    if mode == "velocity":
+        return Measurement(gps_velocity_residual(x, velocity_world), _H_GPS_VELOCITY,
+                           _rotate_covariance(R, velocity_covariance_world))
+    if mode != "joint":
+        raise ValueError(f"mode must be 'joint', 'position' or 'velocity', got {mode!r}")
+    cov = np.zeros((6, 6))
+    cov[:3, :3] = _rotate_covariance(R, position_covariance_world)
+    cov[3:, 3:] = _rotate_covariance(R, velocity_covariance_world)
+    r = np.concatenate([gps_position_residual(x, position_world), gps_velocity_residual(x, velocity_world)])
+    return Measurement(r, _H_GPS, cov)
+
+
+def mocap_prediction(nominal):
+    """The mocap measurement map ``h(x) = (p, q)``."""
+    x = np.asarray(nominal, dtype=float)
+    return np.array(x[POSITION]), np.array(x[ATTITUDE])
+
+
+def mocap_residual(nominal, position_world, attitude) -> np.ndarray:
+    """``[R_hat^T (p_m - p_hat); Log(q_hat^-1 normalize(q_m))]`` (6; the shortest rotation, so ``-q_m`` gives the same).
+
+    NaN when the measurement is not finite or its quaternion is shorter than 1e-3.
+    """
+    x = np.asarray(nominal, dtype=float)
+    q = np.asarray(attitude, dtype=float)
+    if not _finite(q) or float(np.linalg.norm(q)) < sd.MINIMUM_SEED_QUATERNION_NORM:
+        return np.full(6, np.nan)
+    phi = quaternion.log(quaternion.product(quaternion.conjugate(x[ATTITUDE]), quaternion.normalize(q)))
+    return np.concatenate([gps_position_residual(x, position_world), phi])
+
+
+def mocap_jacobian() -> np.ndarray:
+    """``H``: position error (cols 0-2) and attitude error (cols 6-8), 6x15."""
+    return _H_MOCAP.copy()
+
+
+def mocap_covariance(nominal, position_covariance_world, attitude_covariance_body) -> np.ndarray:
+    """``blockdiag(R_hat^T Sigma_p R_hat, Sigma_att)`` (6x6)."""
+    cov = np.zeros((6, 6))
+    cov[:3, :3] = gps_position_covariance(nominal, position_covariance_world)
+    a = np.asarray(attitude_covariance_body, dtype=float)
+    cov[3:, 3:] = a if _finite(a) else _NAN33
+    return cov
+
+
+def mocap_measurement(nominal, position_world, attitude, position_covariance_world,
+                      attitude_covariance_body) -> Measurement:
+    """``(r, H, R)`` of a mocap pose."""
+    return Measurement(mocap_residual(nominal, position_world, attitude), _H_MOCAP,
+                       mocap_covariance(nominal, position_covariance_world, attitude_covariance_body))
+
+
+def _range_denominator(R, plane: sd.TerrainPlane) -> float:
+    return float(plane.normal_world @ (R @ sd.FLOW_BORESIGHT_BODY))
+
+
+def optical_flow_prediction(nominal, plane: sd.TerrainPlane = sd.TerrainPlane()) -> np.ndarray:
+    """The seed-era flow map ``h(x) = [(R^T v)[0:2]; range]`` (3); range NaN when the boresight is parallel to the plane."""
+    x = np.asarray(nominal, dtype=float)
+    R = _attitude_matrix(x)
+    v_b = R.T @ x[VELOCITY]
+    den = _range_denominator(R, plane)
+    rho = (plane.offset_m - plane.normal_world @ x[POSITION]) / den if abs(den) > RANGE_DENOMINATOR_LIMIT else np.nan
+    return np.array([v_b[0], v_b[1], rho])
+
+
+def optical_flow_residual(nominal, velocity_body, ground_distance_m, plane: sd.TerrainPlane = sd.TerrainPlane()):
+    """``[v_m - v_hat_b[0:2]; rho_m - rho_hat]``; NaN when a measurement is not finite or ``|n . ray| <= 1e-6``."""
+    v = np.asarray(velocity_body, dtype=float)
+    rho = float(ground_distance_m)
+    h = optical_flow_prediction(nominal, plane)
+    if not (_finite(v) and abs(rho) < sd.FINITE_LIMIT and np.isfinite(h[2])):
+        return _NAN3.copy()
+    return np.array([v[0] - h[0], v[1] - h[1], rho - h[2]])
+
+
+def optical_flow_range_jacobian(nominal, plane: sd.TerrainPlane = sd.TerrainPlane()) -> np.ndarray:
+    """``d rho / d xi`` (15): ``-n^T R / den`` on the position error, ``(rho/den) n^T R [b]x`` on the attitude error."""
+    x = np.asarray(nominal, dtype=float)
+    R = _attitude_matrix(x)
+    n = plane.normal_world
+    den = _range_denominator(R, plane)
+    row = np.zeros(TANGENT_LENGTH)
+    if abs(den) <= RANGE_DENOMINATOR_LIMIT:
+        row[:] = np.nan
+        return row
+    rho = (plane.offset_m - n @ x[POSITION]) / den
+    nR = n @ R
+    row[0:3] = -nR / den
+    row[6:9] = (rho / den) * (nR @ so3.hat(sd.FLOW_BORESIGHT_BODY))
+    return row
+
+
+def optical_flow_jacobian(nominal, plane: sd.TerrainPlane = sd.TerrainPlane()) -> np.ndarray:
+    """``H`` (3x15): rows 0-1 ``[0, I[0:2], [v_b]x[0:2], 0, 0]``, row 2 :func:`optical_flow_range_jacobian`."""
+    x = np.asarray(nominal, dtype=float)
+    v_b = _attitude_matrix(x).T @ x[VELOCITY]
+    H = np.zeros((3, TANGENT_LENGTH))
+    H[0, 3] = 1.0
+    H[1, 4] = 1.0
+    H[0:2, 6:9] = so3.hat(v_b)[0:2]
+    H[2] = optical_flow_range_jacobian(x, plane)
+    return H
+
+
+def optical_flow_covariance(velocity_covariance_body, ground_distance_variance_m2) -> np.ndarray:
+    """``blockdiag(Sigma_v (2x2), sigma_range^2)`` (3x3)."""
+    cov = np.zeros((3, 3))
+    cov[:2, :2] = velocity_covariance_body
+    cov[2, 2] = ground_distance_variance_m2
+    return cov
+
+
+def optical_flow_measurement(nominal, velocity_body, velocity_covariance_body, ground_distance_m,
+                             ground_distance_variance_m2, plane: sd.TerrainPlane = sd.TerrainPlane()) -> Measurement:
+    """``(r, H, R)`` of a seed-era optical-flow sample (``H`` is NaN-free only when the residual is finite)."""
+    r = optical_flow_residual(nominal, velocity_body, ground_distance_m, plane)
+    H = optical_flow_jacobian(nominal, plane) if sd.residual_finite(r) else np.zeros((3, TANGENT_LENGTH))
+    return Measurement(r, H, optical_flow_covariance(velocity_covariance_body, ground_distance_variance_m2))
+
+
+# --- the estimator ------------------------------------------------------------------------------
+
+
+def _report(source: int, outcome: int, dim: int, nis: float, gate: float) -> CorrectionReport:
+    return CorrectionReport(int(source), int(outcome), dim, nis, sd.innovation_test_ratio(nis, dim, gate))
+
+
+class EskfEstimator(sd.StrapdownEstimator):
+    """The ESKF behind the :class:`~estimators.strapdown.StrapdownEstimator` interface (estimation.md §5.13).
+
+    Per tick: admission (``valid`` and ``fresh``), stale timers, the anchor latch,
+    the recovery ladder, then either initialisation (seed position from a usable
+    mocap or GPS sample, attitude from mocap, else the parameters; no correction
+    on that tick) or prediction (covariance hold when the IMU is not finite),
+    ``limitCovariance``, at most one correction, and the rejection clock.
+    """
+
+    name = "eskf"
+
+    def __init__(self, config: sd.EstimatorConfig | None = None):
+        super().__init__(config)
+        c = self.config
+        self._gqg = _readonly(input_noise_covariance(c.process_noise))
+        T = self.sample_period_s
+        A0 = continuous_transition(np.zeros(3), np.zeros(3))
+        Phi0, Phi0_half = _transitions(A0, T)
+        self._hold = (_readonly(Phi0), _readonly(_simpson(Phi0, Phi0_half, self._gqg, T)))
+        self._limits = _readonly(c.variance_limits.diagonal())
+        lad = c.recovery
+        self._ladder = lad
+        self._configured = all(
+            math.isfinite(v) and v > 0.0
+            for v in (lad.covariance_inflate_window_s, lad.covariance_inflate_time_constant_s,
+                      lad.aiding_divergent_window_s, lad.aiding_stale_timeout_s)
+        ) and lad.aiding_divergent_window_s > lad.covariance_inflate_window_s
+
+    # -- filter operations --
+
+    def _predict(self, nominal, covariance, angular_velocity, specific_force, dt):
+        x, P = predict(nominal, covariance, angular_velocity, specific_force, self._gravity, dt, self._gqg)
+        return x, P, True
+
+    def _apply(self, nominal, covariance, meas: Measurement, source: int, gate: float):
+        res = correct_linear(nominal, covariance, meas.residual, meas.jacobian, meas.covariance, gate)
+        dim = meas.residual.shape[0]
+        return res.nominal, res.covariance, _report(source, res.outcome, dim, res.nis, gate)
+
+    def _correct_mocap(self, nominal, covariance, record, gate):
+        Sp, Sa = self._measurement_covariances_mocap(record)
+        meas = mocap_measurement(nominal, record.position_world, record.attitude, Sp, Sa)
+        return self._apply(nominal, covariance, meas, Source.MOCAP, gate)
+
+    def _correct_gps(self, nominal, covariance, record, gate, mode):
+        Sp, Sv = self._measurement_covariances_gps(record)
+        meas = gps_measurement(nominal, record.position_world, record.velocity_world, Sp, Sv, mode)
+        return self._apply(nominal, covariance, meas, Source.GPS, gate)
+
+    def _correct_flow(self, nominal, covariance, record, gate):
+        Sv, sr = self._measurement_covariances_flow(record)
+        meas = optical_flow_measurement(nominal, record.velocity_body, Sv, record.ground_distance_m, sr, self._plane)
+        return self._apply(nominal, covariance, meas, Source.OPTICAL_FLOW, gate)
+
+    # -- the step --
+
+    def step(self, reset, imu, mocap=sd.NO_MOCAP, gps=sd.NO_GPS, flow=sd.NO_FLOW):
+        s: EstimatorState = self._state
+        T = self.sample_period_s
+        lad = self._ladder
+        # 1. admission
+        imu_finite, imu_usable, held_w, held_f, held_t = sd.admit_imu(s, imu)
+        new_mocap = mocap.valid and mocap.fresh
+        new_gps = gps.valid and gps.fresh
+        new_flow = flow.valid and flow.fresh
+        invalid, rejected = sd.count_samples(s, imu, mocap, gps, flow, imu_finite)
+        accepted = list(s.accepted_counts)
+        ratios = list(s.test_ratios)
+        # 2. stale timers
+        st_m, st_g, st_f = s.stale_s
+        st_m = 0.0 if new_mocap else st_m + T
+        st_g = 0.0 if new_gps and (gps.position_valid or gps.velocity_valid) else st_g + T
+        st_f = 0.0 if new_flow else st_f + T
+        # 3. anchor present this tick, latched anchor
+        timeout = lad.aiding_stale_timeout_s
+        present = (Source.MOCAP if st_m <= timeout else Source.GPS if st_g <= timeout
+                   else Source.OPTICAL_FLOW if st_f <= timeout else Source.NONE)
+        anchor = int(present) if present != Source.NONE else s.anchor_source
+        anchor_changed = anchor != s.anchor_source
+        # 4. ladder (previous tick's elapsed time)
+        live = self._configured and s.initialized and not reset
+        inflate_now = live and s.elapsed_s >= lad.covariance_inflate_window_s
+        divergent = live and s.elapsed_s >= lad.aiding_divergent_window_s
+        stage = (sd.Recovery.MISCONFIGURED if not self._configured else sd.Recovery.AIDING_DIVERGENT if divergent
+                 else sd.Recovery.COVARIANCE_INFLATED if inflate_now else sd.Recovery.NOMINAL)
+        exclusive = stage == sd.Recovery.COVARIANCE_INFLATED and present != Source.NONE
+
+        x, P = s.nominal, s.covariance
+        consecutive, elapsed = s.consecutive, s.elapsed_s
+        src_c = list(s.source_consecutive)
+        predicted = False
+        report = sd.NOT_ATTEMPTED
+        flags = [False, False, False, False]  # mocap, gps position, gps velocity, flow
+        if not s.initialized or reset:
+            # 5. initialisation with seeding (no correction on this tick)
+            c = self.config
+            if mocap.seed_usable():
+                p_seed, q_seed = mocap.position_world, mocap.attitude
+            elif gps.valid and gps.position_valid and _finite(gps.position_world):
+                p_seed, q_seed = gps.position_world, c.initial_attitude
+            else:
+                p_seed, q_seed = c.initial_position_world_m, c.initial_attitude
+            x = _readonly(sd.nominal_vector(p_seed, c.initial_velocity_world_m_s, q_seed,
+                                            c.initial_gyroscope_bias_body_rad_s, c.initial_accelerometer_bias_body_m_s2))
+            P = self._initial_covariance
+            consecutive, elapsed = 0, 0.0
+            src_c = [0, 0, 0]
+            initialized = True
+        else:
+            initialized = True
+            # 6. prediction, hold, limits
+            if inflate_now:
+                P = inflate_covariance(P, self._limits, T, lad.covariance_inflate_time_constant_s)
+            if imu_usable:
+                x, P = predict(x, P, imu.angular_velocity_body, imu.specific_force_body, self._gravity, T, self._gqg)
+                predicted = True
+                accepted[0] += 1
+            elif not imu_finite:
+                P = hold_covariance(P, self._gqg, T, self._hold)
+            P = limit_covariance(P, self._limits)
+            # 7. at most one correction
+            gate = self._gate
+
+            def allowed(src):
+                return not exclusive or present == src
+
+            if new_mocap and allowed(Source.MOCAP):
+                x, P, report = self._correct_mocap(x, P, mocap, gate)
+                flags[0] = report.accepted
+            elif new_gps and gps.position_valid and gps.velocity_valid and allowed(Source.GPS):
+                x, P, report = self._correct_gps(x, P, gps, gate, "joint")
+                flags[1] = flags[2] = report.accepted
+            elif new_gps and gps.position_valid and allowed(Source.GPS):
+                x, P, report = self._correct_gps(x, P, gps, gate, "position")
+                flags[1] = report.accepted
+            elif new_gps and gps.velocity_valid and allowed(Source.GPS):
+                x, P, report = self._correct_gps(x, P, gps, gate, "velocity")
+                flags[2] = report.accepted
+            elif new_flow and allowed(Source.OPTICAL_FLOW):
+                x, P, report = self._correct_flow(x, P, flow, gate)
+                flags[3] = report.accepted
+            attempted = report.source != Source.NONE
+            # 8. rejection clock
+            if present == Source.NONE:
+                pass
+            elif anchor_changed:
+                consecutive, elapsed = 0, 0.0
+            elif attempted and report.source == present:
+                if report.accepted:
+                    consecutive, elapsed = 0, 0.0
+                else:
+                    consecutive, elapsed = consecutive + 1, elapsed + T
+            else:
+                elapsed = elapsed + T
+            if attempted:
+                i = report.source - 1
+                src_c[i] = 0 if report.accepted else src_c[i] + 1
+                ratios[i] = report.test_ratio
+                if report.accepted:
+                    accepted[report.source] += 1
+                else:
+                    rejected[report.source] += 1
+            x = _readonly(x) if x.flags.writeable else x
+            P = _readonly(P) if P.flags.writeable else P
+        status = sd.EstimatorStatus(
+            initialized=initialized, prediction_accepted=predicted,
+            mocap_correction_accepted=flags[0], gps_position_correction_accepted=flags[1],
+            gps_velocity_correction_accepted=flags[2], optical_flow_correction_accepted=flags[3],
+            consecutive_rejected_corrections=consecutive, rejection_elapsed_s=elapsed,
+            mocap_consecutive_rejections=src_c[0], gps_consecutive_rejections=src_c[1],
+            optical_flow_consecutive_rejections=src_c[2],
+            correction_outcome=int(report.outcome), correction_source=int(report.source),
+            correction_dimension=report.dimension, normalized_innovation_squared=report.nis,
+            recovery_stage=int(stage), imu_payload_held=not imu_finite, anchor_source=anchor,
+            accepted_counts=tuple(accepted), rejected_counts=tuple(rejected), invalid_counts=tuple(invalid),
+            innovation_test_ratios=tuple(ratios),
+        )
+        state = EstimatorState(
+            nominal=x, covariance=P, initialized=initialized, consecutive=consecutive, elapsed_s=elapsed,
+            source_consecutive=tuple(src_c), anchor_source=anchor, stale_s=(st_m, st_g, st_f),
+            held_angular_velocity=held_w, held_specific_force=held_f, held_timestamp_s=held_t,
+            accepted_counts=tuple(accepted), rejected_counts=tuple(rejected), invalid_counts=tuple(invalid),
+            test_ratios=tuple(ratios), tick_count=s.tick_count + 1, status=status,
+        )
+        return self._commit(state)

@@ -1,0 +1,358 @@
+"""Fixed-lag latency compensation: correct a delayed measurement at its capture time, replay to the present.
+
+The wrapper of estimation.md §11.1 (snapshot and replay). It serves any backend
+that keeps the :class:`FixedLagBackend` contract, the ESKF and the UKF alike,
+and never reads the backend's state, covariance, biases or tangent ordering:
+
+* ``sample_period_s`` ``T``;
+* ``snapshot()`` -> an opaque value holding *all* persistent backend state, and
+  ``restore(snapshot)``;
+* ``step(reset, imu, mocap, gps, flow)`` -> status: exactly one backend tick
+  (one prediction, at most one correction); ``estimate()`` publishes the
+  current state. (``tick`` = ``step`` then ``estimate``.)
+
+The IMU is undelayed; aiding records arrive late and carry their capture time
+``timestamp_s``. A ring holds the last ``N = round(D / T)`` ticks (window
+``D = fusion_horizon_s``, 0.2 s by default): the backend snapshot before each
+tick, its IMU record, one slot per aiding source, the status it produced. A new
+record goes to tick ``k = ceil(t_m / T - 1e-9)``, the first tick at or after its
+capture (a future one waits; one older than the window is refused and
+counted; of two records for one slot the later capture wins). When a past
+tick received a record, the backend is restored to that tick's snapshot and
+ticks ``k0 .. n`` are replayed with their stored IMU and slots. Presentation to
+the backend: an attached record is ``fresh``; an empty slot presents the
+source's most recent earlier record as held (``fresh = False``), or an invalid
+record if the source never delivered. A ``reset`` clears the ring: no replay
+crosses it. An entry leaving the ring is *final* (a record can be re-fused by
+later replays until then): ``on_final(k, estimate, status)`` receives it.
+
+Wrapper tick ``n`` happens at ``t_n = n T``, ``n = 0, 1, ...`` (the LeafSystem
+ticks at ``t = n T`` from 0); the capture times are on the same clock.
+Cost: at most ``N + 1`` backend ticks per wrapper tick.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Callable, Protocol, runtime_checkable
+
+import numpy as np
+
+from geometry import checks
+from systems.layouts import Field, VectorLayout
+
+from . import strapdown as sd
+
+SOURCES = ("mocap", "gps", "optical_flow")
+_NO_RECORD = (sd.NO_MOCAP, sd.NO_GPS, sd.NO_FLOW)
+_RECORD_TYPES = (sd.MocapRecord, sd.GpsRecord, sd.OpticalFlowRecord)
+TIMESTAMP_NOVELTY_S = 1e-9
+"""A record is new when it is valid and fresh, or its timestamp exceeds the last one seen by this much."""
+
+
+@runtime_checkable
+class FixedLagBackend(Protocol):
+    """What the wrapper may use of a backend (estimators.strapdown.StrapdownEstimator satisfies it)."""
+
+    sample_period_s: float
+
+    def snapshot(self): ...
+
+    def restore(self, snapshot) -> None: ...
+
+    def step(self, reset, imu, mocap, gps, flow): ...
+
+    def estimate(self) -> np.ndarray: ...
+
+
+FIXED_LAG_STATUS = VectorLayout("fixed_lag_status", [
+    Field("replayed_ticks", 1, "1", "backend ticks replayed this tick before the present one (n - k0)"),
+    Field("aiding_refused", 1, "1", "aiding records refused this tick (too old, non-finite time, or superseded)"),
+    Field("aiding_refused_late_count", 1, "1", "records refused as older than the window, cumulative"),
+    Field("worst_aiding_residual_age_s", 1, "s", "max(t_k - t_m) over the records attached this tick, in [0, T)"),
+    Field("buffered_tick_count", 1, "1", "ticks held in the ring"),
+    Field("pending_count", 1, "1", "records stamped in the future, waiting for their tick"),
+])
+
+
+@dataclass(frozen=True, slots=True)
+class FixedLagStatus:
+    replayed_ticks: int = 0
+    aiding_refused: int = 0
+    aiding_refused_late_count: int = 0
+    worst_aiding_residual_age_s: float = 0.0
+    buffered_tick_count: int = 0
+    pending_count: int = 0
+
+    def to_vector(self) -> np.ndarray:
+        return np.array([float(getattr(self, f.name)) for f in dataclasses.fields(self)])
+
+
+@dataclass(frozen=True, slots=True)
+class _Slot:
+    """An attached record, ready in both presentations."""
+
+    fresh: object
+    held: object
+
+    @property
+    def timestamp_s(self) -> float:
+        return self.fresh.timestamp_s
+
+
+def _slot(record) -> _Slot:
+    fresh = record if record.fresh else dataclasses.replace(record, fresh=True)
+    held = dataclasses.replace(record, fresh=False) if record.fresh else record
+    return _Slot(fresh, held)
+
+
+@dataclass(frozen=True, slots=True)
+class _Entry:
+    k: int
+    before: object  # backend snapshot before tick k
+    imu: sd.ImuRecord
+    slots: tuple  # (mocap, gps, flow): _Slot or None
+    status: object = None
+    after: object = None  # backend snapshot after tick k
+    reset: bool = False
+
+
+@dataclass(frozen=True, slots=True)
+class _WrapperState:
+    n: int = 0
+    ring: tuple = ()
+    pending: tuple = ()  # (k, source index, _Slot)
+    last_seen: tuple = (-math.inf, -math.inf, -math.inf)
+    held_evicted: tuple = (None, None, None)
+    floor: int = 0
+    refused_late: int = 0
+    status: FixedLagStatus = FixedLagStatus()
+    backend: object = None
+
+    def __deepcopy__(self, memo):
+        return self
+
+    def __copy__(self):
+        return self
+
+
+class FixedLagEstimator:
+    """A backend wrapped in a fixed-lag replay window (itself a :class:`FixedLagBackend`).
+
+    ``fusion_horizon_s`` ``D`` must cover the largest aiding delay plus a jitter
+    margin plus one tick: ``D >= maximum_source_delay_s + horizon_jitter_margin_s + T``
+    (defaults 0.2 >= 0.11 + 0.05 + T).
+    """
+
+    def __init__(self, backend: FixedLagBackend, fusion_horizon_s: float = 0.2, maximum_source_delay_s: float = 0.11,
+                 horizon_jitter_margin_s: float = 0.05,
+                 on_final: Callable[[int, np.ndarray, object], None] | None = None):
+        if not isinstance(backend, FixedLagBackend):
+            raise ValueError(f"backend must provide sample_period_s, snapshot, restore, step and estimate, got {backend!r}")
+        T = checks.positive("backend.sample_period_s", backend.sample_period_s, "s")
+        D = checks.positive("fusion_horizon_s", fusion_horizon_s, "s")
+        delay = checks.nonnegative("maximum_source_delay_s", maximum_source_delay_s, "s")
+        margin = checks.nonnegative("horizon_jitter_margin_s", horizon_jitter_margin_s, "s")
+        if D < delay + margin + T - 1e-12:
+            raise ValueError(
+                f"fusion_horizon_s must be >= maximum_source_delay_s + horizon_jitter_margin_s + sample period "
+                f"= {delay} + {margin} + {T} s, got {D}"
+            )
+        self.backend = backend
+        self.sample_period_s = T
+        self.fusion_horizon_s = D
+        self.maximum_source_delay_s = delay
+        self.horizon_jitter_margin_s = margin
+        self.window_ticks = int(round(D / T))
+        self.on_final = on_final
+        self._state = _WrapperState(backend=backend.snapshot())
+
+    # -- backend contract --
+
+    def snapshot(self) -> _WrapperState:
+        return self._state
+
+    def restore(self, snapshot: _WrapperState) -> None:
+        if not isinstance(snapshot, _WrapperState):
+            raise ValueError(f"snapshot must come from FixedLagEstimator.snapshot(), got {type(snapshot).__name__}")
+        self._state = snapshot
+        self.backend.restore(snapshot.backend)
+
+    def estimate(self) -> np.ndarray:
+        """The backend's estimate at the present tick (its covariance describes it)."""
+        self.backend.restore(self._state.backend)
+        return self.backend.estimate()
+
+    def tick(self, reset, imu, mocap=sd.NO_MOCAP, gps=sd.NO_GPS, flow=sd.NO_FLOW):
+        status = self.step(reset, imu, mocap, gps, flow)
+        return self.estimate(), status
+
+    @property
+    def status(self):
+        """The backend status of the present tick."""
+        ring = self._state.ring
+        return ring[-1].status if ring else None
+
+    @property
+    def fixed_lag_status(self) -> FixedLagStatus:
+        return self._state.status
+
+    def _present(self):
+        self.backend.restore(self._state.backend)
+        return self.backend
+
+    @property
+    def config(self):
+        return self.backend.config
+
+    @property
+    def initialized(self) -> bool:
+        return self._present().initialized
+
+    def navigation_covariance_local(self) -> np.ndarray:
+        """The backend's position/velocity covariance at the present tick."""
+        return self._present().navigation_covariance_local()
+
+    def gyroscope_bias(self) -> np.ndarray:
+        return self._present().gyroscope_bias()
+
+    def accelerometer_bias(self) -> np.ndarray:
+        return self._present().accelerometer_bias()
+
+    # -- the wrapper tick --
+
+    def _is_new(self, record, last_seen: float) -> bool:
+        if not record.valid:
+            return False
+        return record.fresh or record.timestamp_s > last_seen + TIMESTAMP_NOVELTY_S
+
+    def _emit(self, entry: _Entry, current) -> None:
+        if self.on_final is None or entry.after is None:
+            return
+        self.backend.restore(entry.after)
+        self.on_final(entry.k, self.backend.estimate(), entry.status)
+        self.backend.restore(current)
+
+    def step(self, reset, imu, mocap=sd.NO_MOCAP, gps=sd.NO_GPS, flow=sd.NO_FLOW):
+        st = self._state
+        b = self.backend
+        T = self.sample_period_s
+        N = self.window_ticks
+        n = st.n
+        live = (mocap, gps, flow)
+        for i, rec in enumerate(live):
+            if not isinstance(rec, _RECORD_TYPES[i]):
+                raise ValueError(f"{SOURCES[i]} must be a {_RECORD_TYPES[i].__name__}, got {type(rec).__name__}")
+        last_seen = list(st.last_seen)
+        b.restore(st.backend)
+
+        if reset:
+            for e in st.ring:
+                self._emit(e, st.backend)
+            before = b.snapshot()
+            status = b.step(True, imu, mocap, gps, flow)
+            slots = []
+            for i, rec in enumerate(live):
+                new = self._is_new(rec, last_seen[i])
+                if new and abs(rec.timestamp_s) < sd.FINITE_LIMIT:
+                    last_seen[i] = max(last_seen[i], rec.timestamp_s)
+                slots.append(_slot(rec) if new else None)
+            entry = _Entry(n, before, imu, tuple(slots), status, b.snapshot(), reset=True)
+            pending = tuple(p for p in st.pending if p[0] > n)
+            self._state = _WrapperState(
+                n=n + 1, ring=(entry,), pending=pending, last_seen=tuple(last_seen), held_evicted=(None, None, None),
+                floor=n + 1, refused_late=st.refused_late,
+                status=FixedLagStatus(0, 0, st.refused_late, 0.0, 1, len(pending)), backend=b.snapshot(),
+            )
+            return status
+
+        # 2. append entry n, evict entries older than the window, attach records due now
+        ring = list(st.ring)
+        ring.append(_Entry(n, st.backend, imu, (None, None, None)))
+        held_evicted = list(st.held_evicted)
+        while ring[0].k < n - N:
+            e = ring.pop(0)
+            self._emit(e, st.backend)
+            for i, s in enumerate(e.slots):
+                if s is not None:
+                    held_evicted[i] = s
+        base = ring[0].k
+        lowest = max(n - N, st.floor)
+        refused = 0
+        refused_late = st.refused_late
+        worst_age = 0.0
+        k_min = None
+        pending = []
+
+        def attach(k: int, i: int, slot: _Slot) -> bool:
+            nonlocal refused, worst_age
+            e = ring[k - base]
+            old = e.slots[i]
+            if old is not None:
+                refused += 1  # one of the two is dropped
+                if not slot.timestamp_s > old.timestamp_s:
+                    return False
+            slots = list(e.slots)
+            slots[i] = slot
+            ring[k - base] = dataclasses.replace(e, slots=tuple(slots))
+            worst_age = max(worst_age, k * T - slot.timestamp_s)
+            return True
+
+        for k, i, slot in st.pending:
+            if k == n:
+                attach(k, i, slot)
+            else:
+                pending.append((k, i, slot))
+        # 3. new live records
+        for i, rec in enumerate(live):
+            if not self._is_new(rec, last_seen[i]):
+                continue
+            t_m = rec.timestamp_s
+            if not abs(t_m) < sd.FINITE_LIMIT:
+                refused += 1
+                continue
+            last_seen[i] = max(last_seen[i], t_m)
+            k = math.ceil(t_m / T - 1e-9)
+            if k > n:
+                pending.append((k, i, _slot(rec)))
+                continue
+            if k < lowest:
+                refused += 1
+                refused_late += 1
+                continue
+            if attach(k, i, _slot(rec)) and k < n:
+                k_min = k if k_min is None else min(k_min, k)
+        # 4. replay from k0
+        k0 = n if k_min is None else k_min
+        held = []
+        for i in range(3):
+            h = held_evicted[i]
+            for e in ring[: k0 - base]:
+                if e.slots[i] is not None:
+                    h = e.slots[i]
+            held.append(h)
+        b.restore(ring[k0 - base].before)
+        status = None
+        for k in range(k0, n + 1):
+            j = k - base
+            e = ring[j]
+            before = e.before if k == k0 else b.snapshot()
+            presented = []
+            for i in range(3):
+                s = e.slots[i]
+                if s is not None:
+                    presented.append(s.fresh)
+                    held[i] = s
+                else:
+                    presented.append(held[i].held if held[i] is not None else _NO_RECORD[i])
+            status = b.step(False, e.imu, *presented)
+            ring[j] = _Entry(k, before, e.imu, e.slots, status, b.snapshot(), e.reset)
+        self._state = _WrapperState(
+            n=n + 1, ring=tuple(ring), pending=tuple(pending), last_seen=tuple(last_seen),
+            held_evicted=tuple(held_evicted), floor=st.floor, refused_late=refused_late,
+            status=FixedLagStatus(n - k0, refused, refused_late, worst_age, len(ring), len(pending)),
+            backend=b.snapshot(),
+        )
+        return status

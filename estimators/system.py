@@ -1,0 +1,163 @@
+"""The estimator LeafSystem: a thin periodic shell over a strapdown estimator (or its fixed-lag wrapper).
+
+::
+
+              imu_sample ──▶ ┌──────────────────────────┐ ──▶ navigation_estimate
+            mocap_sample ──▶ │                          │ ──▶ estimator_status
+              gps_sample ──▶ │ StrapdownEstimatorSystem │ ──▶ navigation_covariance_local
+     optical_flow_sample ──▶ │                          │ ──▶ imu_bias_estimate
+                   reset ──▶ └──────────────────────────┘ ──▶ fixed_lag_status (wrapped backends only)
+
+Inputs are the :mod:`systems.avionics` sample layouts; ``reset`` (1 entry, > 0.5
+re-initialises). Every input is optional: an unconnected sensor port reads as
+a source that never delivers (the flow missions leave GPS unconnected).
+A periodic unrestricted update at the backend's ``sample_period_s`` (from
+``t = 0``) runs one backend tick. A sample is *fresh* on the first tick its
+``sequence`` differs from the last one this system saw, so each sample is fused
+once however long its sensor holds it. The abstract state holds the backend's
+immutable snapshot, the last sequences and the published outputs; the outputs
+are copies of that state (no algebraic loop; they change only at ticks, so a
+consumer ticking at the same instant reads the previous tick's estimate —
+the one-period skew of simultaneous discrete updates).
+
+Float only: the state is abstract (the estimator is a sampled algorithm), so
+Drake's ``Linearize`` does not apply; verification code calls the pure
+functions of :mod:`estimators.eskf` and :mod:`estimators.ukf` directly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import EventStatus, LeafSystem
+
+from systems import avionics
+
+from . import strapdown as sd
+from .fixed_lag import FIXED_LAG_STATUS, FixedLagEstimator
+
+FLOW_MISSION_PERIOD_S = 0.01
+"""Estimator tick of the reference's optical-flow missions (the flow sensor's period)."""
+GPS_MISSION_PERIOD_S = 0.02
+"""Estimator tick of the reference's GPS missions (the GPS sensor's period)."""
+
+_SEQUENCE = {
+    "imu": avionics.IMU_SAMPLE.slice("sequence").start,
+    "mocap": avionics.MOCAP_SAMPLE.slice("sequence").start,
+    "gps": avionics.GPS_SAMPLE.slice("sequence").start,
+    "optical_flow": avionics.OPTICAL_FLOW_SAMPLE.slice("sequence").start,
+}
+_RECORDS = {"imu": sd.ImuRecord, "mocap": sd.MocapRecord, "gps": sd.GpsRecord, "optical_flow": sd.OpticalFlowRecord}
+_INVALID = {"imu": sd.NO_IMU, "mocap": sd.NO_MOCAP, "gps": sd.NO_GPS, "optical_flow": sd.NO_FLOW}
+
+
+@dataclass(frozen=True, slots=True)
+class _SystemState:
+    backend: object
+    sequences: tuple  # last sequence seen per sensor (imu, mocap, gps, flow)
+    estimate: np.ndarray
+    status: np.ndarray
+    covariance: np.ndarray
+    biases: np.ndarray
+    fixed_lag: np.ndarray
+
+    def __deepcopy__(self, memo):
+        return self
+
+    def __copy__(self):
+        return self
+
+
+def _readonly(a) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+def _initial_estimate() -> np.ndarray:
+    """The published value before the first tick: invalid, zeros, identity attitude."""
+    return avionics.navigation_estimate(0.0, np.zeros(3), np.zeros(3), np.zeros(3), [1.0, 0.0, 0.0, 0.0],
+                                        np.zeros(3), valid=False)
+
+
+class StrapdownEstimatorSystem(LeafSystem):
+    """A strapdown estimator as a Drake LeafSystem (see the module docstring for ports and timing).
+
+    ``backend`` is a :class:`~estimators.strapdown.StrapdownEstimator` (ESKF, UKF)
+    or a :class:`~estimators.fixed_lag.FixedLagEstimator` over one; the system
+    owns its state through ``snapshot``/``restore``, so one backend object can
+    serve several contexts.
+    """
+
+    def __init__(self, backend):
+        super().__init__()
+        if not all(hasattr(backend, a) for a in ("sample_period_s", "snapshot", "restore", "tick")):
+            raise ValueError(f"backend must be a StrapdownEstimator or FixedLagEstimator, got {backend!r}")
+        self.backend = backend
+        self.period_s = float(backend.sample_period_s)
+        self._wrapped = isinstance(backend, FixedLagEstimator)
+        self.sensor_ports = {
+            "imu": avionics.IMU_SAMPLE.declare_input(self),
+            "mocap": avionics.MOCAP_SAMPLE.declare_input(self),
+            "gps": avionics.GPS_SAMPLE.declare_input(self),
+            "optical_flow": avionics.OPTICAL_FLOW_SAMPLE.declare_input(self),
+        }
+        self.reset_port = self.DeclareVectorInputPort("reset", 1)
+        initial = _SystemState(
+            backend=backend.snapshot(), sequences=(-math.inf,) * 4, estimate=_readonly(_initial_estimate()),
+            status=_readonly(sd.EstimatorStatus().to_vector()), covariance=_readonly(np.zeros(36)),
+            biases=_readonly(np.zeros(6)), fixed_lag=_readonly(np.zeros(FIXED_LAG_STATUS.size)),
+        )
+        self._state_index = self.DeclareAbstractState(AbstractValue.Make(initial))
+        state_only = {self.abstract_state_ticket(self._state_index)}
+        self.estimate_port = avionics.NAVIGATION_ESTIMATE.declare_output(
+            self, self._output("estimate"), "navigation_estimate", state_only)
+        self.status_port = sd.ESTIMATOR_STATUS.declare_output(self, self._output("status"), "estimator_status",
+                                                              state_only)
+        self.covariance_port = sd.NAVIGATION_COVARIANCE_LOCAL.declare_output(
+            self, self._output("covariance"), "navigation_covariance_local", state_only)
+        self.bias_port = sd.IMU_BIAS_ESTIMATE.declare_output(self, self._output("biases"), "imu_bias_estimate",
+                                                            state_only)
+        if self._wrapped:
+            self.fixed_lag_port = FIXED_LAG_STATUS.declare_output(self, self._output("fixed_lag"), "fixed_lag_status",
+                                                                  state_only)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self.period_s, 0.0, self._update)
+
+    def _output(self, name: str):
+        def calc(context, output):
+            output.SetFromVector(getattr(context.get_abstract_state(self._state_index).get_value(), name))
+        return calc
+
+    def _update(self, context, state):
+        s: _SystemState = context.get_abstract_state(self._state_index).get_value()
+        records = []
+        sequences = []
+        for i, (name, port) in enumerate(self.sensor_ports.items()):
+            if not port.HasValue(context):
+                records.append(_INVALID[name])
+                sequences.append(s.sequences[i])
+                continue
+            v = port.Eval(context)
+            seq = float(v[_SEQUENCE[name]])
+            fresh = math.isfinite(seq) and seq != s.sequences[i]  # a NaN counter never reads as advanced
+            records.append(_RECORDS[name].from_sample(v, fresh))
+            sequences.append(seq if math.isfinite(seq) else s.sequences[i])
+        reset = bool(self.reset_port.HasValue(context) and self.reset_port.Eval(context)[0] > 0.5)
+        b = self.backend
+        b.restore(s.backend)
+        estimate, status = b.tick(reset, *records)
+        new = _SystemState(
+            backend=b.snapshot(), sequences=tuple(sequences), estimate=_readonly(estimate),
+            status=_readonly(status.to_vector()), covariance=_readonly(b.navigation_covariance_local().ravel()),
+            biases=_readonly(np.concatenate([b.gyroscope_bias(), b.accelerometer_bias()])),
+            fixed_lag=_readonly(b.fixed_lag_status.to_vector()) if self._wrapped else s.fixed_lag,
+        )
+        state.get_mutable_abstract_state(self._state_index).set_value(new)
+        return EventStatus.Succeeded()
+
+    def backend_snapshot(self, context):
+        """The backend state held by ``context`` (restore it into ``backend`` to inspect it)."""
+        return context.get_abstract_state(self._state_index).get_value().backend
