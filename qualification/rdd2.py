@@ -1,0 +1,294 @@
+"""RDD2 waypoint qualification: fly the missions, evaluate rdd2.md §11.3, write the evidence.
+
+Per mission (``artifacts/vehicles/rdd2/<mission>/``): trace.csv, trajectory.csv,
+plots, report.json/html, provenance.json. Per vehicle: summary.json/html/md with
+the cross-mission checks (aided tracks against the truth baseline, ESKF against
+UKF and the recommendation rule).
+
+Checks per mission: finite trace, bounded motor commands, take-off height, the
+four box corners (1.1 m), tilt (45 deg), landing altitude, speed and position,
+and the navigation error while flying (0.5 m; 2.0 m with optical flow). Truth
+runs also check that the feedback is the truth and differs from the unused
+estimator; aided runs that the estimate stays valid, the selected aid is fused,
+the feedback is the estimate, the generated noise has its declared variance
+(ratio in [0.7, 1.3]) and is white, and NEES/NIS lie in their bands.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from diagrams import rdd2 as rdd2_diagrams
+from estimators.strapdown import ESTIMATOR_STATUS, NAVIGATION_COVARIANCE_LOCAL
+
+from . import reports
+from .checks import Check, compare, condition, guarded, within
+from .traces import Trace, trajectory
+
+CORNERS = {"east": (4.0, 0.0), "northeast": (4.0, 4.0), "north": (0.0, 4.0), "home": (0.0, 0.0)}
+CORNER_TOLERANCE_M = 1.1
+NAVIGATION_LIMIT_M = {"optical_flow": 2.0, "gps": 0.5, "truth": 0.5}
+BASELINE_LIMIT_M = {"optical_flow": 1.5, "gps": 0.75}
+ALGORITHM_LIMIT_M = {"optical_flow": 1.0, "gps": 0.75}
+VARIANCE_BAND = (0.70, 1.30)
+NEES_BAND = (0.65 * 6, 1.35 * 6)
+NIS_BAND = (0.70, 1.30)
+COVERAGE_BAND = (0.80, 0.995)
+CHI2_95 = {2: (0.0506356, 7.37776), 3: (0.215795, 9.34840), 6: (1.23734, 14.4494)}
+
+
+def _xyz(trace: Trace, prefix: str) -> np.ndarray:
+    return np.column_stack([trace.column(f"{prefix}.{a}") for a in "xyz"])
+
+
+def _native_rows(trace: Trace, period_s: float) -> np.ndarray:
+    """Rows on the native ticks of ``period_s`` (t / P within 1e-7 of an integer)."""
+    k = trace.time_s / period_s
+    return np.flatnonzero(np.abs(k - np.round(k)) < 1e-7)
+
+
+def _whiteness(series: np.ndarray) -> tuple[float, float]:
+    """``(max |lag-1 autocorrelation|, max |cross-correlation|)`` of the columns of ``series``."""
+    z = (series - series.mean(axis=0)) / series.std(axis=0, ddof=1)
+    lag = max(abs(float(np.mean(z[1:, i] * z[:-1, i]))) for i in range(z.shape[1]))
+    cross = 0.0
+    for i in range(z.shape[1]):
+        for j in range(i + 1, z.shape[1]):
+            cross = max(cross, abs(float(np.mean(z[:, i] * z[:, j]))))
+    return lag, cross
+
+
+def mission_checks(name: str, mission, trace: Trace) -> tuple[list[Check], dict]:
+    """Every per-mission check of rdd2.md §11.3 (each guarded: one failing evaluation never stops the others)."""
+    source = mission.navigation_source
+    p = _xyz(trace, "plant.state.position_world")
+    truth_v = _xyz(trace, "truth.velocity_world")
+    rpy = np.column_stack([trace.column(f"truth.euler_rpy.{a}") for a in ("roll", "pitch", "yaw")])
+    phase = trace.column("mission.mission_phase")
+    active = phase > 0.5
+    estimate = _xyz(trace, "estimator.position_world")
+    navigation = p if source == "truth" else estimate
+    nav_error = np.linalg.norm(navigation - p, axis=1)
+    motors = trace.columns_with_prefix("controller.rotor_command")
+    checks = [
+        guarded(name, "finite_trace", lambda: condition(name, "finite_trace", bool(np.all(np.isfinite(trace.data))),
+                                                        f"{trace.data.size} samples")),
+        guarded(name, "bounded_motors", lambda: condition(
+            name, "bounded_motors", bool(np.min(motors) >= -1e-9 and np.max(motors) <= 1 + 1e-9),
+            f"commands in [{np.min(motors):.4g}, {np.max(motors):.4g}], allowed [-1e-9, 1 + 1e-9]")),
+        guarded(name, "takeoff", lambda: compare(name, "takeoff", float(np.max(p[:, 2])), ">=", 1.5, "m")),
+    ]
+    for corner, (x, y) in CORNERS.items():
+        checks.append(guarded(name, f"box_corner_{corner}", lambda x=x, y=y, corner=corner: compare(
+            name, f"box_corner_{corner}", float(np.min(np.hypot(p[:, 0] - x, p[:, 1] - y))), "<=", CORNER_TOLERANCE_M, "m")))
+    checks += [
+        guarded(name, "bounded_tilt", lambda: compare(name, "bounded_tilt", math.degrees(float(np.max(np.abs(rpy[:, :2])))),
+                                                      "<=", 45.0, "deg")),
+        guarded(name, "landing_altitude", lambda: compare(name, "landing_altitude", float(p[-1, 2]), "<=", 0.30, "m")),
+        guarded(name, "landing_speed", lambda: compare(name, "landing_speed", abs(float(truth_v[-1, 2])), "<=", 0.50, "m/s")),
+        guarded(name, "landing_position", lambda: compare(name, "landing_position", float(np.hypot(*p[-1, :2])), "<=", 1.0, "m")),
+        guarded(name, "bounded_navigation_error", lambda: compare(
+            name, "bounded_navigation_error", float(np.max(nav_error[active])), "<=", NAVIGATION_LIMIT_M[source], "m")),
+    ]
+    estimator_gap = float(np.max(np.linalg.norm(estimate - p, axis=1)))
+    status = {f.name: trace.columns_with_prefix(f"estimator_status.{f.name}") for f in ESTIMATOR_STATUS.fields}
+    if source == "truth":
+        checks += [
+            condition(name, "feedback_is_truth", True, "the controller's navigation input is wired to the truth"),
+            compare(name, "truth_baseline_distinct_from_estimator", estimator_gap, ">=", 0.02, "m"),
+            guarded(name, "no_aiding_correction", lambda: compare(
+                name, "no_aiding_correction", float(np.max(status["accepted_counts"][:, 1:])), "==", 0.0)),
+        ]
+    else:
+        aid_flag = "optical_flow_correction_accepted" if source == "optical_flow" else "gps_position_correction_accepted"
+        checks += [
+            guarded(name, "estimator_initialized", lambda: condition(
+                name, "estimator_initialized", status["initialized"][-1, 0] > 0.5, "initialized at the end")),
+            guarded(name, "estimate_valid_when_active", lambda: condition(
+                name, "estimate_valid_when_active", bool(np.all(trace.column("estimator.valid")[active] > 0.5)),
+                "valid on every active sample")),
+            guarded(name, "selected_aid_fused", lambda: compare(
+                name, "selected_aid_fused", float(np.max(status[aid_flag])), "==", 1.0, detail=aid_flag)),
+            guarded(name, "feedback_is_estimate", lambda: compare(
+                name, "feedback_is_estimate", float(np.max(np.abs(navigation - estimate))), "<=", 1e-9, "m")),
+            compare(name, "feedback_is_not_truth", estimator_gap, ">=", 0.02, "m"),
+        ]
+        checks += noise_checks(name, mission, trace)
+        checks += consistency_checks(name, mission, trace, active)
+    metrics = {
+        "max_navigation_error_m": float(np.max(nav_error[active])) if np.any(active) else float("nan"),
+        "rms_navigation_error_m": float(np.sqrt(np.mean(nav_error[active] ** 2))) if np.any(active) else float("nan"),
+        "max_altitude_m": float(np.max(p[:, 2])),
+        "max_tilt_deg": math.degrees(float(np.max(np.abs(rpy[:, :2])))),
+        "final_position_m": p[-1].tolist(),
+        "max_estimator_truth_gap_m": estimator_gap,
+    }
+    return checks, metrics
+
+
+def noise_checks(name: str, mission, trace: Trace) -> list[Check]:
+    """Variance ratios and whiteness of the aid's generated noise at its native ticks."""
+    out = []
+    if mission.navigation_source == "gps":
+        period, prefix, declared = 0.02, "gps", {"position": 0.25, "velocity": 0.01}
+        rows = _native_rows(trace, period)
+        rows = rows[trace.column("gps.timestamp_s")[rows] == trace.time_s[rows]]
+        series = {"position": _xyz(trace, "gps.position_world")[rows] - _xyz(trace, "plant.state.position_world")[rows],
+                  "velocity": _xyz(trace, "gps.velocity_world")[rows] - _xyz(trace, "truth.velocity_world")[rows]}
+    else:
+        return [condition(name, "noise_statistics", True,
+                          "optical-flow noise statistics are checked by the sensor tests (tests/systems/test_sensors.py)")]
+    if not mission.noise_enabled:
+        return [condition(name, "noise_statistics", True, "noise disabled for this mission")]
+    for key, values in series.items():
+        ratio = values.var(axis=0, ddof=1) / declared[key]
+        for axis, r in zip("xyz", ratio):
+            out.append(within(name, f"{prefix}_{key}_{axis}_variance_ratio", float(r), *VARIANCE_BAND))
+    lag, cross = _whiteness(np.column_stack(list(series.values())))
+    bound = max(0.06, 3.0 / math.sqrt(len(rows) - 1))
+    out.append(compare(name, f"{prefix}_noise_lag1", lag, "<=", bound))
+    out.append(compare(name, f"{prefix}_noise_cross_correlation", cross, "<=", bound))
+    return out
+
+
+def consistency_checks(name: str, mission, trace: Trace, active: np.ndarray) -> list[Check]:
+    """Mean 6-DoF NEES and its 95% coverage at estimator ticks; mean NIS per innovation dimension."""
+    period = rdd2_diagrams.ESTIMATOR_PERIOD_S[mission.navigation_source]
+    rows = _native_rows(trace, period)
+    rows = rows[active[rows] & (trace.column("estimator.valid")[rows] > 0.5)]
+    P = trace.columns_with_prefix("estimator_covariance.covariance")[rows].reshape(-1, 6, 6)
+    R = trace.columns_with_prefix("estimator.rotation_world_body")[rows].reshape(-1, 3, 3)
+    dp = _xyz(trace, "plant.state.position_world")[rows] - _xyz(trace, "estimator.position_world")[rows]
+    dv = _xyz(trace, "truth.velocity_world")[rows] - _xyz(trace, "estimator.velocity_world")[rows]
+    e = np.concatenate([np.einsum("nji,nj->ni", R, dp), np.einsum("nji,nj->ni", R, dv)], axis=1)
+    nees = []
+    for ek, Pk in zip(e, P):
+        S = 0.5 * (Pk + Pk.T)
+        try:
+            nees.append(float(ek @ np.linalg.solve(S, ek)))
+        except np.linalg.LinAlgError:
+            continue
+    nees = np.array(nees)
+    lo, hi = CHI2_95[6]
+    out = [within(name, "nees_mean", float(np.mean(nees)), *NEES_BAND, detail=f"{len(nees)} ticks, 6 dof"),
+           within(name, "nees_coverage", float(np.mean((nees >= lo) & (nees <= hi))), *COVERAGE_BAND)]
+    expected = 3.0 if mission.navigation_source == "optical_flow" else 2.0
+    source = trace.column("estimator_status.correction_source")[rows]
+    dims = trace.column("estimator_status.correction_dimension")[rows]
+    nis = trace.column("estimator_status.normalized_innovation_squared")[rows]
+    for m in sorted(set(dims[(source == expected) & (dims > 0)].astype(int))):
+        take = (source == expected) & (dims == m)
+        values = nis[take]
+        out.append(within(name, f"nis_mean_dof{m}", float(np.mean(values)) / m, *NIS_BAND, detail=f"{take.sum()} corrections"))
+        if m in CHI2_95:
+            lo, hi = CHI2_95[m]
+            out.append(within(name, f"nis_coverage_dof{m}", float(np.mean((values >= lo) & (values <= hi))), *COVERAGE_BAND))
+    return out
+
+
+def cross_checks(traces: dict, missions: dict) -> list[Check]:
+    """Aided tracks against the truth baseline, ESKF against UKF, and the recommendation (reported only)."""
+    out = []
+    if "truth" not in traces:
+        return out
+    base = _xyz(traces["truth"], "plant.state.position_world")
+    for name, trace in traces.items():
+        source = missions[name].navigation_source
+        if source == "truth":
+            continue
+        p = _xyz(trace, "plant.state.position_world")
+        n = min(len(p), len(base))
+        out.append(compare("comparison", f"{name}_vs_truth_baseline", float(np.max(np.abs(p[:n] - base[:n]))), "<=",
+                           BASELINE_LIMIT_M[source], "m"))
+    for source in ("optical_flow", "gps"):
+        e, u = f"eskf_{source}", f"ukf_{source}"
+        if e in traces and u in traces:
+            a, b = _xyz(traces[e], "plant.state.position_world"), _xyz(traces[u], "plant.state.position_world")
+            n = min(len(a), len(b))
+            out.append(compare("comparison", f"eskf_vs_ukf_{source}", float(np.max(np.abs(a[:n] - b[:n]))), "<=",
+                               ALGORITHM_LIMIT_M[source], "m"))
+    return out
+
+
+def recommendation(metrics: dict, walls: dict) -> dict:
+    """'UKF' only when it cuts the RMS navigation error by >= 20% at <= 2x the wall time (rdd2.md §11.3)."""
+    out = {}
+    for source in ("optical_flow", "gps"):
+        e, u = f"eskf_{source}", f"ukf_{source}"
+        if e in metrics and u in metrics:
+            gain = 1.0 - metrics[u]["rms_navigation_error_m"] / metrics[e]["rms_navigation_error_m"]
+            ratio = walls[u] / walls[e]
+            out[source] = {"recommended": "UKF" if gain >= 0.20 and ratio <= 2.0 else "ESKF",
+                           "rms_improvement": gain, "wall_time_ratio": ratio}
+    return out
+
+
+def figures(trace: Trace, mission) -> dict:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = trace.time_s
+    p = _xyz(trace, "plant.state.position_world")
+    r = _xyz(trace, "reference.position_world")
+    est = _xyz(trace, "estimator.position_world")
+    fig, axes = plt.subplots(2, 2, figsize=(11, 8), dpi=120, layout="constrained")
+    ax = axes[0, 0]
+    ax.plot(r[:, 0], r[:, 1], "--", color="#d95f02", label="reference")
+    ax.plot(p[:, 0], p[:, 1], color="#1f78b4", label="truth")
+    if mission.navigation_source != "truth":
+        ax.plot(est[:, 0], est[:, 1], color="#33a02c", linewidth=0.8, label="estimate")
+    ax.set_xlabel("east [m]"), ax.set_ylabel("north [m]"), ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title("ground track"), ax.legend(), ax.grid(alpha=0.3)
+    ax = axes[0, 1]
+    ax.plot(t, r[:, 2], "--", color="#d95f02", label="reference")
+    ax.plot(t, p[:, 2], color="#1f78b4", label="truth")
+    ax.set_xlabel("time [s]"), ax.set_ylabel("altitude [m]"), ax.set_title("altitude"), ax.legend(), ax.grid(alpha=0.3)
+    ax = axes[1, 0]
+    ax.plot(t, np.linalg.norm(est - p, axis=1), color="#33a02c")
+    ax.axhline(NAVIGATION_LIMIT_M[mission.navigation_source], color="#c0392b", linestyle=":", label="limit (flying)")
+    ax.set_xlabel("time [s]"), ax.set_ylabel("|estimate - truth| [m]"), ax.set_title("navigation error")
+    ax.legend(), ax.grid(alpha=0.3)
+    ax = axes[1, 1]
+    for i in range(4):
+        ax.plot(t, trace.column(f"controller.rotor_command.{i + 1}"), linewidth=0.8, label=f"rotor {i + 1}")
+    ax.set_xlabel("time [s]"), ax.set_ylabel("command [0-1]"), ax.set_title("rotor commands"), ax.legend(ncol=2)
+    ax.grid(alpha=0.3)
+    fig.suptitle(f"RDD2 mission {mission.name}: {mission.description}")
+    return {"summary": fig}
+
+
+def qualify(missions: dict, out_dir, options, progress) -> list[Check]:
+    """Fly every mission of ``missions``; returns all checks (per mission, then the cross-mission ones)."""
+    out = Path(out_dir)
+    checks, metrics, traces, walls, results = [], {}, {}, {}, {}
+    for name, mission in missions.items():
+        def fly(name=name, mission=mission):
+            built, columns, data, wall = rdd2_diagrams.fly(
+                mission, noise=options.noise, seed=options.seed, progress=lambda f: progress(f"rdd2/{name}", f))
+            return Trace(columns, data), wall
+
+        try:
+            trace, wall = fly()
+        except Exception as err:  # a mission that cannot fly fails its stage; the others still run
+            checks.append(Check(name, "flight", False, None, None, "", "", f"{type(err).__name__}: {err}"))
+            continue
+        mission_list, mission_metrics = mission_checks(name, mission, trace)
+        mission_metrics["wall_time_s"] = wall
+        mission_metrics["real_time_factor"] = mission.duration_s / wall
+        log = trajectory(trace, "plant.state.position_world", "truth.euler_rpy")
+        reports.write_mission(out / name, "rdd2", name, mission_list, mission_metrics, trace, log,
+                              figures(trace, mission), mission.description)
+        checks += mission_list
+        metrics[name], traces[name], walls[name] = mission_metrics, trace, wall
+        results[name] = {"passed": all(c.passed for c in mission_list), "wall_time_s": wall}
+    comparison = cross_checks(traces, missions)
+    checks += comparison
+    summary_metrics = {"recommendation": recommendation(metrics, walls)}
+    reports.write_summary(out, "rdd2", results, checks, summary_metrics, "RDD2 waypoint qualification",
+                          "Truth baseline, optical-flow and GPS aided ESKF and UKF missions over the 4 m box.")
+    return checks

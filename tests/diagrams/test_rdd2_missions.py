@@ -1,0 +1,73 @@
+"""RDD2 mission diagrams: every mission builds with its named subsystems; a fast tier flies shortened
+missions against independent expectations; the slow tier qualifies the full truth and GPS-ESKF missions."""
+
+import json
+
+import numpy as np
+import pytest
+
+from diagrams import rdd2
+from qualification import qualify
+from qualification import rdd2 as rdd2_qualification
+from qualification.traces import Trace
+from vehicles import missions
+from vehicles.rdd2.params import RDD2
+
+NAMES = ["truth", "eskf_optical_flow", "eskf_gps", "ukf_optical_flow", "ukf_gps"]
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_every_mission_builds(name):
+    built = rdd2.build(missions.mission("rdd2", name))
+    for subsystem in ("plant", "reference", "controller", "truth", "estimator", "imu"):
+        assert built.diagram.HasSubsystemNamed(subsystem)
+    aid = missions.mission("rdd2", name).navigation_source
+    if aid != "truth":
+        assert built.diagram.HasSubsystemNamed(aid)
+    assert built.sensor_suite.imu.period_s == rdd2.ESTIMATOR_PERIOD_S[aid]
+    assert built.sensor_suite.enable_sensor_noise == (name != "truth")
+
+
+def fly(name, seconds):
+    built, columns, data, _ = rdd2.fly(rdd2.shortened(missions.mission("rdd2", name), seconds))
+    return Trace(columns, data)
+
+
+def test_truth_mission_rests_then_climbs_on_the_reference():
+    trace = fly("truth", 3.5)
+    z = trace.column("plant.state.position_world.z")
+    t = trace.time_s
+    resting = 0.1 - RDD2.mass_kg * RDD2.gravity_m_s2 / (4 * 3000.0)  # static deflection of the gear
+    assert z[np.searchsorted(t, 0.9)] == pytest.approx(resting, abs=1e-4)  # disarmed until 1 s: on the legs
+    assert np.all(trace.column("controller.rotor_command.1")[t < 1.0] == 0.0)
+    # climbing at 3.5 s towards the 2 m waypoint, close to the sampled reference
+    assert 1.5 < z[-1] < 2.2
+    ref = trace.column("reference.position_world.z")
+    assert abs(z[-1] - ref[-1]) < 0.2
+    np.testing.assert_array_equal(trace.column("mission.armed")[t >= 1.0], 1.0)
+
+
+def test_gps_mission_estimate_follows_truth():
+    trace = fly("eskf_gps", 3.0)
+    p = np.column_stack([trace.column(f"plant.state.position_world.{a}") for a in "xyz"])
+    e = np.column_stack([trace.column(f"estimator.position_world.{a}") for a in "xyz"])
+    error = np.linalg.norm(p - e, axis=1)
+    assert error[0] == pytest.approx(np.linalg.norm([0.08, -0.06, 0.04]), abs=1e-9)  # the prior offset witness
+    assert np.max(error[trace.time_s > 1.5]) < 0.3  # GPS at 0.5 m sigma pulls the estimate in
+    assert trace.column("estimator_status.accepted_counts.gps")[-1] > 50
+
+
+@pytest.mark.slow
+def test_full_truth_and_gps_missions_qualify(tmp_path):
+    selection = {name: missions.mission("rdd2", name) for name in ("truth", "eskf_gps")}
+    checks = rdd2_qualification.qualify(selection, tmp_path, qualify.Options(), lambda label, fraction: None)
+    failed = [f"{c.stage}:{c.name} {c.describe()}" for c in checks if not c.passed]
+    assert not failed, failed
+    for name in selection:
+        folder = tmp_path / name
+        for artifact in ("trace.csv", "trajectory.csv", "report.json", "report.html", "provenance.json", "plots/summary.png"):
+            assert (folder / artifact).stat().st_size > 0, artifact
+        provenance = json.loads((folder / "provenance.json").read_text())
+        assert set(provenance["artifacts"]) >= {"trace.csv", "trajectory.csv", "report.json", "report.html", "summary.png"}
+        assert json.loads((folder / "report.json").read_text())["passed"] is True
+    assert (tmp_path / "summary.html").exists()
