@@ -1,6 +1,6 @@
 # flight-diagrams developer entry points.
 #   make test     create .venv, install the project with its test extras, run the whole suite
-#   make qualify  the same set-up, then the main job (see README)
+#   make qualify  the same set-up, then the main job: fly and qualify both vehicles (see README)
 #   make bench    the benchmarks in bench/
 PYTHON ?= python3
 VENV   := .venv
@@ -25,7 +25,7 @@ test: $(STAMP)
 
 qualify: $(STAMP)
 	$(VENV)/bin/flight-diagrams doctor
-	$(VENV)/bin/flight-diagrams selfcheck
+	$(VENV)/bin/flight-diagrams qualify all
 
 bench: $(STAMP)
 	for b in bench/[a-z]*.py; do echo "== $$b"; $(PY) $$b || exit 1; done

@@ -61,3 +61,12 @@ def test_usage_errors_exit_2_without_traceback(args):
 
 def test_main_returns_the_exit_code():
     assert cli.main(["selfcheck"]) == 0
+
+
+def test_qualify_refuses_bad_selections_with_one_line():
+    for args, message in ((["qualify", "rdd2", "--mission", "loop"], "rdd2 has no mission 'loop'"),
+                          (["qualify", "all", "--mission", "truth"], "--mission needs a single vehicle")):
+        out = run(*args)
+        assert out.returncode == 2
+        assert message in out.stderr and "Traceback" not in out.stderr
+        assert len(out.stderr.strip().splitlines()) == 1
