@@ -1,0 +1,203 @@
+"""CUBS2 scenario diagrams: the closed loop of cubs2.md §7/§9 through the stabilizer surrogate.
+
+:func:`build` turns a :class:`vehicles.missions.Cubs2Mission` (one of the five scenarios of
+cubs2.md §9, shipped in ``vehicles/cubs2/missions/``) into a Drake Diagram with named subsystems::
+
+    plant.state ──────────────────▶ navigation.truth, surrogate.vehicle_state, mission_logic.vehicle_state
+    plant.specific_force_body ────▶ navigation.specific_force_body
+    navigation.navigation_estimate ▶ outer_loop.navigation_estimate
+    outer_loop.command ───────────▶ mission_logic.command       (no mission_logic: ▶ surrogate.pilot_command)
+    outer_loop.status ────────────▶ mission_logic.outer_loop_status
+    mission_logic.pilot_command ──▶ surrogate.pilot_command
+    mission_logic.armed ──────────▶ surrogate.armed              (no mission_logic: unconnected = armed)
+    surrogate.controls ───────────▶ plant.controls
+
+* ``plant``: :class:`vehicles.templates.fixed_wing.FixedWingPlant` with
+  :data:`vehicles.cubs2.params.CUBS2` (gear on), started at the mission's initial position, body
+  velocity and attitude (body rates zero).
+* ``navigation``: :class:`systems.sensors.TruthNavigation` with ``period_s=None``: the plant
+  truth as a :data:`~systems.avionics.NAVIGATION_ESTIMATE`, computed at the instant it is read
+  (the reference's outer loop samples the continuous plant outputs at its tick), with the plant's
+  gravity 9.81 m/s^2.
+* ``outer_loop``: :class:`vehicles.cubs2.outer_loop.OuterLoop` (50 Hz, first tick at t = 0,
+  with the takeoff phase) on a :class:`~vehicles.cubs2.guidance.RouteParameters` made of the
+  mission's waypoints, cruise speed and switching distance (the other gains at their defaults).
+* ``mission_logic`` (pattern and laps missions only):
+  :class:`vehicles.cubs2.mission_logic.MissionLogic` on the outer loop's clock: the lap counter,
+  the pattern's landing latch and its stick/arming overrides. Its deferred commit makes a row at
+  ``t_k`` show tick ``k``'s laps and landing, computed from tick ``k``'s waypoint, with no
+  one-tick skew (see that module).
+* ``surrogate``: :class:`vehicles.cubs2.surrogate.OnboardStabilizerSurrogate`, the 200 Hz
+  held stand-in for the proprietary stabilizer, driving the plant's ``controls``. Its hold
+  sample at a 50 Hz tick reads the pre-tick sticks: the sticks reach the surfaces 5 ms later
+  than in the reference's single avionics fixture (cubs2.md §6; documented in the surrogate).
+
+The stick the surrogate receives (the reference's ``stickCommand``) is the mission logic's
+``pilot_command`` when there is one, else the outer loop's ``command``; the ``armed`` input is the
+mission logic's (unconnected, i.e. armed, otherwise).
+
+Exported diagram outputs: ``state`` (plant), ``controls`` (surrogate), ``stick_command`` and
+``outer_loop_status``. :func:`fly` simulates on the mission's output grid (rows at ``k *
+output_step_s``, post-event: :func:`diagrams.recording.record`) and returns a
+:class:`qualification.traces.Trace` of every probe in :attr:`Cubs2MissionDiagram.probes`, named
+``<system>.<port>.<field>.<label>`` (the one upward import of this layer, done lazily inside
+:func:`fly`; :func:`record_mission` gives the plain ``(columns, data)`` table without it).
+
+Cost (this machine, recording included): the altitude and heading holds run at about 20x real
+time, the mission at about 12x, the pattern (14 s at rest on the gear after the landing) and the
+takeoff at about 8-9x (the gear's contact steps); the five scenarios (159 simulated seconds) take
+about 15 s.
+
+These closed loops verify the open outer loop through an approximate surrogate; they do not
+qualify the real stabilizer.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from pydrake.systems.framework import Diagram, DiagramBuilder
+
+from systems import rigid_body as rb
+from systems.avionics import NAVIGATION_ESTIMATE
+from systems.sensors import TruthNavigation
+from systems.simulation import make_simulator
+from vehicles.cubs2 import guidance as gd
+from vehicles.cubs2 import outer_loop as ol
+from vehicles.cubs2 import params as cubs2
+from vehicles.cubs2.mission_logic import MISSION_STATUS, MissionLogic, MissionLogicParameters
+from vehicles.cubs2.surrogate import ATTITUDE_COMMAND, OnboardStabilizerSurrogate
+from vehicles.missions import Cubs2Mission
+from vehicles.templates.fixed_wing import AIR_DATA, CONTROLS, FixedWingPlant
+
+from .recording import Probe, output_times, record
+
+
+@dataclass(frozen=True, eq=False)
+class Cubs2MissionDiagram:
+    """A built scenario: the Diagram, its named subsystems and what to record (immutable record)."""
+
+    mission: Cubs2Mission
+    diagram: Diagram
+    plant: object
+    """``plant``: the FixedWingPlant."""
+    navigation: TruthNavigation
+    outer_loop: ol.OuterLoop
+    surrogate: OnboardStabilizerSurrogate
+    mission_logic: MissionLogic | None
+    """None for the ``"none"`` logic kind (takeoff, altitude, heading)."""
+    probes: tuple
+    """The recorded ports (:class:`diagrams.recording.Probe`), in trace column order."""
+    outer_loop_parameters: ol.OuterLoopParameters
+    initial_state: np.ndarray
+    """The plant's 13-entry initial state."""
+
+
+def route(mission: Cubs2Mission) -> gd.RouteParameters:
+    """The outer loop's route: the mission's waypoints, cruise speed and switching distance."""
+    return gd.RouteParameters(waypoints_m=mission.waypoints_enu_m, cruise_speed_m_s=mission.cruise_speed_m_s,
+                              switching_distance_m=mission.switching_distance_m)
+
+
+def initial_state(mission: Cubs2Mission) -> np.ndarray:
+    """The plant's initial state: the mission's position, body velocity and attitude, body rates zero."""
+    return rb.initial_state(position_world=mission.initial_position_m, velocity_body=mission.initial_velocity_body_m_s,
+                            attitude=mission.initial_attitude_wxyz)
+
+
+def mission_logic_parameters(mission: Cubs2Mission, period_s: float) -> MissionLogicParameters | None:
+    """The scenario logic of ``mission.logic`` (None for ``"none"``), on the outer loop's period."""
+    n = len(mission.waypoints_enu_m) - 1
+    if mission.logic == "pattern":
+        return MissionLogicParameters.pattern(n, sample_period_s=period_s)
+    if mission.logic == "laps":
+        return MissionLogicParameters.laps(n, sample_period_s=period_s)
+    return None
+
+
+def build(mission: Cubs2Mission) -> Cubs2MissionDiagram:
+    """The closed-loop scenario diagram of ``mission`` (module docstring)."""
+    if not isinstance(mission, Cubs2Mission):
+        raise ValueError(f"mission must be a Cubs2Mission, got {type(mission).__name__}: {mission!r}")
+    params = ol.OuterLoopParameters(route=route(mission))
+    x0 = initial_state(mission)
+    builder = DiagramBuilder()
+    plant = builder.AddNamedSystem("plant", FixedWingPlant(cubs2.CUBS2, x0))
+    navigation = builder.AddNamedSystem(
+        "navigation", TruthNavigation(period_s=None, gravity_m_s2=cubs2.CUBS2.mass.gravity_m_s2))
+    loop = builder.AddNamedSystem("outer_loop", ol.OuterLoop(params))
+    surrogate = builder.AddNamedSystem("surrogate", OnboardStabilizerSurrogate())
+    builder.Connect(plant.state_port, navigation.truth_port)
+    builder.Connect(plant.specific_force_port, navigation.specific_force_port)
+    builder.Connect(navigation.estimate_port, loop.navigation_port)
+    builder.Connect(plant.state_port, surrogate.vehicle_state_port)
+    builder.Connect(surrogate.controls_port, plant.controls_port)
+
+    logic_params = mission_logic_parameters(mission, params.sample_period_s)
+    logic = None
+    if logic_params is None:
+        stick_port = loop.command_port
+    else:
+        logic = builder.AddNamedSystem("mission_logic", MissionLogic(logic_params))
+        builder.Connect(loop.command_port, logic.command_port)
+        builder.Connect(loop.status_port, logic.status_port)
+        builder.Connect(plant.state_port, logic.vehicle_state_port)
+        builder.Connect(logic.armed_port, surrogate.armed_port)
+        stick_port = logic.pilot_command_port
+    builder.Connect(stick_port, surrogate.pilot_command_port)
+
+    builder.ExportOutput(plant.state_port, "state")
+    builder.ExportOutput(surrogate.controls_port, "controls")
+    builder.ExportOutput(stick_port, "stick_command")
+    builder.ExportOutput(loop.status_port, "outer_loop_status")
+    diagram = builder.Build()
+    diagram.set_name(f"cubs2_{mission.name}")
+
+    probes = [
+        Probe.of("plant.state", plant.state_port, rb.STATE),
+        Probe.of("plant.air_data", plant.air_data_port, AIR_DATA),
+        Probe.of("navigation.navigation_estimate", navigation.estimate_port, NAVIGATION_ESTIMATE),
+        Probe.of("outer_loop.command", loop.command_port, ol.PILOT_COMMAND),
+        Probe.of("outer_loop.setpoints", loop.setpoints_port, ol.SETPOINTS),
+        Probe.of("outer_loop.tecs_commands", loop.tecs_commands_port, ol.TECS_COMMANDS),
+        Probe.of("outer_loop.estimate", loop.estimate_port, ol.FLIGHT_STATE),
+        Probe.of("outer_loop.status", loop.status_port, ol.OUTER_LOOP_STATUS),
+        Probe.of("surrogate.pilot_command", stick_port, ol.PILOT_COMMAND),
+        Probe.of("surrogate.controls", surrogate.controls_port, CONTROLS),
+        Probe.of("surrogate.attitude_command", surrogate.attitude_command_port, ATTITUDE_COMMAND),
+    ]
+    if logic is not None:
+        probes.append(Probe.of("mission_logic.mission_status", logic.mission_status_port, MISSION_STATUS))
+    return Cubs2MissionDiagram(mission, diagram, plant, navigation, loop, surrogate, logic, tuple(probes), params,
+                               x0)
+
+
+def simulator(built: Cubs2MissionDiagram):
+    """A fresh, initialised simulator of ``built`` (error-controlled RK3, systems.simulation defaults)."""
+    sim = make_simulator(built.diagram)
+    sim.Initialize()
+    return sim
+
+
+def record_mission(mission: Cubs2Mission, duration_s: float | None = None, progress=None):
+    """``(built, columns, data)``: ``mission`` (or its first ``duration_s``) simulated and recorded.
+
+    Rows at ``0, step, 2 step, ...`` (``mission.output_step_s``), each after the events of its
+    instant; ``progress(fraction)`` is called about a hundred times.
+    """
+    if duration_s is not None:
+        mission = replace(mission, duration_s=float(duration_s))
+    built = build(mission)
+    sim = simulator(built)
+    columns, data = record(sim, built.probes, output_times(mission.duration_s, mission.output_step_s), progress)
+    return built, columns, data
+
+
+def fly(mission: Cubs2Mission, duration_s: float | None = None, progress=None):
+    """Simulate ``mission`` for ``duration_s`` (default: the mission's) and return its
+    :class:`qualification.traces.Trace` (see :func:`record_mission`)."""
+    from qualification.traces import Trace  # the trace record lives in the qualification layer
+
+    _, columns, data = record_mission(mission, duration_s, progress)
+    return Trace(columns, data)
