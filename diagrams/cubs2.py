@@ -38,10 +38,8 @@ mission logic's (unconnected, i.e. armed, otherwise).
 
 Exported diagram outputs: ``state`` (plant), ``controls`` (surrogate), ``stick_command`` and
 ``outer_loop_status``. :func:`fly` simulates on the mission's output grid (rows at ``k *
-output_step_s``, post-event: :func:`diagrams.recording.record`) and returns a
-:class:`qualification.traces.Trace` of every probe in :attr:`Cubs2MissionDiagram.probes`, named
-``<system>.<port>.<field>.<label>`` (the one upward import of this layer, done lazily inside
-:func:`fly`; :func:`record_mission` gives the plain ``(columns, data)`` table without it).
+output_step_s``, post-event: :func:`diagrams.recording.record`) and returns ``(built, columns,
+data)``: every probe in :attr:`Cubs2MissionDiagram.probes`, named ``<system>.<port>.<field>.<label>``.
 
 Cost (this machine, recording included): the altitude and heading holds run at about 20x real
 time, the mission at about 12x, the pattern (14 s at rest on the gear after the landing) and the
@@ -180,7 +178,7 @@ def simulator(built: Cubs2MissionDiagram):
     return sim
 
 
-def record_mission(mission: Cubs2Mission, duration_s: float | None = None, progress=None):
+def fly(mission: Cubs2Mission, duration_s: float | None = None, progress=None):
     """``(built, columns, data)``: ``mission`` (or its first ``duration_s``) simulated and recorded.
 
     Rows at ``0, step, 2 step, ...`` (``mission.output_step_s``), each after the events of its
@@ -192,12 +190,3 @@ def record_mission(mission: Cubs2Mission, duration_s: float | None = None, progr
     sim = simulator(built)
     columns, data = record(sim, built.probes, output_times(mission.duration_s, mission.output_step_s), progress)
     return built, columns, data
-
-
-def fly(mission: Cubs2Mission, duration_s: float | None = None, progress=None):
-    """Simulate ``mission`` for ``duration_s`` (default: the mission's) and return its
-    :class:`qualification.traces.Trace` (see :func:`record_mission`)."""
-    from qualification.traces import Trace  # the trace record lives in the qualification layer
-
-    _, columns, data = record_mission(mission, duration_s, progress)
-    return Trace(columns, data)

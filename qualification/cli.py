@@ -46,6 +46,24 @@ def _parser() -> argparse.ArgumentParser:
     ):
         compare.add_argument(option, dest=dest, type=float, default=None, metavar="LIMIT",
                              help=f"pass limit (default: {default})")
+    report = sub.add_parser(
+        "mission-report", allow_abbrev=False,
+        help="the RDD2 trace report of one mission (live, or replayed from a receipted trace); not acceptance",
+        description="Fly the optical-flow or GPS mission (or replay a receipted trace CSV), validate the trace and "
+        "write the PNG, self-contained HTML, JSON observation report, selected CSV and its receipt. A trace report, "
+        "not flight acceptance or mission qualification.",
+    )
+    report.add_argument("mode", choices=("optical", "gps"))
+    report.add_argument("--stop-time", type=float, default=None, metavar="S",
+                        help="stop time in s, a multiple of the step (default: 45)")
+    report.add_argument("--step", type=float, default=None, metavar="S",
+                        help="output step in s, a multiple of 0.005 (default: 0.005)")
+    report.add_argument("--out", "--output-dir", dest="out", default=None, metavar="DIR",
+                        help="output folder (default: artifacts/vehicles/rdd2/mission-report/<mode>)")
+    report.add_argument("--drake-csv", "--replay", dest="drake_csv", default=None, metavar="TRACE.csv",
+                        help="replay this receipted trace instead of simulating (needs --drake-receipt)")
+    report.add_argument("--drake-receipt", "--receipt", dest="drake_receipt", default=None, metavar="RECEIPT.json",
+                        help="the receipt of --drake-csv")
     return parser
 
 
@@ -76,6 +94,11 @@ def main(argv: list[str] | None = None) -> int:
 
             limits = {k: v for k in trajectory_compare.LIMIT_FIELDS if (v := getattr(args, k)) is not None}
             return trajectory_compare.run(args.gold, args.candidates, args.out, limits)
+        if args.command == "mission-report":
+            from . import mission_report
+
+            return mission_report.run(args.mode, args.stop_time, args.step, args.out, args.drake_csv,
+                                      args.drake_receipt)
     except (ValueError, OSError) as err:
         print(f"flight-diagrams {args.command}: {err}", file=sys.stderr)
         return 2

@@ -14,8 +14,7 @@ mission; any other mission after them), :func:`qualify`
    others still run; a scenario that cannot be simulated is one failing ``simulation`` check;
 4. writes the mission's artifacts (architecture.md §4) into ``<out>/<mission>/`` through
    :func:`qualification.reports.write_mission`: trace.csv, trajectory.csv, plots/*.png,
-   report.json, report.html, then provenance.json, rewritten here so that its SHA-256 list also
-   covers the stage CSV.
+   report.json, report.html and provenance.json, whose SHA-256 list also covers the stage CSV.
 
 Plots (:func:`summary_figure` and the ``pattern-*`` figures, tooling.md §7.5, dpi 170) come from
 the pattern stage; every other mission gets its own ``<mode>-summary.png`` in the same 3 x 2
@@ -38,7 +37,6 @@ scenarios do (no sensor, no noise), so both are accepted and ignored (the summar
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
@@ -49,7 +47,7 @@ import numpy as np
 
 from vehicles.cubs2 import outer_loop as ol
 
-from . import artifacts, provenance, reports
+from . import artifacts, reports
 from .checks import Check, compare, condition, guarded, within
 from .traces import Trace, trajectory
 
@@ -599,7 +597,8 @@ def _simulate(mission, label: str, progress):
     from diagrams import cubs2 as diagrams
 
     report = None if progress is None else (lambda fraction: progress(label, fraction))
-    return diagrams.fly(mission, progress=report)
+    _, columns, data = diagrams.fly(mission, progress=report)
+    return Trace(columns, data)
 
 
 def run_stage(mission, out_dir: Path, progress=None) -> StageResult:
@@ -662,11 +661,7 @@ def _write(result: StageResult, folder: Path, mission, trace, table) -> None:
                 result.checks.append(Check(name, "plots", False, None, None, "", "",
                                            f"could not draw the plots: {type(err).__name__}: {err}"))
         written = reports.write_mission(folder, VEHICLE, name, result.checks, result.metrics, trace, traj, figures,
-                                        mission.description)
-        # write_mission's provenance.json covers what it wrote; cover the stage CSV too.
-        files = [p for p in written if p.name != "provenance.json"] + extra
-        record = provenance.record(files, {"vehicle": VEHICLE, "mission": name})
-        written[-1] = artifacts.write_text(folder / "provenance.json", json.dumps(record, indent=2, default=str) + "\n")
+                                        mission.description, extra_files=extra)
         result.files = written + extra
         result.trajectory = traj
     except Exception as err:

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from diagrams import rdd2 as rdd2_diagrams
-from estimators.strapdown import ESTIMATOR_STATUS, NAVIGATION_COVARIANCE_LOCAL
+from estimators.strapdown import ESTIMATOR_STATUS
 
 from . import reports
 from .checks import Check, compare, condition, guarded, within

@@ -64,11 +64,12 @@ def html_page(title: str, intro: str, checks, metrics: dict, images: dict, links
 
 
 def write_mission(out_dir, vehicle: str, mission: str, checks: list[Check], metrics: dict, trace=None,
-                  trajectory=None, figures: dict | None = None, description: str = "") -> list[Path]:
+                  trajectory=None, figures: dict | None = None, description: str = "", extra_files=()) -> list[Path]:
     """Write one mission's artifacts (architecture.md §4) into ``out_dir``; returns the paths written.
 
     trace.csv, trajectory.csv, plots/*.png, report.json, report.html and provenance.json (last,
-    with the SHA-256 of all the others).
+    with the SHA-256 of all the others and of ``extra_files``, vehicle-specific files the caller
+    already wrote into the folder).
     """
     import matplotlib.pyplot as plt
 
@@ -94,7 +95,8 @@ def write_mission(out_dir, vehicle: str, mission: str, checks: list[Check], metr
     links = {"trace.csv": "trace.csv", "trajectory.csv": "trajectory.csv"} if trace is not None else {}
     page = html_page(f"{vehicle.upper()} mission {mission}", description, checks, metrics, images, links, {"git": state})
     written.append(artifacts.write_text(out / "report.html", page))
-    written.append(_json(out / "provenance.json", provenance.record(written, {"vehicle": vehicle, "mission": mission})))
+    record = provenance.record(written + [Path(p) for p in extra_files], {"vehicle": vehicle, "mission": mission})
+    written.append(_json(out / "provenance.json", record))
     return written
 
 

@@ -101,7 +101,7 @@ def test_build_rejects_a_non_mission():
 @pytest.fixture(scope="module")
 def short():
     """Every scenario flown for 4 simulated seconds (the fast tier)."""
-    return {name: dc.fly(MISSIONS[name], duration_s=4.0) for name in NAMES}
+    return {name: Trace(*dc.fly(MISSIONS[name], duration_s=4.0)[1:]) for name in NAMES}
 
 
 @pytest.mark.parametrize("name", NAMES)

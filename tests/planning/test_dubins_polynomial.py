@@ -192,7 +192,7 @@ def test_c3_continuity_across_junctions(paper, name):
             assert abs(b.curvature - a.curvature) <= 2 * h * (abs(left.curvature_derivative) + 1e-3)
             return (b.heading - a.heading) / chord, (b.curvature - a.curvature) / chord
 
-        (turn1, fd1), (turn2, fd2) = across(2e-5), across(2e-6)
+        (_, fd1), (turn2, fd2) = across(2e-5), across(2e-6)
         assert turn2 == pytest.approx(left.curvature, abs=1e-8)
         # the central difference is kappa' + (kappa''_right - kappa''_left) h / 4 (the path is C3,
         # not C4): the Richardson extrapolation removes the O(h) term, leaving kappa' itself
