@@ -56,7 +56,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from geometry import _series as series
-from geometry import checks
+from geometry import checks, quaternion
 from geometry._scalar import FLOAT_MATH, OBJECT_MATH, value_of
 from systems.avionics import FLAT_REFERENCE, NAVIGATION_ESTIMATE
 from systems.layouts import Field, VectorLayout
@@ -345,37 +345,6 @@ def _poly_apply(w, x, c1, c2):
     return (x[0] + c1 * wx[0] + c2 * wwx[0], x[1] + c1 * wx[1] + c2 * wwx[1], x[2] + c1 * wx[2] + c2 * wwx[2])
 
 
-def _from_rows(b1, b2, b3, m):
-    """The unit quaternion (w >= 0) of R = [b1 b2 b3] (columns), by Shepperd's method."""
-    r11, r21, r31 = b1
-    r12, r22, r32 = b2
-    r13, r23, r33 = b3
-    tr = r11 + r22 + r33
-    if tr > 0:
-        w = 0.5 * m.sqrt(1.0 + tr)
-        k = 0.25 / w
-        w, x, y, z = w, (r32 - r23) * k, (r13 - r31) * k, (r21 - r12) * k
-    elif r11 >= r22 and r11 >= r33:
-        x = 0.5 * m.sqrt(1.0 + r11 - r22 - r33)
-        k = 0.25 / x
-        w, x, y, z = (r32 - r23) * k, x, (r12 + r21) * k, (r13 + r31) * k
-    elif r22 >= r33:
-        y = 0.5 * m.sqrt(1.0 - r11 + r22 - r33)
-        k = 0.25 / y
-        w, x, y, z = (r13 - r31) * k, (r12 + r21) * k, y, (r23 + r32) * k
-    else:
-        z = 0.5 * m.sqrt(1.0 - r11 - r22 + r33)
-        k = 0.25 / z
-        w, x, y, z = (r21 - r12) * k, (r13 + r31) * k, (r23 + r32) * k, z
-    n = m.sqrt(w * w + x * x + y * y + z * z)
-    if w < 0:
-        n = -n
-    return (w / n, x / n, y / n, z / n)
-
-
-# --- the law in scalar form ---------------------------------------------------------------
-
-
 def _state_error(p, v, q, p_ref, v_ref, q_ref, m):
     """``(rho_p, rho_v, theta, R rows)`` of ``Log(X^-1 X_ref)``."""
     R = _matrix_rows(q)
@@ -492,7 +461,8 @@ def _thrust_and_setpoint(cp, cv, R, a_ref, q_ref, integral, hot, m):
     n = m.sqrt(n2)
     b2 = (y[0] / n, y[1] / n, y[2] / n)
     b1 = _cross(b2, b3)
-    return T, _from_rows(b1, b2, b3, m)
+    R = np.array([[b1[0], b2[0], b3[0]], [b1[1], b2[1], b3[1]], [b1[2], b2[2], b3[2]]])  # columns b1 b2 b3
+    return T, tuple(quaternion.from_matrix(R).tolist())
 
 
 def _attitude(q, q_sp, k_att, m):
