@@ -813,6 +813,21 @@ class EstimatorState:
         return self
 
 
+def tally_correction(report, consecutive: list, ratios: list, accepted: list, rejected: list) -> None:
+    """Book one attempted correction into the per-source counters (lists, updated in place).
+
+    ``consecutive`` and ``ratios`` are indexed by aiding source - 1 (mocap, GPS, flow);
+    ``accepted`` and ``rejected`` by sensor (imu, mocap, GPS, flow).
+    """
+    i = report.source - 1
+    consecutive[i] = 0 if report.accepted else consecutive[i] + 1
+    ratios[i] = report.test_ratio
+    if report.accepted:
+        accepted[report.source] += 1
+    else:
+        rejected[report.source] += 1
+
+
 def _readonly(a: np.ndarray) -> np.ndarray:
     a.setflags(write=False)
     return a

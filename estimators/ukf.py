@@ -323,13 +323,7 @@ class UkfEstimator(sd.StrapdownEstimator):
         elif new_flow:
             x, P, report = self._correct_flow(x, P, flow, gate)
         if report.source != Source.NONE:
-            i = report.source - 1
-            src_c[i] = 0 if report.accepted else src_c[i] + 1
-            ratios[i] = report.test_ratio
-            if report.accepted:
-                accepted[report.source] += 1
-            else:
-                rejected[report.source] += 1
+            sd.tally_correction(report, src_c, ratios, accepted, rejected)
         x = _readonly(x) if x.flags.writeable else x
         P = _readonly(P) if P.flags.writeable else P
         worst = max(src_c)
