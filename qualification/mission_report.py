@@ -256,23 +256,24 @@ def validate_trace(label: str, columns, data: np.ndarray, stop_time_s: float, st
     bad = np.argwhere(~np.isfinite(data))
     if bad.size:
         i, j = (int(v) for v in bad[0])
-        raise ValueError(f"{label}: row {i + 2}, column {columns[j]!r}: value {data[i, j]!r} is not finite")
+        raise ValueError(f"{label}: row {i + 2}, column {columns[j]!r}: value {float(data[i, j])!r} is not finite")
     t = data[:, 0]
     if abs(t[0]) > CADENCE_TOLERANCE_S:
-        raise ValueError(f"{label}: time must start at 0 s, first sample at {t[0]!r} s")
+        raise ValueError(f"{label}: time must start at 0 s, first sample at {float(t[0])!r} s")
     dt = np.diff(t)
     order = np.flatnonzero(~(dt > 0))
     if order.size:
         k = int(order[0]) + 1
-        raise ValueError(f"{label}: time must increase strictly; row {k + 2} has time_s {t[k]!r} after {t[k - 1]!r}")
+        raise ValueError(f"{label}: time must increase strictly; row {k + 2} has time_s {float(t[k])!r} "
+                         f"after {float(t[k - 1])!r}")
     off = np.flatnonzero(np.abs(dt - step_s) > CADENCE_TOLERANCE_S)
     if off.size:
         k = int(off[0]) + 1
-        raise ValueError(f"{label}: cadence must be exactly {step_s!r} s; row {k + 2} is {dt[k - 1]!r} s "
+        raise ValueError(f"{label}: cadence must be exactly {step_s!r} s; row {k + 2} is {float(dt[k - 1]):.9g} s "
                          f"after the previous sample")
     expected = int(round(stop_time_s / step_s)) + 1
     if len(t) != expected or abs(t[-1] - stop_time_s) > CADENCE_TOLERANCE_S:
-        raise ValueError(f"{label}: incomplete coverage: {len(t)} samples ending at {t[-1]!r} s, "
+        raise ValueError(f"{label}: incomplete coverage: {len(t)} samples ending at {float(t[-1])!r} s, "
                          f"expected {expected} samples from 0 to {stop_time_s!r} s")
     return {"start_time_s": float(t[0]), "end_time_s": float(t[-1]), "samples": int(len(t)),
             "strictly_increasing_time": True, "cadence_s": step_s, "finite": True, "complete_coverage": True}
@@ -399,7 +400,8 @@ def observe(mode: Mode, data: np.ndarray) -> dict:
         "recovery_stage_active_samples": flags("estimator_status.recovery_stage"),
         "innovation_gate_rejected_samples": int(np.count_nonzero(
             _col(data, "estimator_status.correction_outcome") == GATE_REJECTED)),
-        "maximum_consecutive_rejected_corrections": int(np.max(_col(data, "estimator_status.consecutive_rejected_corrections"))),
+        "maximum_consecutive_rejected_corrections": int(np.max(
+            _col(data, "estimator_status.consecutive_rejected_corrections"))),
         "mocap_correction_accepted_samples": flags("estimator_status.mocap_correction_accepted"),
         **{f"{_short(s)}_samples": flags(s) for s in mode.aiding_signals},
     }
@@ -467,8 +469,8 @@ def render_png(mode: Mode, data: np.ndarray, label: str) -> bytes:
                    label=f"{GPS_DIAGNOSTIC_CRITERION_M} m model diagnostic (not acceptance)")
         ax.set(title="navigation error")
     else:
-        ax.plot(t, err, color="#2563eb", linewidth=1.0, label="absolute position drift")
-        ax.set(title="absolute position drift (not observed by flow; no threshold)")
+        ax.plot(t, err, color="#2563eb", linewidth=1.0, label="|estimate - truth| (flow does not observe it)")
+        ax.set(title="absolute position drift (no threshold)")
     ax.set(xlabel="time (s)", ylabel="error (m)")
     ax.legend(fontsize=8)
     ax = axes[1, 0]
@@ -621,7 +623,8 @@ def run(mode_name: str, stop_time_s=None, step_s=None, out=None, trace_csv=None,
         "reporter_python": python, "aiding": mode.aiding,
         "requested_stop_time_s": stop, "requested_step_s": step,
         "engines": {ENGINE: {"trace_validation": validation, **observe(mode, data)}},
-        "comparison": {"available": False, "metrics": {}, "scope": f"single engine ({ENGINE}); no cross-engine comparison"},
+        "comparison": {"available": False, "metrics": {},
+                       "scope": f"single engine ({ENGINE}); no cross-engine comparison"},
         "provenance": {ENGINE: engine_provenance, "versions": provenance.versions(),
                        "artifacts": {CSV_NAME: csv_sha, RECEIPT_NAME: hashlib.sha256(receipt_out).hexdigest(),
                                      png_name: hashlib.sha256(png).hexdigest()}},
