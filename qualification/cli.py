@@ -64,6 +64,22 @@ def _parser() -> argparse.ArgumentParser:
                         help="replay this receipted trace instead of simulating (needs --drake-receipt)")
     report.add_argument("--drake-receipt", "--receipt", dest="drake_receipt", default=None, metavar="RECEIPT.json",
                         help="the receipt of --drake-csv")
+    playback = sub.add_parser(
+        "playback", allow_abbrev=False,
+        help="a mission's flight as a self-contained 3-D Meshcat page (flown now, or replayed from a trace.csv)",
+        description="Fly MISSION (or replay the trace.csv that qualify wrote for it) and write one self-contained "
+        "HTML page from Drake's Meshcat recording: the vehicle, the flown trail, the reference and waypoints, the "
+        "ground and the timeline controls.",
+    )
+    playback.add_argument("mission", metavar="MISSION", help="VEHICLE/NAME (rdd2/truth, cubs2/pattern) or a bare NAME")
+    playback.add_argument("--duration", type=float, default=None, metavar="S",
+                          help="fly (or replay) only the first S seconds (default: the whole mission)")
+    playback.add_argument("--trace", default=None, metavar="TRACE.csv", help="replay this trace instead of flying")
+    playback.add_argument("--out", default=None, metavar="FILE",
+                          help="the page to write (default: artifacts/playback/<vehicle>/<mission>.html)")
+    playback.add_argument("--fps", type=float, default=30.0, help="animation frames per second (default: 30)")
+    playback.add_argument("--vehicle-scale", type=float, default=None, metavar="S",
+                          help="draw the vehicle S times its size (default: enlarged only as the scene needs)")
     return parser
 
 
@@ -99,6 +115,10 @@ def main(argv: list[str] | None = None) -> int:
 
             return mission_report.run(args.mode, args.stop_time, args.step, args.out, args.drake_csv,
                                       args.drake_receipt)
+        if args.command == "playback":
+            from . import playback
+
+            return playback.run(args.mission, args.out, args.duration, args.trace, args.fps, args.vehicle_scale)
     except (ValueError, OSError) as err:
         print(f"flight-diagrams {args.command}: {err}", file=sys.stderr)
         return 2

@@ -47,7 +47,7 @@ import numpy as np
 
 from vehicles.cubs2 import outer_loop as ol
 
-from . import artifacts, reports
+from . import artifacts, playback, reports
 from .checks import Check, compare, condition, guarded, within
 from .traces import Trace, trajectory
 
@@ -661,7 +661,8 @@ def _write(result: StageResult, folder: Path, mission, trace, table) -> None:
                 result.checks.append(Check(name, "plots", False, None, None, "", "",
                                            f"could not draw the plots: {type(err).__name__}: {err}"))
         written = reports.write_mission(folder, VEHICLE, name, result.checks, result.metrics, trace, traj, figures,
-                                        mission.description, extra_files=extra)
+                                        mission.description, extra_files=extra,
+                                        playback_html=playback.for_report(mission, trace))
         result.files = written + extra
         result.trajectory = traj
     except Exception as err:

@@ -24,7 +24,7 @@ import numpy as np
 from diagrams import rdd2 as rdd2_diagrams
 from estimators.strapdown import ESTIMATOR_STATUS
 
-from . import reports
+from . import playback, reports
 from .checks import Check, compare, condition, guarded, within
 from .traces import Trace, trajectory
 
@@ -282,7 +282,8 @@ def qualify(missions: dict, out_dir, options, progress) -> list[Check]:
         mission_metrics["real_time_factor"] = mission.duration_s / wall
         log = trajectory(trace, "plant.state.position_world", "truth.euler_rpy")
         reports.write_mission(out / name, "rdd2", name, mission_list, mission_metrics, trace, log,
-                              figures(trace, mission), mission.description)
+                              figures(trace, mission), mission.description,
+                              playback_html=playback.for_report(mission, trace))
         checks += mission_list
         metrics[name], traces[name], walls[name] = mission_metrics, trace, wall
         results[name] = {"passed": all(c.passed for c in mission_list), "wall_time_s": wall}

@@ -64,12 +64,14 @@ def html_page(title: str, intro: str, checks, metrics: dict, images: dict, links
 
 
 def write_mission(out_dir, vehicle: str, mission: str, checks: list[Check], metrics: dict, trace=None,
-                  trajectory=None, figures: dict | None = None, description: str = "", extra_files=()) -> list[Path]:
+                  trajectory=None, figures: dict | None = None, description: str = "", extra_files=(),
+                  playback_html: str | None = None) -> list[Path]:
     """Write one mission's artifacts (architecture.md §4) into ``out_dir``; returns the paths written.
 
     trace.csv, trajectory.csv, plots/*.png, report.json, report.html and provenance.json (last,
     with the SHA-256 of all the others and of ``extra_files``, vehicle-specific files the caller
-    already wrote into the folder).
+    already wrote into the folder). ``playback_html``, when given (:func:`qualification.playback.for_report`),
+    is written as playback.html, linked from report.html and listed in the provenance.
     """
     import matplotlib.pyplot as plt
 
@@ -93,6 +95,9 @@ def write_mission(out_dir, vehicle: str, mission: str, checks: list[Check], metr
                "metrics": metrics, "git": state}
     written.append(_json(out / "report.json", payload))
     links = {"trace.csv": "trace.csv", "trajectory.csv": "trajectory.csv"} if trace is not None else {}
+    if playback_html is not None:
+        written.append(artifacts.write_text(out / "playback.html", playback_html))
+        links["playback.html (3-D flight playback)"] = "playback.html"
     page = html_page(f"{vehicle.upper()} mission {mission}", description, checks, metrics, images, links, {"git": state})
     written.append(artifacts.write_text(out / "report.html", page))
     record = provenance.record(written + [Path(p) for p in extra_files], {"vehicle": vehicle, "mission": mission})

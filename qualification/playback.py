@@ -1,0 +1,475 @@
+"""``flight-diagrams playback``: a mission's flight as a self-contained 3-D page from Drake's Meshcat.
+
+::
+
+    flight-diagrams playback VEHICLE/MISSION [--duration S] [--trace TRACE.csv] [--out FILE.html]
+                             [--fps N] [--vehicle-scale S]
+
+``VEHICLE/MISSION`` names a shipped mission (``rdd2/truth``, ``cubs2/pattern``; a bare mission
+name works when exactly one vehicle has it). Without ``--trace`` the mission is flown (its first
+``--duration`` seconds when given) through :func:`diagrams.rdd2.fly` or
+:func:`diagrams.cubs2.fly`; with ``--trace`` the trace.csv that ``qualify`` wrote is replayed, no
+simulator needed (``--duration`` then cuts the replay). The page goes to ``--out`` (default
+``artifacts/playback/<vehicle>/<mission>.html``), written atomically; bad input (unknown mission,
+malformed trace, bad option) is one line on stderr, exit 2, and no file.
+
+The scene (Drake's z-up world = the missions' ENU frame), by Meshcat path:
+
+* ``/flight/ground``: a ground plane under the flown area (top face at z = 0), ``/flight/ground_grid``
+  its grid lines (1-2-5 m spacing; Meshcat's own ``/Grid`` and ``/Axes`` are hidden);
+* ``/flight/waypoints/wpNN``: the mission's waypoints (spheres);
+* ``/flight/reference``: the reference trajectory: RDD2's ``reference.position_world`` as
+  flown, CUBS2's waypoint route (the outer loop's straight legs); RDD2 also animates
+  ``/flight/reference_marker``, the reference point at each frame;
+* ``/flight/trail/segNNN``: the flown trail, in pieces that appear as the vehicle passes them;
+* ``/flight/vehicle``: the vehicle, posed at each frame from the trace's position and attitude
+  quaternion (``plant.state.position_world.*``, ``plant.state.attitude.w/x/y/z``, body FLU to
+  world); ``/flight/vehicle/model`` holds its geometry (RDD2 a Quad-X with four rotors, the
+  front pair orange; CUBS2 a high-wing monoplane), drawn ``--vehicle-scale`` times its size
+  (default: true size, enlarged only as needed to be at least 1/20 of the flown area; the page's
+  caption says the factor).
+
+Frames are the trace decimated to ``--fps`` (default 30) frames per simulated second; Meshcat's
+"Animations" controls (play, pause, reset, time slider) are the timeline. The HTML embeds
+Meshcat's viewer (about 2.2 MB): it needs no network to render.
+"""
+
+from __future__ import annotations
+
+import csv
+import html
+import logging
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import artifacts
+from .traces import Trace
+
+VEHICLES = ("rdd2", "cubs2")
+POSITION = tuple(f"plant.state.position_world.{a}" for a in "xyz")
+ATTITUDE = tuple(f"plant.state.attitude.{a}" for a in "wxyz")
+REFERENCE = tuple(f"reference.position_world.{a}" for a in "xyz")
+MARKERS = {"rdd2": "controller.rotor_command", "cubs2": "surrogate.controls"}
+"""A column prefix only that vehicle's traces have (to refuse one vehicle's trace for the other's mission)."""
+DEFAULT_FPS = 30.0
+TRAIL_SEGMENTS = 100
+"""At most this many trail pieces (each appears when the vehicle reaches its end)."""
+VISIBLE_FRACTION = 1.0 / 20.0
+"""The automatic vehicle scale draws the vehicle at least this fraction of the flown area's extent."""
+ROOT = "/flight"
+PATHS = {name: f"{ROOT}/{name}" for name in ("ground", "waypoints", "reference", "reference_marker", "trail", "vehicle")}
+
+
+@dataclass(frozen=True)
+class Flight:
+    """What a page shows: the vehicle's poses over time, the reference and the waypoints."""
+
+    vehicle: str
+    mission: str
+    time_s: np.ndarray = field(repr=False)
+    position: np.ndarray = field(repr=False)
+    """(N, 3) ENU position (m)."""
+    attitude: np.ndarray = field(repr=False)
+    """(N, 4) unit quaternion [w, x, y, z], body to world."""
+    reference: np.ndarray | None = field(repr=False)
+    """(N, 3) reference position over time (RDD2), or None (the route is the reference)."""
+    waypoints: np.ndarray = field(repr=False)
+    """(M, 3) ENU waypoints (m)."""
+    source: str = ""
+    """Where the poses came from (``simulated ...`` or the trace file)."""
+
+
+# --- missions and traces ---------------------------------------------------------------------------
+
+
+def resolve(spec: str):
+    """The mission named ``VEHICLE/NAME`` (or a bare ``NAME`` that exactly one vehicle has)."""
+    from vehicles import missions
+
+    vehicle, sep, name = spec.partition("/")
+    if sep:
+        if vehicle not in VEHICLES:
+            raise ValueError(f"unknown vehicle {vehicle!r} in {spec!r}; vehicles: {', '.join(VEHICLES)}")
+        available = missions.missions(vehicle)
+        if name not in available:
+            raise ValueError(f"{vehicle} has no mission {name!r}; available: {', '.join(available)}")
+        return available[name]
+    found = [m for v in VEHICLES for n, m in missions.missions(v).items() if n == spec]
+    if len(found) != 1:
+        names = ", ".join(f"{v}/{n}" for v in VEHICLES for n in missions.missions(v))
+        what = "no" if not found else "more than one"
+        raise ValueError(f"{what} vehicle has a mission {spec!r}; missions: {names}")
+    return found[0]
+
+
+def read_trace(path) -> Trace:
+    """A trace.csv (header row, then numbers) as a :class:`Trace`; ``ValueError`` naming the line otherwise."""
+    path = Path(path)
+    try:
+        with open(path, newline="") as fh:
+            reader = csv.reader(fh)
+            header = next(reader, None)
+            if not header:
+                raise ValueError(f"{path}: empty trace (no header row)")
+            rows = []
+            for line, row in enumerate(reader, start=2):
+                if not row:
+                    continue
+                if len(row) != len(header):
+                    raise ValueError(f"{path} line {line}: {len(row)} values, the header has {len(header)} columns")
+                try:
+                    rows.append([float(v) for v in row])
+                except ValueError:
+                    bad = next(v for v in row if not _is_float(v))
+                    raise ValueError(f"{path} line {line}: not a number: {bad!r}") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a text CSV file") from None
+    except csv.Error as err:
+        raise ValueError(f"{path}: not a CSV file ({err})") from None
+    if not rows:
+        raise ValueError(f"{path}: the trace has a header but no rows")
+    try:
+        return Trace(tuple(header), np.array(rows, dtype=float))
+    except ValueError as err:
+        raise ValueError(f"{path}: {err}") from None
+
+
+def _is_float(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def fly(mission, duration_s: float | None = None) -> Trace:
+    """Simulate ``mission`` (or its first ``duration_s``) and return its trace."""
+    if mission.vehicle == "rdd2":
+        from diagrams import rdd2
+
+        _, columns, data, _ = rdd2.fly(mission, duration_s=duration_s)
+    else:
+        from diagrams import cubs2
+
+        _, columns, data = cubs2.fly(mission, duration_s=duration_s)
+    return Trace(columns, data)
+
+
+def flight(mission, trace: Trace, source: str = "", duration_s: float | None = None) -> Flight:
+    """The :class:`Flight` of ``mission`` in ``trace`` (cut at ``duration_s``); ``ValueError`` if unusable."""
+    vehicle = mission.vehicle
+    prefix = lambda p: any(c.startswith(p) for c in trace.columns)  # noqa: E731
+    other = next(v for v in VEHICLES if v != vehicle)
+    if prefix(MARKERS[other]) and not prefix(MARKERS[vehicle]):
+        raise ValueError(f"{source or 'trace'}: a {other} trace ({MARKERS[other]}.* columns), not {vehicle}'s")
+    missing = [c for c in POSITION + ATTITUDE if c not in trace.columns]
+    if missing:
+        raise ValueError(f"{source or 'trace'}: no column {missing[0]!r} (a playback needs "
+                         f"plant.state.position_world.x/y/z and plant.state.attitude.w/x/y/z)")
+    t = np.asarray(trace.time_s, dtype=float)
+    keep = np.ones(len(t), dtype=bool) if duration_s is None else t <= duration_s + 1e-9
+    if not keep.any():
+        raise ValueError(f"{source or 'trace'}: no row at or before {duration_s:g} s")
+    t = t[keep]
+    position = np.column_stack([trace.column(c)[keep] for c in POSITION])
+    attitude = np.column_stack([trace.column(c)[keep] for c in ATTITUDE])
+    reference = None
+    if vehicle == "rdd2" and all(c in trace.columns for c in REFERENCE):
+        reference = np.column_stack([trace.column(c)[keep] for c in REFERENCE])
+    for name, values in (("time_s", t), ("position", position), ("attitude", attitude), ("reference", reference)):
+        if values is not None and not np.all(np.isfinite(values)):
+            row = int(np.flatnonzero(~np.all(np.isfinite(values.reshape(len(t), -1)), axis=1))[0])
+            raise ValueError(f"{source or 'trace'}: non-finite {name} at row {row + 1} (t = {t[row]:g} s)")
+    if len(t) > 1 and np.any(np.diff(t) <= 0):
+        row = int(np.flatnonzero(np.diff(t) <= 0)[0]) + 1
+        raise ValueError(f"{source or 'trace'}: time_s does not increase at row {row + 1} (t = {t[row]:g} s)")
+    norm = np.linalg.norm(attitude, axis=1)
+    if np.any(np.abs(norm - 1.0) > 1e-3):
+        row = int(np.flatnonzero(np.abs(norm - 1.0) > 1e-3)[0])
+        raise ValueError(f"{source or 'trace'}: attitude quaternion of norm {norm[row]:.6g} at row {row + 1} "
+                         f"(t = {t[row]:g} s); a unit quaternion is expected")
+    return Flight(vehicle, mission.name, t, position, attitude / norm[:, None], reference,
+                  np.asarray(mission.waypoints_enu_m, dtype=float).reshape(-1, 3), source)
+
+
+# --- the scene -------------------------------------------------------------------------------------
+
+
+def _rgba(r, g, b, a=1.0):
+    from pydrake.geometry import Rgba
+
+    return Rgba(r, g, b, a)
+
+
+def _pose(xyz=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0)):
+    from pydrake.math import RigidTransform, RollPitchYaw
+
+    return RigidTransform(RollPitchYaw(*rpy), np.asarray(xyz, dtype=float))
+
+
+def _parts_rdd2():
+    """Quad-X in body FLU (vehicles/rdd2/params.py: rotors at (+-d, +-d), d = arm / sqrt 2, rotor 1 front-right)."""
+    from pydrake.geometry import Box, Cylinder, Sphere
+
+    from vehicles.rdd2.params import GEAR_POINTS_M, RotorGeometry
+
+    arm = RotorGeometry().arm_m
+    d = arm / math.sqrt(2.0)
+    dark, grey = _rgba(0.15, 0.15, 0.17), _rgba(0.45, 0.45, 0.48)
+    front, rear = _rgba(1.0, 0.45, 0.05, 0.75), _rgba(0.2, 0.2, 0.22, 0.6)
+    parts = [("body", Box(0.16, 0.11, 0.05), _pose(), dark),
+             ("canopy", Sphere(0.045), _pose((0.03, 0.0, 0.025)), _rgba(0.1, 0.35, 0.8)),
+             ("nose", Box(0.04, 0.02, 0.02), _pose((0.09, 0.0, 0.0)), _rgba(1.0, 0.45, 0.05))]
+    for i, yaw in enumerate((math.pi / 4, -math.pi / 4)):
+        parts.append((f"arm{i + 1}", Box(2 * arm, 0.022, 0.015), _pose((0, 0, 0.01), (0, 0, yaw)), grey))
+    for i, (x, y) in enumerate(((d, -d), (-d, -d), (-d, d), (d, d))):  # rotor command order
+        parts.append((f"motor{i + 1}", Cylinder(0.018, 0.035), _pose((x, y, 0.025)), dark))
+        parts.append((f"rotor{i + 1}", Cylinder(0.11, 0.006), _pose((x, y, 0.045)), front if x > 0 else rear))
+    for i, (x, y, z) in enumerate(GEAR_POINTS_M):
+        parts.append((f"leg{i + 1}", Cylinder(0.006, -z), _pose((x, y, z / 2)), grey))
+        parts.append((f"foot{i + 1}", Sphere(0.012), _pose((x, y, z)), dark))
+    return parts, 2 * (arm + 0.11)
+
+
+def _rod(name, a, b, radius, color):
+    """A cylinder of ``radius`` from point ``a`` to point ``b`` (body frame)."""
+    from pydrake.geometry import Cylinder
+    from pydrake.math import RigidTransform, RotationMatrix
+
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    length = float(np.linalg.norm(b - a))
+    pose = RigidTransform(RotationMatrix.MakeFromOneVector((b - a) / length, 2), (a + b) / 2)
+    return (name, Cylinder(radius, length), pose, color)
+
+
+def _parts_cubs2():
+    """A high-wing monoplane (Sport Cub) in body FLU: the span and chord of vehicles/cubs2/params.py,
+    the main wheels and the tail wheel at its landing-gear points."""
+    from pydrake.geometry import Box, Cylinder, Sphere
+
+    from vehicles.cubs2.params import CUBS2
+
+    span, chord = CUBS2.aerodynamics.span_m, CUBS2.aerodynamics.chord_m
+    (lx, ly, lz), _, (tx, ty, tz) = CUBS2.gear.points_body
+    yellow, black, white = _rgba(1.0, 0.78, 0.1), _rgba(0.1, 0.1, 0.1), _rgba(0.92, 0.92, 0.92)
+    wheel_r = 0.03
+    wing_z = 0.066
+    parts = [("fuselage", Box(0.30, 0.065, 0.075), _pose((0.05, 0.0, 0.02)), yellow),
+             ("cowl", Box(0.05, 0.06, 0.065), _pose((0.225, 0.0, 0.02)), black),
+             ("tailboom", Box(0.30, 0.04, 0.045), _pose((tx + 0.15, 0.0, 0.03)), yellow),
+             ("windshield", Box(0.06, 0.058, 0.03), _pose((0.16, 0.0, 0.055), (0, -0.6, 0)), _rgba(0.3, 0.55, 0.9, 0.85)),
+             ("wing", Box(chord, span, 0.012), _pose((0.07, 0.0, wing_z)), yellow),
+             ("wingtip_left", Box(chord + 0.002, 0.03, 0.013), _pose((0.07, span / 2 - 0.015, wing_z)), black),
+             ("wingtip_right", Box(chord + 0.002, 0.03, 0.013), _pose((0.07, -span / 2 + 0.015, wing_z)), black),
+             ("stabilizer", Box(0.07, 0.22, 0.006), _pose((tx + 0.035, 0.0, 0.04)), yellow),
+             ("fin", Box(0.08, 0.006, 0.09), _pose((tx + 0.04, 0.0, 0.085)), black),
+             ("spinner", Sphere(0.018), _pose((0.255, 0.0, 0.02)), white),
+             ("propeller", Box(0.008, 0.17, 0.02), _pose((0.258, 0.0, 0.02)), _rgba(0.25, 0.25, 0.25, 0.85)),
+             ("tailwheel", Sphere(0.012), _pose((tx, ty, tz + 0.012)), black)]
+    for side, y in (("left", 1.0), ("right", -1.0)):
+        parts.append(_rod(f"strut_{side}", (0.07, y * 0.03, -0.015), (0.07, y * 0.19, wing_z - 0.006), 0.004, black))
+        wheel = (lx, y * abs(ly), lz + wheel_r)
+        parts.append(_rod(f"gear_{side}", (0.13, y * 0.03, -0.015), wheel, 0.004, black))
+        parts.append((f"wheel_{side}", Cylinder(wheel_r, 0.015), _pose(wheel, (math.pi / 2, 0, 0)), black))
+    return parts, span
+
+
+def _chunks(n: int, pieces: int) -> list[tuple[int, int]]:
+    """``pieces`` index ranges [a, b] (b inclusive) covering 0..n-1, consecutive ranges sharing an end."""
+    edges = np.unique(np.linspace(0, n - 1, pieces + 1).round().astype(int))
+    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])] or [(0, n - 1)]
+
+
+def _caption(f: Flight, scale: float, frames: int, fps: float) -> str:
+    shown = f"{f.time_s[-1] - f.time_s[0]:.1f} s"
+    ref = "reference trajectory" if f.reference is not None else "reference route"
+    scale_text = "true size" if scale == 1.0 else f"drawn {scale:.3g}x its size for visibility"
+    return (f"<div id='playback-caption' style=\"position:fixed;left:0.6em;bottom:0.5em;z-index:10;"
+            f"font:13px system-ui,sans-serif;color:#111;background:rgba(255,255,255,0.8);padding:0.35em 0.6em;"
+            f"border-radius:4px;pointer-events:none\"><b>{html.escape(f.vehicle.upper())} mission "
+            f"{html.escape(f.mission)}</b> &middot; {shown}, {frames} frames at {fps:g} fps &middot; "
+            f"{html.escape(f.source)}<br>vehicle {scale_text}; "
+            f"<span style='color:#1f5fd1'>flown trail</span>, <span style='color:#e07b00'>{ref}</span>, "
+            f"<span style='color:#c0392b'>waypoints</span>; timeline: Animations in the controls</div>")
+
+
+def render(f: Flight, fps: float = DEFAULT_FPS, vehicle_scale: float | None = None) -> str:
+    """The self-contained Meshcat page of ``f`` (module docstring), as HTML text."""
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.geometry import Box, Meshcat, MeshcatParams, Sphere
+    from pydrake.math import RigidTransform, RotationMatrix
+
+    if not (math.isfinite(fps) and 1.0 <= fps <= 240.0):
+        raise ValueError(f"fps must be within [1, 240], got {fps!r}")
+    if vehicle_scale is not None and not (math.isfinite(vehicle_scale) and vehicle_scale > 0):
+        raise ValueError(f"vehicle scale must be > 0, got {vehicle_scale!r}")
+    parts, size = _parts_rdd2() if f.vehicle == "rdd2" else _parts_cubs2()
+
+    points = [f.position, f.waypoints] + ([f.reference] if f.reference is not None else [])
+    allp = np.vstack(points)
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
+    extent = float(max(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], 1.0))
+    scale = vehicle_scale if vehicle_scale is not None else max(1.0, extent * VISIBLE_FRACTION / size)
+
+    logger = logging.getLogger("drake")
+    level = logger.level
+    logger.setLevel(logging.WARNING)  # Meshcat's "listening at http://localhost:..." line
+    try:
+        meshcat = Meshcat(MeshcatParams(host="localhost", port=0))
+    finally:
+        logger.setLevel(level)
+
+    # ground: under the flown area plus a margin, top face at z = 0 (just below, so the grid shows on it)
+    margin = max(2.0, 0.15 * extent)
+    gx, gy = hi[0] - lo[0] + 2 * margin, hi[1] - lo[1] + 2 * margin
+    thickness = 0.02 * max(1.0, extent / 20.0)
+    meshcat.SetObject(PATHS["ground"], Box(gx, gy, thickness), _rgba(0.62, 0.72, 0.55))
+    gap = 0.002 * max(1.0, extent / 20.0)  # ground top just below z = 0, grid just above (no z-fighting)
+    meshcat.SetTransform(PATHS["ground"], RigidTransform([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, -thickness / 2 - gap]))
+
+    # a grid on the ground (Meshcat's own 20 m grid hidden: it would not match the area), and more light
+    cx, cy = (lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2
+    spacing = _nice_spacing(max(gx, gy) / 12.0)
+    xs = np.arange(math.ceil((cx - gx / 2) / spacing), math.floor((cx + gx / 2) / spacing) + 1) * spacing
+    ys = np.arange(math.ceil((cy - gy / 2) / spacing), math.floor((cy + gy / 2) / spacing) + 1) * spacing
+    lift = gap
+    start = np.array([[x, cy - gy / 2, lift] for x in xs] + [[cx - gx / 2, y, lift] for y in ys]).T
+    end = np.array([[x, cy + gy / 2, lift] for x in xs] + [[cx + gx / 2, y, lift] for y in ys]).T
+    meshcat.SetLineSegments(f"{PATHS['ground']}_grid", start, end, 1.0, _rgba(0.92, 0.96, 0.88, 0.8))
+    meshcat.SetProperty("/Grid", "visible", False)
+    meshcat.SetProperty("/Axes", "visible", False)
+    meshcat.SetProperty("/Lights/AmbientLight/<object>", "intensity", 1.0)
+    meshcat.SetProperty("/Lights/FillLight/<object>", "intensity", 0.8)
+    if extent > 10.0:  # Meshcat's point lights sit about 2 m from the origin: a hot spot on a large ground
+        for light in ("PointLightNegativeX", "PointLightPositiveX"):
+            meshcat.SetProperty(f"/Lights/{light}/<object>", "intensity", 0.0)
+
+    radius = max(0.06, 0.008 * extent)
+    for i, w in enumerate(f.waypoints):
+        path = f"{PATHS['waypoints']}/wp{i:02d}"
+        meshcat.SetObject(path, Sphere(radius), _rgba(0.85, 0.2, 0.15, 0.85))
+        meshcat.SetTransform(path, RigidTransform(w))
+    route = f.reference if f.reference is not None else f.waypoints
+    meshcat.SetLine(PATHS["reference"], np.ascontiguousarray(route[_decimate(len(route), 4000)].T), 2.0,
+                    _rgba(0.88, 0.48, 0.0))
+    if f.reference is not None:
+        meshcat.SetObject(PATHS["reference_marker"], Sphere(radius * 0.6), _rgba(0.88, 0.48, 0.0, 0.9))
+
+    model = f"{PATHS['vehicle']}/model"
+    for name, shape, pose, color in parts:
+        meshcat.SetObject(f"{model}/{name}", shape, color)
+        meshcat.SetTransform(f"{model}/{name}", pose)
+    meshcat.SetTransform(model, np.diag([scale, scale, scale, 1.0]))
+
+    # frames: the trace decimated to fps (nearest row at or before each frame time)
+    t0 = f.time_s[0]
+    frame_times = np.arange(int(math.floor((f.time_s[-1] - t0) * fps + 1e-9)) + 1) / fps
+    rows = np.clip(np.searchsorted(f.time_s - t0, frame_times + 1e-9, side="right") - 1, 0, len(f.time_s) - 1)
+    trail_rows = _decimate(len(f.time_s), 6000)
+    chunks = _chunks(len(trail_rows), min(TRAIL_SEGMENTS, max(1, len(trail_rows) - 1)))
+
+    w, x, y, z = f.attitude[0]  # the scene as it stands before the animation plays: the first frame
+    meshcat.SetTransform(PATHS["vehicle"], RigidTransform(RotationMatrix(Quaternion(w, x, y, z)), f.position[0]))
+    if f.reference is not None:
+        meshcat.SetTransform(PATHS["reference_marker"], RigidTransform(f.reference[0]))
+    meshcat.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
+    for time_k, row in zip(frame_times, rows):
+        w, x, y, z = f.attitude[row]
+        pose = RigidTransform(RotationMatrix(Quaternion(w, x, y, z)), f.position[row])
+        meshcat.SetTransform(PATHS["vehicle"], pose, time_k)
+        if f.reference is not None:
+            meshcat.SetTransform(PATHS["reference_marker"], RigidTransform(f.reference[row]), time_k)
+    for i, (a, b) in enumerate(chunks):
+        path = f"{PATHS['trail']}/seg{i:03d}"
+        meshcat.SetLine(path, np.ascontiguousarray(f.position[trail_rows[a:b + 1]].T), 3.0, _rgba(0.12, 0.37, 0.82))
+        shown_at = f.time_s[trail_rows[b]] - t0
+        meshcat.SetProperty(path, "visible", False, 0.0)
+        meshcat.SetProperty(path, "visible", True, float(min(shown_at, frame_times[-1])))
+    meshcat.StopRecording()
+    recording = meshcat.get_mutable_recording()
+    recording.set_autoplay(True)
+    recording.set_loop_mode(recording.LoopMode.kLoopOnce)
+    recording.set_clamp_when_finished(True)
+    meshcat.PublishRecording()
+
+    # the camera: south-west of and above the flown area, seeing all of it
+    centre = (lo + hi) / 2
+    radius_view = 0.5 * float(np.linalg.norm(hi - lo)) + margin * 0.5
+    distance = max(1.5, 1.15 * radius_view / math.tan(math.radians(37.5)))
+    direction = np.array([-0.35, -1.0, 0.75])
+    camera = centre + distance * direction / np.linalg.norm(direction)
+    meshcat.SetCamera(Meshcat.PerspectiveCamera(fov=75.0, aspect=1.0, near=max(0.01, distance / 200.0),
+                                                far=max(100.0, 6.0 * distance), zoom=1.0))
+    meshcat.SetCameraPose(camera, centre)
+
+    page = meshcat.StaticHtml()
+    del meshcat
+    title = f"{f.vehicle.upper()} {f.mission}: flight-diagrams playback"
+    page = page.replace("<title>Drake MeshCat</title>", f"<title>{html.escape(title)}</title>", 1)
+    return page.replace("<body>", "<body>\n" + _caption(f, scale, len(frame_times), fps), 1)
+
+
+def _nice_spacing(rough: float) -> float:
+    """The 1-2-5 grid spacing nearest above ``rough`` (m)."""
+    power = 10.0 ** math.floor(math.log10(rough))
+    return next(m * power for m in (1.0, 2.0, 5.0, 10.0) if m * power >= rough)
+
+
+def _decimate(n: int, most: int) -> np.ndarray:
+    """At most ``most`` indices of 0..n-1, evenly spread, first and last included."""
+    if n <= most:
+        return np.arange(n)
+    return np.unique(np.linspace(0, n - 1, most).round().astype(int))
+
+
+# --- entry points ----------------------------------------------------------------------------------
+
+
+def for_report(mission, trace: Trace | None) -> str | None:
+    """The playback page ``qualify`` writes beside a mission's report, or None.
+
+    None when there is no trace, or (with a one-line warning on stderr) when the trace cannot be
+    shown: the page is a view of the evidence, not a criterion, so it never fails a mission.
+    """
+    if trace is None:
+        return None
+    try:
+        return render(flight(mission, trace, source="replayed from trace.csv (qualify)"))
+    except Exception as err:  # noqa: BLE001 - see the docstring
+        print(f"playback {mission.vehicle}/{mission.name}: not written: {type(err).__name__}: {err}", file=sys.stderr)
+        return None
+
+
+def default_out(mission) -> Path:
+    return Path("artifacts") / "playback" / mission.vehicle / f"{mission.name}.html"
+
+
+def run(spec: str, out=None, duration_s: float | None = None, trace_path=None, fps: float = DEFAULT_FPS,
+        vehicle_scale: float | None = None, stream=None) -> int:
+    """The ``playback`` command: resolve, fly or read, render, write; ``ValueError``/``OSError`` on bad input."""
+    stream = stream or sys.stdout
+    mission = resolve(spec)
+    if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
+        raise ValueError(f"--duration must be > 0 s, got {duration_s!r}")
+    if not (math.isfinite(fps) and 1.0 <= fps <= 240.0):
+        raise ValueError(f"--fps must be within [1, 240], got {fps!r}")
+    if vehicle_scale is not None and not (math.isfinite(vehicle_scale) and vehicle_scale > 0):
+        raise ValueError(f"--vehicle-scale must be > 0, got {vehicle_scale!r}")
+    out = Path(out) if out is not None else default_out(mission)
+    if out.is_dir():
+        raise ValueError(f"--out {out} is a folder; give a file name (e.g. {out / (mission.name + '.html')})")
+    if trace_path is not None:
+        trace = read_trace(trace_path)
+        shown = flight(mission, trace, source=f"replayed from {trace_path}", duration_s=duration_s)
+    else:
+        length = mission.duration_s if duration_s is None else min(duration_s, mission.duration_s)
+        print(f"flying {mission.vehicle}/{mission.name} for {length:g} s ...", file=sys.stderr, flush=True)
+        shown = flight(mission, fly(mission, length), source=f"simulated {length:g} s")
+    page = render(shown, fps, vehicle_scale)
+    artifacts.write_text(out, page)
+    print(f"{out} ({len(page.encode()) / 1e6:.2f} MB)", file=stream)
+    return 0
