@@ -80,12 +80,31 @@ def _parser() -> argparse.ArgumentParser:
     playback.add_argument("--fps", type=float, default=30.0, help="animation frames per second (default: 30)")
     playback.add_argument("--vehicle-scale", type=float, default=None, metavar="S",
                           help="draw the vehicle S times its size (default: enlarged only as the scene needs)")
+    analyze = sub.add_parser(
+        "analyze", allow_abbrev=False,
+        help="linear analysis of a shipped loop: modes, ranks, LQR vs shipped gains, pole map; exit 1 if unstable",
+        description="Linearise the plant and the shipped closed loop with Drake (rdd2-hover: at hover, with a region "
+        "of attraction of the hover attitude loop; cubs2-trim: at a level-flight trim) and write summary.json, "
+        "poles.png and summary.md.",
+    )
+    analyze.add_argument("case", choices=("rdd2-hover", "cubs2-trim"))
+    analyze.add_argument("--out", default=None, metavar="DIR", help="output folder (default: artifacts/analysis/<case>)")
+    analyze.add_argument("--airspeed", type=float, default=None, metavar="M/S",
+                         help="cubs2-trim: trim airspeed in m/s (default: 5.0)")
+    analyze.add_argument("--roa-samples", type=int, default=None, metavar="N",
+                         help="rdd2-hover: sampled initial states of the attitude loop (default: 48)")
+    analyze.add_argument("--roa-sos", choices=("fast", "drake", "off"), default=None,
+                         help="rdd2-hover: the SOS certificate (default: fast; drake = Drake's RegionOfAttraction, slow)")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
+        if args.command == "analyze":
+            from . import analyze
+
+            return analyze.run(args.case, args.out, args.airspeed, args.roa_samples, args.roa_sos)
         if args.command == "doctor":
             from . import doctor
 
