@@ -841,5 +841,5 @@ def run(case: str, out=None, airspeed_m_s: float | None = None, roa_samples: int
         print(f"wrote {path}", file=stream)
     cl = summary["closed_loop"]
     print(f"{case}: shipped closed loop {'stable' if summary['stable'] else 'UNSTABLE'}, slowest "
-          f"{_c(cl['slowest'])} 1/s ({summary['timings_s']['total_s']:.2f} s)", file=stream)
+          f"{_c(cl['slowest'])} 1/s (analysis took {summary['timings_s']['total_s']:.2f} s)", file=stream)
     return summary["exit_code"]
