@@ -86,6 +86,17 @@ FLAT_REFERENCE = VectorLayout("flat_reference", [
 ])
 """The differentially flat reference a planner gives a multirotor controller (13)."""
 
+ARMED = VectorLayout("armed", [Field("armed", 1, "1", "1 when armed (> 0.5), 0 otherwise")])
+"""An arming flag (1): the mission's schedule to the controllers and stabilizers."""
+
+
+def rotor_command_layout(n: int) -> VectorLayout:
+    """The ``rotor_command`` record: n normalised rotor speed commands in [0, 1], command order 1..n."""
+    return VectorLayout("rotor_command", [
+        Field("rotor_command", n, "1", "normalised rotor speed command in [0, 1] (1 = omega_max)",
+              tuple(str(i + 1) for i in range(n)))])
+
+
 NAVIGATION_ESTIMATE = VectorLayout("navigation_estimate", _header() + [
     Field("position_world", 3, "m", "ENU"),
     Field("velocity_world", 3, "m/s", "ENU"),

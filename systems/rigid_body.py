@@ -254,6 +254,11 @@ WRENCH = VectorLayout(
     ],
 )
 
+SPECIFIC_FORCE = VectorLayout("specific_force_body", [
+    Field("specific_force_body", 3, "m/s^2", "F_b / m: non-gravity force per unit mass, FLU body frame (+g on z at rest)"),
+])
+"""What an accelerometer senses: the plants' ``specific_force_body`` output and the IMU's input."""
+
 WORLD_VELOCITY = VectorLayout("world_velocity", [Field("velocity_world", 3, "m/s", "ENU world frame")])
 
 

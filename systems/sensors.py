@@ -114,8 +114,8 @@ from geometry.geodesy import WGS84_A, WGS84_E2, GeodeticOrigin
 from . import noise, optical_flow
 from .avionics import GPS_SAMPLE, IMU_SAMPLE, MOCAP_SAMPLE, NAVIGATION_ESTIMATE, OPTICAL_FLOW_SAMPLE
 from .avionics import SEQUENCE_INDEX, navigation_estimate
-from .layouts import Field, VectorLayout
-from .rigid_body import STANDARD_GRAVITY_M_S2, STATE
+from .layouts import VectorLayout
+from .rigid_body import SPECIFIC_FORCE, STANDARD_GRAVITY_M_S2, STATE
 
 SENSOR_NAMES = ("imu", "gps", "mocap", "optical_flow")
 FAULT_KINDS = ("dropout", "freeze", "bias_step", "nan")
@@ -126,8 +126,6 @@ RDD2_SEED = 20260818
 MISSION_ORIGIN = GeodeticOrigin(40.4237, -86.9212, 180.0)
 """The RDD2 missions' geodetic origin (rdd2.md §7.1)."""
 
-SPECIFIC_FORCE = VectorLayout("specific_force_body", [
-    Field("specific_force_body", 3, "m/s^2", "non-gravity force over mass, FLU body frame (+g on z at rest)")])
 
 
 # --- parameter records ----------------------------------------------------------------------

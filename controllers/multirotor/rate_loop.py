@@ -26,6 +26,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from geometry import checks
+from systems.avionics import ARMED, rotor_command_layout
 from systems.layouts import Field, VectorLayout
 
 from .allocation import RotorAllocation
@@ -52,17 +53,6 @@ BODY_MOMENT = VectorLayout("body_moment", [
     Field("body_moment", 3, "N m", "moment command after the per-axis limit, FLU body frame"),
 ])
 """The rate loop's limited moment command (3)."""
-
-ARMED = VectorLayout("armed", [Field("armed", 1, "1", "1 when armed (> 0.5), 0 otherwise")])
-"""An arming flag (1); optional input of the sampled controllers (unconnected = armed)."""
-
-
-def rotor_command_layout(n: int) -> VectorLayout:
-    """The ``rotor_command`` output: n normalised commands in command order (the plant's input layout)."""
-    return VectorLayout("rotor_command", [
-        Field("rotor_command", n, "1", "normalised rotor speed command in [0, 1]",
-              tuple(str(i + 1) for i in range(n)))])
-
 
 def _axes(name: str, value, sign: str) -> np.ndarray:
     a = checks.finite_array(name, value).reshape(-1) if np.ndim(value) <= 1 else None

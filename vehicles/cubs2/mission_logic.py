@@ -55,6 +55,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from geometry import checks
 from systems import rigid_body as rb
+from systems.avionics import ARMED
 from systems.layouts import Field, VectorLayout
 
 from .outer_loop import OUTER_LOOP_STATUS, PILOT_COMMAND
@@ -169,7 +170,6 @@ MISSION_STATUS = VectorLayout("mission_status", [
 ])
 """The logic's diagnostics output."""
 
-ARMED = VectorLayout("armed", [Field("armed", 1, "1", "stabilizer armed level, 0 or 1")])
 
 _STATE = VectorLayout("mission_logic_state", [
     Field("lap_count", 1, "1"), Field("previous_waypoint", 1, "1"), Field("landing", 1, "1"),

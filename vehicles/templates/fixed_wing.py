@@ -418,10 +418,6 @@ AIR_DATA = VectorLayout(
 )
 """The ``air_data`` output (airspeed, alpha, beta from the state; deflections from the input)."""
 
-SPECIFIC_FORCE = VectorLayout(
-    "specific_force",
-    [Field("specific_force_body", 3, "m/s^2", "F_b / m: total non-gravity force per unit mass, FLU body frame")],
-)
 
 
 def contact_force_layout(wheel_names) -> VectorLayout:
@@ -678,7 +674,7 @@ def FixedWingPlant_(T):
         ``[p_world (ENU, m), v_body (FLU, m/s), q_wxyz (body to world), omega_body (rad/s)]``.
         Outputs: ``air_data`` (:data:`AIR_DATA`: airspeed m/s, alpha incl. incidence in rad —
         the reference's ``alpha_deg`` is this times 57.29577951308232 — beta rad, deflections rad,
-        clipped throttle); ``specific_force_body`` (:data:`SPECIFIC_FORCE`, ``F_b/m`` in m/s^2,
+        clipped throttle); ``specific_force_body`` (:data:`systems.rigid_body.SPECIFIC_FORCE`, ``F_b/m`` in m/s^2,
         FLU); ``world_velocity`` (``R v_b``, ENU m/s); ``contact_force_world``
         (:func:`contact_force_layout`, N per wheel, ENU). ``state``, ``world_velocity`` and
         ``contact_force_world`` depend on the state only; ``air_data`` and ``specific_force_body``
@@ -750,7 +746,7 @@ def FixedWingPlant_(T):
             with_input = {self.xc_ticket(), self.input_port_ticket(self.controls_port.get_index())}
             self.state_port = rb.STATE.declare_output(self, self._calc_state, "state", state_only)
             self.air_data_port = AIR_DATA.declare_output(self, self._calc_air_data, "air_data", with_input)
-            self.specific_force_port = SPECIFIC_FORCE.declare_output(
+            self.specific_force_port = rb.SPECIFIC_FORCE.declare_output(
                 self, self._calc_specific_force, "specific_force_body", with_input)
             self.world_velocity_port = rb.WORLD_VELOCITY.declare_output(
                 self, self._calc_world_velocity, "world_velocity", state_only)

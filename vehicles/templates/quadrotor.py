@@ -31,8 +31,9 @@ from geometry import quaternion
 from geometry.checks import nonnegative, positive, real
 from systems import contact as gear_contact
 from systems import rigid_body as rb
+from systems.avionics import rotor_command_layout
 from systems.layouts import Field, VectorLayout
-from systems.rigid_body import STATE, STATE_SIZE, WORLD_VELOCITY, WRENCH
+from systems.rigid_body import SPECIFIC_FORCE, STATE, STATE_SIZE, WORLD_VELOCITY, WRENCH
 
 AIRSPEED_REGULARISATION_M2_S2 = 1e-12
 """Added to |v_b|^2 under the drag speed's square root (m^2/s^2), as in the reference."""
@@ -302,19 +303,11 @@ def _labels(n: int) -> tuple[str, ...]:
     return tuple(str(i + 1) for i in range(n))
 
 
-def rotor_command_layout(n: int) -> VectorLayout:
-    """The ``rotor_command`` input: n normalised commands in command order (1 = omega_max)."""
-    return VectorLayout("rotor_command", [
-        Field("rotor_command", n, "1", "normalised rotor speed command, clipped to [0, 1]", _labels(n))])
-
-
 def rotor_speed_layout(n: int) -> VectorLayout:
     """The ``rotor_speed`` output: the n motor speeds (rad/s) in command order."""
     return VectorLayout("rotor_speed", [Field("rotor_speed", n, "rad/s", "motor speed", _labels(n))])
 
 
-SPECIFIC_FORCE = VectorLayout("specific_force_body", [
-    Field("specific_force_body", 3, "m/s^2", "non-gravity force over mass, FLU body frame (+g on z at rest)")])
 
 
 def contact_force_layout(m: int) -> VectorLayout:
