@@ -320,10 +320,10 @@ class WaypointTrajectory:
             end = np.column_stack([W[i + 1], V[i + 1], zeros])
             ladder = [bezier.septic_control_points(start, end, T)]
             for _ in range(4):
-                ladder.append(_hodograph(ladder[-1], T))
+                ladder.append(bezier.derivative_control_points(ladder[-1], T))
             yaw_ladder = [bezier.cubic_control_points([Y[i], 0.0], [Y[i + 1], 0.0], T)]
             for _ in range(2):
-                yaw_ladder.append(_hodograph(yaw_ladder[-1], T))
+                yaw_ladder.append(bezier.derivative_control_points(yaw_ladder[-1], T))
             position = tuple(checks.readonly(P) for P in ladder)
             yaw_polys = tuple(checks.readonly(P) for P in yaw_ladder)
             segments.append(SegmentPolygons(float(starts[i]), T, position, yaw_polys))
@@ -456,12 +456,6 @@ class WaypointTrajectory:
             Y[:, 16],
             Y[:, 17],
         )
-
-
-def _hodograph(P: np.ndarray, T: float) -> np.ndarray:
-    """One hodograph stage in physical time: ``n (P_{i+1} - P_i) / T`` (``n`` = degree of ``P``)."""
-    n = P.shape[-1] - 1
-    return (n / T) * (P[..., 1:] - P[..., :-1])
 
 
 # --- flat reference -------------------------------------------------------------------------
