@@ -1,6 +1,6 @@
 """Mission benchmarks: wall seconds and simulated seconds per wall second for each mission.
 
-Flies every shipped mission of both vehicles (``--quick``: the first 5 s of each) and
+Flies every shipped mission of every registered vehicle (``--quick``: the first 5 s of each) and
 prints the real-time factor with its ratio to the RDD2 truth mission measured in the
 same process. Nothing here asserts a time. Profile one mission with, e.g.,
 ``pyinstrument bench/missions.py --quick --only truth``.
@@ -15,8 +15,8 @@ import _harness
 
 _harness.drop_script_dir()
 
-from diagrams import rdd2  # noqa: E402
-from vehicles import missions  # noqa: E402
+from diagrams import flight  # noqa: E402
+from vehicles import missions, registry  # noqa: E402
 
 
 def main() -> None:
@@ -25,18 +25,13 @@ def main() -> None:
     parser.add_argument("--only", help="fly only the missions of this name")
     args = parser.parse_args()
     rows = []
-    for vehicle in ("rdd2", "cubs2"):
+    for vehicle in registry.vehicles():
         for name, mission in missions.missions(vehicle).items():
             if args.only and name != args.only:
                 continue
             duration = min(5.0, mission.duration_s) if args.quick else mission.duration_s
             start = time.perf_counter()
-            if vehicle == "rdd2":
-                rdd2.fly(mission, duration_s=duration)
-            else:
-                from diagrams import cubs2
-
-                cubs2.fly(mission, duration_s=duration)
+            flight.fly(mission, duration_s=duration)
             wall = time.perf_counter() - start
             rows.append((f"{vehicle}/{name}", duration, wall))
     if not rows:

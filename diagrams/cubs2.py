@@ -1,6 +1,6 @@
 """CUBS2 scenario diagrams: the closed loop of cubs2.md §7/§9 through the stabilizer surrogate.
 
-:func:`build` turns a :class:`vehicles.missions.Cubs2Mission` (one of the five scenarios of
+:func:`build` turns a :class:`vehicles.missions.FixedWingMission` (CUBS2's: one of the five scenarios of
 cubs2.md §9, shipped in ``vehicles/cubs2/missions/``) into a Drake Diagram with named subsystems::
 
     plant.state ──────────────────▶ navigation.truth, surrogate.vehicle_state, mission_logic.vehicle_state
@@ -37,9 +37,10 @@ The stick the surrogate receives (the reference's ``stickCommand``) is the missi
 mission logic's (unconnected, i.e. armed, otherwise).
 
 Exported diagram outputs: ``state`` (plant), ``controls`` (surrogate), ``stick_command`` and
-``outer_loop_status``. :func:`fly` simulates on the mission's output grid (rows at ``k *
-output_step_s``, post-event: :func:`diagrams.recording.record`) and returns ``(built, columns,
-data)``: every probe in :attr:`Cubs2MissionDiagram.probes`, named ``<system>.<port>.<field>.<label>``.
+``outer_loop_status``. :func:`build` returns a :class:`~diagrams.mission_diagram.MissionDiagram`
+(the outer loop's parameters in ``settings["outer_loop"]``); :func:`diagrams.flight.fly`
+simulates it on the mission's output grid and records every probe, named
+``<system>.<port>.<field>.<label>``.
 
 Cost (this machine, recording included): the altitude and heading holds run at about 20x real
 time, the mission at about 12x, the pattern (14 s at rest on the gear after the landing) and the
@@ -52,59 +53,36 @@ qualify the real stabilizer.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
-
 import numpy as np
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder
 
 from systems import rigid_body as rb
 from systems.avionics import NAVIGATION_ESTIMATE
 from systems.sensors import TruthNavigation
-from systems.simulation import make_simulator
 from vehicles.cubs2 import guidance as gd
 from vehicles.cubs2 import outer_loop as ol
-from vehicles.cubs2 import params as cubs2
 from vehicles.cubs2.mission_logic import MISSION_STATUS, MissionLogic, MissionLogicParameters
 from vehicles.cubs2.surrogate import ATTITUDE_COMMAND, OnboardStabilizerSurrogate
-from vehicles.missions import Cubs2Mission
+from vehicles.missions import FixedWingMission
 from vehicles.templates.fixed_wing import AIR_DATA, CONTROLS, FixedWingPlant
 
-from .recording import Probe, output_times, record
+from .mission_diagram import MissionDiagram
+from .recording import Probe
 
 
-@dataclass(frozen=True, eq=False)
-class Cubs2MissionDiagram:
-    """A built scenario: the Diagram, its named subsystems and what to record (immutable record)."""
-
-    mission: Cubs2Mission
-    diagram: Diagram
-    plant: object
-    """``plant``: the FixedWingPlant."""
-    navigation: TruthNavigation
-    outer_loop: ol.OuterLoop
-    surrogate: OnboardStabilizerSurrogate
-    mission_logic: MissionLogic | None
-    """None for the ``"none"`` logic kind (takeoff, altitude, heading)."""
-    probes: tuple
-    """The recorded ports (:class:`diagrams.recording.Probe`), in trace column order."""
-    outer_loop_parameters: ol.OuterLoopParameters
-    initial_state: np.ndarray
-    """The plant's 13-entry initial state."""
-
-
-def route(mission: Cubs2Mission) -> gd.RouteParameters:
+def route(mission: FixedWingMission) -> gd.RouteParameters:
     """The outer loop's route: the mission's waypoints, cruise speed and switching distance."""
     return gd.RouteParameters(waypoints_m=mission.waypoints_enu_m, cruise_speed_m_s=mission.cruise_speed_m_s,
                               switching_distance_m=mission.switching_distance_m)
 
 
-def initial_state(mission: Cubs2Mission) -> np.ndarray:
+def initial_state(mission: FixedWingMission) -> np.ndarray:
     """The plant's initial state: the mission's position, body velocity and attitude, body rates zero."""
     return rb.initial_state(position_world=mission.initial_position_m, velocity_body=mission.initial_velocity_body_m_s,
                             attitude=mission.initial_attitude_wxyz)
 
 
-def mission_logic_parameters(mission: Cubs2Mission, period_s: float) -> MissionLogicParameters | None:
+def mission_logic_parameters(mission: FixedWingMission, period_s: float) -> MissionLogicParameters | None:
     """The scenario logic of ``mission.logic`` (None for ``"none"``), on the outer loop's period."""
     n = len(mission.waypoints_enu_m) - 1
     if mission.logic == "pattern":
@@ -114,16 +92,19 @@ def mission_logic_parameters(mission: Cubs2Mission, period_s: float) -> MissionL
     return None
 
 
-def build(mission: Cubs2Mission) -> Cubs2MissionDiagram:
-    """The closed-loop scenario diagram of ``mission`` (module docstring)."""
-    if not isinstance(mission, Cubs2Mission):
-        raise ValueError(f"mission must be a Cubs2Mission, got {type(mission).__name__}: {mission!r}")
+def build(mission: FixedWingMission, vehicle, noise: bool = True, seed: int | None = None) -> MissionDiagram:
+    """The closed-loop scenario diagram of ``mission`` flown by ``vehicle`` (module docstring).
+
+    The loop flies on truth: there is no sensor noise, so ``noise`` and ``seed`` change nothing.
+    """
+    if not isinstance(mission, FixedWingMission):
+        raise ValueError(f"mission must be a FixedWingMission, got {type(mission).__name__}: {mission!r}")
     params = ol.OuterLoopParameters(route=route(mission))
     x0 = initial_state(mission)
     builder = DiagramBuilder()
-    plant = builder.AddNamedSystem("plant", FixedWingPlant(cubs2.CUBS2, x0))
+    plant = builder.AddNamedSystem("plant", FixedWingPlant(vehicle.parameters, x0))
     navigation = builder.AddNamedSystem(
-        "navigation", TruthNavigation(period_s=None, gravity_m_s2=cubs2.CUBS2.mass.gravity_m_s2))
+        "navigation", TruthNavigation(period_s=None, gravity_m_s2=vehicle.parameters.mass.gravity_m_s2))
     loop = builder.AddNamedSystem("outer_loop", ol.OuterLoop(params))
     surrogate = builder.AddNamedSystem("surrogate", OnboardStabilizerSurrogate())
     builder.Connect(plant.state_port, navigation.truth_port)
@@ -150,7 +131,7 @@ def build(mission: Cubs2Mission) -> Cubs2MissionDiagram:
     builder.ExportOutput(stick_port, "stick_command")
     builder.ExportOutput(loop.status_port, "outer_loop_status")
     diagram = builder.Build()
-    diagram.set_name(f"cubs2_{mission.name}")
+    diagram.set_name(f"{vehicle.name}_{mission.name}")
 
     probes = [
         Probe.of("plant.state", plant.state_port, rb.STATE),
@@ -167,26 +148,9 @@ def build(mission: Cubs2Mission) -> Cubs2MissionDiagram:
     ]
     if logic is not None:
         probes.append(Probe.of("mission_logic.mission_status", logic.mission_status_port, MISSION_STATUS))
-    return Cubs2MissionDiagram(mission, diagram, plant, navigation, loop, surrogate, logic, tuple(probes), params,
-                               x0)
-
-
-def simulator(built: Cubs2MissionDiagram):
-    """A fresh, initialised simulator of ``built`` (error-controlled RK3, systems.simulation defaults)."""
-    sim = make_simulator(built.diagram)
-    sim.Initialize()
-    return sim
-
-
-def fly(mission: Cubs2Mission, duration_s: float | None = None, progress=None):
-    """``(built, columns, data)``: ``mission`` (or its first ``duration_s``) simulated and recorded.
-
-    Rows at ``0, step, 2 step, ...`` (``mission.output_step_s``), each after the events of its
-    instant; ``progress(fraction)`` is called about a hundred times.
-    """
-    if duration_s is not None:
-        mission = replace(mission, duration_s=float(duration_s))
-    built = build(mission)
-    sim = simulator(built)
-    columns, data = record(sim, built.probes, output_times(mission.duration_s, mission.output_step_s), progress)
-    return built, columns, data
+    systems = {"plant": plant, "navigation": navigation, "outer_loop": loop, "surrogate": surrogate}
+    if logic is not None:
+        systems["mission_logic"] = logic
+    exported = ("state", "controls", "stick_command", "outer_loop_status")
+    return MissionDiagram(mission, vehicle, diagram, systems, exported, tuple(probes), x0,
+                          settings={"outer_loop": params})

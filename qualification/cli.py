@@ -20,8 +20,9 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("doctor", help="versions, package location, optional tools; exit 1 if the core is unusable")
     sub.add_parser("selfcheck", help="a short numerical self-check of the geometry layer")
     qualify = sub.add_parser("qualify", help="fly and qualify the missions of a vehicle (or all)")
-    qualify.add_argument("vehicle", choices=("rdd2", "cubs2", "all"))
-    qualify.add_argument("--mission", help="fly only this mission (default: all of the vehicle's)")
+    qualify.add_argument("vehicle", metavar="VEHICLE", help="a registered vehicle (rdd2, cubs2, ...) or all")
+    qualify.add_argument("--mission", help="fly only this mission: a name, or the path of a mission file "
+                         "(default: all of the vehicle's)")
     qualify.add_argument("--out", default="artifacts", help="artifact root (default: %(default)s)")
     qualify.add_argument("--no-noise", action="store_true", help="fly every mission without sensor noise (diagnostic)")
     qualify.add_argument("--seed", type=int, help="override every mission's noise seed")

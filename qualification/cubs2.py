@@ -45,13 +45,13 @@ from pathlib import Path
 
 import numpy as np
 
+from diagrams import flight
 from vehicles.cubs2 import outer_loop as ol
 
 from . import artifacts, playback, reports
 from .checks import Check, compare, condition, guarded, within
 from .traces import Trace, trajectory
 
-VEHICLE = "cubs2"
 TITLE = "CUBS2 open-model scenario verification"
 DISCLAIMER = ("These runs verify the open CUBS2 outer loop (cubs2.md §4, with the takeoff phase) closed through "
               "the OnboardStabilizerSurrogate, an approximate proportional-only simulation fixture. They do not "
@@ -594,11 +594,9 @@ class StageResult:
 
 
 def _simulate(mission, label: str, progress):
-    from diagrams import cubs2 as diagrams
-
     report = None if progress is None else (lambda fraction: progress(label, fraction))
-    _, columns, data = diagrams.fly(mission, progress=report)
-    return Trace(columns, data)
+    flown = flight.fly(mission, progress=report)
+    return Trace(flown.columns, flown.data)
 
 
 def run_stage(mission, out_dir: Path, progress=None) -> StageResult:
@@ -608,7 +606,7 @@ def run_stage(mission, out_dir: Path, progress=None) -> StageResult:
     checks: list[Check] = []
     start = time.perf_counter()
     try:
-        trace = _simulate(mission, f"{VEHICLE}/{name}", progress)
+        trace = _simulate(mission, f"{mission.vehicle}/{name}", progress)
     except Exception as err:  # a stage that cannot fly is reported, the others still run
         trace = None
         checks.append(Check(name, "simulation", False, None, None, "", "",
@@ -660,7 +658,7 @@ def _write(result: StageResult, folder: Path, mission, trace, table) -> None:
             except Exception as err:
                 result.checks.append(Check(name, "plots", False, None, None, "", "",
                                            f"could not draw the plots: {type(err).__name__}: {err}"))
-        written = reports.write_mission(folder, VEHICLE, name, result.checks, result.metrics, trace, traj, figures,
+        written = reports.write_mission(folder, mission.vehicle, name, result.checks, result.metrics, trace, traj, figures,
                                         mission.description, extra_files=extra,
                                         playback_html=playback.for_report(mission, trace))
         result.files = written + extra
@@ -670,8 +668,9 @@ def _write(result: StageResult, folder: Path, mission, trace, table) -> None:
                                    f"could not write the artifacts: {type(err).__name__}: {err}"))
 
 
-def qualify(missions: dict, out_dir, options=None, progress=None) -> list[Check]:
-    """Fly, check and report the CUBS2 ``missions`` (by name) into ``out_dir``; every check, never raising.
+def qualify(vehicle, missions: dict, out_dir, options=None, progress=None) -> list[Check]:
+    """Fly, check and report the ``missions`` (by name) of ``vehicle`` (CUBS2) into ``out_dir``; every check,
+    never raising.
 
     ``options`` (:class:`qualification.qualify.Options`) is accepted and ignored: its noise and
     seed are RDD2 sensor settings and the CUBS2 scenarios are noiseless truth feedback.
@@ -700,7 +699,7 @@ def qualify(missions: dict, out_dir, options=None, progress=None) -> list[Check]
         results.append(result)
     checks = [c for r in results for c in r.checks]
     try:
-        _summary(out, results, checks, {m.name: m for m in stages})
+        _summary(vehicle.name, out, results, checks, {m.name: m for m in stages})
     except Exception as err:
         failure = Check("summary", "summary report", False, None, None, "", "",
                         f"could not write the summary: {type(err).__name__}: {err}")
@@ -712,7 +711,7 @@ def qualify(missions: dict, out_dir, options=None, progress=None) -> list[Check]
     return checks
 
 
-def _summary(out: Path, results: list, checks: list, missions: dict) -> None:
+def _summary(vehicle: str, out: Path, results: list, checks: list, missions: dict) -> None:
     metrics, pattern_metrics = {}, {}
     figures = {}
     pattern = next((r for r in results if r.name == "pattern" and r.table is not None and len(r.table)), None)
@@ -733,4 +732,4 @@ def _summary(out: Path, results: list, checks: list, missions: dict) -> None:
              f"integrity, then the criteria of tooling.md §7.4) even when another fails. The --no-noise and --seed "
              f"options do not apply: the scenarios feed the plant truth to the outer loop."
              + (f" Pattern metrics: {shown}." if shown else "") + (f" Plots: {plots}." if plots else ""))
-    reports.write_summary(out, VEHICLE, summary, checks, metrics, TITLE, intro, figures)
+    reports.write_summary(out, vehicle, summary, checks, metrics, TITLE, intro, figures)

@@ -80,5 +80,15 @@ def run(out=None) -> int:
             print(f"missing required {comp.distribution}: install it with `{comp.install}`", file=out)
         print(f"or reinstall the project: {INSTALL_HINT}", file=out)
         return 1
+    from vehicles import registry
+
+    try:
+        known = registry.vehicles()
+    except ValueError as err:
+        print(f"vehicles: {err}", file=out)
+        return 1
+    for vehicle in known.values():
+        print(f"  vehicle      {vehicle.name:<20} {len(vehicle.mission_paths())} missions in {vehicle.missions_dir}",
+              file=out)
     print("core usable: yes", file=out)
     return 0

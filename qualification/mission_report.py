@@ -531,10 +531,10 @@ def _read(path: Path) -> bytes:
 
 
 def _fly(m, stop: float, step: float):
-    from diagrams import rdd2 as rdd2_diagrams
+    from diagrams import flight
 
     try:
-        _, columns, data, wall = rdd2_diagrams.fly(replace(m, output_step_s=step), duration_s=stop)
+        _, columns, data, wall = flight.fly(replace(m, output_step_s=step), duration_s=stop)
     except RuntimeError as err:
         raise ValueError(f"simulation of {m.name} failed: {' '.join(str(err).split())}") from None
     return columns, data, wall

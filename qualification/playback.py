@@ -7,8 +7,7 @@
 
 ``VEHICLE/MISSION`` names a shipped mission (``rdd2/truth``, ``cubs2/pattern``; a bare mission
 name works when exactly one vehicle has it). Without ``--trace`` the mission is flown (its first
-``--duration`` seconds when given) through :func:`diagrams.rdd2.fly` or
-:func:`diagrams.cubs2.fly`; with ``--trace`` the trace.csv that ``qualify`` wrote is replayed, no
+``--duration`` seconds when given) through :func:`diagrams.flight.fly`; with ``--trace`` the trace.csv that ``qualify`` wrote is replayed, no
 simulator needed (``--duration`` then cuts the replay). The page goes to ``--out`` (default
 ``artifacts/playback/<vehicle>/<mission>.html``), written atomically; bad input (unknown mission,
 malformed trace, bad option) is one line on stderr, exit 2, and no file.
@@ -46,15 +45,16 @@ from pathlib import Path
 
 import numpy as np
 
+from diagrams import flight as flights
+from vehicles import missions, registry
+from vehicles.templates.visuals import rgba
+
 from . import artifacts
 from .traces import Trace
 
-VEHICLES = ("rdd2", "cubs2")
 POSITION = tuple(f"plant.state.position_world.{a}" for a in "xyz")
 ATTITUDE = tuple(f"plant.state.attitude.{a}" for a in "wxyz")
 REFERENCE = tuple(f"reference.position_world.{a}" for a in "xyz")
-MARKERS = {"rdd2": "controller.rotor_command", "cubs2": "surrogate.controls"}
-"""A column prefix only that vehicle's traces have (to refuse one vehicle's trace for the other's mission)."""
 DEFAULT_FPS = 30.0
 TRAIL_SEGMENTS = 100
 """At most this many trail pieces (each appears when the vehicle reaches its end)."""
@@ -87,20 +87,21 @@ class Flight:
 
 
 def resolve(spec: str):
-    """The mission named ``VEHICLE/NAME`` (or a bare ``NAME`` that exactly one vehicle has)."""
-    from vehicles import missions
-
+    """The mission ``VEHICLE/NAME``, a bare ``NAME`` that exactly one vehicle has, or a mission file path."""
+    if spec.endswith(".toml"):
+        return missions.load(spec)
+    vehicles = registry.vehicles()
     vehicle, sep, name = spec.partition("/")
     if sep:
-        if vehicle not in VEHICLES:
-            raise ValueError(f"unknown vehicle {vehicle!r} in {spec!r}; vehicles: {', '.join(VEHICLES)}")
+        if vehicle not in vehicles:
+            raise ValueError(f"unknown vehicle {vehicle!r} in {spec!r}; vehicles: {', '.join(vehicles)}")
         available = missions.missions(vehicle)
         if name not in available:
             raise ValueError(f"{vehicle} has no mission {name!r}; available: {', '.join(available)}")
         return available[name]
-    found = [m for v in VEHICLES for n, m in missions.missions(v).items() if n == spec]
+    found = [m for v in vehicles for n, m in missions.missions(v).items() if n == spec]
     if len(found) != 1:
-        names = ", ".join(f"{v}/{n}" for v in VEHICLES for n in missions.missions(v))
+        names = ", ".join(f"{v}/{n}" for v in vehicles for n in missions.missions(v))
         what = "no" if not found else "more than one"
         raise ValueError(f"{what} vehicle has a mission {spec!r}; missions: {names}")
     return found[0]
@@ -148,24 +149,20 @@ def _is_float(text: str) -> bool:
 
 def fly(mission, duration_s: float | None = None) -> Trace:
     """Simulate ``mission`` (or its first ``duration_s``) and return its trace."""
-    if mission.vehicle == "rdd2":
-        from diagrams import rdd2
-
-        _, columns, data, _ = rdd2.fly(mission, duration_s=duration_s)
-    else:
-        from diagrams import cubs2
-
-        _, columns, data = cubs2.fly(mission, duration_s=duration_s)
-    return Trace(columns, data)
+    flown = flights.fly(mission, duration_s=duration_s)
+    return Trace(flown.columns, flown.data)
 
 
 def flight(mission, trace: Trace, source: str = "", duration_s: float | None = None) -> Flight:
     """The :class:`Flight` of ``mission`` in ``trace`` (cut at ``duration_s``); ``ValueError`` if unusable."""
     vehicle = mission.vehicle
     prefix = lambda p: any(c.startswith(p) for c in trace.columns)  # noqa: E731
-    other = next(v for v in VEHICLES if v != vehicle)
-    if prefix(MARKERS[other]) and not prefix(MARKERS[vehicle]):
-        raise ValueError(f"{source or 'trace'}: a {other} trace ({MARKERS[other]}.* columns), not {vehicle}'s")
+    marker = registry.vehicle(vehicle).trace_marker
+    if not prefix(marker):
+        other = next((v for v in registry.vehicles().values() if prefix(v.trace_marker)), None)
+        if other is not None:
+            raise ValueError(f"{source or 'trace'}: a {other.name} trace ({other.trace_marker}.* columns), "
+                             f"not {vehicle}'s")
     missing = [c for c in POSITION + ATTITUDE if c not in trace.columns]
     if missing:
         raise ValueError(f"{source or 'trace'}: no column {missing[0]!r} (a playback needs "
@@ -178,7 +175,7 @@ def flight(mission, trace: Trace, source: str = "", duration_s: float | None = N
     position = np.column_stack([trace.column(c)[keep] for c in POSITION])
     attitude = np.column_stack([trace.column(c)[keep] for c in ATTITUDE])
     reference = None
-    if vehicle == "rdd2" and all(c in trace.columns for c in REFERENCE):
+    if all(c in trace.columns for c in REFERENCE):
         reference = np.column_stack([trace.column(c)[keep] for c in REFERENCE])
     for name, values in (("time_s", t), ("position", position), ("attitude", attitude), ("reference", reference)):
         if values is not None and not np.all(np.isfinite(values)):
@@ -197,85 +194,6 @@ def flight(mission, trace: Trace, source: str = "", duration_s: float | None = N
 
 
 # --- the scene -------------------------------------------------------------------------------------
-
-
-def _rgba(r, g, b, a=1.0):
-    from pydrake.geometry import Rgba
-
-    return Rgba(r, g, b, a)
-
-
-def _pose(xyz=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0)):
-    from pydrake.math import RigidTransform, RollPitchYaw
-
-    return RigidTransform(RollPitchYaw(*rpy), np.asarray(xyz, dtype=float))
-
-
-def _parts_rdd2():
-    """Quad-X in body FLU (vehicles/rdd2/params.py: rotors at (+-d, +-d), d = arm / sqrt 2, rotor 1 front-right)."""
-    from pydrake.geometry import Box, Cylinder, Sphere
-
-    from vehicles.rdd2.params import GEAR_POINTS_M, RotorGeometry
-
-    arm = RotorGeometry().arm_m
-    d = arm / math.sqrt(2.0)
-    dark, grey = _rgba(0.15, 0.15, 0.17), _rgba(0.45, 0.45, 0.48)
-    front, rear = _rgba(1.0, 0.45, 0.05, 0.75), _rgba(0.2, 0.2, 0.22, 0.6)
-    parts = [("body", Box(0.16, 0.11, 0.05), _pose(), dark),
-             ("canopy", Sphere(0.045), _pose((0.03, 0.0, 0.025)), _rgba(0.1, 0.35, 0.8)),
-             ("nose", Box(0.04, 0.02, 0.02), _pose((0.09, 0.0, 0.0)), _rgba(1.0, 0.45, 0.05))]
-    for i, yaw in enumerate((math.pi / 4, -math.pi / 4)):
-        parts.append((f"arm{i + 1}", Box(2 * arm, 0.022, 0.015), _pose((0, 0, 0.01), (0, 0, yaw)), grey))
-    for i, (x, y) in enumerate(((d, -d), (-d, -d), (-d, d), (d, d))):  # rotor command order
-        parts.append((f"motor{i + 1}", Cylinder(0.018, 0.035), _pose((x, y, 0.025)), dark))
-        parts.append((f"rotor{i + 1}", Cylinder(0.11, 0.006), _pose((x, y, 0.045)), front if x > 0 else rear))
-    for i, (x, y, z) in enumerate(GEAR_POINTS_M):
-        parts.append((f"leg{i + 1}", Cylinder(0.006, -z), _pose((x, y, z / 2)), grey))
-        parts.append((f"foot{i + 1}", Sphere(0.012), _pose((x, y, z)), dark))
-    return parts, 2 * (arm + 0.11)
-
-
-def _rod(name, a, b, radius, color):
-    """A cylinder of ``radius`` from point ``a`` to point ``b`` (body frame)."""
-    from pydrake.geometry import Cylinder
-    from pydrake.math import RigidTransform, RotationMatrix
-
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    length = float(np.linalg.norm(b - a))
-    pose = RigidTransform(RotationMatrix.MakeFromOneVector((b - a) / length, 2), (a + b) / 2)
-    return (name, Cylinder(radius, length), pose, color)
-
-
-def _parts_cubs2():
-    """A high-wing monoplane (Sport Cub) in body FLU: the span and chord of vehicles/cubs2/params.py,
-    the main wheels and the tail wheel at its landing-gear points."""
-    from pydrake.geometry import Box, Cylinder, Sphere
-
-    from vehicles.cubs2.params import CUBS2
-
-    span, chord = CUBS2.aerodynamics.span_m, CUBS2.aerodynamics.chord_m
-    (lx, ly, lz), _, (tx, ty, tz) = CUBS2.gear.points_body
-    yellow, black, white = _rgba(1.0, 0.78, 0.1), _rgba(0.1, 0.1, 0.1), _rgba(0.92, 0.92, 0.92)
-    wheel_r = 0.03
-    wing_z = 0.066
-    parts = [("fuselage", Box(0.30, 0.065, 0.075), _pose((0.05, 0.0, 0.02)), yellow),
-             ("cowl", Box(0.05, 0.06, 0.065), _pose((0.225, 0.0, 0.02)), black),
-             ("tailboom", Box(0.30, 0.04, 0.045), _pose((tx + 0.15, 0.0, 0.03)), yellow),
-             ("windshield", Box(0.06, 0.058, 0.03), _pose((0.16, 0.0, 0.055), (0, -0.6, 0)), _rgba(0.3, 0.55, 0.9, 0.85)),
-             ("wing", Box(chord, span, 0.012), _pose((0.07, 0.0, wing_z)), yellow),
-             ("wingtip_left", Box(chord + 0.002, 0.03, 0.013), _pose((0.07, span / 2 - 0.015, wing_z)), black),
-             ("wingtip_right", Box(chord + 0.002, 0.03, 0.013), _pose((0.07, -span / 2 + 0.015, wing_z)), black),
-             ("stabilizer", Box(0.07, 0.22, 0.006), _pose((tx + 0.035, 0.0, 0.04)), yellow),
-             ("fin", Box(0.08, 0.006, 0.09), _pose((tx + 0.04, 0.0, 0.085)), black),
-             ("spinner", Sphere(0.018), _pose((0.255, 0.0, 0.02)), white),
-             ("propeller", Box(0.008, 0.17, 0.02), _pose((0.258, 0.0, 0.02)), _rgba(0.25, 0.25, 0.25, 0.85)),
-             ("tailwheel", Sphere(0.012), _pose((tx, ty, tz + 0.012)), black)]
-    for side, y in (("left", 1.0), ("right", -1.0)):
-        parts.append(_rod(f"strut_{side}", (0.07, y * 0.03, -0.015), (0.07, y * 0.19, wing_z - 0.006), 0.004, black))
-        wheel = (lx, y * abs(ly), lz + wheel_r)
-        parts.append(_rod(f"gear_{side}", (0.13, y * 0.03, -0.015), wheel, 0.004, black))
-        parts.append((f"wheel_{side}", Cylinder(wheel_r, 0.015), _pose(wheel, (math.pi / 2, 0, 0)), black))
-    return parts, span
 
 
 def _chunks(n: int, pieces: int) -> list[tuple[int, int]]:
@@ -307,7 +225,7 @@ def render(f: Flight, fps: float = DEFAULT_FPS, vehicle_scale: float | None = No
         raise ValueError(f"fps must be within [1, 240], got {fps!r}")
     if vehicle_scale is not None and not (math.isfinite(vehicle_scale) and vehicle_scale > 0):
         raise ValueError(f"vehicle scale must be > 0, got {vehicle_scale!r}")
-    parts, size = _parts_rdd2() if f.vehicle == "rdd2" else _parts_cubs2()
+    parts, size = registry.vehicle(f.vehicle).playback_geometry()
 
     points = [f.position, f.waypoints] + ([f.reference] if f.reference is not None else [])
     allp = np.vstack(points)
@@ -327,7 +245,7 @@ def render(f: Flight, fps: float = DEFAULT_FPS, vehicle_scale: float | None = No
     margin = max(2.0, 0.15 * extent)
     gx, gy = hi[0] - lo[0] + 2 * margin, hi[1] - lo[1] + 2 * margin
     thickness = 0.02 * max(1.0, extent / 20.0)
-    meshcat.SetObject(PATHS["ground"], Box(gx, gy, thickness), _rgba(0.62, 0.72, 0.55))
+    meshcat.SetObject(PATHS["ground"], Box(gx, gy, thickness), rgba(0.62, 0.72, 0.55))
     gap = 0.002 * max(1.0, extent / 20.0)  # ground top just below z = 0, grid just above (no z-fighting)
     meshcat.SetTransform(PATHS["ground"], RigidTransform([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, -thickness / 2 - gap]))
 
@@ -339,7 +257,7 @@ def render(f: Flight, fps: float = DEFAULT_FPS, vehicle_scale: float | None = No
     lift = gap
     start = np.array([[x, cy - gy / 2, lift] for x in xs] + [[cx - gx / 2, y, lift] for y in ys]).T
     end = np.array([[x, cy + gy / 2, lift] for x in xs] + [[cx + gx / 2, y, lift] for y in ys]).T
-    meshcat.SetLineSegments(f"{PATHS['ground']}_grid", start, end, 1.0, _rgba(0.92, 0.96, 0.88, 0.8))
+    meshcat.SetLineSegments(f"{PATHS['ground']}_grid", start, end, 1.0, rgba(0.92, 0.96, 0.88, 0.8))
     meshcat.SetProperty("/Grid", "visible", False)
     meshcat.SetProperty("/Axes", "visible", False)
     meshcat.SetProperty("/Lights/AmbientLight/<object>", "intensity", 1.0)
@@ -351,13 +269,13 @@ def render(f: Flight, fps: float = DEFAULT_FPS, vehicle_scale: float | None = No
     radius = max(0.06, 0.008 * extent)
     for i, w in enumerate(f.waypoints):
         path = f"{PATHS['waypoints']}/wp{i:02d}"
-        meshcat.SetObject(path, Sphere(radius), _rgba(0.85, 0.2, 0.15, 0.85))
+        meshcat.SetObject(path, Sphere(radius), rgba(0.85, 0.2, 0.15, 0.85))
         meshcat.SetTransform(path, RigidTransform(w))
     route = f.reference if f.reference is not None else f.waypoints
     meshcat.SetLine(PATHS["reference"], np.ascontiguousarray(route[_decimate(len(route), 4000)].T), 2.0,
-                    _rgba(0.88, 0.48, 0.0))
+                    rgba(0.88, 0.48, 0.0))
     if f.reference is not None:
-        meshcat.SetObject(PATHS["reference_marker"], Sphere(radius * 0.6), _rgba(0.88, 0.48, 0.0, 0.9))
+        meshcat.SetObject(PATHS["reference_marker"], Sphere(radius * 0.6), rgba(0.88, 0.48, 0.0, 0.9))
 
     model = f"{PATHS['vehicle']}/model"
     for name, shape, pose, color in parts:
@@ -385,7 +303,7 @@ def render(f: Flight, fps: float = DEFAULT_FPS, vehicle_scale: float | None = No
             meshcat.SetTransform(PATHS["reference_marker"], RigidTransform(f.reference[row]), time_k)
     for i, (a, b) in enumerate(chunks):
         path = f"{PATHS['trail']}/seg{i:03d}"
-        meshcat.SetLine(path, np.ascontiguousarray(f.position[trail_rows[a:b + 1]].T), 3.0, _rgba(0.12, 0.37, 0.82))
+        meshcat.SetLine(path, np.ascontiguousarray(f.position[trail_rows[a:b + 1]].T), 3.0, rgba(0.12, 0.37, 0.82))
         shown_at = f.time_s[trail_rows[b]] - t0
         meshcat.SetProperty(path, "visible", False, 0.0)
         meshcat.SetProperty(path, "visible", True, float(min(shown_at, frame_times[-1])))

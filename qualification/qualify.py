@@ -1,7 +1,8 @@
 """``flight-diagrams qualify rdd2|cubs2|all``: fly the missions, evaluate every criterion, write the evidence.
 
-Each vehicle module (:mod:`qualification.rdd2`, :mod:`qualification.cubs2`)
-provides ``qualify(missions, out_dir, options, progress) -> list[Check]``: it
+Each registered vehicle (:mod:`vehicles.registry`) names its criteria, a function
+``qualify(vehicle, missions, out_dir, options, progress) -> list[Check]``
+(:mod:`qualification.rdd2`, :mod:`qualification.cubs2`): it
 flies the selected missions, checks every stage even when one fails, writes the
 per-mission artifacts under ``out_dir/<mission>/`` and its summary report in
 ``out_dir``. This module selects the missions, prints progress and the summary
@@ -11,17 +12,15 @@ criterion failed (2, usage and input errors, is the CLI's).
 
 from __future__ import annotations
 
-import importlib
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from vehicles import missions as mission_files
+from vehicles import registry
 
 from .reports import console_table
-
-VEHICLES = ("rdd2", "cubs2")
 
 
 @dataclass(frozen=True)
@@ -35,7 +34,12 @@ class Options:
 
 
 def select(vehicle: str, mission: str | None):
-    """The missions of ``vehicle`` to fly: all of them, or the one named ``mission``."""
+    """The missions of ``vehicle`` to fly: all of them, the one named ``mission``, or a mission file path."""
+    if mission is not None and mission.endswith(".toml"):
+        loaded = mission_files.load(mission)
+        if loaded.vehicle != vehicle:
+            raise ValueError(f"{loaded.source}: a {loaded.vehicle} mission, not {vehicle}'s")
+        return {loaded.name: loaded}
     available = mission_files.missions(vehicle)
     if mission is None:
         return available
@@ -60,21 +64,22 @@ class Progress:
 
 
 def run(vehicle: str, mission: str | None, out, options: Options, stream=None) -> int:
-    if vehicle != "all" and vehicle not in VEHICLES:
-        raise ValueError(f"vehicle must be one of {', '.join(VEHICLES)} or all, got {vehicle!r}")
+    known = registry.vehicles()
+    if vehicle != "all" and vehicle not in known:
+        raise ValueError(f"vehicle must be one of {', '.join(known)} or all, got {vehicle!r}")
     if vehicle == "all" and mission is not None:
-        raise ValueError("--mission needs a single vehicle (rdd2 or cubs2), not all")
+        raise ValueError(f"--mission needs a single vehicle ({', '.join(known)}), not all")
     out = Path(out)
     stream = stream or sys.stdout
-    vehicles = VEHICLES if vehicle == "all" else (vehicle,)
+    vehicles = tuple(known) if vehicle == "all" else (vehicle,)
     selections = {v: select(v, mission) for v in vehicles}  # validate every file before flying anything
     progress = Progress()
     all_checks = []
     for v in vehicles:
         start = time.perf_counter()
         print(f"qualifying {v}: {', '.join(selections[v])}", file=stream, flush=True)
-        module = importlib.import_module(f"qualification.{v}")
-        checks = module.qualify(selections[v], out / "vehicles" / v, options, progress)
+        criteria = registry.resolve(known[v].criteria)
+        checks = criteria(known[v], selections[v], out / "vehicles" / v, options, progress)
         print(console_table(checks), file=stream)
         print(f"{v}: {'PASS' if all(c.passed for c in checks) else 'FAIL'} in {time.perf_counter() - start:.1f} s, "
               f"reports in {out / 'vehicles' / v}", file=stream, flush=True)

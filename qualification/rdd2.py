@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from diagrams import rdd2 as rdd2_diagrams
+from diagrams import flight
 from estimators.strapdown import ESTIMATOR_STATUS
 
 from . import playback, reports
@@ -61,8 +61,11 @@ def _whiteness(series: np.ndarray) -> tuple[float, float]:
     return lag, cross
 
 
-def mission_checks(name: str, mission, trace: Trace) -> tuple[list[Check], dict]:
-    """Every per-mission check of rdd2.md §11.3 (each guarded: one failing evaluation never stops the others)."""
+def mission_checks(name: str, built, trace: Trace) -> tuple[list[Check], dict]:
+    """Every per-mission check of rdd2.md §11.3 on the flown ``built`` mission
+    (:class:`~diagrams.mission_diagram.MissionDiagram`; each check guarded: one failing evaluation
+    never stops the others)."""
+    mission = built.mission
     source = mission.navigation_source
     p = _xyz(trace, "plant.state.position_world")
     truth_v = _xyz(trace, "truth.velocity_world")
@@ -116,8 +119,8 @@ def mission_checks(name: str, mission, trace: Trace) -> tuple[list[Check], dict]
                 name, "feedback_is_estimate", float(np.max(np.abs(navigation - estimate))), "<=", 1e-9, "m")),
             compare(name, "feedback_is_not_truth", estimator_gap, ">=", 0.02, "m"),
         ]
-        checks += noise_checks(name, mission, trace)
-        checks += consistency_checks(name, mission, trace, active)
+        checks += noise_checks(name, built, trace)
+        checks += consistency_checks(name, built, trace, active)
     metrics = {
         "max_navigation_error_m": float(np.max(nav_error[active])) if np.any(active) else float("nan"),
         "rms_navigation_error_m": float(np.sqrt(np.mean(nav_error[active] ** 2))) if np.any(active) else float("nan"),
@@ -129,11 +132,15 @@ def mission_checks(name: str, mission, trace: Trace) -> tuple[list[Check], dict]
     return checks, metrics
 
 
-def noise_checks(name: str, mission, trace: Trace) -> list[Check]:
-    """Variance ratios and whiteness of the aid's generated noise at its native ticks."""
+def noise_checks(name: str, built, trace: Trace) -> list[Check]:
+    """Variance ratios (against the covariances the sensors were built with) and whiteness of the aid's
+    generated noise at its native ticks."""
     out = []
+    mission = built.mission
     if mission.navigation_source == "gps":
-        period, prefix, declared = 0.02, "gps", {"position": 0.25, "velocity": 0.01}
+        gps = built.sensor_suite.gps
+        period, prefix = gps.period_s, "gps"
+        declared = {"position": np.diag(gps.position_covariance_m2), "velocity": np.diag(gps.velocity_covariance_m2_s2)}
         rows = _native_rows(trace, period)
         rows = rows[trace.column("gps.timestamp_s")[rows] == trace.time_s[rows]]
         series = {"position": _xyz(trace, "gps.position_world")[rows] - _xyz(trace, "plant.state.position_world")[rows],
@@ -141,7 +148,7 @@ def noise_checks(name: str, mission, trace: Trace) -> list[Check]:
     else:
         return [condition(name, "noise_statistics", True,
                           "optical-flow noise statistics are checked by the sensor tests (tests/systems/test_sensors.py)")]
-    if not mission.noise_enabled:
+    if not built.sensor_suite.enable_sensor_noise:
         return [condition(name, "noise_statistics", True, "noise disabled for this mission")]
     for key, values in series.items():
         ratio = values.var(axis=0, ddof=1) / declared[key]
@@ -154,9 +161,11 @@ def noise_checks(name: str, mission, trace: Trace) -> list[Check]:
     return out
 
 
-def consistency_checks(name: str, mission, trace: Trace, active: np.ndarray) -> list[Check]:
-    """Mean 6-DoF NEES and its 95% coverage at estimator ticks; mean NIS per innovation dimension."""
-    period = rdd2_diagrams.ESTIMATOR_PERIOD_S[mission.navigation_source]
+def consistency_checks(name: str, built, trace: Trace, active: np.ndarray) -> list[Check]:
+    """Mean 6-DoF NEES and its 95% coverage at the estimator ticks the filter was told; mean NIS per
+    innovation dimension."""
+    mission = built.mission
+    period = built.estimator.sample_period_s
     rows = _native_rows(trace, period)
     rows = rows[active[rows] & (trace.column("estimator.valid")[rows] > 0.5)]
     P = trace.columns_with_prefix("estimator_covariance.covariance")[rows].reshape(-1, 6, 6)
@@ -258,30 +267,31 @@ def figures(trace: Trace, mission) -> dict:
         ax.plot(t, trace.column(f"controller.rotor_command.{i + 1}"), linewidth=0.8, label=f"rotor {i + 1}")
     ax.set_xlabel("time [s]"), ax.set_ylabel("command [0-1]"), ax.set_title("rotor commands"), ax.legend(ncol=2)
     ax.grid(alpha=0.3)
-    fig.suptitle(f"RDD2 mission {mission.name}: {mission.description}")
+    fig.suptitle(f"{mission.vehicle.upper()} mission {mission.name}: {mission.description}")
     return {"summary": fig}
 
 
-def qualify(missions: dict, out_dir, options, progress) -> list[Check]:
-    """Fly every mission of ``missions``; returns all checks (per mission, then the cross-mission ones)."""
+def qualify(vehicle, missions: dict, out_dir, options, progress) -> list[Check]:
+    """Fly every mission of ``missions`` with ``vehicle`` (a registered multirotor); returns all checks
+    (per mission, then the cross-mission ones)."""
     out = Path(out_dir)
     checks, metrics, traces, walls, results = [], {}, {}, {}, {}
     for name, mission in missions.items():
         def fly(name=name, mission=mission):
-            built, columns, data, wall = rdd2_diagrams.fly(
-                mission, noise=options.noise, seed=options.seed, progress=lambda f: progress(f"rdd2/{name}", f))
-            return Trace(columns, data), wall
+            flown = flight.fly(mission, noise=options.noise, seed=options.seed,
+                               progress=lambda f: progress(f"{vehicle.name}/{name}", f))
+            return flown.built, Trace(flown.columns, flown.data), flown.wall_s
 
         try:
-            trace, wall = fly()
+            built, trace, wall = fly()
         except Exception as err:  # a mission that cannot fly fails its stage; the others still run
             checks.append(Check(name, "flight", False, None, None, "", "", f"{type(err).__name__}: {err}"))
             continue
-        mission_list, mission_metrics = mission_checks(name, mission, trace)
+        mission_list, mission_metrics = mission_checks(name, built, trace)
         mission_metrics["wall_time_s"] = wall
         mission_metrics["real_time_factor"] = mission.duration_s / wall
         log = trajectory(trace, "plant.state.position_world", "truth.euler_rpy")
-        reports.write_mission(out / name, "rdd2", name, mission_list, mission_metrics, trace, log,
+        reports.write_mission(out / name, vehicle.name, name, mission_list, mission_metrics, trace, log,
                               figures(trace, mission), mission.description,
                               playback_html=playback.for_report(mission, trace))
         checks += mission_list
@@ -290,6 +300,7 @@ def qualify(missions: dict, out_dir, options, progress) -> list[Check]:
     comparison = cross_checks(traces, missions)
     checks += comparison
     summary_metrics = {"recommendation": recommendation(metrics, walls)}
-    reports.write_summary(out, "rdd2", results, checks, summary_metrics, "RDD2 waypoint qualification",
+    reports.write_summary(out, vehicle.name, results, checks, summary_metrics,
+                          f"{vehicle.name.upper()} waypoint qualification",
                           "Truth baseline, optical-flow and GPS aided ESKF and UKF missions over the 4 m box.")
     return checks

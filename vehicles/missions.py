@@ -3,27 +3,37 @@
 A mission file names its vehicle, duration and output step, its route (local ENU
 waypoints in m, or latitude/longitude/altitude rows projected through the
 mission's WGS-84 origin), its navigation source and estimator, and its sensor
-noise switch and seed. Files live in ``vehicles/<vehicle>/missions/<name>.toml``;
-:func:`load` reads one file, :func:`mission` one shipped mission by name and
-:func:`missions` every shipped mission of a vehicle.
+noise switch and seed. The vehicle (:mod:`vehicles.registry`) says which schema
+its files follow (its ``mission_kind``: ``multirotor`` or ``fixed_wing``) and where
+they live (its ``missions_dir``, ``vehicles/<vehicle>/missions/<name>.toml`` for the
+shipped ones); :func:`load` reads one file, :func:`mission` one shipped mission by
+name and :func:`missions` every shipped mission of a vehicle.
 
 Every error names the file, the field and the value (``ValueError``)::
 
     rdd2/missions/gps.toml: route.origin.lat_deg must be within [-90, 90] degrees, got 91.0
 
-RDD2 file layout (all keys required unless a default is given)::
+Unknown tables and keys are errors naming the valid ones (with the closest as a hint).
 
-    [mission]    name, vehicle = "rdd2", description, duration_s, output_step_s = 0.005
+Multirotor file layout (RDD2; all keys required unless a default is given; "vehicle"
+defaults come from the vehicle's avionics record, :mod:`vehicles.templates.avionics`)::
+
+    [mission]    name, vehicle, description, duration_s, output_step_s = 0.005
     [navigation] source = "truth" | "optical_flow" | "gps", estimator = "eskf" | "ukf",
                  initial_position_error_m = [0, 0, 0]
-    [noise]      enabled, seed
+    [noise]      enabled, seed = vehicle
     [route]      frame = "local" | "global", waypoints = [[e, n, u] | [lat_deg, lon_deg, alt_m], ...],
-                 origin = {lat_deg, lon_deg, alt_m}, nominal_speed_m_s = 1.0,
+                 origin = {lat_deg, lon_deg, alt_m} = vehicle, nominal_speed_m_s = 1.0,
                  minimum_segment_duration_s = 1.0, arm_time_s = 1.0, disarm_delay_s = 3.0
+    [sensors.imu | .gps | .mocap | .optical_flow]   optional: any field of that sensor's
+                 configuration (noise covariances and densities, periods), e.g.
+                 ``[sensors.gps] position_covariance_m2 = 1.0``
+    [estimator]  optional: period_s (also the IMU period), innovation_gate,
+                 initial_variances = {position_m2, velocity_m2_s2, attitude_rad2, ...}
 
-CUBS2 file layout::
+Fixed-wing file layout (CUBS2)::
 
-    [mission]    name, vehicle = "cubs2", description, duration_s, output_step_s = 0.02
+    [mission]    name, vehicle, description, duration_s, output_step_s = 0.02
     [route]      waypoints = [[e, n, u], ...], cruise_speed_m_s, switching_distance_m
     [initial]    position_m, velocity_body_m_s, attitude_wxyz
     [logic]      kind = "none" | "pattern" | "laps", target_altitude_m (optional)
@@ -31,20 +41,23 @@ CUBS2 file layout::
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
 from geometry.geodesy import GeodeticOrigin
 
+from . import registry
+
 PACKAGE_ROOT = Path(__file__).resolve().parent
-VEHICLES = ("rdd2", "cubs2")
 NAVIGATION_SOURCES = ("truth", "optical_flow", "gps")
 ESTIMATORS = ("eskf", "ukf")
-CUBS2_LOGIC = ("none", "pattern", "laps")
+FIXED_WING_LOGIC = ("none", "pattern", "laps")
 
 
 class MissionError(ValueError):
@@ -52,9 +65,11 @@ class MissionError(ValueError):
 
 
 @dataclass(frozen=True)
-class Rdd2Mission:
-    """An RDD2 waypoint mission (validated)."""
+class MultirotorMission:
+    """A multirotor waypoint mission (validated)."""
 
+    vehicle: str
+    """The registered vehicle that flies it."""
     name: str
     description: str
     duration_s: float
@@ -74,16 +89,19 @@ class Rdd2Mission:
     minimum_segment_duration_s: float
     arm_time_s: float
     disarm_delay_s: float
+    sensor_settings: MappingProxyType = field(default_factory=lambda: MappingProxyType({}), repr=False)
+    """``{sensor: {field: value}}`` of the ``[sensors.*]`` tables (validated against the vehicle's suite)."""
+    estimator_settings: MappingProxyType = field(default_factory=lambda: MappingProxyType({}), repr=False)
+    """The ``[estimator]`` table (validated)."""
     source: str = ""
     """The file the mission came from."""
 
-    vehicle = "rdd2"
-
 
 @dataclass(frozen=True)
-class Cubs2Mission:
-    """A CUBS2 closed-loop scenario (validated)."""
+class FixedWingMission:
+    """A fixed-wing closed-loop scenario (validated)."""
 
+    vehicle: str
     name: str
     description: str
     duration_s: float
@@ -98,31 +116,62 @@ class Cubs2Mission:
     target_altitude_m: float | None
     source: str = ""
 
-    vehicle = "cubs2"
+
+def _frozen(value):
+    """TOML values made immutable: tables as read-only mappings, arrays as tuples."""
+    if isinstance(value, dict):
+        return MappingProxyType({k: _frozen(v) for k, v in value.items()})
+    if isinstance(value, list):
+        return tuple(_frozen(v) for v in value)
+    return value
 
 
 class _Reader:
-    """Typed access to one TOML table with errors that name file and field."""
+    """Typed access to one TOML table with errors that name file and field; unknown keys are errors."""
 
     def __init__(self, source: str, data: dict, prefix: str = ""):
         self.source, self.data, self.prefix = source, data, prefix
+        self.read: set[str] = set()
+        self.children: list[_Reader] = []
 
     def fail(self, key: str, message: str):
         raise MissionError(f"{self.source}: {self.prefix}{key} {message}")
 
-    def table(self, key: str) -> "_Reader":
-        value = self.data.get(key)
+    def table(self, key: str, optional: bool = False) -> "_Reader":
+        self.read.add(key)
+        value = self.data.get(key, {} if optional else None)
         if not isinstance(value, dict):
             self.fail(key, f"must be a table, got {value!r}" if key in self.data else "is missing")
-        return _Reader(self.source, value, f"{self.prefix}{key}.")
+        child = _Reader(self.source, value, f"{self.prefix}{key}.")
+        self.children.append(child)
+        return child
+
+    def raw(self, key: str) -> dict:
+        """A whole sub-table, read as data (its keys are checked by whoever uses it)."""
+        self.read.add(key)
+        value = self.data.get(key, {})
+        if not isinstance(value, dict):
+            self.fail(key, f"must be a table, got {value!r}")
+        return value
 
     def get(self, key: str, default=...):
+        self.read.add(key)
         if key not in self.data:
             if default is ...:
                 self.fail(key, "is missing")
             return default
         return self.data[key]
 
+    def check_unknown(self) -> None:
+        """Every key that no reader asked for is an error naming the valid keys (and the closest)."""
+        for key in self.data:
+            if key not in self.read:
+                valid = sorted(self.read)
+                close = difflib.get_close_matches(key, valid, n=1)
+                hint = f"; did you mean {close[0]!r}?" if close else ""
+                self.fail(key, f"is not a known key (valid here: {', '.join(valid) or 'none'}){hint}")
+        for child in self.children:
+            child.check_unknown()
     def text(self, key: str, choices=None, default=...) -> str:
         value = self.get(key, default)
         if not isinstance(value, str):
@@ -164,10 +213,9 @@ class _Reader:
                      for i, row in enumerate(value))
 
 
-def _common(r: _Reader, vehicle: str, default_step: float):
+def _common(r: _Reader, vehicle: registry.Vehicle, default_step: float):
     m = r.table("mission")
-    if m.text("vehicle", VEHICLES) != vehicle:
-        m.fail("vehicle", f"must be {vehicle!r} for this loader, got {m.data['vehicle']!r}")
+    m.get("vehicle")
     duration = m.number("duration_s", positive=True)
     step = m.number("output_step_s", default_step, positive=True)
     if step > duration:
@@ -175,16 +223,24 @@ def _common(r: _Reader, vehicle: str, default_step: float):
     return m.text("name"), m.text("description", default=""), duration, step
 
 
-def _rdd2(r: _Reader) -> Rdd2Mission:
-    name, description, duration, step = _common(r, "rdd2", 0.005)
-    nav = r.table("navigation")
-    noise = r.table("noise")
-    route = r.table("route")
+def _origin(route: _Reader, default: GeodeticOrigin) -> GeodeticOrigin:
+    if "origin" not in route.data:
+        route.get("origin", None)
+        return default
     o = route.table("origin")
     lat = o.number("lat_deg")
     if not -90.0 <= lat <= 90.0:
         o.fail("lat_deg", f"must be within [-90, 90] degrees, got {lat}")
-    origin = GeodeticOrigin(lat, o.number("lon_deg"), o.number("alt_m"))
+    return GeodeticOrigin(lat, o.number("lon_deg"), o.number("alt_m"))
+
+
+def _multirotor(r: _Reader, vehicle: registry.Vehicle) -> MultirotorMission:
+    avionics = vehicle.avionics
+    name, description, duration, step = _common(r, vehicle, 0.005)
+    nav = r.table("navigation")
+    noise = r.table("noise")
+    route = r.table("route")
+    origin = _origin(route, avionics.mission_origin)
     frame = route.text("frame", ("local", "global"))
     rows = route.rows("waypoints")
     if frame == "global":
@@ -194,12 +250,18 @@ def _rdd2(r: _Reader) -> Rdd2Mission:
         enu = origin.route_to_enu(np.array(rows))
     else:
         enu = np.array(rows, dtype=float)
-    seed = noise.get("seed")
+    seed = noise.get("seed", avionics.seed)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         noise.fail("seed", f"must be a non-negative integer, got {seed!r}")
     enu.setflags(write=False)
-    return Rdd2Mission(
-        name=name, description=description, duration_s=duration, output_step_s=step,
+    sensors = r.raw("sensors")
+    for sensor, table in sensors.items():
+        if not isinstance(table, dict):
+            r.fail(f"sensors.{sensor}", f"must be a table, got {table!r}")
+    estimator = r.raw("estimator")
+    avionics.check_overrides(sensors, estimator, r.fail)
+    return MultirotorMission(
+        vehicle=vehicle.name, name=name, description=description, duration_s=duration, output_step_s=step,
         navigation_source=nav.text("source", NAVIGATION_SOURCES), estimator=nav.text("estimator", ESTIMATORS),
         initial_position_error_m=nav.vector("initial_position_error_m", 3, [0.0, 0.0, 0.0]),
         noise_enabled=noise.flag("enabled"), seed=seed, frame=frame, origin=origin,
@@ -208,12 +270,13 @@ def _rdd2(r: _Reader) -> Rdd2Mission:
         minimum_segment_duration_s=route.number("minimum_segment_duration_s", 1.0, positive=True),
         arm_time_s=route.number("arm_time_s", 1.0, minimum=0.0),
         disarm_delay_s=route.number("disarm_delay_s", 3.0, minimum=0.0),
+        sensor_settings=_frozen(sensors), estimator_settings=_frozen(estimator),
         source=r.source,
     )
 
 
-def _cubs2(r: _Reader) -> Cubs2Mission:
-    name, description, duration, step = _common(r, "cubs2", 0.02)
+def _fixed_wing(r: _Reader, vehicle: registry.Vehicle) -> FixedWingMission:
+    name, description, duration, step = _common(r, vehicle, 0.02)
     route = r.table("route")
     initial = r.table("initial")
     logic = r.table("logic")
@@ -223,20 +286,25 @@ def _cubs2(r: _Reader) -> Cubs2Mission:
     wp = np.array(route.rows("waypoints"), dtype=float)
     wp.setflags(write=False)
     target = logic.get("target_altitude_m", None)
-    return Cubs2Mission(
-        name=name, description=description, duration_s=duration, output_step_s=step, waypoints_enu_m=wp,
+    return FixedWingMission(
+        vehicle=vehicle.name, name=name, description=description, duration_s=duration, output_step_s=step,
+        waypoints_enu_m=wp,
         cruise_speed_m_s=route.number("cruise_speed_m_s", positive=True),
         switching_distance_m=route.number("switching_distance_m", positive=True),
         initial_position_m=initial.vector("position_m", 3),
         initial_velocity_body_m_s=initial.vector("velocity_body_m_s", 3),
-        initial_attitude_wxyz=q, logic=logic.text("kind", CUBS2_LOGIC),
+        initial_attitude_wxyz=q, logic=logic.text("kind", FIXED_WING_LOGIC),
         target_altitude_m=None if target is None else logic.number("target_altitude_m"),
         source=r.source,
     )
 
 
-def load(path) -> Rdd2Mission | Cubs2Mission:
-    """Read and validate one mission file (the vehicle is taken from ``mission.vehicle``)."""
+SCHEMAS = {"multirotor": _multirotor, "fixed_wing": _fixed_wing}
+"""The mission file schema of each :data:`vehicles.registry.MISSION_KINDS` entry."""
+
+
+def load(path) -> MultirotorMission | FixedWingMission:
+    """Read and validate one mission file (its vehicle, ``mission.vehicle``, says which schema)."""
     path = Path(path)
     try:
         shown = str(path.relative_to(PACKAGE_ROOT))
@@ -249,26 +317,36 @@ def load(path) -> Rdd2Mission | Cubs2Mission:
     except tomllib.TOMLDecodeError as err:
         raise MissionError(f"{shown}: not valid TOML: {err}") from None
     r = _Reader(shown, data)
-    vehicle = r.table("mission").text("vehicle", VEHICLES)
-    return _rdd2(r) if vehicle == "rdd2" else _cubs2(r)
+    known = registry.vehicles()
+    name = r.table("mission").text("vehicle", tuple(known))
+    vehicle = known[name]
+    r.children.clear()
+    mission = SCHEMAS[vehicle.mission_kind](r, vehicle)
+    r.check_unknown()
+    return mission
 
 
 def mission_paths(vehicle: str) -> list[Path]:
-    if vehicle not in VEHICLES:
-        raise MissionError(f"vehicle must be one of {', '.join(VEHICLES)}, got {vehicle!r}")
-    return sorted((PACKAGE_ROOT / vehicle / "missions").glob("*.toml"))
+    """The shipped mission files of the registered ``vehicle``."""
+    try:
+        return registry.vehicle(vehicle).mission_paths()
+    except ValueError as err:
+        raise MissionError(str(err)) from None
 
 
-def missions(vehicle: str) -> dict[str, Rdd2Mission | Cubs2Mission]:
+def missions(vehicle: str) -> dict[str, MultirotorMission | FixedWingMission]:
     """Every shipped mission of ``vehicle`` by name, in file order."""
     out = {}
     for path in mission_paths(vehicle):
         m = load(path)
+        if m.vehicle != vehicle:
+            raise MissionError(f"{m.source}: mission.vehicle must be {vehicle!r} in {vehicle}'s missions folder, "
+                               f"got {m.vehicle!r}")
         out[m.name] = m
     return out
 
 
-def mission(vehicle: str, name: str) -> Rdd2Mission | Cubs2Mission:
+def mission(vehicle: str, name: str) -> MultirotorMission | FixedWingMission:
     """The shipped mission ``name`` of ``vehicle``."""
     available = missions(vehicle)
     if name not in available:

@@ -13,6 +13,8 @@ The cascade, outermost first (rdd2.md §4-5):
   sampled :class:`~controllers.multirotor.rate_loop.RateControlAllocator`.
 * :mod:`~controllers.multirotor.allocation`: the effectiveness matrix ``E``, its inverse and the
   per-rotor saturation rule (:class:`~controllers.multirotor.allocation.RotorAllocation`).
+* :mod:`~controllers.multirotor.cascade`: the three on one base tick in data-flow order
+  (:class:`~controllers.multirotor.cascade.CascadedController`).
 
 Every law is a pure function first (floats or AutoDiffXd); the LeafSystems are thin sampled
 shells whose outputs come from their state. The named vehicles' parameter sets live with the

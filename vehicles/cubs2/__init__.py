@@ -30,4 +30,28 @@ in ``tests/vehicles/test_cubs2_surrogate.py``). The reference math is kept as wr
 for nose-down pitch when it wants more climb; harmless at its tiny pitch gain); the reference's
 "nose-up authority" and "protective dive" are named by what they do (nose-down authority,
 nose-up protection); changing the sign is a lead decision.
+
+Importing this package registers :data:`VEHICLE` (:mod:`vehicles.registry`).
 """
+
+from functools import partial
+from pathlib import Path
+
+from vehicles.registry import Vehicle, register
+from vehicles.templates.visuals import high_wing_parts
+
+from . import params
+
+VEHICLE = register(Vehicle(
+    name="cubs2",
+    description="CUBS2 (HobbyZone Sport Cub S2, 65 g): outer loop through the stabilizer surrogate, five scenarios",
+    mission_kind="fixed_wing",
+    parameters=params.CUBS2,
+    missions_dir=Path(__file__).resolve().parent / "missions",
+    builder="diagrams.cubs2:build",
+    criteria="qualification.cubs2:qualify",
+    playback_geometry=partial(high_wing_parts, params.CUBS2),
+    trace_marker="surrogate.controls",
+    analyses={"trim": "qualification.analyze:cubs2_trim"},
+))
+"""The registered CUBS2."""

@@ -1,235 +1,37 @@
-"""The RDD2 cascaded flight controller: log-linear guidance, rate loop and allocation in one scheduler LeafSystem.
+"""The RDD2 flight controller: the generic cascade with the gains of a plant parameter set.
 
-The README-era "ideal RTOS" composition of ``Vehicles/Rdd2/AvionicsSystem.mo`` without the
-planner (rdd2.md §5): guidance (``GuidanceController`` in mission mode, the log-linear law
-of :mod:`controllers.multirotor.log_linear`) and the rate task (``RateControlAllocator``,
-:mod:`controllers.multirotor.rate_loop` and :mod:`controllers.multirotor.allocation`),
-with the RDD2 parameters of :mod:`vehicles.rdd2.gains`.
-
-Scheduling (the choice, rdd2.md §5.4 and architecture.md §7)
------------------------------------------------------------
-Drake computes all simultaneous discrete updates from the pre-event context, so separate
-guidance and rate LeafSystems ticking at the same instant would give the rate task the
-previous guidance output for one rate tick. In the reference the law is algebraic and
-sampled by the rate task, and only its integral runs on the guidance clock. So the
-tasks run in data-flow order inside one LeafSystem on the rate tick (the base tick,
-1 ms), all released at phase 0:
-
-1. on guidance ticks (every ``N = guidance period / rate period`` base ticks; 5 ms = 5
-   ticks, from t = 0): step the position integral (``dt`` = the guidance period), or
-   reset it when disarmed;
-2. every tick: evaluate the law on the current navigation input and reference
-   (``hold_guidance=True`` evaluates it on guidance ticks only and holds thrust and rate
-   command in between, a cheaper variant that the reference does not have);
-3. every tick: rate loop with the navigation body rate as ``omega_meas`` (truth: the
-   plant gyro; otherwise the estimator's published rate), moment limits, allocation.
-
-Within the controller there is therefore no skew. What remains is outside it: an
-estimator or a planner in its own LeafSystem that ticks at the same instant is read one
-base tick late (1 ms); with truth feedback (continuous) there is none.
-
-:class:`PlantTruthNavigation` is a minimal truth navigation source for closed-loop tests
-until ``systems.sensors.TruthNavigation`` exists.
+:func:`rdd2_controller` is :class:`controllers.multirotor.cascade.CascadedController` with
+:mod:`vehicles.rdd2.gains` computed from the plant's parameters (guidance 5 ms on a 1 ms rate
+tick); :func:`linearize_hover` its hover closed loop, linearised.
 """
 
 from __future__ import annotations
 
-import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
-
-from controllers.multirotor.allocation import RotorAllocation
-from controllers.multirotor.log_linear import (
-    FLAT_REFERENCE,
-    LOG_LINEAR_STATUS,
-    LogLinearParameters,
-    status_list,
-    log_linear_law,
-)
-from controllers.multirotor.rate_loop import (
-    ARMED,
-    BODY_MOMENT,
-    RateLoopParameters,
-    armed_value,
-    rotor_command_layout,
-)
-from geometry import quaternion
-from systems.avionics import NAVIGATION_ESTIMATE, navigation_estimate
-from systems.rigid_body import STATE
+from controllers.analysis import linearize_hover_closed_loop
+from controllers.multirotor.cascade import CascadedController
+from vehicles.templates.quadrotor import QuadrotorPlant, hover_state
 
 from . import gains
+from .params import RDD2
 
-__all__ = ["CascadedController", "PlantTruthNavigation", "guidance_ratio", "linearize_hover", "rdd2_controller"]
-
-
-def guidance_ratio(guidance_period_s: float, rate_period_s: float) -> int:
-    """``N = guidance / rate period``, an integer >= 1; ValueError naming both periods otherwise."""
-    ratio = guidance_period_s / rate_period_s
-    n = int(round(ratio))
-    if n < 1 or abs(ratio - n) > 1e-9 * ratio:
-        raise ValueError(
-            f"log_linear.sample_period_s (guidance, {guidance_period_s} s) must be an integer multiple >= 1 of "
-            f"rate_loop.sample_period_s (rate, {rate_period_s} s), got ratio {ratio:.9g}"
-        )
-    return n
+__all__ = ["linearize_hover", "rdd2_controller"]
 
 
-class CascadedController(LeafSystem):
-    """Guidance, rate loop and allocation scheduled on one base tick (see the module docstring).
+def rdd2_controller(params=RDD2, reference_gains: bool = False, hold_guidance: bool = False) -> CascadedController:
+    """The RDD2 cascade for a plant of ``params`` (gains from its mass, inertia and rotors).
 
-    ::
-
-        flat_reference ──────▶ ┌────────────────────┐ ──▶ rotor_command
-        navigation_estimate ─▶ │ CascadedController │ ──▶ log_linear_status
-        armed (optional) ────▶ └────────────────────┘ ──▶ body_moment
-
-    Inputs: ``flat_reference`` (:data:`~controllers.multirotor.log_linear.FLAT_REFERENCE`,
-    world ENU, m, m/s, m/s^2, heading quaternion), ``navigation_estimate``
-    (:data:`systems.avionics.NAVIGATION_ESTIMATE`: position, velocity, attitude and the
-    body rate are read) and ``armed`` (:data:`~controllers.multirotor.rate_loop.ARMED`;
-    unconnected = armed). Discrete state (zero at start): the
-    :data:`~controllers.multirotor.log_linear.LOG_LINEAR_STATUS` record (26), the limited
-    body moment (3, N m) and the rotor commands (n). One periodic update at the rate
-    period (first at t = 0) runs the tasks in order. Outputs: ``rotor_command`` (n,
-    normalised [0, 1], command order) is the held command when armed and 0 otherwise
-    (the gate follows ``armed`` continuously, as the reference's rate task; the only
-    feedthrough); ``log_linear_status`` (thrust N, body-rate command rad/s, the law's
-    parts, the integral) and ``body_moment`` (N m, FLU) come from the state.
-
-    Disarmed, the integral is reset on every guidance tick (``resetIntegral = not
-    armed``); the law and the allocation keep running. Only the mission mode of the
-    reference's GuidanceController is implemented (no pilot modes or stick mapping).
-    Float only (the closed-loop analysis linearises
-    :class:`controllers.analysis.ContinuousCascade`, which calls the same functions).
+    ``reference_gains=True``: the reference's tabulated feedback gain (comparisons only);
+    ``hold_guidance=True``: the law evaluated on guidance ticks only (see the cascade).
     """
-
-    def __init__(self, log_linear: LogLinearParameters = gains.LOG_LINEAR,
-                 rate_loop: RateLoopParameters = gains.RATE_LOOP,
-                 allocation: RotorAllocation = gains.ALLOCATION, hold_guidance: bool = False):
-        super().__init__()
-        for name, value, cls in (("log_linear", log_linear, LogLinearParameters),
-                                 ("rate_loop", rate_loop, RateLoopParameters),
-                                 ("allocation", allocation, RotorAllocation)):
-            if not isinstance(value, cls):
-                raise ValueError(f"{name} must be {cls.__name__}, got {type(value).__name__}")
-        if not isinstance(hold_guidance, bool):
-            raise ValueError(f"hold_guidance must be True or False, got {hold_guidance!r}")
-        self.log_linear, self.rate_loop, self.allocation = log_linear, rate_loop, allocation
-        self.hold_guidance = hold_guidance
-        self.rate_period_s = rate_loop.sample_period_s
-        self.guidance_period_s = log_linear.sample_period_s
-        self.ratio = guidance_ratio(self.guidance_period_s, self.rate_period_s)
-        n = allocation.rotor_count
-        self._n = n
-        self.rotor_command_layout = rotor_command_layout(n)
-
-        self.reference_port = FLAT_REFERENCE.declare_input(self)
-        self.navigation_port = NAVIGATION_ESTIMATE.declare_input(self)
-        self.armed_port = ARMED.declare_input(self)
-        self.DeclareDiscreteState(BasicVector(np.zeros(LOG_LINEAR_STATUS.size + 3 + n)))
-        self.DeclarePeriodicDiscreteUpdateEvent(self.rate_period_s, 0.0, self._update)
-        state = {self.xd_ticket()}
-        self.rotor_command_port = self.rotor_command_layout.declare_output(
-            self, self._calc_rotor_command, "rotor_command", {self.xd_ticket(), self.armed_port.ticket()})
-        self.status_port = LOG_LINEAR_STATUS.declare_output(self, self._calc_status, "log_linear_status", state)
-        self.body_moment_port = BODY_MOMENT.declare_output(self, self._calc_moment, "body_moment", state)
-
-        nav = NAVIGATION_ESTIMATE
-        self._p, self._v = nav.slice("position_world"), nav.slice("velocity_world")
-        self._q, self._w = nav.slice("attitude"), nav.slice("angular_velocity_body")
-        self._i = LOG_LINEAR_STATUS.slice("position_integral")
-        self._s = LOG_LINEAR_STATUS.size
-
-    def is_guidance_tick(self, time_s: float) -> bool:
-        """Whether the base tick at ``time_s`` is also a guidance tick (phase 0: t = 0, N h, 2 N h, ...)."""
-        return round(time_s / self.rate_period_s) % self.ratio == 0
-
-    def _update(self, context, discrete_state):
-        held = context.get_discrete_state_vector().get_value()
-        nav = self.navigation_port.Eval(context)
-        guidance = self.is_guidance_tick(context.get_time())
-        if guidance or not self.hold_guidance:
-            ref = self.reference_port.Eval(context)
-            dt = None
-            reset = False
-            if guidance:
-                dt = self.guidance_period_s
-                reset = not armed_value(self.armed_port, context)
-            out = log_linear_law(nav[self._p], nav[self._v], nav[self._q], ref, held[self._i], self.log_linear,
-                                 integrate_dt_s=dt, reset_integral=reset)
-            status = status_list(out)
-            thrust, rate = out.thrust_n, out.body_rate
-        else:
-            status = held[: self._s].tolist()
-            thrust, rate = status[0], status[1:4]
-        moment = self.rate_loop.moment(rate, nav[self._w].tolist())
-        u = self.allocation.commands(thrust, moment)
-        discrete_state.get_mutable_vector().SetFromVector(np.array(status + moment + u))
-
-    def _calc_rotor_command(self, context, output):
-        if armed_value(self.armed_port, context):
-            output.SetFromVector(context.get_discrete_state_vector().get_value()[-self._n:])
-        else:
-            output.SetFromVector(np.zeros(self._n))
-
-    def _calc_status(self, context, output):
-        output.SetFromVector(context.get_discrete_state_vector().get_value()[: self._s])
-
-    def _calc_moment(self, context, output):
-        output.SetFromVector(context.get_discrete_state_vector().get_value()[self._s: self._s + 3])
+    return CascadedController(gains.log_linear(params, reference_gains), gains.rate_loop(params),
+                              gains.allocation(params), hold_guidance)
 
 
-def rdd2_controller(reference_gains: bool = False, hold_guidance: bool = False) -> CascadedController:
-    """The RDD2 cascade: :data:`~vehicles.rdd2.gains.LOG_LINEAR` (or the comparison set
-    :data:`~vehicles.rdd2.gains.REFERENCE_GAINS`), :data:`~vehicles.rdd2.gains.RATE_LOOP` and
-    :data:`~vehicles.rdd2.gains.ALLOCATION`, guidance 5 ms on a 1 ms rate tick."""
-    log_linear = gains.REFERENCE_GAINS if reference_gains else gains.LOG_LINEAR
-    return CascadedController(log_linear, gains.RATE_LOOP, gains.ALLOCATION, hold_guidance)
-
-
-class PlantTruthNavigation(LeafSystem):
-    """Truth navigation from a multirotor plant's outputs (rdd2.md §3.3 truth record); a minimal stand-in.
-
-    ::
-
-        state ───────────────▶ ┌──────────────────────┐
-                               │ PlantTruthNavigation │ ──▶ navigation_estimate
-        specific_force_body ─▶ └──────────────────────┘
-
-    Inputs: the plant's ``state`` (:data:`systems.rigid_body.STATE`) and
-    ``specific_force_body`` (3, m/s^2, FLU). Output
-    :data:`systems.avionics.NAVIGATION_ESTIMATE`, continuous (direct feedthrough):
-    ``timestamp_s`` = t, ``valid`` = 1, ``sequence`` = 0 (truth has no samples),
-    ``acceleration_world = R a_b + (0, 0, -g)``, the world velocity ``R v_b``, the
-    quaternion with the canonical sign, its matrix and B321 angles, the body rate and
-    ``R omega``. Replaced by ``systems.sensors.TruthNavigation`` when that exists.
-    """
-
-    def __init__(self, gravity_m_s2: float):
-        super().__init__()
-        self.gravity_m_s2 = float(gravity_m_s2)
-        self.state_port = STATE.declare_input(self, "state")
-        self.specific_force_port = self.DeclareVectorInputPort("specific_force_body", 3)
-        self.navigation_port = NAVIGATION_ESTIMATE.declare_output(self, self._calc, "navigation_estimate")
-
-    def _calc(self, context, output):
-        x = self.state_port.Eval(context)
-        R = quaternion.to_matrix(quaternion.normalize(x[6:10]))
-        a = R @ self.specific_force_port.Eval(context) + np.array([0.0, 0.0, -self.gravity_m_s2])
-        output.SetFromVector(navigation_estimate(context.get_time(), x[0:3], R @ x[3:6], a, x[6:10], x[10:13]))
-
-
-def linearize_hover(reference_gains: bool = False, position_world=(0.0, 0.0, 10.0), yaw_rad: float = 0.0):
-    """The RDD2 hover closed loop linearised (continuous-time equivalent, truth feedback).
-
-    Returns :class:`controllers.analysis.HoverLinearization`; see
-    :func:`controllers.analysis.linearize_hover_closed_loop`.
-    """
-    from controllers.analysis import linearize_hover_closed_loop
-    from vehicles.templates.quadrotor import QuadrotorPlant, hover_state
-
-    from .params import RDD2
-
-    log_linear = gains.REFERENCE_GAINS if reference_gains else gains.LOG_LINEAR
-    return linearize_hover_closed_loop(QuadrotorPlant(RDD2, contact_events=False),
-                                       hover_state(RDD2, position_world, yaw_rad), RDD2.weight_n,
-                                       log_linear, gains.RATE_LOOP, gains.ALLOCATION)
+def linearize_hover(params=RDD2, reference_gains: bool = False, position_world=(0.0, 0.0, 10.0),
+                    yaw_rad: float = 0.0):
+    """The hover closed loop of a plant of ``params`` with its cascade, linearised (continuous-time
+    equivalent, truth feedback); :class:`controllers.analysis.HoverLinearization`."""
+    return linearize_hover_closed_loop(QuadrotorPlant(params, contact_events=False),
+                                       hover_state(params, position_world, yaw_rad), params.weight_n,
+                                       gains.log_linear(params, reference_gains), gains.rate_loop(params),
+                                       gains.allocation(params))

@@ -1,0 +1,54 @@
+"""Build and fly any registered vehicle's mission: the builder its registration names, one recorder.
+
+:func:`build` asks the :mod:`vehicles.registry` which builder flies ``mission.vehicle``
+and returns its :class:`~diagrams.mission_diagram.MissionDiagram`; :func:`fly` simulates
+it on the mission's output grid (rows at ``k * output_step_s``, each after the events of
+its instant: :func:`diagrams.recording.record`) and returns a :class:`Flown`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+from typing import NamedTuple
+
+import numpy as np
+
+from systems.simulation import make_simulator
+from vehicles import registry
+
+from .mission_diagram import MissionDiagram
+from .recording import output_times, record
+
+
+class Flown(NamedTuple):
+    """A flown mission: what was built, the trace columns and rows, and the wall time of the simulation (s)."""
+
+    built: MissionDiagram
+    columns: tuple
+    data: np.ndarray
+    wall_s: float
+
+
+def build(mission, noise: bool = True, seed: int | None = None) -> MissionDiagram:
+    """The diagram of ``mission`` from its vehicle's registered builder (``noise``/``seed`` override the file's)."""
+    vehicle = registry.vehicle(mission.vehicle)
+    return registry.resolve(vehicle.builder)(mission, vehicle, noise=noise, seed=seed)
+
+
+def shortened(mission, duration_s: float):
+    """The same mission cut to ``duration_s`` (s)."""
+    return replace(mission, duration_s=float(duration_s))
+
+
+def fly(mission, duration_s: float | None = None, noise: bool = True, seed: int | None = None,
+        progress=None) -> Flown:
+    """Simulate ``mission`` (or its first ``duration_s``); ``progress(fraction)`` is called about 100 times."""
+    if duration_s is not None:
+        mission = shortened(mission, duration_s)
+    built = build(mission, noise, seed)
+    simulator = make_simulator(built.diagram)
+    times = output_times(mission.duration_s, mission.output_step_s)
+    start = time.perf_counter()
+    columns, data = record(simulator, built.probes, times, progress)
+    return Flown(built, columns, data, time.perf_counter() - start)
