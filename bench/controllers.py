@@ -103,7 +103,7 @@ def closed_loop_rtf(seconds: float, hold_guidance: bool = False) -> float:
 
 
 def main() -> None:
-    a = gains.ALLOCATION
+    a = gains.allocation(RDD2)
     moment = [0.05, -0.03, 0.004]
     integral = [0.01, -0.02, 0.13]
     ref = REFERENCE.tolist()
@@ -114,13 +114,13 @@ def main() -> None:
         ("allocation rotor_commands (numpy, checked)", _harness.per_call_us(
             lambda: al.rotor_commands(19.6, moment, a.inverse, a.thrust_coefficient_n_s2_rad2,
                                       a.max_rotor_speed_rad_s), n)),
-        ("rate loop RateLoopParameters.moment", _harness.per_call_us(lambda: gains.RATE_LOOP.moment(W, W), n)),
+        ("rate loop RateLoopParameters.moment", _harness.per_call_us(lambda: gains.rate_loop(RDD2).moment(W, W), n)),
         ("log-linear law (integral step)", _harness.per_call_us(
-            lambda: log_linear_law(P, V, Q, ref, integral, gains.LOG_LINEAR, integrate_dt_s=0.005), n)),
+            lambda: log_linear_law(P, V, Q, ref, integral, gains.log_linear(RDD2), integrate_dt_s=0.005), n)),
         ("RateControlAllocator update (Drake)", _harness.per_call_us(
-            drake_update(RateControlAllocator(gains.RATE_LOOP, gains.ALLOCATION), fix_rate), n)),
+            drake_update(RateControlAllocator(gains.rate_loop(RDD2), gains.allocation(RDD2)), fix_rate), n)),
         ("LogLinearController update (Drake)", _harness.per_call_us(
-            drake_update(LogLinearController(gains.LOG_LINEAR), fix_guidance), n)),
+            drake_update(LogLinearController(gains.log_linear(RDD2)), fix_guidance), n)),
         ("CascadedController update, guidance tick (Drake)", _harness.per_call_us(
             drake_update(CascadedController(), fix_guidance, 0.0), n)),
         ("CascadedController update, rate tick (Drake)", _harness.per_call_us(

@@ -41,11 +41,11 @@ def rule(T, Mxyz, lo=0.0, hi=1.0):
 
 def test_rdd2_effectiveness_is_the_spec_matrix():
     np.testing.assert_array_equal(al.effectiveness_matrix(POSITIONS, YAW), E_SPEC)
-    np.testing.assert_allclose(gains.ALLOCATION.effectiveness, E_SPEC, rtol=0, atol=1e-16)
+    np.testing.assert_allclose(gains.allocation(RDD2).effectiveness, E_SPEC, rtol=0, atol=1e-16)
 
 
 def test_inverse_is_exact_and_has_the_closed_form():
-    W = gains.ALLOCATION.inverse
+    W = gains.allocation(RDD2).inverse
     np.testing.assert_allclose(E_SPEC @ W, np.eye(4), rtol=0, atol=1e-15)
     np.testing.assert_allclose(W @ E_SPEC, np.eye(4), rtol=0, atol=1e-15)
     closed = E_SPEC.T @ np.diag([1 / 4, 1 / (4 * D * D), 1 / (4 * D * D), 1 / (4 * K * K)])
@@ -56,7 +56,7 @@ def test_inverse_is_exact_and_has_the_closed_form():
 
 
 def test_hover_command_and_wrench_round_trip():
-    a = gains.ALLOCATION
+    a = gains.allocation(RDD2)
     u = a.commands(M * G, [0.0, 0.0, 0.0])
     np.testing.assert_allclose(u, math.sqrt(M * G / (4 * CT)) / W_MAX, rtol=1e-15)
     np.testing.assert_allclose(u, RDD2.hover_command, rtol=1e-15)
@@ -71,7 +71,7 @@ def test_hover_command_and_wrench_round_trip():
 
 
 def test_fast_path_matches_the_rule_and_the_numpy_function_saturated_or_not():
-    a = gains.ALLOCATION
+    a = gains.allocation(RDD2)
     rng = np.random.default_rng(4)
     for _ in range(200):
         T = rng.uniform(-5.0, 60.0)
@@ -82,7 +82,7 @@ def test_fast_path_matches_the_rule_and_the_numpy_function_saturated_or_not():
 
 
 def test_saturation_negative_thrust_is_zero_speed_and_excess_is_one():
-    a = gains.ALLOCATION
+    a = gains.allocation(RDD2)
     # A large positive roll moment asks the right-side rotors (1, 2) for negative thrust.
     T, Mxyz = 10.0, [2.5, 0.0, 0.0]
     f = a.thrusts(T, Mxyz)
@@ -111,7 +111,7 @@ def test_custom_command_range_clips_both_ends():
 
 def test_from_plant_per_rotor_constants_and_hexarotor_right_inverse():
     a = RotorAllocation.from_plant(RDD2)
-    np.testing.assert_array_equal(a.effectiveness, gains.ALLOCATION.effectiveness)
+    np.testing.assert_array_equal(a.effectiveness, gains.allocation(RDD2).effectiveness)
     assert a.rotor_count == 4
     ang = np.radians(np.arange(6) * 60.0 + 30.0)
     hexa = np.column_stack([0.3 * np.cos(ang), 0.3 * np.sin(ang), np.zeros(6)])
@@ -121,7 +121,7 @@ def test_from_plant_per_rotor_constants_and_hexarotor_right_inverse():
 
 
 def test_commands_differentiate_through_autodiff():
-    a = gains.ALLOCATION
+    a = gains.allocation(RDD2)
     x0 = np.array([19.6, 0.05, -0.03, 0.004])
 
     def f(x):
@@ -154,6 +154,6 @@ def test_no_authority_is_refused():
     with pytest.raises(ValueError, match="authority"):
         RotorAllocation(line, YAW, CT, W_MAX)
     with pytest.raises(ValueError, match="command_range"):
-        al.rotor_commands(1.0, [0, 0, 0], gains.ALLOCATION.inverse, CT, W_MAX, command_range=(0.5, 0.5))
+        al.rotor_commands(1.0, [0, 0, 0], gains.allocation(RDD2).inverse, CT, W_MAX, command_range=(0.5, 0.5))
     with pytest.raises(ValueError, match="moment_n_m"):
-        al.rotor_thrusts(1.0, [0, 0], gains.ALLOCATION.inverse)
+        al.rotor_thrusts(1.0, [0, 0], gains.allocation(RDD2).inverse)

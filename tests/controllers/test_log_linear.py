@@ -23,6 +23,7 @@ from controllers.multirotor import log_linear as ll
 from controllers.multirotor.log_linear import LOG_LINEAR_STATUS, LogLinearController, LogLinearParameters
 from systems.avionics import navigation_estimate
 from vehicles.rdd2 import gains
+from vehicles.rdd2.params import RDD2
 
 TABLE = dict(p_h=2.775042319292923, p_v=2.786485597992051, pv_h=0.4285602828231471, pv_v=0.4852813742385701,
              pa=0.339817907297276, v_h=1.9507053321251042, v_v=2.9555142930282465, va=2.2064009963856357,
@@ -106,8 +107,8 @@ def test_error_agrees_with_the_se23_group():
 
 
 def test_lqr_gain_matches_the_table_magnitudes_and_solves_the_riccati_equation():
-    K = gains.LOG_LINEAR.gain
-    assert gains.LOG_LINEAR.gain_is_lqr
+    K = gains.log_linear(RDD2).gain
+    assert gains.log_linear(RDD2).gain_is_lqr
     t = TABLE
     magnitudes = {
         (0, 0): t["p_h"], (1, 1): t["p_h"], (2, 2): t["p_v"], (0, 3): t["pv_h"], (1, 4): t["pv_h"],
@@ -141,16 +142,16 @@ def test_reference_gain_is_the_tabulated_matrix_entry_by_entry():
     assert K[1, 6] == -t["pa"] and K[3, 7] == -t["va"] and K[4, 6] == t["va"]
     assert K[6, 1] == -t["pa"] and K[6, 4] == t["va"] and K[7, 0] == t["pa"] and K[7, 3] == -t["va"]
     assert K[8, 8] == -t["yaw"] and np.count_nonzero(K) == 23
-    assert gains.REFERENCE_GAINS.gain is not gains.LOG_LINEAR.gain
-    np.testing.assert_array_equal(gains.REFERENCE_GAINS.gain, K)
-    assert not gains.REFERENCE_GAINS.gain_is_lqr
+    assert gains.log_linear(RDD2, reference_gains=True).gain is not gains.log_linear(RDD2).gain
+    np.testing.assert_array_equal(gains.log_linear(RDD2, reference_gains=True).gain, K)
+    assert not gains.log_linear(RDD2, reference_gains=True).gain_is_lqr
 
 
 def test_default_gain_follows_the_parameters():
-    heavier_g = dataclasses.replace(gains.LOG_LINEAR, gravity_m_s2=12.0)
-    assert not np.allclose(heavier_g.gain, gains.LOG_LINEAR.gain)
+    heavier_g = dataclasses.replace(gains.log_linear(RDD2), gravity_m_s2=12.0)
+    assert not np.allclose(heavier_g.gain, gains.log_linear(RDD2).gain)
     np.testing.assert_allclose(heavier_g.gain, ll.lqr_gain(12.0, 8.0, 1.0))
-    lighter_q = dataclasses.replace(gains.LOG_LINEAR, lqr_state_weight=2.0)
+    lighter_q = dataclasses.replace(gains.log_linear(RDD2), lqr_state_weight=2.0)
     np.testing.assert_allclose(lighter_q.gain[8, 8], -math.sqrt(2.0), rtol=1e-9)  # yaw: scalar ARE, s^2 = q
 
 
@@ -158,7 +159,7 @@ def test_default_gain_follows_the_parameters():
 
 
 def test_rdd2_parameters_are_the_spec_numbers():
-    p = gains.LOG_LINEAR
+    p = gains.log_linear(RDD2)
     assert (p.mass_kg, p.gravity_m_s2, p.trim_n, p.sample_period_s) == (2.0, 9.8, 19.6, 0.005)
     np.testing.assert_allclose(p.integral_limit, 49.0, rtol=1e-15)
     np.testing.assert_allclose(p.force_limit_n, 5.88, rtol=1e-15)
@@ -168,7 +169,7 @@ def test_rdd2_parameters_are_the_spec_numbers():
 def test_outer_loop_at_hover_is_trim_and_heading():
     yaw = 0.7
     h = ll.heading_quaternion(yaw)
-    out = ll.outer_loop(np.zeros(9), [0, 0, 0], h, h, [0, 0, 0], gains.LOG_LINEAR)
+    out = ll.outer_loop(np.zeros(9), [0, 0, 0], h, h, [0, 0, 0], gains.log_linear(RDD2))
     assert out.thrust_n == pytest.approx(19.6, rel=1e-15)
     np.testing.assert_allclose(out.attitude_setpoint, h, atol=1e-15)
     np.testing.assert_array_equal(out.correction, np.zeros(9))
@@ -176,7 +177,7 @@ def test_outer_loop_at_hover_is_trim_and_heading():
 
 
 def test_outer_loop_feed_forward_limit_and_integral():
-    P = gains.LOG_LINEAR
+    P = gains.log_linear(RDD2)
     q = np.array([1.0, 0, 0, 0])
     # feed-forward 1 m/s^2 East: F = m a = 2 N (below the 5.88 N limit), t = (2, 0, 19.6)
     out = ll.outer_loop(np.zeros(9), [1.0, 0, 0], q, q, [0, 0, 0], P)
@@ -236,7 +237,7 @@ def test_attitude_loop():
 
 
 def test_law_differentiates_through_autodiff():
-    P = gains.LOG_LINEAR
+    P = gains.log_linear(RDD2)
     ref = ll.flat_reference([0.3, -0.2, 2.0], [0.1, 0.0, 0.2], [0.5, -0.3, 0.1], yaw_rad=0.4)
     x0 = np.concatenate([[0.1, 0.1, 1.8], [0.2, -0.1, 0.0], axis_angle_quaternion([0.1, -0.2, 0.3]), [1.0, -2.0, 3.0]])
 
@@ -254,7 +255,7 @@ def test_law_differentiates_through_autodiff():
 
 
 def test_sampled_controller_holds_the_law_and_steps_the_integral():
-    P = dataclasses.replace(gains.LOG_LINEAR, sample_period_s=0.01)
+    P = dataclasses.replace(gains.log_linear(RDD2), sample_period_s=0.01)
     system = LogLinearController(P)
     context = system.CreateDefaultContext()
     p, v, q = np.array([0.2, -0.1, 1.7]), np.array([0.1, 0.0, -0.05]), axis_angle_quaternion([0.05, 0.1, 0.3])
@@ -295,7 +296,7 @@ def test_sampled_controller_holds_the_law_and_steps_the_integral():
 ])
 def test_bad_parameters_name_the_field(kwargs, field):
     with pytest.raises(ValueError, match=field):
-        dataclasses.replace(gains.LOG_LINEAR, **kwargs)
+        dataclasses.replace(gains.log_linear(RDD2), **kwargs)
 
 
 def test_bad_law_inputs_name_the_argument():
@@ -303,6 +304,6 @@ def test_bad_law_inputs_name_the_argument():
     with pytest.raises(ValueError, match="attitude"):
         ll.state_error([0, 0, 0], [0, 0, 0], [2.0, 0, 0, 0], [0, 0, 0], [0, 0, 0], q)
     with pytest.raises(ValueError, match="zeta"):
-        ll.outer_loop(np.zeros(8), [0, 0, 0], q, q, [0, 0, 0], gains.LOG_LINEAR)
+        ll.outer_loop(np.zeros(8), [0, 0, 0], q, q, [0, 0, 0], gains.log_linear(RDD2))
     with pytest.raises(ValueError, match="params"):
         LogLinearController("gains")

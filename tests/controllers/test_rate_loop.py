@@ -41,20 +41,20 @@ def test_law_is_the_formula():
         want = J * KR * (c - w) + np.cross(w, J * w)
         np.testing.assert_allclose(rl.body_moment(c, w, J, KR), want, rtol=1e-14, atol=1e-16)
         np.testing.assert_allclose(rl.body_moment(c, w, J, KR, False), J * KR * (c - w), rtol=1e-15)
-        np.testing.assert_allclose(gains.RATE_LOOP.moment(c, w), np.clip(want, -MMAX, MMAX), rtol=1e-14, atol=1e-16)
+        np.testing.assert_allclose(gains.rate_loop(RDD2).moment(c, w), np.clip(want, -MMAX, MMAX), rtol=1e-14, atol=1e-16)
 
 
 def test_limits_clip_each_axis_on_its_own():
     np.testing.assert_array_equal(rl.limit_moment([3.0, -0.1, -0.5], MMAX), [2.6, -0.1, -0.3])
-    m = gains.RATE_LOOP.moment([100.0, -100.0, 1.0], [0.0, 0.0, 0.0])
+    m = gains.rate_loop(RDD2).moment([100.0, -100.0, 1.0], [0.0, 0.0, 0.0])
     assert m == [2.6, -2.6, 0.3]  # yaw asks 0.04 * 10 * 1 = 0.4 N m
-    m = gains.RATE_LOOP.moment([0.1, -0.1, 0.5], [0.0, 0.0, 0.0])
+    m = gains.rate_loop(RDD2).moment([0.1, -0.1, 0.5], [0.0, 0.0, 0.0])
     np.testing.assert_allclose(m, J * KR * [0.1, -0.1, 0.5], rtol=1e-15)  # inside the limits: untouched
-    assert gains.RATE_LOOP.moment([0.0, 0.0, 0.0], [0.0, 0.0, 0.0]) == [0.0, 0.0, 0.0]
+    assert gains.rate_loop(RDD2).moment([0.0, 0.0, 0.0], [0.0, 0.0, 0.0]) == [0.0, 0.0, 0.0]
 
 
 def test_rdd2_rate_loop_parameters():
-    p = gains.RATE_LOOP
+    p = gains.rate_loop(RDD2)
     np.testing.assert_array_equal(p.inertia_kg_m2, J)
     np.testing.assert_array_equal(p.rate_gain_1_s, KR)
     np.testing.assert_array_equal(p.moment_limit_n_m, MMAX)
@@ -100,7 +100,7 @@ def roll_model(command, seconds, h=1e-3, substeps=10):
 def rate_step_diagram(rate_command):
     builder = DiagramBuilder()
     plant = builder.AddNamedSystem("plant", qt.QuadrotorPlant(RDD2, qt.hover_state(RDD2, (0.0, 0.0, 10.0))))
-    rate = builder.AddNamedSystem("rate", RateControlAllocator(gains.RATE_LOOP, gains.ALLOCATION))
+    rate = builder.AddNamedSystem("rate", RateControlAllocator(gains.rate_loop(RDD2), gains.allocation(RDD2)))
     gyro = builder.AddNamedSystem("gyro", MatrixGain(np.eye(13)[10:13]))
     command = builder.AddNamedSystem("command", ConstantVectorSource(np.concatenate([[RDD2.weight_n], rate_command])))
     builder.Connect(plant.state_port, gyro.get_input_port())
@@ -147,16 +147,16 @@ def test_rate_loop_tracks_a_three_axis_step():
 
 
 def test_allocator_ticks_from_zero_holds_and_gates_on_armed():
-    system = RateControlAllocator(gains.RATE_LOOP, gains.ALLOCATION)
+    system = RateControlAllocator(gains.rate_loop(RDD2), gains.allocation(RDD2))
     context = system.CreateDefaultContext()
     system.rate_command_port.FixValue(context, [19.6, 0.1, 0.0, 0.0])
     system.angular_velocity_port.FixValue(context, [0.0, 0.0, 0.0])
     np.testing.assert_array_equal(system.rotor_command_port.Eval(context), np.zeros(4))  # nothing before t = 0
     simulator = Simulator(system, context)
     simulator.AdvanceTo(0.0005)  # the tick at t = 0
-    m = gains.RATE_LOOP.moment([0.1, 0.0, 0.0], [0.0, 0.0, 0.0])
+    m = gains.rate_loop(RDD2).moment([0.1, 0.0, 0.0], [0.0, 0.0, 0.0])
     np.testing.assert_allclose(system.body_moment_port.Eval(context), m, rtol=1e-15)
-    np.testing.assert_allclose(system.rotor_command_port.Eval(context), gains.ALLOCATION.commands(19.6, m), rtol=1e-15)
+    np.testing.assert_allclose(system.rotor_command_port.Eval(context), gains.allocation(RDD2).commands(19.6, m), rtol=1e-15)
     system.rate_command_port.FixValue(context, [19.6, 0.0, 0.0, 0.0])
     simulator.AdvanceTo(0.0009)  # held until the next tick
     np.testing.assert_allclose(system.body_moment_port.Eval(context), m, rtol=1e-15)
@@ -180,7 +180,7 @@ def test_allocator_ticks_from_zero_holds_and_gates_on_armed():
 ])
 def test_bad_parameters_name_the_field(kwargs, field):
     with pytest.raises(ValueError, match=field):
-        dataclasses.replace(gains.RATE_LOOP, **kwargs)
+        dataclasses.replace(gains.rate_loop(RDD2), **kwargs)
 
 
 def test_bad_inputs_name_the_argument():
@@ -189,7 +189,7 @@ def test_bad_inputs_name_the_argument():
     with pytest.raises(ValueError, match="moment_limit_n_m"):
         rl.limit_moment([0, 0, 0], [1.0, 1.0])
     with pytest.raises(ValueError, match="allocation"):
-        RateControlAllocator(gains.RATE_LOOP, "E")
+        RateControlAllocator(gains.rate_loop(RDD2), "E")
     with pytest.raises(ValueError, match="inertia_kg_m2"):
         RateLoopParameters.from_plant(dataclasses.replace(RDD2, inertia_kg_m2=[[0.02, 0.001, 0], [0.001, 0.02, 0],
                                                                                [0, 0, 0.04]]))

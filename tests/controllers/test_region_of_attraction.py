@@ -22,7 +22,7 @@ from vehicles.rdd2 import gains
 from vehicles.rdd2.params import RDD2
 from vehicles.templates import quadrotor as qt
 
-LOOP = ra.HoverAttitudeLoop(RDD2, gains.LOG_LINEAR, gains.RATE_LOOP, gains.ALLOCATION)
+LOOP = ra.HoverAttitudeLoop(RDD2, gains.log_linear(RDD2), gains.rate_loop(RDD2), gains.allocation(RDD2))
 J = np.diag(RDD2.inertia_kg_m2)
 D = np.array(RDD2.rate_damping_n_m_s_rad)
 
@@ -110,8 +110,8 @@ def test_saturation_level_is_where_the_moment_reaches_its_limit(estimate):
 def _attitude_loop(_t, s):
     """The attitude loop written out here: law, rate loop, allocation and plant, level setpoint, weight thrust."""
     q = s[6:10] / np.linalg.norm(s[6:10])
-    w_sp = attitude_control(q, (1.0, 0.0, 0.0, 0.0), gains.LOG_LINEAR.attitude_gain_1_s)
-    u = gains.ALLOCATION.commands(RDD2.weight_n, gains.RATE_LOOP.moment(w_sp.tolist(), s[10:13].tolist()))
+    w_sp = attitude_control(q, (1.0, 0.0, 0.0, 0.0), gains.log_linear(RDD2).attitude_gain_1_s)
+    u = gains.allocation(RDD2).commands(RDD2.weight_n, gains.rate_loop(RDD2).moment(w_sp.tolist(), s[10:13].tolist()))
     return qt.time_derivative(s, u, RDD2)
 
 
@@ -161,10 +161,10 @@ def test_bad_inputs_name_the_problem():
     import dataclasses
 
     with pytest.raises(ValueError, match="inertia"):
-        ra.HoverAttitudeLoop(RDD2, gains.LOG_LINEAR,
-                             dataclasses.replace(gains.RATE_LOOP, inertia_kg_m2=(0.03, 0.03, 0.04)), gains.ALLOCATION)
+        ra.HoverAttitudeLoop(RDD2, gains.log_linear(RDD2),
+                             dataclasses.replace(gains.rate_loop(RDD2), inertia_kg_m2=(0.03, 0.03, 0.04)), gains.allocation(RDD2))
     with pytest.raises(ValueError, match="rate_loop must be RateLoopParameters"):
-        ra.HoverAttitudeLoop(RDD2, gains.LOG_LINEAR, gains.ALLOCATION, gains.ALLOCATION)
+        ra.HoverAttitudeLoop(RDD2, gains.log_linear(RDD2), gains.allocation(RDD2), gains.allocation(RDD2))
     with pytest.raises(ValueError, match="degree"):
         LOOP.polynomial_dynamics(np.zeros(6), 4)
     with pytest.raises(ValueError, match="sos"):

@@ -30,6 +30,7 @@ import pytest
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 
 from diagrams import cubs2 as dc
+from diagrams import flight
 from qualification import cubs2 as qc
 from qualification.checks import Check
 from qualification.qualify import Options
@@ -37,6 +38,7 @@ from qualification.trajectory_log import COLUMNS, read_log
 from qualification.traces import Trace
 from systems.simulation import make_simulator
 from vehicles import missions as mf
+from vehicles import registry
 from vehicles.cubs2 import mission_logic as ml
 from vehicles.cubs2 import outer_loop as ol
 
@@ -61,20 +63,20 @@ def test_the_five_scenarios_are_shipped():
 @pytest.mark.parametrize("name", NAMES)
 def test_every_scenario_diagram_builds_with_named_subsystems(name):
     m = MISSIONS[name]
-    built = dc.build(m)
+    built = flight.build(m)
     names = {s.get_name() for s in built.diagram.GetSystems()}
     expected = {"plant", "navigation", "outer_loop", "surrogate"}
     if m.logic != "none":
         expected.add("mission_logic")
-        assert built.mission_logic is not None and built.mission_logic.params.kind == m.logic
-        assert built.mission_logic.params.sample_period_s == built.outer_loop.params.sample_period_s
+        assert built["mission_logic"].params.kind == m.logic
+        assert built["mission_logic"].params.sample_period_s == built["outer_loop"].params.sample_period_s
     else:
-        assert built.mission_logic is None
-    assert names == expected
-    for attr in ("plant", "navigation", "outer_loop", "surrogate"):
-        assert getattr(built, attr).get_name() == attr
+        assert "mission_logic" not in built.systems
+    assert names == expected == set(built.systems)
+    for name in expected:
+        assert built[name].get_name() == name
     # The route and initial state are the mission's (cubs2.md §9 table).
-    route = built.outer_loop_parameters.route
+    route = built.settings["outer_loop"].route
     np.testing.assert_array_equal(route.waypoints_m, m.waypoints_enu_m)
     assert route.cruise_speed_m_s == m.cruise_speed_m_s and route.switching_distance_m == m.switching_distance_m
     x0 = built.initial_state
@@ -94,14 +96,14 @@ def test_every_scenario_diagram_builds_with_named_subsystems(name):
 
 
 def test_build_rejects_a_non_mission():
-    with pytest.raises(ValueError, match="Cubs2Mission"):
-        dc.build("altitude")
+    with pytest.raises(ValueError, match="FixedWingMission"):
+        dc.build("altitude", registry.vehicle("cubs2"))
 
 
 @pytest.fixture(scope="module")
 def short():
     """Every scenario flown for 4 simulated seconds (the fast tier)."""
-    return {name: Trace(*dc.fly(MISSIONS[name], duration_s=4.0)[1:]) for name in NAMES}
+    return {name: Trace(*flight.fly(MISSIONS[name], duration_s=4.0)[1:3]) for name in NAMES}
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -388,7 +390,7 @@ def test_qualify_reports_a_broken_stage_and_still_runs_the_others(tmp_path, monk
 
     monkeypatch.setattr(qc, "_simulate", simulate)
     seen = []
-    checks = qc.qualify(shortened(["heading", "altitude"]), tmp_path, Options(noise=False, seed=7),
+    checks = qc.qualify(registry.vehicle("cubs2"), shortened(["heading", "altitude"]), tmp_path, Options(noise=False, seed=7),
                         lambda label, f: seen.append(label))
     stages = [c.stage for c in checks]
     assert stages.index("altitude") < stages.index("heading")  # the reference's order
@@ -427,7 +429,7 @@ def png_size(path) -> tuple[int, int]:
 @pytest.mark.slow
 def test_full_qualification_passes_and_writes_every_artifact(tmp_path):
     """All five scenarios at their full durations through ``qualify`` (about 20 s wall on this machine)."""
-    checks = qc.qualify(MISSIONS, tmp_path, Options(), None)
+    checks = qc.qualify(registry.vehicle("cubs2"), MISSIONS, tmp_path, Options(), None)
     failed = [c for c in checks if not c.passed]
     assert not failed, failed
     assert [s for s in dict.fromkeys(c.stage for c in checks)] == list(NAMES)

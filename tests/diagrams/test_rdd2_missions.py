@@ -6,30 +6,39 @@ import json
 import numpy as np
 import pytest
 
-from diagrams import rdd2
+from diagrams import flight
 from qualification import qualify
 from qualification import rdd2 as rdd2_qualification
 from qualification.traces import Trace
-from vehicles import missions
+from vehicles import missions, registry
 from vehicles.rdd2.params import RDD2
 
 NAMES = ["truth", "eskf_optical_flow", "eskf_gps", "ukf_optical_flow", "ukf_gps"]
 
 
+README_ESTIMATOR_TICK_S = {"truth": 0.01, "optical_flow": 0.01, "gps": 0.02}
+"""rdd2.md §5.5 / §7.2: the README-era estimator tick by aiding source (the IMU samples at it)."""
+
+
 @pytest.mark.parametrize("name", NAMES)
 def test_every_mission_builds(name):
-    built = rdd2.build(missions.mission("rdd2", name))
+    built = flight.build(missions.mission("rdd2", name))
     for subsystem in ("plant", "reference", "controller", "truth", "estimator", "imu"):
         assert built.diagram.HasSubsystemNamed(subsystem)
+        assert built[subsystem].get_name() == subsystem
     aid = missions.mission("rdd2", name).navigation_source
     if aid != "truth":
         assert built.diagram.HasSubsystemNamed(aid)
-    assert built.sensor_suite.imu.period_s == rdd2.ESTIMATOR_PERIOD_S[aid]
+    assert built.estimator.sample_period_s == pytest.approx(README_ESTIMATOR_TICK_S[aid], rel=1e-15)
+    assert built.sensor_suite.imu.period_s == built.estimator.sample_period_s
+    assert built.sensor_suite.gps.period_s == pytest.approx(0.02) and built.sensor_suite.optical_flow.period_s == 0.01
     assert built.sensor_suite.enable_sensor_noise == (name != "truth")
+    # the filter is told the IMU noise the sensor generates
+    np.testing.assert_array_equal(built.estimator.process_noise.gyroscope_rad2_s, built.sensor_suite.imu.gyro_noise_density_rad2_s)
 
 
 def fly(name, seconds):
-    built, columns, data, _ = rdd2.fly(rdd2.shortened(missions.mission("rdd2", name), seconds))
+    _, columns, data, _ = flight.fly(missions.mission("rdd2", name), duration_s=seconds)
     return Trace(columns, data)
 
 
@@ -60,7 +69,7 @@ def test_gps_mission_estimate_follows_truth():
 @pytest.mark.slow
 def test_full_truth_and_gps_missions_qualify(tmp_path):
     selection = {name: missions.mission("rdd2", name) for name in ("truth", "eskf_gps")}
-    checks = rdd2_qualification.qualify(selection, tmp_path, qualify.Options(), lambda label, fraction: None)
+    checks = rdd2_qualification.qualify(registry.vehicle("rdd2"), selection, tmp_path, qualify.Options(), lambda label, fraction: None)
     failed = [f"{c.stage}:{c.name} {c.describe()}" for c in checks if not c.passed]
     assert not failed, failed
     for name in selection:

@@ -1,7 +1,7 @@
 """``flight-diagrams mission-report``: live runs, receipted replay, trace and receipt validation, dirty-tree labels.
 
 Most tests replay small synthetic traces with receipts generated here, or fly a
-fake ``diagrams.rdd2.fly``; two tests fly the real missions for 1-2 s.
+fake ``diagrams.flight.fly``; two tests fly the real missions for 1-2 s.
 Every refusal must be one stderr line, exit 2, no traceback, and write nothing.
 """
 
@@ -393,8 +393,8 @@ def test_refusals_print_no_traceback_from_the_console(git, tmp_path):
 
 @pytest.fixture
 def fake_fly(monkeypatch):
-    """``diagrams.rdd2.fly`` replaced by a synthetic trace on the requested grid (with an extra column)."""
-    from diagrams import rdd2 as rdd2_diagrams
+    """``diagrams.flight.fly`` replaced by a synthetic trace on the requested grid (with an extra column)."""
+    from diagrams import flight as rdd2_diagrams
 
     calls = []
 
@@ -499,7 +499,7 @@ def test_outside_a_checkout_the_revision_is_unknown(git, fake_fly, tmp_path):
 
 
 def test_a_bad_live_trace_is_refused_before_anything_is_written(git, monkeypatch, tmp_path):
-    from diagrams import rdd2 as rdd2_diagrams
+    from diagrams import flight as rdd2_diagrams
 
     def fly(mission, duration_s=None, **_):
         data = synthetic(duration_s, mission.output_step_s)
@@ -511,7 +511,7 @@ def test_a_bad_live_trace_is_refused_before_anything_is_written(git, monkeypatch
 
 
 def test_a_failed_simulation_is_one_line(git, monkeypatch, tmp_path):
-    from diagrams import rdd2 as rdd2_diagrams
+    from diagrams import flight as rdd2_diagrams
 
     def fly(*_, **__):
         raise RuntimeError("integrator\nfailed")

@@ -59,7 +59,7 @@ waypoints = [[0, 0, 0], [0, 0, 2]]
         ("waypoints = [[0, 0, 0], [0, 0, 2]]", "waypoints = [[0, 0, 0], [0, 0]]", r"route.waypoints\[1\] must be a list of 3 numbers"),
         ("seed = 1", "seed = -3", r"noise.seed must be a non-negative integer, got -3"),
         ("enabled = true", 'enabled = "yes"', r"noise.enabled must be true or false, got 'yes'"),
-        ('vehicle = "rdd2"', 'vehicle = "blimp"', r"mission.vehicle must be one of rdd2, cubs2, got 'blimp'"),
+        ('vehicle = "rdd2"', 'vehicle = "blimp"', r"mission.vehicle must be one of cubs2, rdd2, got 'blimp'"),
         ("[noise]\nenabled = true\nseed = 1\n", "", r"noise is missing"),
         ("duration_s = 45.0", "duration_s = 45.0\noutput_step_s = 50.0", r"output_step_s must not exceed duration_s"),
     ],
@@ -83,5 +83,5 @@ def test_unreadable_files_and_unknown_names(tmp_path):
         missions.load(tmp_path / "broken.toml")
     with pytest.raises(missions.MissionError, match="rdd2 has no mission 'loop'; available: "):
         missions.mission("rdd2", "loop")
-    with pytest.raises(missions.MissionError, match="vehicle must be one of rdd2, cubs2, got 'boat'"):
+    with pytest.raises(missions.MissionError, match="unknown vehicle 'boat'; vehicles: cubs2, rdd2"):
         missions.missions("boat")

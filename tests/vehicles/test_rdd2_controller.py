@@ -27,7 +27,9 @@ from controllers.multirotor.rate_loop import RateControlAllocator
 from systems.avionics import NAVIGATION_ESTIMATE, navigation_estimate
 from systems.simulation import make_simulator
 from vehicles.rdd2 import gains
-from vehicles.rdd2.controller import CascadedController, PlantTruthNavigation, linearize_hover, rdd2_controller
+from controllers.multirotor.cascade import CascadedController
+from systems.sensors import TruthNavigation
+from vehicles.rdd2.controller import linearize_hover, rdd2_controller
 from vehicles.rdd2.params import RDD2
 from vehicles.templates import quadrotor as qt
 
@@ -37,7 +39,7 @@ P, V, Q, W = (np.array([0.3, -0.2, 1.8]), np.array([0.1, 0.05, -0.1]), axis_angl
 
 
 def fixed_controller(**kwargs):
-    system = CascadedController(**kwargs) if kwargs else rdd2_controller()
+    system = rdd2_controller(**kwargs)
     context = system.CreateDefaultContext()
     system.navigation_port.FixValue(context, navigation_estimate(0.0, P, V, np.zeros(3), Q, W))
     system.reference_port.FixValue(context, REFERENCE)
@@ -45,20 +47,40 @@ def fixed_controller(**kwargs):
 
 
 def by_hand(integral):
-    out = ll.log_linear_law(P, V, Q, REFERENCE, integral, gains.LOG_LINEAR)
-    moment = gains.RATE_LOOP.moment(out.body_rate, W)
-    return out, moment, gains.ALLOCATION.commands(out.thrust_n, moment)
+    out = ll.log_linear_law(P, V, Q, REFERENCE, integral, gains.log_linear(RDD2))
+    moment = gains.rate_loop(RDD2).moment(out.body_rate, W)
+    return out, moment, gains.allocation(RDD2).commands(out.thrust_n, moment)
 
 
-def test_rdd2_gains_and_periods():
-    assert gains.GUIDANCE_PERIOD_S == 0.005 and gains.RATE_PERIOD_S == 0.001
-    assert gains.LOG_LINEAR.sample_period_s == 0.005 and gains.RATE_LOOP.sample_period_s == 0.001
-    assert gains.THRUST_TRIM_N == 19.6 == gains.LOG_LINEAR.trim_n
-    np.testing.assert_array_equal(gains.ALLOCATION.effectiveness, RDD2.effectiveness_matrix())
+@pytest.mark.parametrize("mass_kg, inertia", [(2.0, None), (2.6, (0.03, 0.031, 0.05))])
+def test_gains_follow_the_plant_parameters(mass_kg, inertia):
+    """A changed mass reaches the law (hover thrust m * 9.8 at zero error, per-rotor command by hand)
+    and a changed inertia reaches the rate loop (M = J k (w_cmd - w) on one axis, gyro term zero)."""
+    changes = {"mass_kg": mass_kg} if inertia is None else {"mass_kg": mass_kg, "inertia_kg_m2": np.diag(inertia)}
+    params = dataclasses.replace(RDD2, **changes)
+    hover = flat_reference([1.0, -2.0, 3.0])
+    out = ll.log_linear_law(hover[0:3], np.zeros(3), hover[9:13], hover, np.zeros(3), gains.log_linear(params))
+    assert out.thrust_n == pytest.approx(mass_kg * 9.8, rel=1e-14)
+    np.testing.assert_allclose(out.body_rate, 0.0, atol=1e-15)
+    u = gains.allocation(params).commands(out.thrust_n, [0.0, 0.0, 0.0])
+    by_hand = math.sqrt(mass_kg * 9.8 / (4 * params.thrust_coefficient_n_s2_rad2)) / params.max_rotor_speed_rad_s
+    np.testing.assert_allclose(u, by_hand, rtol=1e-13)
+    J = np.diag(params.inertia_kg_m2)
+    moment = gains.rate_loop(params).moment([0.1, 0.0, 0.0], [0.0, 0.0, 0.0])
+    assert moment[0] == pytest.approx(J[0] * 20.0 * 0.1, rel=1e-14) and moment[1:] == [0.0, 0.0]
+    controller = rdd2_controller(params)
+    assert controller.log_linear.trim_n == pytest.approx(mass_kg * 9.8, rel=1e-15)
+    assert controller.log_linear.force_limit_n == pytest.approx(0.3 * mass_kg * 9.8, rel=1e-15)
+
+
+def test_controller_ticks():
+    """Guidance every 5 ms on a 1 ms rate tick (the README-era periods): ratio 5, four rotor commands."""
     controller = rdd2_controller()
+    assert controller.guidance_period_s == pytest.approx(0.005) and controller.rate_period_s == pytest.approx(0.001)
     assert controller.ratio == 5 and controller.rotor_command_layout.size == 4
-    assert controller.log_linear is gains.LOG_LINEAR
-    assert rdd2_controller(reference_gains=True).log_linear is gains.REFERENCE_GAINS
+    reference = rdd2_controller(reference_gains=True).log_linear.gain
+    np.testing.assert_array_equal(reference, ll.REFERENCE_GAIN)
+    np.testing.assert_allclose(controller.log_linear.gain, ll.lqr_gain(9.8, 8.0, 1.0), rtol=1e-12)
 
 
 def test_tasks_run_in_data_flow_order_on_the_first_tick():
@@ -76,8 +98,8 @@ def test_tasks_run_in_data_flow_order_on_the_first_tick():
 def test_separate_systems_would_skew_by_one_tick():
     """The reason for the scheduler: two LeafSystems updating at one instant read each other's old state."""
     builder = DiagramBuilder()
-    guidance = builder.AddSystem(LogLinearController(dataclasses.replace(gains.LOG_LINEAR, sample_period_s=0.001)))
-    rate = builder.AddSystem(RateControlAllocator(gains.RATE_LOOP, gains.ALLOCATION))
+    guidance = builder.AddSystem(LogLinearController(dataclasses.replace(gains.log_linear(RDD2), sample_period_s=0.001)))
+    rate = builder.AddSystem(RateControlAllocator(gains.rate_loop(RDD2), gains.allocation(RDD2)))
     nav = builder.AddSystem(ConstantVectorSource(navigation_estimate(0.0, P, V, np.zeros(3), Q, W)))
     ref = builder.AddSystem(ConstantVectorSource(REFERENCE))
     builder.Connect(nav.get_output_port(), guidance.navigation_port)
@@ -90,10 +112,10 @@ def test_separate_systems_would_skew_by_one_tick():
     simulator.AdvanceTo(0.0005)
     rate_context = rate.GetMyContextFromRoot(simulator.get_context())
     # the rate task saw guidance's initial state: zero thrust and zero rate command
-    np.testing.assert_allclose(rate.body_moment_port.Eval(rate_context), gains.RATE_LOOP.moment([0, 0, 0], W),
+    np.testing.assert_allclose(rate.body_moment_port.Eval(rate_context), gains.rate_loop(RDD2).moment([0, 0, 0], W),
                                rtol=1e-15)
     np.testing.assert_allclose(rate.rotor_command_port.Eval(rate_context),
-                               gains.ALLOCATION.commands(0.0, gains.RATE_LOOP.moment([0, 0, 0], W)), rtol=1e-15)
+                               gains.allocation(RDD2).commands(0.0, gains.rate_loop(RDD2).moment([0, 0, 0], W)), rtol=1e-15)
     system, context, cascade_sim = fixed_controller()
     cascade_sim.AdvanceTo(0.0005)
     assert np.all(system.rotor_command_port.Eval(context) > 0.5)  # the scheduler has no skew
@@ -111,10 +133,10 @@ def test_integral_steps_on_guidance_ticks_and_the_law_runs_every_tick():
     system.navigation_port.FixValue(context, navigation_estimate(0.0, p2, V, np.zeros(3), Q, W))
     simulator.AdvanceTo(0.0115)  # tick at 11 ms: not a guidance tick
     integral = 3 * 0.005 * zeta[0:3]
-    out = ll.log_linear_law(p2, V, Q, REFERENCE, integral, gains.LOG_LINEAR)
-    moment = gains.RATE_LOOP.moment(out.body_rate, W)
+    out = ll.log_linear_law(p2, V, Q, REFERENCE, integral, gains.log_linear(RDD2))
+    moment = gains.rate_loop(RDD2).moment(out.body_rate, W)
     np.testing.assert_allclose(system.rotor_command_port.Eval(context),
-                               gains.ALLOCATION.commands(out.thrust_n, moment), rtol=1e-13)
+                               gains.allocation(RDD2).commands(out.thrust_n, moment), rtol=1e-13)
     assert system.is_guidance_tick(0.015) and not system.is_guidance_tick(0.011)
 
 
@@ -126,7 +148,7 @@ def test_hold_guidance_holds_the_law_between_guidance_ticks():
     simulator.AdvanceTo(0.0045)
     np.testing.assert_array_equal(system.status_port.Eval(context), held)
     out = LOG_LINEAR_STATUS.unpack(held)
-    moment = gains.RATE_LOOP.moment(list(out.body_rate), 2 * W)  # the rate loop still runs every tick
+    moment = gains.rate_loop(RDD2).moment(list(out.body_rate), 2 * W)  # the rate loop still runs every tick
     np.testing.assert_allclose(system.body_moment_port.Eval(context), moment, rtol=1e-13)
     simulator.AdvanceTo(0.0055)
     assert not np.array_equal(system.status_port.Eval(context), held)
@@ -142,22 +164,6 @@ def test_disarmed_gives_zero_commands_and_resets_the_integral():
     np.testing.assert_array_equal(LOG_LINEAR_STATUS.unpack(system.status_port.Eval(context)).position_integral, 0.0)
 
 
-def test_truth_navigation_is_the_plant_truth_record():
-    x = qt.initial_state(RDD2, (1.0, 2.0, 3.0), velocity_body=(0.5, -0.2, 0.1), attitude=Q,
-                         angular_velocity_body=(0.1, 0.2, -0.3))
-    system = PlantTruthNavigation(RDD2.gravity_m_s2)
-    context = system.CreateDefaultContext()
-    context.SetTime(1.25)
-    system.state_port.FixValue(context, x[:13])
-    system.specific_force_port.FixValue(context, [0.1, 0.2, 9.9])
-    nav = NAVIGATION_ESTIMATE.unpack(system.navigation_port.Eval(context))
-    R = quat_to_matrix(Q)
-    assert nav.timestamp_s == 1.25 and nav.valid == 1.0
-    np.testing.assert_allclose(nav.velocity_world, R @ [0.5, -0.2, 0.1], atol=1e-15)
-    np.testing.assert_allclose(nav.acceleration_world, R @ [0.1, 0.2, 9.9] - [0, 0, 9.80665], atol=1e-14)
-    np.testing.assert_allclose(nav.angular_velocity_body, [0.1, 0.2, -0.3])
-
-
 def offset_loop(seconds: float):
     """Truth-feedback closed loop from a 1 m, 30-degree offset of the hover reference (0, 0, 2), yaw 0."""
     axis = np.array([1.0, 1.0, 0.5]) / 1.5  # unit
@@ -167,16 +173,16 @@ def offset_loop(seconds: float):
     x0 = qt.initial_state(RDD2, ref_p + offset, attitude=q0, rotor_speed=RDD2.hover_rotor_speed_rad_s)
     builder = DiagramBuilder()
     plant = builder.AddNamedSystem("plant", qt.QuadrotorPlant(RDD2, x0))
-    truth = builder.AddNamedSystem("truth", PlantTruthNavigation(RDD2.gravity_m_s2))
+    truth = builder.AddNamedSystem("truth", TruthNavigation(period_s=None, gravity_m_s2=RDD2.gravity_m_s2))
     controller = builder.AddNamedSystem("controller", rdd2_controller())
     reference = builder.AddNamedSystem("reference", ConstantVectorSource(flat_reference(ref_p)))
-    builder.Connect(plant.state_port, truth.state_port)
+    builder.Connect(plant.state_port, truth.truth_port)
     builder.Connect(plant.specific_force_port, truth.specific_force_port)
-    builder.Connect(truth.navigation_port, controller.navigation_port)
+    builder.Connect(truth.estimate_port, controller.navigation_port)
     builder.Connect(reference.get_output_port(), controller.reference_port)
     builder.Connect(controller.rotor_command_port, plant.command_port)
     log = builder.AddSystem(VectorLogSink(NAVIGATION_ESTIMATE.size, 0.01))
-    builder.Connect(truth.navigation_port, log.get_input_port())
+    builder.Connect(truth.estimate_port, log.get_input_port())
     motors = builder.AddSystem(VectorLogSink(4, 0.01))
     builder.Connect(controller.rotor_command_port, motors.get_input_port())
     simulator = make_simulator(builder.Build())
@@ -223,13 +229,13 @@ def test_default_gains_give_a_stable_hover_and_the_reference_set_its_slow_unstab
 
 
 def test_sampled_loop_agrees_with_the_continuous_equivalent():
-    for g in (gains.LOG_LINEAR, gains.REFERENCE_GAINS):
+    for g in (gains.log_linear(RDD2), gains.log_linear(RDD2, reference_gains=True)):
         cont = analysis.linearize_hover_closed_loop(qt.QuadrotorPlant(RDD2, contact_events=False),
                                                     qt.hover_state(RDD2, (0, 0, 10)), RDD2.weight_n, g,
-                                                    gains.RATE_LOOP, gains.ALLOCATION)
+                                                    gains.rate_loop(RDD2), gains.allocation(RDD2))
         sampled = analysis.sampled_hover_eigenvalues(qt.QuadrotorPlant(RDD2, contact_events=False),
                                                      qt.hover_state(RDD2, (0, 0, 10)), RDD2.weight_n, g,
-                                                     gains.RATE_LOOP, gains.ALLOCATION)
+                                                     gains.rate_loop(RDD2), gains.allocation(RDD2))
         assert len(sampled) == 19
         assert np.all(sampled.real < 0) == cont.is_stable
         np.testing.assert_allclose(sampled[:8], cont.eigenvalues[:8], rtol=0.01, atol=1e-4)
@@ -237,15 +243,17 @@ def test_sampled_loop_agrees_with_the_continuous_equivalent():
 
 def test_bad_periods_and_parameters_name_the_field():
     with pytest.raises(ValueError, match="sample_period_s"):  # guidance faster than the rate tick: wrong order
-        CascadedController(dataclasses.replace(gains.LOG_LINEAR, sample_period_s=0.0005))
+        CascadedController(dataclasses.replace(gains.log_linear(RDD2), sample_period_s=0.0005), gains.rate_loop(RDD2),
+                           gains.allocation(RDD2))
     with pytest.raises(ValueError, match="sample_period_s"):  # not an integer multiple
-        CascadedController(dataclasses.replace(gains.LOG_LINEAR, sample_period_s=0.0025))
+        CascadedController(dataclasses.replace(gains.log_linear(RDD2), sample_period_s=0.0025), gains.rate_loop(RDD2),
+                           gains.allocation(RDD2))
     with pytest.raises(ValueError, match="log_linear"):
-        CascadedController(gains.RATE_LOOP)
+        CascadedController(gains.rate_loop(RDD2), gains.rate_loop(RDD2), gains.allocation(RDD2))
     with pytest.raises(ValueError, match="hold_guidance"):
-        CascadedController(hold_guidance="yes")
+        rdd2_controller(hold_guidance="yes")
     with pytest.raises(ValueError, match="contact_events=False"):
         analysis.linearize_hover_closed_loop(qt.QuadrotorPlant(RDD2), qt.hover_state(RDD2), RDD2.weight_n,
-                                             gains.LOG_LINEAR, gains.RATE_LOOP, gains.ALLOCATION)
+                                             gains.log_linear(RDD2), gains.rate_loop(RDD2), gains.allocation(RDD2))
     with pytest.raises(ValueError, match="weight_n"):
-        analysis.hover_integral(gains.LOG_LINEAR, 200.0)  # beyond what the integral may add
+        analysis.hover_integral(gains.log_linear(RDD2), 200.0)  # beyond what the integral may add
