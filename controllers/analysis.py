@@ -52,6 +52,7 @@ from pydrake.systems.framework import (
 from pydrake.systems.primitives import ConstantVectorSource_, Linearize
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from controllers import lti
 from controllers.multirotor.allocation import RotorAllocation
 from controllers.multirotor.log_linear import FLAT_REFERENCE, LogLinearParameters, log_linear_law
 from controllers.multirotor.rate_loop import RateLoopParameters
@@ -81,6 +82,15 @@ def ContinuousCascade_(T):
                               │ ContinuousCascade │ ──▶ rotor_command
             flat_reference ─▶ └───────────────────┘
 
+        .. pydrake_system::
+
+            name: ContinuousCascade
+            input_ports:
+            - state
+            - flat_reference
+            output_ports:
+            - rotor_command
+
         Input ``state`` (13: the plant's rigid-body state ``[p_world m, v_body m/s,
         q_wxyz, omega_body rad/s]``, read as truth navigation with ``v_world = R v_body``)
         and ``flat_reference`` (:data:`~controllers.multirotor.log_linear.FLAT_REFERENCE`).
@@ -107,7 +117,7 @@ def ContinuousCascade_(T):
             if self.integral0.shape != (3,):
                 raise ValueError(f"integral0 must have shape (3,), got {self.integral0.shape}")
             self.state_port = self.DeclareVectorInputPort("state", _RIGID)
-            self.reference_port = self.DeclareVectorInputPort(FLAT_REFERENCE.name, FLAT_REFERENCE.size)
+            self.flat_reference_port = self.DeclareVectorInputPort(FLAT_REFERENCE.name, FLAT_REFERENCE.size)
             self.DeclareContinuousState(BasicVector_[T](self.integral0.tolist()))
             self.rotor_command_port = self.DeclareVectorOutputPort(
                 "rotor_command", allocation.rotor_count, self._calc_command)
@@ -118,7 +128,7 @@ def ContinuousCascade_(T):
 
         def _law(self, context):
             x = self.state_port.Eval(context).tolist()
-            ref = self.reference_port.Eval(context).tolist()
+            ref = self.flat_reference_port.Eval(context).tolist()
             integral = context.get_continuous_state_vector().CopyToVector().tolist()
             q = x[6:10]
             a, b, c, d = q
@@ -213,9 +223,7 @@ class HoverLinearization:
     @property
     def slowest(self) -> complex:
         """The eigenvalue with the largest real part (for a complex pair, the one with positive imaginary part)."""
-        top = self.eigenvalues[0]
-        pair = [e for e in self.eigenvalues if abs(e.real - top.real) <= 1e-9 * max(1.0, abs(top.real))]
-        return complex(max(pair, key=lambda e: e.imag))
+        return lti.slowest(self.eigenvalues)
 
     def participation(self, index: int, count: int = 3) -> list[tuple[str, float]]:
         """The ``count`` states that participate most in mode ``index``, with their shares.
@@ -238,6 +246,11 @@ def _reference_vector(position_world, yaw_rad: float) -> np.ndarray:
                                heading=[math.cos(half), 0.0, 0.0, math.sin(half)])
 
 
+def _yaw(q0) -> float:
+    """The heading (rad) of the attitude ``q0`` (w, x, y, z): ``atan2(2 (w z + x y), 1 - 2 (y^2 + z^2))``."""
+    return math.atan2(2.0 * (q0[0] * q0[3] + q0[1] * q0[2]), 1.0 - 2.0 * (q0[2] ** 2 + q0[3] ** 2))
+
+
 def _check_plant(plant, hover_state, rotor_count):
     x = checks.finite_array("hover_state", hover_state)
     if x.shape != (_RIGID + rotor_count,):
@@ -257,7 +270,7 @@ def closed_loop_diagram(plant, log_linear, rate_loop, allocation, position_world
     reference = builder.AddNamedSystem("reference",
                                        ConstantVectorSource_[float](_reference_vector(position_world, yaw_rad)))
     builder.Connect(plant.GetOutputPort("state"), controller.state_port)
-    builder.Connect(reference.get_output_port(), controller.reference_port)
+    builder.Connect(reference.get_output_port(), controller.flat_reference_port)
     builder.Connect(controller.rotor_command_port, plant.GetInputPort("rotor_command"))
     return builder.Build(), controller
 
@@ -275,7 +288,7 @@ def linearize_hover_closed_loop(plant, hover_state, weight_n: float, log_linear:
     x_h = _check_plant(plant, hover_state, n)
     integral = hover_integral(log_linear, weight_n)
     q0 = x_h[6:10]
-    yaw = math.atan2(2.0 * (q0[0] * q0[3] + q0[1] * q0[2]), 1.0 - 2.0 * (q0[2] ** 2 + q0[3] ** 2))
+    yaw = _yaw(q0)
     diagram, controller = closed_loop_diagram(plant, log_linear, rate_loop, allocation, x_h[0:3], yaw, integral)
     context = diagram.CreateDefaultContext()
     plant.GetMyMutableContextFromRoot(context).SetContinuousState(x_h)
@@ -286,11 +299,7 @@ def linearize_hover_closed_loop(plant, hover_state, weight_n: float, log_linear:
     linear = Linearize(diagram, context, input_port_index=InputPortSelection.kNoInput,
                        output_port_index=OutputPortSelection.kNoOutput,
                        equilibrium_check_tolerance=equilibrium_check_tolerance)
-    A_full = linear.A()
-    Tm = tangent_reduction(q0, n)
-    Tp = np.linalg.pinv(Tm)
-    A = Tp @ A_full @ Tm
-    residual = float(np.max(np.abs(A_full @ Tm - Tm @ A)))
+    A, _, residual = lti.restrict(tangent_reduction(q0, n), linear.A())
     eig, vec = np.linalg.eig(A)
     order = np.lexsort((-eig.imag, -eig.real))
     return HoverLinearization(checks.readonly(A), tuple(_state_names(n)), eig[order], vec[:, order], linear,
@@ -322,14 +331,14 @@ def sampled_hover_eigenvalues(plant, hover_state, weight_n: float, log_linear: L
                          f"of rate_loop.sample_period_s ({h} s)")
     integral = hover_integral(log_linear, weight_n)
     q0 = x_h[6:10]
-    yaw = math.atan2(2.0 * (q0[0] * q0[3] + q0[1] * q0[2]), 1.0 - 2.0 * (q0[2] ** 2 + q0[3] ** 2))
+    yaw = _yaw(q0)
 
     plant_context = plant.CreateDefaultContext()
     plant_context.SetContinuousState(x_h)
     controller = ContinuousCascade(log_linear, rate_loop, allocation, integral)
     c_context = controller.CreateDefaultContext()
     controller.state_port.FixValue(c_context, x_h[:_RIGID])
-    controller.reference_port.FixValue(c_context, _reference_vector(x_h[0:3], yaw))
+    controller.flat_reference_port.FixValue(c_context, _reference_vector(x_h[0:3], yaw))
     u0 = controller.rotor_command_port.Eval(c_context)
     plant.GetInputPort("rotor_command").FixValue(plant_context, u0)
     lp = Linearize(plant, plant_context, input_port_index=plant.GetInputPort("rotor_command").get_index(),
@@ -338,8 +347,7 @@ def sampled_hover_eigenvalues(plant, hover_state, weight_n: float, log_linear: L
                    output_port_index=controller.rotor_command_port.get_index())
     # Reduce the plant to tangent coordinates (the extra block is empty here).
     Tm = tangent_reduction(q0, n, extra=0)
-    Tp = np.linalg.pinv(Tm)
-    Ap, Bp = Tp @ lp.A() @ Tm, Tp @ lp.B()
+    Ap, Bp, _ = lti.restrict(Tm, lp.A(), lp.B())
     Tr = Tm[:_RIGID, :]  # the rigid-body part of the plant state -> the controller's input
     Bc, Cc, Dc = lc.B() @ Tr, lc.C(), lc.D() @ Tr
     nx = Ap.shape[0]

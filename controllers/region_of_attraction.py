@@ -9,8 +9,11 @@ the weight, the log-linear law's attitude loop
 ``omega_sp = J_l(e) (k_att ⊙ e)``), the rate loop with its gyroscopic feed-forward and
 moment limits (:meth:`~controllers.multirotor.rate_loop.RateLoopParameters.moment`), the
 allocation with its command clip (:meth:`~controllers.multirotor.allocation.RotorAllocation.commands`)
-and the plant (:func:`vehicles.templates.quadrotor.time_derivative`: rigid body, motors with
-their spin-up/down law, rate damping). The plant's rotational dynamics do not depend on
+and the plant (rigid body, motors with their spin-up/down law, rate damping). The plant is
+what the caller passes to :class:`HoverAttitudeLoop`: its time derivative ``dynamics(x, u)``
+(state ``[p_world, v_body, q_wxyz, omega_body, rotor speeds]``, normalised rotor commands
+``u``; e.g. :func:`vehicles.templates.quadrotor.time_derivative` with the vehicle's
+parameters bound) and an airborne hover state. The plant's rotational dynamics do not depend on
 position or velocity (drag acts through the centre of mass, the gear is off in the air), so
 the loop is autonomous in ``(q, omega, rotor speeds)``.
 
@@ -61,6 +64,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -118,15 +122,22 @@ def _diag3(name: str, value) -> np.ndarray:
 class HoverAttitudeLoop:
     """The hover attitude loop of a multirotor (module docstring): model, linearisation and the nonlinear loop.
 
-    ``plant`` is the plant's :class:`~vehicles.templates.quadrotor.QuadrotorParameters`,
-    ``log_linear`` supplies the attitude gain, ``rate_loop`` and ``allocation`` are the
-    inner loop's. The rate loop's inertia must be the plant's (diagonal).
+    ``plant`` holds the plant's parameters that the model needs (``inertia_kg_m2``,
+    ``rate_damping_n_m_s_rad``, ``rotor_count`` and ``weight_n``, e.g. a
+    :class:`~vehicles.templates.quadrotor.QuadrotorParameters`), ``log_linear`` supplies the
+    attitude gain, ``rate_loop`` and ``allocation`` are the inner loop's. The rate loop's
+    inertia must be the plant's (diagonal). The nonlinear loop integrates ``dynamics(x, u)``,
+    the plant's time derivative (``13 + n`` state, ``n`` normalised rotor commands), from
+    ``hover_state`` (``13 + n``: an airborne hover, at rest, rotors at the hover speed) with
+    the attitude and body rate replaced.
     """
 
     plant: object
     log_linear: LogLinearParameters
     rate_loop: RateLoopParameters
     allocation: RotorAllocation
+    dynamics: Callable
+    hover_state: np.ndarray
     attitude_gain: np.ndarray = field(init=False, repr=False)
     rate_gain: np.ndarray = field(init=False, repr=False)
     inertia: np.ndarray = field(init=False, repr=False)
@@ -145,7 +156,14 @@ class HoverAttitudeLoop:
         if self.allocation.rotor_count != self.plant.rotor_count:
             raise ValueError(f"allocation has {self.allocation.rotor_count} rotors, the plant "
                              f"{self.plant.rotor_count}")
+        if not callable(self.dynamics):
+            raise ValueError(f"dynamics must be a callable dynamics(x, u), got {type(self.dynamics).__name__}")
+        hover = checks.finite_array("hover_state", self.hover_state)
+        if hover.shape != (13 + self.plant.rotor_count,):
+            raise ValueError(f"hover_state must have {13 + self.plant.rotor_count} entries (13 rigid-body + "
+                             f"{self.plant.rotor_count} rotor speeds), got shape {hover.shape}")
         set_ = object.__setattr__
+        set_(self, "hover_state", checks.readonly(hover))
         set_(self, "attitude_gain", checks.readonly(np.array(self.log_linear.attitude_gain_1_s, dtype=float)))
         set_(self, "rate_gain", checks.readonly(np.array(self.rate_loop.rate_gain_1_s, dtype=float)))
         set_(self, "inertia", checks.readonly(inertia))
@@ -211,21 +229,17 @@ class HoverAttitudeLoop:
         return self.allocation.commands(self.thrust_n, moment)
 
     def full_state(self, theta, omega) -> np.ndarray:
-        """The plant state at 1000 m, at rest, attitude ``Exp(theta)``, rate ``omega``, rotors at the hover speed."""
-        from vehicles.templates.quadrotor import hover_state
-
-        x = hover_state(self.plant, (0.0, 0.0, 1000.0))
+        """:attr:`hover_state` with attitude ``Exp(theta)`` and rate ``omega`` (at rest, rotors at the hover speed)."""
+        x = np.array(self.hover_state, dtype=float)
         x[6:10] = quat.exp(theta)
         x[10:13] = omega
         return x
 
     def closed_loop_derivative(self, full_state) -> np.ndarray:
         """The plant state's derivative under the loop (the true nonlinear loop, motors included)."""
-        from vehicles.templates.quadrotor import time_derivative
-
         x = np.asarray(full_state, dtype=float)
         q = x[6:10] / math.sqrt(float(x[6:10] @ x[6:10]))
-        return time_derivative(x, self._command(q, x[10:13]), self.plant)
+        return self.dynamics(x, self._command(q, x[10:13]))
 
     def steady_motor_rates(self, x) -> np.ndarray:
         """``(theta', omega')`` of the true loop at ``x`` with every rotor at its commanded speed (no motor lag).
@@ -233,15 +247,13 @@ class HoverAttitudeLoop:
         ``theta' = d Log(q(t)) / dt`` by a central difference (step 1e-7 s) of ``Exp(theta)``
         advanced along the plant's ``q'``; the quaternion-norm term vanishes on a unit ``q``.
         """
-        from vehicles.templates.quadrotor import time_derivative
-
         x = checks.finite_array("x", x)
         if x.shape != (6,):
             raise ValueError(f"x must have 6 entries [theta, omega], got shape {x.shape}")
         s = self.full_state(x[0:3], x[3:6])
         u = self._command(s[6:10], s[10:13])
         s[13:] = np.array(u) * self.allocation.max_rotor_speed_rad_s
-        d = time_derivative(s, u, self.plant)
+        d = self.dynamics(s, u)
         h = 1e-7
         theta_dot = (quat.log(s[6:10] + h * d[6:10]) - quat.log(s[6:10] - h * d[6:10])) / (2.0 * h)
         return np.concatenate([theta_dot, d[10:13]])

@@ -22,7 +22,14 @@ from vehicles.rdd2 import gains
 from vehicles.rdd2.params import RDD2
 from vehicles.templates import quadrotor as qt
 
-LOOP = ra.HoverAttitudeLoop(RDD2, gains.LOG_LINEAR, gains.RATE_LOOP, gains.ALLOCATION)
+
+def rdd2_dynamics(x, u):
+    """The RDD2 plant's time derivative (the vehicle wiring the module leaves to its caller)."""
+    return qt.time_derivative(x, u, RDD2)
+
+
+HOVER = qt.hover_state(RDD2, (0.0, 0.0, 1000.0))
+LOOP = ra.HoverAttitudeLoop(RDD2, gains.LOG_LINEAR, gains.RATE_LOOP, gains.ALLOCATION, rdd2_dynamics, HOVER)
 J = np.diag(RDD2.inertia_kg_m2)
 D = np.array(RDD2.rate_damping_n_m_s_rad)
 
@@ -162,9 +169,14 @@ def test_bad_inputs_name_the_problem():
 
     with pytest.raises(ValueError, match="inertia"):
         ra.HoverAttitudeLoop(RDD2, gains.LOG_LINEAR,
-                             dataclasses.replace(gains.RATE_LOOP, inertia_kg_m2=(0.03, 0.03, 0.04)), gains.ALLOCATION)
+                             dataclasses.replace(gains.RATE_LOOP, inertia_kg_m2=(0.03, 0.03, 0.04)), gains.ALLOCATION,
+                             rdd2_dynamics, HOVER)
     with pytest.raises(ValueError, match="rate_loop must be RateLoopParameters"):
-        ra.HoverAttitudeLoop(RDD2, gains.LOG_LINEAR, gains.ALLOCATION, gains.ALLOCATION)
+        ra.HoverAttitudeLoop(RDD2, gains.LOG_LINEAR, gains.ALLOCATION, gains.ALLOCATION, rdd2_dynamics, HOVER)
+    with pytest.raises(ValueError, match="dynamics must be a callable"):
+        ra.HoverAttitudeLoop(RDD2, gains.LOG_LINEAR, gains.RATE_LOOP, gains.ALLOCATION, None, HOVER)
+    with pytest.raises(ValueError, match="hover_state must have 17 entries"):
+        ra.HoverAttitudeLoop(RDD2, gains.LOG_LINEAR, gains.RATE_LOOP, gains.ALLOCATION, rdd2_dynamics, HOVER[:13])
     with pytest.raises(ValueError, match="degree"):
         LOOP.polynomial_dynamics(np.zeros(6), 4)
     with pytest.raises(ValueError, match="sos"):

@@ -1,24 +1,27 @@
-"""``flight-diagrams analyze rdd2-hover|cubs2-trim``: modes, ranks, LQR vs shipped gains, the pole map.
+"""``flight-diagrams analyze rdd2-hover|cubs2-trim``: the vehicle cases (qualification.analysis_cases), the report
+and the command line (qualification.analyze, qualification.analysis_report).
 
 Independent truths: the hover plant's eigenvalues written out from the model (motor poles
 -1/tau(0) = -60, rate damping D/J, linear drag -c/m, six integrators; as in
 tests/vehicles/test_quadrotor_plant.py, without the quaternion-norm mode that the tangent
-reduction removes); the damping and natural frequency of a pair computed by hand; the
-controllability ranks against numpy's rank of [B AB ... A^(n-1) B] assembled here (time
-scaled, which leaves the rank unchanged) and against the count of zero modes the
-inputs cannot reach; the CUBS2 short-period pair; the command line end to end and its
-usage errors (exit 2, one line, no traceback, nothing written).
+reduction removes); the controllability ranks against numpy's rank of [B AB ... A^(n-1) B]
+assembled here (time scaled, which leaves the rank unchanged) and against the count of zero
+modes the inputs cannot reach; the CUBS2 short-period pair; the command line end to end and
+its usage errors (exit 2, one line, no traceback, nothing written). The LTI tools themselves
+are tested in tests/controllers/test_lti.py.
 """
 
 import json
-import math
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
+from controllers import lti
 from controllers.analysis import tangent_reduction
+from qualification import analysis_cases as cases
+from qualification import analysis_report as report
 from qualification import analyze as an
 from vehicles.rdd2.params import RDD2
 from vehicles.templates import quadrotor as qt
@@ -34,13 +37,13 @@ def run(*args):
 
 @pytest.fixture(scope="module")
 def rdd2():
-    summary, series = an.rdd2_hover(roa_samples=4, roa_sos=None)
+    summary, series = cases.rdd2_hover(roa_samples=4, roa_sos=None)
     return summary, series
 
 
 @pytest.fixture(scope="module")
 def cubs2():
-    return an.cubs2_trim()
+    return cases.cubs2_trim()
 
 
 @pytest.fixture(scope="module")
@@ -53,20 +56,6 @@ def hover_ab():
 
 def _values(ms):
     return np.array([complex(m["real"], m["imag"]) for m in ms])
-
-
-def test_mode_of_a_known_pair_by_hand():
-    m = an.mode(complex(-3.0, 4.0))  # |lambda| = 5, zeta = 3/5
-    assert m["natural_frequency_rad_s"] == pytest.approx(5.0)
-    assert m["damping_ratio"] == pytest.approx(0.6)
-    assert m["time_constant_s"] == pytest.approx(1.0 / 3.0)
-    assert m["period_s"] == pytest.approx(2.0 * math.pi / 4.0)
-    real = an.mode(-2.0)
-    assert (real["damping_ratio"], real["natural_frequency_rad_s"], real["period_s"]) == (1.0, 2.0, None)
-    zero = an.mode(0.0)
-    assert zero["damping_ratio"] is None and zero["time_constant_s"] is None
-    unstable = an.mode(complex(0.5, -1.0))
-    assert unstable["damping_ratio"] == pytest.approx(-0.5 / math.sqrt(1.25)) and unstable["time_constant_s"] < 0
 
 
 def test_hover_plant_eigenvalues_are_the_analytic_ones(rdd2):
@@ -98,7 +87,7 @@ def test_controllability_ranks_against_numpy(rdd2, hover_ab):
     sets = {"rotor_command (all 4)": B, "rotors 2-4 (rotor 1 out)": B[:, 1:],
             "collective only (every rotor the same command)": B @ np.ones((4, 1))}
     for name, Bs in sets.items():
-        assert records[name]["rank"] == numpy_rank(Bs) == an.kalman_rank(A, B=Bs)["rank"], name
+        assert records[name]["rank"] == numpy_rank(Bs) == lti.kalman_rank(A, B=Bs)["rank"], name
     # by hand: the zero eigenvalue has 4 independent eigenvectors (p.x, p.y, p.z, theta.z), so 4 inputs are
     # needed; 3 rotors leave one zero mode and the dead motor (-60) unreachable; a collective command reaches
     # only the vertical chain (p.z, v_b.z, the collective motor mode)
@@ -110,18 +99,6 @@ def test_controllability_ranks_against_numpy(rdd2, hover_ab):
     obs = {r["outputs"]: r for r in summary["plant"]["observability"]}
     assert obs["state port (p, v_b, q, omega; 13)"]["rank"] == 16
     assert obs["position (3)"]["rank"] == 13 and obs["position + yaw (4)"]["rank"] == 16
-
-
-def test_rank_helper_on_a_textbook_system():
-    # a double integrator driven through its second state is controllable; through the first it is not
-    A = np.array([[0.0, 1.0], [0.0, 0.0]])
-    assert an.kalman_rank(A, B=np.array([[0.0], [1.0]]))["rank"] == 2
-    r = an.kalman_rank(A, B=np.array([[1.0], [0.0]]))
-    assert r["rank"] == 1 and r["uncontrollable_modes"] == [[[0.0, 0.0], 1]]
-    assert an.kalman_rank(A, C=np.array([[1.0, 0.0]]))["rank"] == 2
-    assert an.kalman_rank(A, C=np.array([[0.0, 1.0]]))["rank"] == 1
-    with pytest.raises(ValueError, match="exactly one"):
-        an.kalman_rank(A)
 
 
 def test_rdd2_closed_loop_and_lqr(rdd2, hover_ab):
@@ -166,6 +143,19 @@ def test_cubs2_short_period_pair_is_stable(cubs2):
     ranks = {r["inputs"]: r["rank"] for r in summary["plant"]["controllability"]}
     assert ranks["all four controls"] == 12
     assert summary["lqr"]["stable_lqr"] and len(series["LQR closed loop"]) == 8
+
+
+def test_report_values_are_json_safe_and_eigenvalues_read_as_written():
+    raw = {"nan": np.float64(float("nan")), "inf": float("inf"), "array": np.array([[1.5, 2.0]]), "pair": 1 - 2j,
+           3: np.bool_(True), "count": np.int64(4), "nested": ({"x": np.float32(0.5)},)}
+    safe = report.json_safe(raw)
+    assert safe == {"nan": None, "inf": None, "array": [[1.5, 2.0]], "pair": [1.0, -2.0], "3": True, "count": 4,
+                    "nested": [{"x": 0.5}]}
+    assert type(safe["count"]) is int and type(safe["3"]) is bool
+    json.dumps(safe, allow_nan=False)  # no NaN, no numpy types left
+    assert report.eigenvalue_text({"real": -0.9197, "imag": 1.52}) == "-0.9197 + 1.52j"
+    assert report.eigenvalue_text({"real": -1.0, "imag": -2.0}) == "-1 - 2j"
+    assert report.eigenvalue_text({"real": -0.016292, "imag": 0.0}) == "-0.01629"
 
 
 def test_cli_end_to_end(tmp_path):

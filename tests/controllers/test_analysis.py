@@ -1,0 +1,75 @@
+"""controllers.analysis: the ContinuousCascade system's ports and the tangent reduction.
+
+(The hover linearisations themselves are checked against rdd2.md's eigenvalues in
+tests/vehicles/test_rdd2_controller.py.)
+
+Independent truths: the declared ports against the docstring's ``pydrake_system`` block; the
+tangent reduction against the finite-difference derivative of ``q0 ⊗ Exp(eps theta)``, with
+the Hamilton product and the axis-angle quaternion written out in tests/truths.py; the hover
+integral against rdd2.md's 0.1330 m s for the 0.0133 N the 9.8 m/s^2 design gravity leaves
+short of the weight.
+"""
+
+import numpy as np
+import pytest
+from truths import axis_angle_quaternion, hamilton
+
+from controllers import analysis
+from vehicles.rdd2 import gains
+from vehicles.rdd2.params import RDD2
+
+
+def _block(doc: str) -> dict:
+    """The ``.. pydrake_system::`` block of a docstring: name, input and output port lists."""
+    lines = doc.split(".. pydrake_system::", 1)[1].splitlines()
+    out, key = {}, None
+    for line in lines[1:]:
+        text = line.strip()
+        if not text:
+            if out.get("output_ports"):
+                break
+            continue
+        if text.startswith("- "):
+            out[key].append(text[2:])
+        elif text.endswith(":"):
+            key = text[:-1]
+            out[key] = []
+        else:
+            name, value = text.split(":", 1)
+            out[name] = value.strip()
+    return out
+
+
+def test_continuous_cascade_ports_match_its_docstring():
+    system = analysis.ContinuousCascade(gains.LOG_LINEAR, gains.RATE_LOOP, gains.ALLOCATION)
+    block = _block(analysis.ContinuousCascade_[float].__doc__)
+    assert block["name"] == "ContinuousCascade"
+    inputs = [system.get_input_port(i).get_name() for i in range(system.num_input_ports())]
+    outputs = [system.get_output_port(i).get_name() for i in range(system.num_output_ports())]
+    assert block["input_ports"] == inputs == ["state", "flat_reference"]
+    assert block["output_ports"] == outputs == ["rotor_command"]
+    # port attributes are named after their ports
+    for port in (system.state_port, system.flat_reference_port, system.rotor_command_port):
+        name = port.get_name()
+        assert getattr(system, f"{name}_port") is port
+
+
+@pytest.mark.parametrize("q0", [(1.0, 0.0, 0.0, 0.0), tuple(axis_angle_quaternion([0.3, -0.2, 1.1]))])
+def test_tangent_reduction_is_the_derivative_of_a_body_rotation(q0):
+    n = 4
+    T = analysis.tangent_reduction(q0, n)
+    assert T.shape == (13 + n + 3, 12 + n + 3)
+    theta, eps = np.array([0.4, -0.7, 0.2]), 1e-6
+    dq = (hamilton(q0, axis_angle_quaternion(eps * theta)) - hamilton(q0, axis_angle_quaternion(-eps * theta)))
+    np.testing.assert_allclose(T[6:10, 6:9] @ theta, dq / (2.0 * eps), atol=1e-9)
+    # every other state maps to itself
+    rest = [i for i in range(T.shape[1]) if i not in (6, 7, 8)]
+    full = [i for i in range(T.shape[0]) if i not in (6, 7, 8, 9)]
+    np.testing.assert_array_equal(T[np.ix_(full, rest)], np.eye(len(rest)))
+    assert not T[np.ix_(full, [6, 7, 8])].any() and not T[np.ix_([6, 7, 8, 9], rest)].any()
+
+
+def test_hover_integral_holds_the_weight_short_of_the_trim_thrust():
+    integral = analysis.hover_integral(gains.LOG_LINEAR, RDD2.weight_n)
+    assert integral[:2].tolist() == [0.0, 0.0]
+    assert integral[2] == pytest.approx(0.1330, abs=5e-5)  # rdd2.md: 0.0133 N of weight short, k_I,z = 0.1 N/(m s)
