@@ -2,11 +2,10 @@
 
 Independent truths: the Taylor model against the project's own nonlinear law and plant
 (the remainder must shrink as |x|^(d+1)); the linearisation's eigenvalues from the per-axis
-characteristic polynomial s^2 + (k_r - D/J) s + k_r k_att solved by hand; the SOS programme
-against Drake's own RegionOfAttraction on the time-reversed Van der Pol oscillator, whose
-certified level is then checked by simulation; the saturation level against a brute-force
-maximum over the ellipsoid; and the reported estimate against a separate simulation (written
-here with scipy, not the module's simulator) from states inside it.
+characteristic polynomial s^2 + (k_r - D/J) s + k_r k_att solved by hand; the saturation
+level against a brute-force maximum over the ellipsoid; and the reported estimate against a separate simulation (written
+here with scipy, not the module's simulator) from states inside it. The generic tools
+(candidate, SOS programme, samples) are tested in tests/controllers/test_lyapunov.py.
 """
 
 import math
@@ -15,6 +14,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from controllers import lyapunov
 from controllers import region_of_attraction as ra
 from controllers.multirotor.log_linear import attitude_control
 from truths import axis_angle_quaternion
@@ -68,36 +68,6 @@ def test_linearisation_has_the_hand_derived_attitude_modes():
     assert np.sort(expected)[-1] == pytest.approx(-1.0919, abs=1e-4)  # yaw, the slowest
 
 
-def test_lyapunov_candidate_solves_the_lyapunov_equation():
-    A = LOOP.linear_matrix()
-    P = ra.lyapunov_candidate(A)
-    np.testing.assert_allclose(A.T @ P + P @ A, -np.eye(6), atol=1e-10)
-    assert np.all(np.linalg.eigvalsh(P) > 0)
-    with pytest.raises(ValueError, match="Hurwitz"):
-        ra.lyapunov_candidate(np.array([[0.1, 0.0], [0.0, -1.0]]))
-
-
-def test_sos_programme_reproduces_drakes_region_of_attraction_on_van_der_pol():
-    from pydrake.symbolic import MakeVectorContinuousVariable
-    from pydrake.systems.primitives import SymbolicVectorSystem
-
-    x = MakeVectorContinuousVariable(2, "x")
-    f = np.array([-x[1], x[0] + (x[0] ** 2 - 1.0) * x[1]])  # time-reversed Van der Pol
-    P = ra.lyapunov_candidate(np.array([[0.0, -1.0], [1.0, -1.0]]))
-    drake = ra.drake_region_of_attraction(SymbolicVectorSystem(state=x, dynamics=f), P)
-    same = ra.sos_level(x, f, P, multiplier_degree=4)  # Drake's choice: deg lambda = deg V' = 4
-    assert drake.status == same.status == "solved"
-    assert same.rho == pytest.approx(drake.rho, rel=1e-5)
-    assert 2.0 < drake.rho < 2.6  # measured 2.3045
-    # the certified set is attracting: boundary points of V <= 0.99 rho converge (simulated here)
-    L = np.linalg.cholesky(P)
-    for a in np.linspace(0, 2 * math.pi, 12, endpoint=False):
-        z0 = math.sqrt(0.99 * drake.rho) * np.array([math.cos(a), math.sin(a)])
-        x0 = np.linalg.solve(L.T, z0)
-        sol = solve_ivp(lambda _t, s: [-s[1], s[0] + (s[0] ** 2 - 1) * s[1]], (0, 30), x0, rtol=1e-9, atol=1e-12)
-        assert np.linalg.norm(sol.y[:, -1]) < 1e-4
-
-
 def test_saturation_level_is_where_the_moment_reaches_its_limit(estimate):
     P = estimate.P
     rho = estimate.rho_unsaturated
@@ -145,7 +115,7 @@ def test_the_estimate_contains_a_ball_from_which_the_loop_converges(estimate):
     for e in np.eye(6):
         assert e @ estimate.P @ e * radius**2 <= level * (1 + 1e-12)
     # fresh states inside the reported sublevel set (other seed) converge in an independent simulation
-    x0s, _ = ra.sample_initial_states(estimate.P, 5, 0.9 * level, seed=11)
+    x0s, _ = lyapunov.sample_initial_states(estimate.P, 5, 0.9 * level, seed=11)
     for x0 in x0s:
         assert _converges(x0[0:3], x0[3:6]), x0
     # and points on the small reported ball, along each axis
@@ -181,8 +151,6 @@ def test_bad_inputs_name_the_problem():
         LOOP.polynomial_dynamics(np.zeros(6), 4)
     with pytest.raises(ValueError, match="sos"):
         ra.estimate_region_of_attraction(LOOP, samples=1, sos="mosek")
-    with pytest.raises(ValueError, match="count"):
-        ra.sample_initial_states(np.eye(6), 0, 1.0)
 
 
 def test_a_failed_sos_programme_falls_back_to_the_sampled_estimate(monkeypatch):
