@@ -9,8 +9,11 @@ the weight, the log-linear law's attitude loop
 ``omega_sp = J_l(e) (k_att ⊙ e)``), the rate loop with its gyroscopic feed-forward and
 moment limits (:meth:`~controllers.multirotor.rate_loop.RateLoopParameters.moment`), the
 allocation with its command clip (:meth:`~controllers.multirotor.allocation.RotorAllocation.commands`)
-and the plant (:func:`vehicles.templates.quadrotor.time_derivative`: rigid body, motors with
-their spin-up/down law, rate damping). The plant's rotational dynamics do not depend on
+and the plant (rigid body, motors with their spin-up/down law, rate damping). The plant is
+what the caller passes to :class:`HoverAttitudeLoop`: its time derivative ``dynamics(x, u)``
+(state ``[p_world, v_body, q_wxyz, omega_body, rotor speeds]``, normalised rotor commands
+``u``; e.g. :func:`vehicles.templates.quadrotor.time_derivative` with the vehicle's
+parameters bound) and an airborne hover state. The plant's rotational dynamics do not depend on
 position or velocity (drag acts through the centre of mass, the gear is off in the air), so
 the loop is autonomous in ``(q, omega, rotor speeds)``.
 
@@ -31,6 +34,7 @@ the true loop with the motors in steady state, against which the Taylor remainde
 
 Certificate
 -----------
+(The generic tools, candidate, SOS programme and samples, are :mod:`controllers.lyapunov`'s.)
 The Lyapunov candidate is ``V = x' P x`` with ``A' P + P A = -I`` (Drake's
 ``RealContinuousLyapunovEquation``; ``A`` the model's linearisation), as Drake's
 ``RegionOfAttraction`` chooses it. The level ``rho`` is the one of Drake's
@@ -61,10 +65,20 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from controllers.lyapunov import (
+    SosLevel,
+    boundary_states,
+    drake_region_of_attraction,
+    linear_bound_level,
+    lyapunov_candidate,
+    sample_initial_states,
+    sos_level,
+)
 from controllers.multirotor.allocation import RotorAllocation
 from controllers.multirotor.log_linear import LogLinearParameters, attitude_control
 from controllers.multirotor.rate_loop import RateLoopParameters
@@ -76,15 +90,8 @@ __all__ = [
     "HoverAttitudeLoop",
     "RegionOfAttractionEstimate",
     "SampledEstimate",
-    "SosLevel",
-    "boundary_states",
     "chart_level",
-    "drake_region_of_attraction",
     "estimate_region_of_attraction",
-    "linear_bound_level",
-    "lyapunov_candidate",
-    "sample_initial_states",
-    "sos_level",
 ]
 
 STATE_NAMES = ("theta.x", "theta.y", "theta.z", "omega.x", "omega.y", "omega.z")
@@ -95,12 +102,6 @@ _SOS_CHOICES = ("fast", "drake", None)
 
 def _cross(a, b) -> list:
     return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-
-
-def _quadratic(x, P):
-    """``x' P x`` in Python arithmetic (numpy's object ufuncs raise spurious floating-point flags on symbolics)."""
-    n = len(x)
-    return sum(float(P[i][j]) * x[i] * x[j] for i in range(n) for j in range(n))
 
 
 def _diag3(name: str, value) -> np.ndarray:
@@ -118,15 +119,22 @@ def _diag3(name: str, value) -> np.ndarray:
 class HoverAttitudeLoop:
     """The hover attitude loop of a multirotor (module docstring): model, linearisation and the nonlinear loop.
 
-    ``plant`` is the plant's :class:`~vehicles.templates.quadrotor.QuadrotorParameters`,
-    ``log_linear`` supplies the attitude gain, ``rate_loop`` and ``allocation`` are the
-    inner loop's. The rate loop's inertia must be the plant's (diagonal).
+    ``plant`` holds the plant's parameters that the model needs (``inertia_kg_m2``,
+    ``rate_damping_n_m_s_rad``, ``rotor_count`` and ``weight_n``, e.g. a
+    :class:`~vehicles.templates.quadrotor.QuadrotorParameters`), ``log_linear`` supplies the
+    attitude gain, ``rate_loop`` and ``allocation`` are the inner loop's. The rate loop's
+    inertia must be the plant's (diagonal). The nonlinear loop integrates ``dynamics(x, u)``,
+    the plant's time derivative (``13 + n`` state, ``n`` normalised rotor commands), from
+    ``hover_state`` (``13 + n``: an airborne hover, at rest, rotors at the hover speed) with
+    the attitude and body rate replaced.
     """
 
     plant: object
     log_linear: LogLinearParameters
     rate_loop: RateLoopParameters
     allocation: RotorAllocation
+    dynamics: Callable
+    hover_state: np.ndarray
     attitude_gain: np.ndarray = field(init=False, repr=False)
     rate_gain: np.ndarray = field(init=False, repr=False)
     inertia: np.ndarray = field(init=False, repr=False)
@@ -145,7 +153,14 @@ class HoverAttitudeLoop:
         if self.allocation.rotor_count != self.plant.rotor_count:
             raise ValueError(f"allocation has {self.allocation.rotor_count} rotors, the plant "
                              f"{self.plant.rotor_count}")
+        if not callable(self.dynamics):
+            raise ValueError(f"dynamics must be a callable dynamics(x, u), got {type(self.dynamics).__name__}")
+        hover = checks.finite_array("hover_state", self.hover_state)
+        if hover.shape != (13 + self.plant.rotor_count,):
+            raise ValueError(f"hover_state must have {13 + self.plant.rotor_count} entries (13 rigid-body + "
+                             f"{self.plant.rotor_count} rotor speeds), got shape {hover.shape}")
         set_ = object.__setattr__
+        set_(self, "hover_state", checks.readonly(hover))
         set_(self, "attitude_gain", checks.readonly(np.array(self.log_linear.attitude_gain_1_s, dtype=float)))
         set_(self, "rate_gain", checks.readonly(np.array(self.rate_loop.rate_gain_1_s, dtype=float)))
         set_(self, "inertia", checks.readonly(inertia))
@@ -211,21 +226,17 @@ class HoverAttitudeLoop:
         return self.allocation.commands(self.thrust_n, moment)
 
     def full_state(self, theta, omega) -> np.ndarray:
-        """The plant state at 1000 m, at rest, attitude ``Exp(theta)``, rate ``omega``, rotors at the hover speed."""
-        from vehicles.templates.quadrotor import hover_state
-
-        x = hover_state(self.plant, (0.0, 0.0, 1000.0))
+        """:attr:`hover_state` with attitude ``Exp(theta)`` and rate ``omega`` (at rest, rotors at the hover speed)."""
+        x = np.array(self.hover_state, dtype=float)
         x[6:10] = quat.exp(theta)
         x[10:13] = omega
         return x
 
     def closed_loop_derivative(self, full_state) -> np.ndarray:
         """The plant state's derivative under the loop (the true nonlinear loop, motors included)."""
-        from vehicles.templates.quadrotor import time_derivative
-
         x = np.asarray(full_state, dtype=float)
         q = x[6:10] / math.sqrt(float(x[6:10] @ x[6:10]))
-        return time_derivative(x, self._command(q, x[10:13]), self.plant)
+        return self.dynamics(x, self._command(q, x[10:13]))
 
     def steady_motor_rates(self, x) -> np.ndarray:
         """``(theta', omega')`` of the true loop at ``x`` with every rotor at its commanded speed (no motor lag).
@@ -233,15 +244,13 @@ class HoverAttitudeLoop:
         ``theta' = d Log(q(t)) / dt`` by a central difference (step 1e-7 s) of ``Exp(theta)``
         advanced along the plant's ``q'``; the quaternion-norm term vanishes on a unit ``q``.
         """
-        from vehicles.templates.quadrotor import time_derivative
-
         x = checks.finite_array("x", x)
         if x.shape != (6,):
             raise ValueError(f"x must have 6 entries [theta, omega], got shape {x.shape}")
         s = self.full_state(x[0:3], x[3:6])
         u = self._command(s[6:10], s[10:13])
         s[13:] = np.array(u) * self.allocation.max_rotor_speed_rad_s
-        d = time_derivative(s, u, self.plant)
+        d = self.dynamics(s, u)
         h = 1e-7
         theta_dot = (quat.log(s[6:10] + h * d[6:10]) - quat.log(s[6:10] - h * d[6:10])) / (2.0 * h)
         return np.concatenate([theta_dot, d[10:13]])
@@ -275,141 +284,13 @@ class HoverAttitudeLoop:
         return converged, float(sol.t[-1]), V(end)
 
 
-# --- Lyapunov candidate and levels ----------------------------------------------------------
-
-
-def lyapunov_candidate(A) -> np.ndarray:
-    """``P`` with ``A' P + P A = -I`` (Drake's ``RealContinuousLyapunovEquation``); ValueError unless A is Hurwitz."""
-    from pydrake.math import RealContinuousLyapunovEquation
-
-    A = checks.finite_array("A", A)
-    eig = np.linalg.eigvals(A)
-    if not np.all(eig.real < 0.0):
-        raise ValueError(f"A must be Hurwitz for a quadratic Lyapunov candidate, eigenvalues {eig.tolist()}")
-    P = RealContinuousLyapunovEquation(A, np.eye(A.shape[0]))
-    return 0.5 * (P + P.T)
-
-
-def linear_bound_level(P, c, bound: float) -> float:
-    """The largest ``rho`` with ``|c' x| <= bound`` on ``{x' P x <= rho}``: ``bound^2 / (c' P^-1 c)``."""
-    c = np.asarray(c, dtype=float)
-    g = float(c @ np.linalg.solve(P, c))
-    return math.inf if g <= 0.0 else float(bound) ** 2 / g
+# --- levels --------------------------------------------------------------------------------
 
 
 def chart_level(P, limit_rad: float = math.pi) -> float:
     """The largest ``rho`` with ``|theta| <= limit_rad`` on ``{x' P x <= rho}`` (theta the first three entries)."""
     Pi = np.linalg.inv(P)
     return float(limit_rad) ** 2 / float(np.max(np.linalg.eigvalsh(Pi[0:3, 0:3])))
-
-
-@dataclass(frozen=True)
-class SosLevel:
-    """The SOS programme's outcome."""
-
-    status: str
-    """``"solved"``, ``"failed"`` (with ``reason``) or ``"skipped"``."""
-    rho: float | None
-    """The certified level of ``V`` for the polynomial model, or None."""
-    method: str
-    """What was solved (formulation, multiplier degree)."""
-    solver: str | None
-    time_s: float
-    reason: str = ""
-
-
-def sos_level(x, f, P, multiplier_degree: int = 2) -> SosLevel:
-    """Drake's ``RegionOfAttraction`` programme for ``V = x' P x`` and ``x' = f(x)`` with ``deg lambda`` given.
-
-    maximise ``rho`` s.t. ``(V - rho) (x'x)^m - lambda V'`` is SOS, ``m = floor((deg lambda +
-    deg V' - 2) / 2)``; Drake's ``MathematicalProgram`` and ``Solve`` (its best available solver).
-    """
-    from pydrake.solvers import MathematicalProgram, Solve
-    from pydrake.symbolic import Polynomial, Variables
-
-    t0 = time.perf_counter()
-    method = f"FixedLyapunovConvex (Drake's RegionOfAttraction programme), deg lambda = {multiplier_degree}"
-    prog = MathematicalProgram()
-    prog.AddIndeterminates(x)
-    V = Polynomial(_quadratic(x, np.asarray(P)))
-    grad = V.ToExpression().Jacobian(x)
-    Vdot = Polynomial(sum(grad[i] * f[i] for i in range(len(f))))
-    lam = prog.NewFreePolynomial(Variables(x), multiplier_degree)
-    rho = prog.NewContinuousVariables(1, "rho")[0]
-    m = (multiplier_degree + Vdot.TotalDegree() - V.TotalDegree()) // 2
-    xx = sum(v * v for v in x)
-    prog.AddSosConstraint(((V - Polynomial(rho)) * Polynomial(xx ** m) - lam * Vdot).ToExpression())
-    prog.AddCost(-rho)
-    try:
-        result = Solve(prog)
-    except (RuntimeError, ValueError) as err:  # no SDP solver, or the solver raised
-        return SosLevel("failed", None, method, None, time.perf_counter() - t0, str(err).splitlines()[0])
-    solver = result.get_solver_id().name()
-    elapsed = time.perf_counter() - t0
-    if not result.is_success():
-        return SosLevel("failed", None, method, solver, elapsed, f"solver result {result.get_solution_result()}")
-    value = float(result.GetSolution(rho))
-    if not value > 0.0:
-        return SosLevel("failed", None, method, solver, elapsed, f"rho = {value:.3g} <= 0")
-    return SosLevel("solved", value, method, solver, elapsed)
-
-
-def drake_region_of_attraction(system, P) -> SosLevel:
-    """``pydrake.systems.analysis.RegionOfAttraction`` on a system at its default state, candidate ``V = x' P x``.
-
-    ``system`` must be convertible to ``Expression`` (e.g. a ``SymbolicVectorSystem``) with
-    its fixed point as the default state. Drake returns ``V / rho``; ``rho`` is read back from
-    the Hessian at the fixed point.
-    """
-    from pydrake.symbolic import Evaluate, Jacobian, MakeVectorContinuousVariable
-    from pydrake.systems.analysis import RegionOfAttraction, RegionOfAttractionOptions
-
-    t0 = time.perf_counter()
-    method = "pydrake.systems.analysis.RegionOfAttraction (deg lambda = deg V')"
-    context = system.CreateDefaultContext()
-    x0 = context.get_continuous_state_vector().CopyToVector()
-    P = np.asarray(P, dtype=float)
-    x = MakeVectorContinuousVariable(x0.size, "v")
-    options = RegionOfAttractionOptions()
-    options.lyapunov_candidate = _quadratic([x[i] - float(x0[i]) for i in range(x0.size)], P)
-    options.state_variables = x
-    try:
-        V = RegionOfAttraction(system, context, options)
-    except (RuntimeError, ValueError) as err:
-        return SosLevel("failed", None, method, None, time.perf_counter() - t0, str(err).splitlines()[0])
-    H = 0.5 * Evaluate(Jacobian(V.Jacobian(x), x), {v: float(x0[i]) for i, v in enumerate(x)})
-    rho = float(np.max(np.abs(P)) / np.max(np.abs(H)))
-    return SosLevel("solved", rho, method, "Drake's choice", time.perf_counter() - t0)
-
-
-# --- sampling -------------------------------------------------------------------------------
-
-
-def sample_initial_states(P, count: int, max_level: float, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """``(x0, V0)``: ``count`` states with ``V0 = x0' P x0`` uniform in ``(0, max_level]``, directions uniform in ``z``.
-
-    ``z = L' x`` with ``P = L L'`` (so ``V = |z|^2``); a fixed ``seed`` makes the draw reproducible.
-    """
-    count = int(count)
-    if count < 1:
-        raise ValueError(f"count must be >= 1, got {count}")
-    rng = np.random.default_rng(seed)
-    L = np.linalg.cholesky(P)
-    d = rng.standard_normal((count, P.shape[0]))
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    levels = max_level * (1.0 - rng.random(count))  # (0, max_level]
-    z = d * np.sqrt(levels)[:, None]
-    x = np.linalg.solve(L.T, z.T).T
-    return x, levels
-
-
-def boundary_states(P, count: int, level: float, seed: int = 1) -> np.ndarray:
-    """``count`` states on ``{x' P x = level}``, directions uniform in ``z`` (see :func:`sample_initial_states`)."""
-    rng = np.random.default_rng(seed)
-    L = np.linalg.cholesky(P)
-    d = rng.standard_normal((int(count), P.shape[0]))
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    return np.linalg.solve(L.T, (d * math.sqrt(level)).T).T
 
 
 @dataclass(frozen=True)

@@ -88,7 +88,7 @@ def _parser() -> argparse.ArgumentParser:
         "of attraction of the hover attitude loop; cubs2-trim: at a level-flight trim) and write summary.json, "
         "poles.png and summary.md.",
     )
-    analyze.add_argument("case", choices=("rdd2-hover", "cubs2-trim"))
+    analyze.add_argument("case", metavar="CASE", help="<vehicle>-<case> of a registered vehicle: rdd2-hover, cubs2-trim")
     analyze.add_argument("--out", default=None, metavar="DIR", help="output folder (default: artifacts/analysis/<case>)")
     analyze.add_argument("--airspeed", type=float, default=None, metavar="M/S",
                          help="cubs2-trim: trim airspeed in m/s (default: 5.0)")

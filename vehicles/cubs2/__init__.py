@@ -52,6 +52,6 @@ VEHICLE = register(Vehicle(
     criteria="qualification.cubs2:qualify",
     playback_geometry=partial(high_wing_parts, params.CUBS2),
     trace_marker="surrogate.controls",
-    analyses={"trim": "qualification.analyze:cubs2_trim"},
+    analyses={"trim": "qualification.analysis_cases:cubs2_trim"},
 ))
 """The registered CUBS2."""

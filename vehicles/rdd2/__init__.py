@@ -32,6 +32,6 @@ VEHICLE = register(Vehicle(
     criteria="qualification.rdd2:qualify",
     playback_geometry=partial(quadrotor_parts, params.GEOMETRY.arm_m, params.GEAR_POINTS_M),
     trace_marker="controller.rotor_command",
-    analyses={"hover": "qualification.analyze:rdd2_hover"},
+    analyses={"hover": "qualification.analysis_cases:rdd2_hover"},
 ))
 """The registered RDD2."""
