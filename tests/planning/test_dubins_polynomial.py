@@ -155,6 +155,45 @@ def test_sampler_equals_scalar_evaluate(paper, name):
             assert abs(getattr(S, field)[j] - getattr(st, field)) <= 1e-12 * (1.0 + abs(getattr(st, field)))
 
 
+STATE_FIELDS = (
+    "position", "heading", "first_derivative", "second_derivative", "third_derivative", "curvature",
+    "curvature_derivative", "offset", "offset_derivatives", "metric_scale", "segment_index", "distance",
+    "nominal_position", "nominal_heading",
+)
+
+
+def assert_scalar_state_is_the_array_row(one, many, j):
+    """A scalar State (floats, an int index, read-only (2,)/(4,) vectors) equals row ``j`` to 1e-15."""
+    assert isinstance(one.segment_index, int) and one.segment_index == many.segment_index[j]
+    for field in STATE_FIELDS:
+        a, b = getattr(one, field), getattr(many, field)[j]
+        if np.ndim(b) == 0:
+            assert isinstance(a, float if field != "segment_index" else int), field
+        else:
+            assert a.shape == b.shape and not a.flags.writeable, field
+        assert np.all(np.abs(np.subtract(a, b)) <= 1e-15 * np.maximum(1.0, np.abs(b))), (field, a, b)
+
+
+def test_one_evaluator_scalar_calls_equal_array_calls(paper):
+    rng = np.random.default_rng(7)
+    paths = [*paper.values(), dp.smooth(PLANNED), dp.smooth(PLANNED, 0.2, -0.3, 0.05, -0.04)]
+    paths.append(dp.SmoothPath(dubins.plan((0.0, 0.0), 0.0, (10.0, 0.0), 0.0, 1.0), np.zeros((3, 8))))
+    for smooth in paths:
+        fractions = np.concatenate([np.linspace(0.0, 1.0, 65), rng.random(64), dp.junction_fractions(smooth)])
+        many = dp.sample(smooth, fractions)
+        for j, f in enumerate(fractions):
+            assert_scalar_state_is_the_array_row(dp.evaluate(smooth, float(f)), many, j)
+        for i, L in enumerate(smooth.segment_distances, start=1):
+            s = np.concatenate([np.linspace(0.0, L, 17), L * rng.random(16)])
+            many = dp.evaluate_segment(smooth, None, i, s)
+            also = dp.sample_segments(smooth, i, s)
+            row = dp.evaluate_segment(smooth.path, smooth.coefficients[i - 1], i, s)
+            for j, x in enumerate(s):
+                one = dp.evaluate_segment(smooth, None, i, float(x))
+                for other in (many, also, row):
+                    assert_scalar_state_is_the_array_row(one, other, j)
+
+
 def test_exact_junction_belongs_to_the_earlier_segment(paper):
     smooth = paper["case1"]
     L = smooth.segment_distances
@@ -336,7 +375,8 @@ def test_fallbacks_return_the_seed(monkeypatch):
     fit = dp.joint_optimize_offsets(PLANNED, 0.1, -0.2, 0.01, 0.02, weights=(0.0, 0.0, 0.0, 0.0))  # singular solve
     assert fit.accepted and np.array_equal(fit.coefficients, seed.coefficients)
 
-    monkeypatch.setattr(dp, "invert_normal_derivatives", lambda *a: dp.OffsetDerivatives(0.0, 0.0, 0.0, False))
+    monkeypatch.setattr("planning.dubins_polynomial.optimizer.invert_normal_derivatives",
+                        lambda *a: dp.OffsetDerivatives(0.0, 0.0, 0.0, False))
     fit = dp.joint_optimize_offsets(PLANNED, 0.1, -0.2, 0.01, 0.02)
     assert fit.accepted and np.array_equal(fit.coefficients, seed.coefficients)
 
