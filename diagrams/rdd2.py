@@ -35,7 +35,6 @@ from estimators import strapdown
 from estimators.eskf import EskfEstimator
 from estimators.ukf import UkfEstimator
 from estimators.system import StrapdownEstimatorSystem
-from planning.sources import MISSION_STATUS, WaypointReferenceSource
 from planning.waypoints import WaypointTrajectory
 from systems import avionics, rigid_body
 from systems.sensors import GpsConfig, ImuConfig, OpticalFlowConfig, SensorSuite, TruthNavigation, add_sensors
@@ -46,6 +45,7 @@ from vehicles.rdd2.params import RDD2
 from vehicles.templates import quadrotor
 
 from .recording import Probe, output_times, record
+from .reference_source import WAYPOINT_MISSION_STATUS as MISSION_STATUS, WaypointReferenceSource
 
 ESTIMATOR_PERIOD_S = {"optical_flow": 0.01, "gps": 0.02, "truth": 0.01}
 """README-era estimator ticks by aiding source (s)."""

@@ -1,4 +1,4 @@
-"""Thin LeafSystem sources over the planners: the sampled waypoint reference of a multirotor mission.
+"""The sampled waypoint reference of a multirotor mission: a thin LeafSystem over the planner.
 
 :class:`WaypointReferenceSource` samples a :class:`planning.waypoints.WaypointTrajectory`
 at the planner period and holds it between ticks, as the reference's planner block
@@ -13,12 +13,11 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from geometry.checks import nonnegative, positive
+from planning.waypoints import WaypointTrajectory
 from systems.avionics import FLAT_REFERENCE
 from systems.layouts import Field, VectorLayout
 
-from .waypoints import WaypointTrajectory
-
-MISSION_STATUS = VectorLayout("mission_status", [
+WAYPOINT_MISSION_STATUS = VectorLayout("waypoint_mission_status", [
     Field("armed", 1, "1", "1 from the arm time until the disarm time, 0 otherwise"),
     Field("mission_phase", 1, "1", "0 disarmed, 1 flying the plan, 2 plan complete (still armed)"),
     Field("trajectory_time_s", 1, "s", "time along the plan, held in [0, total]"),
@@ -35,6 +34,14 @@ class WaypointReferenceSource(LeafSystem):
         │ WaypointReferenceSource │ ──▶ armed
         └─────────────────────────┘ ──▶ mission_status
 
+    .. pydrake_system::
+
+        name: WaypointReferenceSource
+        output_ports:
+        - flat_reference
+        - armed
+        - mission_status
+
     At every tick ``k`` (period ``period_s``, first at t = 0) with ``t_k = k P``: the
     plan starts at the first tick with ``t_k >= arm_time_s - 1e-9`` (the tick index
     decides, so a rounding of 0.99999 s cannot delay it by a tick); the trajectory time
@@ -42,7 +49,7 @@ class WaypointReferenceSource(LeafSystem):
     ``t_arm + total + disarm_delay_s``. Before the plan starts the reference holds the
     first waypoint. Outputs come from the discrete state: ``flat_reference``
     (:data:`FLAT_REFERENCE`: ENU m, m/s, m/s^2 and the yaw quaternion), ``armed``
-    (1 entry, 1.0 or 0.0) and ``mission_status`` (:data:`MISSION_STATUS`).
+    (1 entry, 1.0 or 0.0) and ``mission_status`` (:data:`WAYPOINT_MISSION_STATUS`).
     """
 
     def __init__(self, trajectory: WaypointTrajectory, arm_time_s: float = 1.0, disarm_delay_s: float = 3.0,
@@ -65,7 +72,7 @@ class WaypointReferenceSource(LeafSystem):
             self, lambda c, o: o.SetFromVector(c.get_discrete_state_vector().value()[:n]), "flat_reference", state)
         self.armed_port = self.DeclareVectorOutputPort(
             "armed", 1, lambda c, o: o.SetAtIndex(0, c.get_discrete_state_vector().GetAtIndex(n)), prerequisites_of_calc=state)
-        self.status_port = MISSION_STATUS.declare_output(
+        self.status_port = WAYPOINT_MISSION_STATUS.declare_output(
             self, lambda c, o: o.SetFromVector(c.get_discrete_state_vector().value()[n:]), "mission_status", state)
 
     def _row(self, tick: int, time_s: float) -> np.ndarray:

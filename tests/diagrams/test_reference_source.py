@@ -1,10 +1,10 @@
-"""The sampled waypoint reference: arming schedule, held staircase, and the plan it samples."""
+"""The sampled waypoint reference: arming schedule, held staircase, the plan it samples, its ports."""
 
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from planning.sources import WaypointReferenceSource
+from diagrams.reference_source import WAYPOINT_MISSION_STATUS, WaypointReferenceSource
 from planning.waypoints import WaypointTrajectory
 
 BOX = np.array([(0, 0, 0), (0, 0, 2), (4, 0, 2), (4, 4, 2), (0, 4, 2), (0, 0, 2), (0, 0, 0.3), (0, 0, 0.1)], float)
@@ -42,3 +42,14 @@ def test_bad_input():
         WaypointReferenceSource(trajectory, period_s=0.0)
     with pytest.raises(ValueError, match="trajectory must be a WaypointTrajectory"):
         WaypointReferenceSource(BOX)
+
+
+def test_ports_match_the_docstring_and_keep_the_mission_status_name():
+    source = WaypointReferenceSource(WaypointTrajectory(BOX, nominal_speed=1.0))
+    ports = [source.get_output_port(i).get_name() for i in range(source.num_output_ports())]
+    assert ports == ["flat_reference", "armed", "mission_status"] and source.num_input_ports() == 0
+    block = WaypointReferenceSource.__doc__.split(".. pydrake_system::")[1].split("\n\n")[1]
+    assert [line.strip()[2:] for line in block.splitlines() if line.strip().startswith("- ")] == ports
+    assert WAYPOINT_MISSION_STATUS.name == "waypoint_mission_status"
+    assert source.status_port.get_name() == "mission_status"
+    assert source.status_port.size() == WAYPOINT_MISSION_STATUS.size
