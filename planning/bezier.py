@@ -78,6 +78,17 @@ def _boundary(values, width: int, name: str) -> tuple[np.ndarray, bool]:
     raise ValueError(f"{name} must have shape ({width},) or (signals, {width}), got shape {a.shape}")
 
 
+def _boundaries(start, end, width: int, duration) -> tuple[np.ndarray, np.ndarray, bool, float]:
+    """``(S, E, one, T)``: both boundaries as ``d x width`` (:func:`_boundary`), of one shape, and ``T > 0`` s."""
+    S, one = _boundary(start, width, "start")
+    E, one_end = _boundary(end, width, "end")
+    if S.shape != E.shape or one != one_end:
+        raise ValueError(
+            f"start and end must have the same shape, got {np.shape(start)} and {np.shape(end)}"
+        )
+    return S, E, one, checks.positive("duration", duration, "s")
+
+
 # --- evaluation -----------------------------------------------------------------------------
 
 
@@ -196,13 +207,7 @@ def septic_control_points(start, end, duration) -> np.ndarray:
 
     Returns ``d x 8`` (or ``(8,)``).
     """
-    S, one = _boundary(start, 4, "start")
-    E, one_end = _boundary(end, 4, "end")
-    if S.shape != E.shape or one != one_end:
-        raise ValueError(
-            f"start and end must have the same shape, got {np.shape(start)} and {np.shape(end)}"
-        )
-    T = checks.positive("duration", duration, "s")
+    S, E, one, T = _boundaries(start, end, 4, duration)
     P0 = S[:, 0]
     P1 = P0 + T * S[:, 1] / 7.0
     P2 = T**2 * S[:, 2] / 42.0 + 2.0 * P1 - P0
@@ -222,13 +227,7 @@ def cubic_control_points(start, end, duration) -> np.ndarray:
     ``t = 0`` and ``t = duration``. ``P0 = y0``, ``P1 = y0 + T y0' / 3``, ``P2 = y1 - T y1' / 3``,
     ``P3 = y1``. Returns ``d x 4`` (or ``(4,)``).
     """
-    S, one = _boundary(start, 2, "start")
-    E, one_end = _boundary(end, 2, "end")
-    if S.shape != E.shape or one != one_end:
-        raise ValueError(
-            f"start and end must have the same shape, got {np.shape(start)} and {np.shape(end)}"
-        )
-    T = checks.positive("duration", duration, "s")
+    S, E, one, T = _boundaries(start, end, 2, duration)
     P = np.stack(
         [S[:, 0], S[:, 0] + T * S[:, 1] / 3.0, E[:, 0] - T * E[:, 1] / 3.0, E[:, 0]], axis=1
     )
