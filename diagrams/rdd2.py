@@ -35,7 +35,6 @@ from estimators import strapdown
 from estimators.eskf import EskfEstimator
 from estimators.system import StrapdownEstimatorSystem
 from estimators.ukf import UkfEstimator
-from planning.sources import MISSION_STATUS, WaypointReferenceSource
 from planning.waypoints import WaypointTrajectory
 from systems import avionics, rigid_body
 from systems.sensors import TruthNavigation, add_sensors
@@ -44,6 +43,7 @@ from vehicles.templates import quadrotor
 
 from .mission_diagram import MissionDiagram
 from .recording import Probe
+from .reference_source import WAYPOINT_MISSION_STATUS, WaypointReferenceSource
 
 ESTIMATORS = {"eskf": EskfEstimator, "ukf": UkfEstimator}
 
@@ -101,7 +101,7 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
         Probe.of("estimator_covariance", estimator.GetOutputPort("navigation_covariance_local"),
                  strapdown.NAVIGATION_COVARIANCE_LOCAL),
         Probe.of("reference", reference.reference_port, avionics.FLAT_REFERENCE),
-        Probe.of("mission", reference.status_port, MISSION_STATUS),
+        Probe.of("mission", reference.status_port, WAYPOINT_MISSION_STATUS),
         Probe.of("controller", controller.rotor_command_port, controller.rotor_command_layout),
         Probe.of("imu", sensors["imu"].GetOutputPort(avionics.IMU_SAMPLE.name), avionics.IMU_SAMPLE),
     ]
