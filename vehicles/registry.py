@@ -113,6 +113,14 @@ def register(vehicle: Vehicle) -> Vehicle:
     return vehicle
 
 
+def unregister(name: str) -> Vehicle:
+    """Remove the vehicle ``name`` (and return it): for tests that register a vehicle of their own."""
+    try:
+        return _REGISTRY.pop(name)
+    except KeyError:
+        raise ValueError(f"unknown vehicle {name!r}; vehicles: {', '.join(_REGISTRY)}") from None
+
+
 def _discover() -> None:
     global _DISCOVERED
     if _DISCOVERED:
@@ -131,9 +139,9 @@ def _discover() -> None:
 
 
 def vehicles() -> dict[str, Vehicle]:
-    """Every registered vehicle by name (built-in packages first, in name order)."""
+    """Every registered vehicle by name, in name order."""
     _discover()
-    return dict(_REGISTRY)
+    return dict(sorted(_REGISTRY.items()))
 
 
 def vehicle(name: str) -> Vehicle:

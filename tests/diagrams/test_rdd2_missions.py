@@ -2,6 +2,7 @@
 missions against independent expectations; the slow tier qualifies the full truth and GPS-ESKF missions."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from qualification.traces import Trace
 from vehicles import missions, registry
 from vehicles.rdd2.params import RDD2
 
+ROOT = Path(__file__).resolve().parents[2]
 NAMES = ["truth", "eskf_optical_flow", "eskf_gps", "ukf_optical_flow", "ukf_gps"]
 
 
@@ -80,3 +82,30 @@ def test_full_truth_and_gps_missions_qualify(tmp_path):
         assert set(provenance["artifacts"]) >= {"trace.csv", "trajectory.csv", "report.json", "report.html", "summary.png"}
         assert json.loads((folder / "report.json").read_text())["passed"] is True
     assert (tmp_path / "summary.html").exists()
+
+
+def test_a_mission_file_raises_the_gps_noise_for_the_sensor_and_the_filter(tmp_path):
+    """``[sensors.gps]`` in a mission file: the generated noise has the new variance (ratio near 1),
+    the samples tell the filter (the covariance the estimator fuses), and its NIS stays consistent."""
+    text = (ROOT / "vehicles/rdd2/missions/eskf_gps.toml").read_text()
+    text += "\n[sensors.gps]\nposition_covariance_m2 = 1.0\nvelocity_covariance_m2_s2 = [0.04, 0.04, 0.09]\n"
+    path = tmp_path / "noisy_gps.toml"
+    path.write_text(text)
+    mission = missions.load(path)
+    flown = flight.fly(mission, duration_s=12.0)
+    built, trace = flown.built, Trace(flown.columns, flown.data)
+    np.testing.assert_array_equal(built.sensor_suite.gps.position_covariance_m2, np.eye(3))
+    covariance = trace.columns_with_prefix("gps.position_covariance_world")[-1].reshape(3, 3)
+    np.testing.assert_array_equal(covariance, np.eye(3))  # what every sample tells the estimator
+    checks = {c.name: c for c in rdd2_qualification.noise_checks("noisy", built, trace)}
+    for axis in "xyz":
+        assert checks[f"gps_position_{axis}_variance_ratio"].passed, checks[f"gps_position_{axis}_variance_ratio"]
+        assert checks[f"gps_velocity_{axis}_variance_ratio"].passed
+    active = trace.column("mission.mission_phase") > 0.5
+    consistency = {c.name: c for c in rdd2_qualification.consistency_checks("noisy", built, trace, active)}
+    assert 0.8 <= consistency["nis_mean_dof6"].value <= 1.2  # GPS position + velocity: 6 rows per correction
+    assert 0.9 <= consistency["nis_coverage_dof6"].value <= 0.99
+    # and the variance is the file's: four times RDD2's 0.25 m^2
+    rows = trace.time_s > 1.0
+    error = trace.columns_with_prefix("gps.position_world")[rows] - trace.columns_with_prefix("plant.state.position_world")[rows]
+    assert np.var(error[:, 0]) == pytest.approx(1.0, rel=0.3)

@@ -85,3 +85,48 @@ def test_unreadable_files_and_unknown_names(tmp_path):
         missions.mission("rdd2", "loop")
     with pytest.raises(missions.MissionError, match="unknown vehicle 'boat'; vehicles: cubs2, rdd2"):
         missions.missions("boat")
+
+
+@pytest.mark.parametrize("extra, message", [
+    ("\n[sensors.gps]\nposition_covariance = 1.0\n",
+     r"sensors.gps.position_covariance is not a setting of GpsConfig \(valid keys: period_s, position_covariance_m2"),
+    ("\n[sensors.gps]\nperiod_s = -0.02\n", r"sensors.gps is not valid: GpsConfig.period_s must be"),
+    ("\n[sensors.imu]\nperiod_s = 0.005\n", r"the IMU samples at the estimator tick: set estimator.period_s"),
+    ("\n[sensors.radar]\nperiod_s = 0.1\n", r"sensors.radar is not a sensor; sensors: imu, gps, mocap, optical_flow"),
+    ("\n[estimator]\nperiod = 0.01\n", r"estimator.period is not an estimator setting; valid keys: period_s"),
+    ("\n[estimator]\nperiod_s = 0\n", r"estimator.period_s must be a number > 0 s, got 0"),
+    ("\n[estimator.initial_variances]\nposition = 1.0\n", r"estimator.initial_variances.position is not a variance"),
+    ("\n[fault]\nkind = 'gps'\n", r"fault is not a known key \(valid here: .*\); did you mean 'route'\?|fault is not a known key"),
+    ("", None),
+])
+def test_overrides_and_unknown_keys_are_checked_at_load(tmp_path, extra, message):
+    path = tmp_path / "m.toml"
+    path.write_text(BASE + extra)
+    if message is None:
+        missions.load(path)
+        return
+    with pytest.raises(missions.MissionError, match=f"m.toml: .*{message}"):
+        missions.load(path)
+
+
+def test_a_misspelt_key_is_named_with_the_closest_valid_one(tmp_path):
+    path = tmp_path / "m.toml"
+    path.write_text(BASE.replace("duration_s = 45.0", "duraton_s = 45.0\nduration_s = 45.0"))
+    with pytest.raises(missions.MissionError, match=r"mission.duraton_s is not a known key .*did you mean 'duration_s'\?"):
+        missions.load(path)
+
+
+def test_estimator_and_sensor_overrides_reach_what_flies(tmp_path):
+    from diagrams import flight
+
+    path = tmp_path / "m.toml"
+    path.write_text(BASE + "\n[estimator]\nperiod_s = 0.01\ninnovation_gate = 9.0\n"
+                    "[estimator.initial_variances]\nposition_m2 = 0.25\n"
+                    "[sensors.optical_flow]\nground_distance_variance_m2 = 0.01\n")
+    built = flight.build(missions.load(path))
+    assert built.estimator.sample_period_s == 0.01 == built.sensor_suite.imu.period_s  # the GPS default would be 0.02
+    assert built.estimator.innovation_gate == 9.0
+    np.testing.assert_array_equal(built.estimator.initial_variances.position_m2, [0.25] * 3)
+    np.testing.assert_array_equal(built.estimator.initial_variances.velocity_m2_s2, [0.01] * 3)  # RDD2's prior kept
+    assert built.sensor_suite.optical_flow.ground_distance_variance_m2 == 0.01
+    assert built.sensor_suite.gps.origin.lat_deg == 40.0  # the route's origin
