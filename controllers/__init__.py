@@ -5,6 +5,9 @@
     loop, the SO(3) attitude loop and the sampled controller.
 ``multirotor.rate_loop``, ``multirotor.allocation``
     The body-rate loop with moment limits; the rotor effectiveness matrix, its inverse, clipping.
+``fixed_wing``
+    The laws of a fixed-wing outer loop: mocap smoother, cross-track guidance, TECS, attitude and
+    stick mapping (records without vehicle data).
 ``pid``
     A small sampled PID with anti-windup.
 ``analysis``

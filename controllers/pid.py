@@ -44,10 +44,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from geometry import checks
-
-
-def _clip(x: float, lo: float, hi: float) -> float:
-    return lo if x < lo else (hi if x > hi else x)
+from geometry._scalar import clip
 
 
 def _as_array(owner: str, name: str, value) -> np.ndarray:
@@ -226,8 +223,8 @@ def _step_scalar(params, state, setpoint, measurement, applied):
     pd = params.kp * e + params.kd * d
     u = pd + state.integral
     lo, hi, lim = params.command_min, params.command_max, params.integral_limit
-    integral = _clip(state.integral + params.ki * e * ts + params.tracking_gain * (applied - u), -lim, lim)
-    return PidResult(_clip(u, lo, hi), u, _clip(pd, lo, hi), e, d), PidState(integral, e, d)
+    integral = clip(state.integral + params.ki * e * ts + params.tracking_gain * (applied - u), -lim, lim)
+    return PidResult(clip(u, lo, hi), u, clip(pd, lo, hi), e, d), PidState(integral, e, d)
 
 
 class SampledPid(LeafSystem):
@@ -238,6 +235,16 @@ class SampledPid(LeafSystem):
         setpoint    (n) ──▶ ┌────────────┐
         measurement (n) ──▶ │ SampledPid │ ──▶ command (m)
         applied     (m) ──▶ └────────────┘     (optional input)
+
+    .. pydrake_system::
+
+        name: SampledPid
+        input_ports:
+        - setpoint
+        - measurement
+        - applied
+        output_ports:
+        - command
 
     One periodic discrete update every ``params.sample_period_s`` (offset 0, so the first
     sample is at t = 0) runs :func:`step`; the discrete state is

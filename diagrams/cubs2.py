@@ -20,7 +20,7 @@ cubs2.md §9, shipped in ``vehicles/cubs2/missions/``) into a Drake Diagram with
   (the reference's outer loop samples the continuous plant outputs at its tick), with the plant's
   gravity 9.81 m/s^2.
 * ``outer_loop``: :class:`vehicles.cubs2.outer_loop.OuterLoop` (50 Hz, first tick at t = 0,
-  with the takeoff phase) on a :class:`~vehicles.cubs2.guidance.RouteParameters` made of the
+  with the takeoff phase) on a :class:`~controllers.fixed_wing.guidance.RouteParameters` made of the
   mission's waypoints, cruise speed and switching distance (the other gains at their defaults).
 * ``mission_logic`` (pattern and laps missions only):
   :class:`vehicles.cubs2.mission_logic.MissionLogic` on the outer loop's clock: the lap counter,
@@ -57,14 +57,15 @@ from dataclasses import dataclass, replace
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
+from controllers.fixed_wing import guidance as gd
 from systems import rigid_body as rb
 from systems.avionics import NAVIGATION_ESTIMATE
 from systems.sensors import TruthNavigation
 from systems.simulation import make_simulator
-from vehicles.cubs2 import guidance as gd
+from vehicles.cubs2 import gains
 from vehicles.cubs2 import outer_loop as ol
 from vehicles.cubs2 import params as cubs2
-from vehicles.cubs2.mission_logic import MISSION_STATUS, MissionLogic, MissionLogicParameters
+from vehicles.cubs2.mission_logic import LAP_MISSION_STATUS, MissionLogic, MissionLogicParameters
 from vehicles.cubs2.surrogate import ATTITUDE_COMMAND, OnboardStabilizerSurrogate
 from vehicles.missions import Cubs2Mission
 from vehicles.templates.fixed_wing import AIR_DATA, CONTROLS, FixedWingPlant
@@ -94,8 +95,8 @@ class Cubs2MissionDiagram:
 
 def route(mission: Cubs2Mission) -> gd.RouteParameters:
     """The outer loop's route: the mission's waypoints, cruise speed and switching distance."""
-    return gd.RouteParameters(waypoints_m=mission.waypoints_enu_m, cruise_speed_m_s=mission.cruise_speed_m_s,
-                              switching_distance_m=mission.switching_distance_m)
+    return gains.route(waypoints_m=mission.waypoints_enu_m, cruise_speed_m_s=mission.cruise_speed_m_s,
+                       switching_distance_m=mission.switching_distance_m)
 
 
 def initial_state(mission: Cubs2Mission) -> np.ndarray:
@@ -127,8 +128,8 @@ def build(mission: Cubs2Mission) -> Cubs2MissionDiagram:
     loop = builder.AddNamedSystem("outer_loop", ol.OuterLoop(params))
     surrogate = builder.AddNamedSystem("surrogate", OnboardStabilizerSurrogate())
     builder.Connect(plant.state_port, navigation.truth_port)
-    builder.Connect(plant.specific_force_port, navigation.specific_force_port)
-    builder.Connect(navigation.estimate_port, loop.navigation_port)
+    builder.Connect(plant.specific_force_body_port, navigation.specific_force_port)
+    builder.Connect(navigation.estimate_port, loop.navigation_estimate_port)
     builder.Connect(plant.state_port, surrogate.vehicle_state_port)
     builder.Connect(surrogate.controls_port, plant.controls_port)
 
@@ -139,7 +140,7 @@ def build(mission: Cubs2Mission) -> Cubs2MissionDiagram:
     else:
         logic = builder.AddNamedSystem("mission_logic", MissionLogic(logic_params))
         builder.Connect(loop.command_port, logic.command_port)
-        builder.Connect(loop.status_port, logic.status_port)
+        builder.Connect(loop.status_port, logic.outer_loop_status_port)
         builder.Connect(plant.state_port, logic.vehicle_state_port)
         builder.Connect(logic.armed_port, surrogate.armed_port)
         stick_port = logic.pilot_command_port
@@ -166,7 +167,7 @@ def build(mission: Cubs2Mission) -> Cubs2MissionDiagram:
         Probe.of("surrogate.attitude_command", surrogate.attitude_command_port, ATTITUDE_COMMAND),
     ]
     if logic is not None:
-        probes.append(Probe.of("mission_logic.mission_status", logic.mission_status_port, MISSION_STATUS))
+        probes.append(Probe.of("mission_logic.mission_status", logic.mission_status_port, LAP_MISSION_STATUS))
     return Cubs2MissionDiagram(mission, diagram, plant, navigation, loop, surrogate, logic, tuple(probes), params,
                                x0)
 

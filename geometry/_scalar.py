@@ -12,6 +12,9 @@ Drake.
 Branches compare values (``if t2 < 1e-8``): AutoDiffXd compares its value, so
 derivatives stay right on both sides of a series branch; ``Expression`` cannot
 be compared and raises there.
+
+Two scalar helpers serve the control laws as well: :func:`clip` (any scalar type
+that compares, so floats and AutoDiffXd) and :func:`wrap_angle` (floats).
 """
 
 from __future__ import annotations
@@ -42,6 +45,20 @@ OBJECT_MATH = SimpleNamespace(
     acos=np.arccos,
     asin=np.arcsin,
 )
+
+
+def clip(x, lo, hi):
+    """``x`` limited to ``[lo, hi]``: ``lo`` below, ``hi`` above, ``x`` itself otherwise.
+
+    Plain comparisons, so it runs on floats and on AutoDiffXd (which compares its value; a
+    clipped result is the constant bound, with zero derivative). No check that ``lo <= hi``.
+    """
+    return lo if x < lo else (hi if x > hi else x)
+
+
+def wrap_angle(angle: float) -> float:
+    """``atan2(sin a, cos a)``: the float angle in [-pi, pi] (rad)."""
+    return math.atan2(math.sin(angle), math.cos(angle))
 
 
 def scalar_math(*arrays: np.ndarray) -> SimpleNamespace:

@@ -288,7 +288,7 @@ def logic_rows(kind, script, z_of_t):
     src = builder.AddSystem(ScriptedOuterLoop(script))
     height = builder.AddSystem(HeightProfile(z_of_t))
     logic = builder.AddNamedSystem("mission_logic", ml.MissionLogic(ml.MissionLogicParameters(kind=kind)))
-    builder.Connect(src.status_port, logic.status_port)
+    builder.Connect(src.status_port, logic.outer_loop_status_port)
     builder.Connect(src.command_port, logic.command_port)
     builder.Connect(height.get_output_port(0), logic.vehicle_state_port)
     diagram = builder.Build()

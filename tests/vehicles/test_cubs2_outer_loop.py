@@ -1,9 +1,9 @@
-"""Tests of the CUBS2 outer loop: estimator, guidance, TECS, attitude/sticks, takeoff phase and closed loops.
+"""Tests of the CUBS2 outer loop: its parameter set, the takeoff phase, the tick, the system and closed loops.
 
-Independent truths: hand-computed values of the cubs2.md §4 equations (written out in the
-comments), the reference's own estimator test (§4.3 ``Cubs2EstimatorTests``), the review-sim
-numbers quoted by the spec (the t = 0 heading blip 0.042 -> 0 rad, roll stick 0.053 -> 0; the
-AltitudeHold tail-mean altitude 2.62 m), the §10 takeoff-stage clauses and the takeoff decision
+The generic laws it composes (mocap smoother, guidance, TECS, attitude and sticks) are tested in
+``tests/controllers/fixed_wing/``. Independent truths here: the reference's default route, the
+review-sim numbers quoted by the spec (the AltitudeHold tail-mean altitude 2.62 m), the §10
+takeoff-stage clauses and the takeoff decision
 (full throttle on the wheels, rotation above 1.2 x the 3.44 m/s stall speed, climb-out, hand-over
 without a jump). The closed loops run a real Drake diagram: FixedWingPlant (gear on) -> a truth
 adapter (plant state -> NAVIGATION_ESTIMATE, below) -> OuterLoop -> OnboardStabilizerSurrogate ->
@@ -17,6 +17,7 @@ boundary, not the real stabilizer.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -27,328 +28,145 @@ from truths import quat_to_matrix
 from geometry import quaternion, rotations
 from systems.avionics import NAVIGATION_ESTIMATE, navigation_estimate
 from systems.simulation import make_simulator
-from vehicles.cubs2 import guidance as gd
+from controllers.fixed_wing import mocap_smoother as ms
+from geometry._scalar import wrap_angle
+from vehicles.cubs2 import gains
 from vehicles.cubs2 import outer_loop as ol
 from vehicles.cubs2 import params as cubs2
 from vehicles.cubs2 import surrogate as sg
-from vehicles.cubs2 import tecs as te
+from vehicles.cubs2 import takeoff as tk
 from vehicles.templates.fixed_wing import FixedWingPlant, wheel_heights
 from vehicles.templates.trim import trim_level_flight
 
 DT = 0.02
-W = 0.063 * 9.81
 TAKEOFF_ROUTE = [(0, 0, 0), (30, 0, 3), (60, 0, 3), (90, 0, 3), (120, 0, 3), (150, 0, 3), (180, 0, 3)]
 PHASE = ol.OUTER_LOOP_STATUS.slice("phase").start
 TECS_THRUST = ol.OUTER_LOOP_STATUS.slice("tecs_thrust").start
 
 
-# --- estimator ---------------------------------------------------------------------------------
-
-
-def test_estimator_blend_weights():
-    assert ol.EstimatorParameters().weights == pytest.approx((0.715390, 0.171796, 0.049023), abs=1e-6)
-
-
-def test_estimator_first_step_from_zero_is_rate_limited():
-    p = ol.EstimatorParameters()
-    a_f, a_v, a_a = p.weights
-    m = ol.Measurement((1.0, 0.0, 0.0), (0.0, 0.0, 1.0), (4.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-    s = ol.estimator_step(p, ol.estimator_initial_state(), m)
-    assert s.measurement_weight == 1.0
-    # Innovation 1 m capped to 10 * 0.02 = 0.2 m, times alpha_f: 0.143 m (the spec's 0.143 m per tick).
-    assert s.estimate.position_m == pytest.approx((a_f * 0.2, 0.0, 0.0))
-    assert s.estimate.position_m[0] == pytest.approx(0.143078, abs=1e-6)
-    # Attitude innovation 1 rad capped to 4 * 0.02 = 0.08 rad: 0.0572 rad.
-    assert s.estimate.euler_rad[2] == pytest.approx(a_f * 0.08)
-    assert s.estimate.velocity_m_s == pytest.approx((a_v * 4.0, 0.0, 0.0))
-    assert s.estimate.speed == pytest.approx(a_v * 4.0)
-    assert s.estimate.flight_path_angle == 0.0
-    assert s.estimate.acceleration_m_s2 == pytest.approx(a_a * a_v * 4.0 / DT)
-    assert s.previous == m
-
-
-def test_estimator_repeated_packet_only_predicts():
-    p = ol.EstimatorParameters()
-    m = ol.Measurement((1.0, 2.0, 3.0), (0.1, -0.1, 0.5), (4.0, 0.0, 1.0), (0.0, 0.0, 0.2))
-    s = ol.estimator_step(p, ol.estimator_initial_state(), m)
-    s2 = ol.estimator_step(p, s, m)
-    assert s2.measurement_weight == 0.0
-    e, e2 = s.estimate, s2.estimate
-    assert e2.position_m == pytest.approx(tuple(e.position_m[i] + DT * e.velocity_m_s[i] for i in range(3)))
-    assert e2.euler_rad == pytest.approx(tuple(e.euler_rad[i] + DT * e.euler_rate_rad_s[i] for i in range(3)))
-    assert e2.velocity_m_s == e.velocity_m_s
-    # The climb angle of the estimate: asin(v_z / |v|).
-    assert e.flight_path_angle == pytest.approx(math.asin(e.velocity_m_s[2] / e.speed))
-
-
-def test_estimator_reference_test_with_a_mocap_dropout():
-    """cubs2.md §4.3 ``Tests/Cubs2EstimatorTests.mo``: cutoffs 25/25/5 Hz, a frozen mocap for 0.3 <= t < 0.6."""
-    p = ol.EstimatorParameters(filter_cutoff_hz=25.0, velocity_cutoff_hz=25.0, acceleration_cutoff_hz=5.0)
-    s = ol.estimator_initial_state()
-    checked = {"dropout": 0, "late": 0}
-    for k in range(61):
-        t = k * DT
-        if 0.3 <= t + 1e-12 < 0.6:
-            pos, eul = (1.2, 0.0, 3.0), (0.0, 0.0, 0.06)
-        else:
-            pos, eul = (4.0 * t, 0.0, 3.0), (0.0, 0.0, 0.2 * t)
-        s = ol.estimator_step(p, s, ol.Measurement(pos, eul, (4.0, 0.0, 0.0), (0.0, 0.0, 0.2)))
-        if 0.5 <= t + 1e-12 < 0.6:
-            assert s.measurement_weight < 1e-6
-            assert s.estimate.position_m[0] > 1.8  # the position keeps propagating
-            assert s.estimate.euler_rad[2] > 0.08
-            checked["dropout"] += 1
-        if t >= 0.8 - 1e-12:
-            assert abs(s.estimate.position_m[0] - 4.0 * t) < 0.25
-            assert abs(s.estimate.euler_rad[2] - 0.2 * t) < 0.03
-            checked["late"] += 1
-    assert checked == {"dropout": 5, "late": 21}
-
-
-# --- guidance ----------------------------------------------------------------------------------
-
-
-def test_guidance_by_hand():
-    route = gd.RouteParameters(waypoints_m=[(0, 0, 0), (10, 0, 2), (10, 10, 2)], cruise_speed_m_s=4.5)
-    g = gd.guidance_step(route, 1, (4.0, 1.0, 0.5), 4.0)
-    # u = (1, 0), n = (0, 1): s = 4, e_ct = 1 (left of track), remaining 6, progress 0.4, z_path 0.8.
-    assert g.cross_track_m == pytest.approx(1.0) and g.remaining_m == pytest.approx(6.0)
-    assert g.altitude_error_m == pytest.approx(0.3)
-    assert g.setpoints.heading == pytest.approx(math.atan2(-1.0, 4.25))  # steer right, back to the track
-    assert g.setpoints.flight_path_angle == pytest.approx(math.atan2(0.6, 8.0))  # 0.0749 < 0.12
-    assert g.setpoints.speed == 4.5 and g.setpoints.acceleration == pytest.approx(0.5)
-    assert g.next_waypoint == 1
-    # Far below the path the flight-path angle saturates at 0.12 rad.
-    assert gd.guidance_step(route, 1, (4.0, 0.0, -5.0), 4.0).setpoints.flight_path_angle == 0.12
-    # Switching: remaining 3.5 < 4 -> segment 2; after the last segment -> 1 again.
-    assert gd.guidance_step(route, 1, (6.5, 0.0, 1.0), 4.0).next_waypoint == 2
-    g2 = gd.guidance_step(route, 2, (10.0, 7.0, 2.0), 4.0)
-    assert g2.next_waypoint == 1
-    assert g2.setpoints.heading == pytest.approx(math.pi / 2)
-    assert route.segment_heading(2) == pytest.approx(math.pi / 2)
+# --- the CUBS2 parameter set ------------------------------------------------------------------
 
 
 def test_default_route_is_the_reference_route():
-    route = gd.RouteParameters()
+    route = gains.ROUTE
     assert route.n_segments == 6 and route.cruise_speed_m_s == 4.5 and route.switching_distance_m == 4.0
     np.testing.assert_array_equal(route.waypoints_m[1], [-8.0, -8.0, 3.0])
     assert route.segment_heading(1) == pytest.approx(-3.0 * math.pi / 4)
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    (dict(waypoints_m=[(0, 0, 0)]), "waypoints_m"),
-    (dict(waypoints_m=[(0, 0), (1, 1)]), "waypoints_m"),
-    (dict(waypoints_m=np.zeros((3, 3, 1))), "waypoints_m"),
-    (dict(cruise_speed_m_s=0.0), "cruise_speed_m_s"),
-    (dict(altitude_lookahead_m=-1.0), "altitude_lookahead_m"),
-    (dict(cross_track_steering_m=0.0), "cross_track_steering_m"),
-    (dict(switching_distance_m=-1.0), "switching_distance_m"),
-])
-def test_bad_route_names_the_field(kwargs, field):
-    with pytest.raises(ValueError, match=rf"RouteParameters\.{field}"):
-        gd.RouteParameters(**kwargs)
+
+def test_the_cubs2_set_is_the_reference_tuning():
+    assert gains.VEHICLE.weight_n == pytest.approx(0.063 * 9.81) and gains.VEHICLE.max_thrust_n == 0.30
+    assert gains.ESTIMATOR.weights == pytest.approx((0.715390, 0.171796, 0.049023), abs=1e-6)
+    assert gains.TECS.vehicle is gains.VEHICLE and gains.TECS.pitch_kp == 0.075
+    assert gains.ATTITUDE.roll_limit_rad == pytest.approx(math.pi / 6)
+    assert {r.sample_period_s for r in (gains.TECS, gains.ESTIMATOR, gains.ATTITUDE)} == {DT}
+    p = ol.OuterLoopParameters()
+    assert (p.route, p.tecs, p.attitude, p.estimator) == (gains.ROUTE, gains.TECS, gains.ATTITUDE, gains.ESTIMATOR)
+    assert p.sample_period_s == DT and p.stabilizer_command_us == 2000.0
+    straight = gains.straight_route(3.0, cruise_speed_m_s=5.0)
+    assert straight.n_segments == 6 and straight.cruise_speed_m_s == 5.0
+    assert straight.cross_track_steering_m == gains.ROUTE.cross_track_steering_m
 
 
-# --- TECS --------------------------------------------------------------------------------------
-
-
-def test_tecs_first_tick_by_hand():
-    p = te.TecsParameters()
-    r = te.tecs_step(p, te.initial_state(), 0.1, 2.0, 0.0, 0.0, 0.0)
-    # a_b = clip(2, -0.07/0.063, 0.23/0.063) = 2; TE_c = 0.1 + 2/9.81 = 0.303874; T_ff = 0.12 + W TE_c = 0.307803.
-    te_c = 0.1 + 2.0 / 9.81
-    assert r.bounded_acceleration == 2.0
-    assert r.energy_rate_error == pytest.approx(te_c)
-    assert r.thrust_feedforward == pytest.approx(0.12 + W * te_c)
-    assert r.commands.thrust == 0.30  # 0.3078 + 0.0309 * 0.3039 clipped at full thrust
-    # ED: (0.1 - 2/9.81) - 0 = -0.103874 -> pitch = 0.075 * ED = -0.0077906 rad (B321: nose-up).
-    assert r.energy_distribution_error == pytest.approx(0.1 - 2.0 / 9.81)
-    assert r.commands.pitch == pytest.approx(0.075 * (0.1 - 2.0 / 9.81))
-    assert r.commands.pitch_preview == pytest.approx(r.commands.pitch)
-    # The first tick's tracking term (pre(thrust) = 0 against T_ff = 0.308) pins the integral at -0.03 N.
-    i = W * 0.004854133294500267 * te_c * DT + 0.1 * (0.0 - (0.12 + W * te_c) - W * 0.05 * te_c)
-    assert i < -0.03
-    assert r.state.thrust.integral == -0.03
-    assert r.state.applied_thrust == 0.30 and r.state.applied_pitch == r.commands.pitch
-
-
-def test_tecs_acceleration_bounds_and_turn_compensation():
-    p = te.TecsParameters()
-    lo = te.tecs_step(p, te.initial_state(), 0.0, -5.0, 0.0, 0.0, 0.0)
-    assert lo.bounded_acceleration == pytest.approx(-0.07 / 0.063)
-    hi = te.tecs_step(p, te.initial_state(), 0.0, 9.0, 0.0, 0.0, 0.0)
-    assert hi.bounded_acceleration == pytest.approx(0.23 / 0.063)
-    # 60 deg bank: n_ex = 1/0.5 - 1 = 1 -> T_ff = 0.12 + W * (0 + 0.5 * 1); 80 deg is capped at cos = 0.5 too.
-    turn = te.tecs_step(p, te.initial_state(), 0.0, 0.0, 0.0, 0.0, math.pi / 3)
-    assert turn.thrust_feedforward == pytest.approx(0.12 + 0.5 * W)
-    assert te.tecs_step(p, te.initial_state(), 0.0, 0.0, 0.0, 0.0, 1.4).thrust_feedforward == pytest.approx(
-        0.12 + 0.5 * W)
-
-
-def test_tecs_steady_state_and_previews():
-    p = te.TecsParameters()
-    state = te.TecsState(te.pid.PidState(0.01, 0.0, 0.0), te.pid.PidState(0.0, 0.0, 0.0), 0.0, 0.13)
-    r = te.tecs_step(p, state, 0.0, 0.0, 0.0, 0.0, 0.0)  # zero errors: feedforward + integral
-    assert r.commands.thrust == pytest.approx(0.12 + 0.01)
-    assert r.commands.thrust_preview == pytest.approx(0.12)
-    assert r.commands.pitch == 0.0
-    # Tracking: I_next = I + 0 + 0.1 (applied_prev - T_ff - u) = 0.01 + 0.1 (0.13 - 0.12 - 0.01) = 0.01.
-    assert r.state.thrust.integral == pytest.approx(0.01)
+# --- parameters -------------------------------------------------------------------------------
 
 
 @pytest.mark.parametrize("make, field", [
-    (lambda: te.TecsParameters(sample_period_s=0.0), r"TecsParameters\.sample_period_s"),
-    (lambda: te.TecsParameters(tracking_time_s=-1.0), r"TecsParameters\.tracking_time_s"),
-    (lambda: te.TecsParameters(tracking_time_s=0.01), r"tracking_time_s"),
-    (lambda: te.TecsParameters(thrust_integral_limit_n=-0.1), r"TecsParameters\.thrust_integral_limit_n"),
-    (lambda: te.TecsParameters(pitch_limit_rad=-0.1), r"TecsParameters\.pitch_limit_rad"),
-    (lambda: te.VehicleParameters(mass_kg=0.0), r"VehicleParameters\.mass_kg"),
-    (lambda: te.VehicleParameters(max_thrust_n=-1.0), r"VehicleParameters\.max_thrust_n"),
-])
-def test_bad_tecs_parameters_name_the_field(make, field):
-    with pytest.raises(ValueError, match=field):
-        make()
-
-
-# --- attitude and sticks -----------------------------------------------------------------------
-
-
-def test_course_error_sign():
-    # Flying East, the route wants North (+pi/2): a left turn; e_c < 0 gives a negative (left) bank.
-    assert ol.course_error(math.pi / 2, (5.0, 0.0, 0.0)) == pytest.approx(-math.pi / 2)
-    a = ol.AttitudeParameters()
-    cmd, _, _ = ol.heading_step(a, ol.attitude_initial_state(), -0.2)
-    assert cmd < 0.0
-
-
-def test_heading_derivative_kick_at_t0_by_hand():
-    """The Mission's two-tick blip (cubs2.md §4.6): e_c(0) = 2.356 -> rollCommand 0.042 -> 0, roll stick 0.053 -> 0."""
-    a = ol.AttitudeParameters()
-    state = ol.attitude_initial_state()
-    e0 = 3.0 * math.pi / 4
-    cmd, _, heading = ol.heading_step(a, state, e0)
-    assert cmd == pytest.approx(0.5235987755982988)  # 0.5 e + 0.5 e / 0.02 saturates
-    roll = ol.roll_step(a, 0.0, cmd, a.roll_limit_rad)
-    assert roll == pytest.approx(2.0943951023931953 * DT)  # 0.041888
-    stick = ol.stick_command(a, te.VehicleParameters(), roll, 0.0, 0.0, 0.0, 0.0)
-    assert stick[0] == pytest.approx(0.053333, abs=1e-6)
-    cmd, _, _ = ol.heading_step(a, ol.AttitudeState(heading, cmd, roll), 0.0)
-    assert cmd == pytest.approx(-0.5235987755982988)  # the derivative kicks back
-    assert ol.roll_step(a, roll, cmd, a.roll_limit_rad) == pytest.approx(0.0, abs=1e-15)
-
-
-def test_stick_mapping_by_hand_and_the_pitch_sign():
-    a = ol.AttitudeParameters()
-    v = te.VehicleParameters()
-    roll, pitch, yaw, throttle = ol.stick_command(a, v, 0.2, 0.05, 0.01, 0.0, 0.12)
-    assert roll == pytest.approx(0.2 / (math.pi / 4))
-    assert pitch == pytest.approx(0.05 / (math.pi / 6) + 2.3 * 0.04)  # 0.09549 + 0.092
-    assert yaw == 0.0 and throttle == pytest.approx(0.4)
-    # Pitch sign (cubs2.md §3): a positive (B321, nose-down) pitch command gives a positive stick, which
-    # the surrogate turns into nose-down elevator (tests/vehicles/test_cubs2_surrogate.py shows the nose drop).
-    assert ol.stick_command(a, v, 0.0, 0.1, 0.0, 0.0, 0.0)[1] > 0.0
-    assert ol.stick_command(a, v, 0.0, -0.1, 0.0, 0.0, 0.0)[1] < 0.0
-    # Clips: the feedback term at +-1, the sticks at +-1, the throttle to [0, 1].
-    assert ol.pitch_feedback(a, 1.0, 0.0) == 1.0
-    assert ol.stick_command(a, v, 2.0, 1.0, 0.0, 3.0, 0.5) == (1.0, 1.0, 1.0, 1.0)
-
-
-@pytest.mark.parametrize("make, field", [
-    (lambda: ol.AttitudeParameters(sample_period_s=0.0), r"AttitudeParameters\.sample_period_s"),
-    (lambda: ol.AttitudeParameters(roll_limit_rad=-0.1), r"AttitudeParameters\.roll_limit_rad"),
-    (lambda: ol.EstimatorParameters(sample_period_s=-0.02), r"EstimatorParameters\.sample_period_s"),
-    (lambda: ol.EstimatorParameters(freshness_distance_m=0.0), r"EstimatorParameters\.freshness_distance_m"),
-    (lambda: ol.TakeoffParameters(climbout_altitude_m=0.2), r"TakeoffParameters\.climbout_altitude_m"),
-    (lambda: ol.TakeoffParameters(rotation_speed_m_s=0.0), r"TakeoffParameters\.rotation_speed_m_s"),
-    (lambda: ol.TakeoffParameters(handover_time_s=0.0), r"TakeoffParameters\.handover_time_s"),
-    (lambda: ol.TakeoffParameters(yaw_stick_limit=2.0), r"TakeoffParameters\.yaw_stick_limit"),
-    (lambda: ol.TakeoffParameters(enabled=1), r"TakeoffParameters\.enabled"),
-    (lambda: ol.OuterLoopParameters(estimator=ol.EstimatorParameters(sample_period_s=0.01)),
+    (lambda: tk.TakeoffParameters(climbout_altitude_m=0.2), r"TakeoffParameters\.climbout_altitude_m"),
+    (lambda: tk.TakeoffParameters(rotation_speed_m_s=0.0), r"TakeoffParameters\.rotation_speed_m_s"),
+    (lambda: tk.TakeoffParameters(handover_time_s=0.0), r"TakeoffParameters\.handover_time_s"),
+    (lambda: tk.TakeoffParameters(yaw_stick_limit=2.0), r"TakeoffParameters\.yaw_stick_limit"),
+    (lambda: tk.TakeoffParameters(enabled=1), r"TakeoffParameters\.enabled"),
+    (lambda: ol.OuterLoopParameters(estimator=replace(gains.ESTIMATOR, sample_period_s=0.01)),
      r"OuterLoopParameters: the records' sample_period_s"),
-    (lambda: ol.OuterLoopParameters(route="east"), r"OuterLoopParameters\.route"),
+    (lambda: ol.OuterLoopParameters(route="east"), r"OuterLoopParameters\.route must be a RouteParameters"),
+    (lambda: ol.OuterLoopParameters(stabilizer_command_us=math.nan), r"OuterLoopParameters\.stabilizer_command_us"),
+    (lambda: ol.OuterLoop("loop"), r"params must be an OuterLoopParameters, got str"),
 ])
 def test_bad_outer_loop_parameters_name_the_field(make, field):
     with pytest.raises(ValueError, match=field):
         make()
 
 
+
 # --- takeoff phase (pure) ----------------------------------------------------------------------
 
 
 def flight(z=0.08, speed=0.0, gamma=0.0, yaw=0.0):
-    return ol.FlightState((0.0, 0.0, z), (0.0, 0.0, yaw), (speed, 0.0, 0.0), speed, gamma, 0.0, (0.0, 0.0, 0.0))
+    return ms.FlightState((0.0, 0.0, z), (0.0, 0.0, yaw), (speed, 0.0, 0.0), speed, gamma, 0.0, (0.0, 0.0, 0.0))
 
 
-def takeoff(state, est, measured_z=0.08, params=ol.TakeoffParameters(), heading=0.0):
-    return ol.takeoff_step(params, ol.AttitudeParameters(), te.VehicleParameters(), state, est, measured_z, heading)
+def takeoff(state, est, measured_z=0.08, params=tk.TakeoffParameters(), heading=0.0):
+    return tk.takeoff_step(params, gains.ATTITUDE, gains.VEHICLE, state, est, measured_z, heading)
 
 
 def test_takeoff_first_tick_picks_ground_roll_or_cruise():
-    law = takeoff(ol.takeoff_initial_state(), flight(), measured_z=0.1, heading=-2.356)
-    assert law.state.phase == ol.Phase.GROUND_ROLL and law.state.blend == 0.0
+    law = takeoff(tk.takeoff_initial_state(), flight(), measured_z=0.1, heading=-2.356)
+    assert law.state.phase == tk.Phase.GROUND_ROLL and law.state.blend == 0.0
     assert law.thrust == 0.30 and law.pitch == 0.0 and law.roll_target == 0.0
     assert law.state.runway_heading == -2.356
-    airborne = takeoff(ol.takeoff_initial_state(), flight(z=0.0), measured_z=3.0)  # the estimate still starts at 0
-    assert airborne.state.phase == ol.Phase.CRUISE and airborne.state.blend == 1.0
-    off = takeoff(ol.takeoff_initial_state(), flight(), measured_z=0.1, params=ol.TakeoffParameters(enabled=False))
-    assert off.state.phase == ol.Phase.CRUISE
-    fixed = takeoff(ol.takeoff_initial_state(), flight(), params=ol.TakeoffParameters(runway_heading_rad=0.3))
+    airborne = takeoff(tk.takeoff_initial_state(), flight(z=0.0), measured_z=3.0)  # the estimate still starts at 0
+    assert airborne.state.phase == tk.Phase.CRUISE and airborne.state.blend == 1.0
+    off = takeoff(tk.takeoff_initial_state(), flight(), measured_z=0.1, params=tk.TakeoffParameters(enabled=False))
+    assert off.state.phase == tk.Phase.CRUISE
+    fixed = takeoff(tk.takeoff_initial_state(), flight(), params=tk.TakeoffParameters(runway_heading_rad=0.3))
     assert fixed.state.runway_heading == 0.3
 
 
 def test_takeoff_transitions_and_laws():
-    p = ol.TakeoffParameters()
-    s = takeoff(ol.takeoff_initial_state(), flight()).state
+    p = tk.TakeoffParameters()
+    s = takeoff(tk.takeoff_initial_state(), flight()).state
     # Ground roll: below the rotation speed it stays; the rudder holds the runway heading
     # (yaw -0.1 right of runway 0 -> positive, nose-left yaw stick 2 * 0.1).
     law = takeoff(s, flight(speed=p.rotation_speed_m_s - 1e-9, yaw=-0.1))
-    assert law.state.phase == ol.Phase.GROUND_ROLL and law.yaw_target == pytest.approx(0.2)
+    assert law.state.phase == tk.Phase.GROUND_ROLL and law.yaw_target == pytest.approx(0.2)
     assert law.yaw_step is None
     assert takeoff(s, flight(yaw=1.0)).yaw_target == -0.5  # clipped at yaw_stick_limit
     # Rotation at 1.2 x 3.44 = 4.128 m/s: the pitch command moves nose-up at 0.5 rad/s (0.01 rad per tick).
     assert p.rotation_speed_m_s == pytest.approx(4.128)
     law = takeoff(s, flight(speed=p.rotation_speed_m_s))
-    assert law.state.phase == ol.Phase.ROTATION and law.pitch == pytest.approx(-0.01) and law.thrust == 0.30
+    assert law.state.phase == tk.Phase.ROTATION and law.pitch == pytest.approx(-0.01) and law.thrust == 0.30
     for _ in range(30):
         law = takeoff(law.state, flight(speed=5.0))
-    assert law.state.phase == ol.Phase.ROTATION and law.pitch == pytest.approx(-0.15)  # B321 -0.15 = 0.15 nose up
+    assert law.state.phase == tk.Phase.ROTATION and law.pitch == pytest.approx(-0.15)  # B321 -0.15 = 0.15 nose up
     # Lift-off at z >= 0.25: climb-out, bank limited, the yaw stick fades.
     law = takeoff(law.state, flight(z=0.25, speed=5.0, gamma=0.2))
-    assert law.state.phase == ol.Phase.CLIMB_OUT and law.roll_target is None
+    assert law.state.phase == tk.Phase.CLIMB_OUT and law.roll_target is None
     assert law.roll_limit == 0.26 and law.yaw_target == 0.0 and law.yaw_step == pytest.approx(0.02)
     assert law.pitch == pytest.approx(-0.15)  # gamma on target: no correction
     low = takeoff(law.state, flight(z=1.0, speed=5.0, gamma=0.1))  # too shallow: pull the nose up
     assert low.pitch < law.pitch
     # Hand-over at 2.5 m: the blend weight rises by 0.02 per tick and CRUISE follows after 1 s.
     law = takeoff(law.state, flight(z=2.5, speed=6.0, gamma=0.2))
-    assert law.state.phase == ol.Phase.HANDOVER and law.state.blend == pytest.approx(0.02)
-    assert law.roll_limit == ol.AttitudeParameters().roll_limit_rad
+    assert law.state.phase == tk.Phase.HANDOVER and law.state.blend == pytest.approx(0.02)
+    assert law.roll_limit == gains.ATTITUDE.roll_limit_rad
     for k in range(48):
         law = takeoff(law.state, flight(z=3.0, speed=6.0, gamma=0.2))
-        assert law.state.phase == ol.Phase.HANDOVER
+        assert law.state.phase == tk.Phase.HANDOVER
     assert law.state.blend == pytest.approx(0.98)
     law = takeoff(law.state, flight(z=3.0, speed=6.0, gamma=0.2))
-    assert law.state.phase == ol.Phase.CRUISE and law.state.blend == 1.0
+    assert law.state.phase == tk.Phase.CRUISE and law.state.blend == 1.0
     # No way back: CRUISE stays CRUISE on the ground.
-    assert takeoff(law.state, flight(z=0.08)).state.phase == ol.Phase.CRUISE
+    assert takeoff(law.state, flight(z=0.08)).state.phase == tk.Phase.CRUISE
 
 
 # --- the whole tick ------------------------------------------------------------------------------
 
 
 def ground_measurement(yaw=0.0):
-    return ol.Measurement((0.0, 0.0, 0.1), (0.0, 0.0, yaw), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    return ms.Measurement((0.0, 0.0, 0.1), (0.0, 0.0, yaw), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
 
 
 def test_first_tick_on_the_ground_is_full_throttle_through_tecs_commands():
-    params = ol.OuterLoopParameters(route=gd.RouteParameters(waypoints_m=TAKEOFF_ROUTE))
+    params = ol.OuterLoopParameters(route=gains.route(waypoints_m=TAKEOFF_ROUTE))
     s = ol.outer_loop_tick(params, ol.initial_state(), ground_measurement())
-    assert s.takeoff.phase == ol.Phase.GROUND_ROLL
+    assert s.takeoff.phase == tk.Phase.GROUND_ROLL
     assert s.outputs.command[3] == 1.0 and s.outputs.tecs.thrust == 0.30
     # Without the takeoff phase the reference's own first tick also shows full throttle (T_ff saturates).
-    ref = ol.OuterLoopParameters(route=params.route, takeoff=ol.TakeoffParameters(enabled=False))
+    ref = ol.OuterLoopParameters(route=params.route, takeoff=tk.TakeoffParameters(enabled=False))
     r = ol.outer_loop_tick(ref, ol.initial_state(), ground_measurement())
-    assert r.takeoff.phase == ol.Phase.CRUISE and r.outputs.command[3] == 1.0
+    assert r.takeoff.phase == tk.Phase.CRUISE and r.outputs.command[3] == 1.0
     assert r.outputs.tecs_thrust == r.outputs.tecs.thrust == 0.30
     assert r.tecs.thrust.integral == -0.03
 
@@ -357,7 +175,7 @@ def test_pack_unpack_round_trip():
     params = ol.OuterLoopParameters()
     s = ol.initial_state()
     for k in range(5):
-        s = ol.outer_loop_tick(params, s, ol.Measurement((0.1 * k, -0.2 * k, 0.1), (0.0, -0.19, -2.3),
+        s = ol.outer_loop_tick(params, s, ms.Measurement((0.1 * k, -0.2 * k, 0.1), (0.0, -0.19, -2.3),
                                                          (1.0, -1.0, 0.0), (0.0, 0.01, 0.0)))
     x = ol.pack_state(s, params)
     assert x.shape == (ol.STATE_SIZE,)
@@ -375,11 +193,11 @@ def test_outer_loop_system_runs_the_pure_tick_at_50_hz_from_t0():
     ctx = system.CreateDefaultContext()
     q = quaternion.normalize([0.9, 0.0, -0.1, -0.4])
     nav = navigation_estimate(0.0, [0.5, -0.5, 0.1], [1.0, -0.5, 0.0], np.zeros(3), q, [0.0, 0.02, -0.1])
-    system.navigation_port.FixValue(ctx, nav)
+    system.navigation_estimate_port.FixValue(ctx, nav)
     sim = Simulator(system, ctx)
     sim.Initialize()
     np.testing.assert_array_equal(system.command_port.Eval(ctx), np.zeros(4))  # before the t = 0 tick
-    m = ol.measurement_from_navigation(nav, ol.ZERO_MEASUREMENT)
+    m = ol.measurement_from_navigation(nav, ms.ZERO_MEASUREMENT)
     s = ol.initial_state()
     for k in range(5):
         sim.AdvanceTo(k * DT)
@@ -412,7 +230,7 @@ class TruthNavigation(LeafSystem):
     def __init__(self):
         super().__init__()
         self.state_port = self.DeclareVectorInputPort("state", 13)
-        self.navigation_port = NAVIGATION_ESTIMATE.declare_output(self, self._calc)
+        self.navigation_estimate_port = NAVIGATION_ESTIMATE.declare_output(self, self._calc)
 
     def _calc(self, context, output):
         s = self.state_port.Eval(context)
@@ -429,7 +247,7 @@ def fly(params: ol.OuterLoopParameters, x0, t_end: float) -> dict:
     loop = builder.AddNamedSystem("outer_loop", ol.OuterLoop(params))
     surrogate = builder.AddNamedSystem("surrogate", sg.OnboardStabilizerSurrogate())
     builder.Connect(plant.state_port, truth.state_port)
-    builder.Connect(truth.navigation_port, loop.navigation_port)
+    builder.Connect(truth.navigation_estimate_port, loop.navigation_estimate_port)
     builder.Connect(loop.command_port, surrogate.pilot_command_port)
     builder.Connect(plant.state_port, surrogate.vehicle_state_port)
     builder.Connect(surrogate.controls_port, plant.controls_port)
@@ -466,14 +284,14 @@ def trim5():
 
 @pytest.fixture(scope="module")
 def level_hold(trim5):
-    route = gd.straight_route(3.0, cruise_speed_m_s=5.0, switching_distance_m=3.0)
+    route = gains.straight_route(3.0, cruise_speed_m_s=5.0, switching_distance_m=3.0)
     return fly(ol.OuterLoopParameters(route=route), np.array(trim5.state), 20.0)
 
 
 def test_level_flight_hold_from_trim(level_hold):
     """From the 5 m/s trim on a straight East route at 3 m: altitude within 0.1 m, heading and track held."""
     r = level_hold
-    assert np.all(r["phase"] == ol.Phase.CRUISE)
+    assert np.all(r["phase"] == tk.Phase.CRUISE)
     z_err = np.abs(r["state"][:, 2] - 3.0)
     assert z_err.max() < 0.1  # measured 0.058 m (the first 0.5 s: the estimate starts at zero)
     tail = r["t"] >= 10.0
@@ -488,7 +306,7 @@ def test_heading_capture_and_hold_in_level_flight(trim5):
     """HeadingHold-like: the trim rotated to yaw -0.5 rad; the loop turns onto the East track and holds 3 m."""
     x0 = np.array(trim5.state)
     x0[6:10] = quaternion.product([math.cos(-0.25), 0.0, 0.0, math.sin(-0.25)], x0[6:10])
-    route = gd.straight_route(3.0, cruise_speed_m_s=5.0, switching_distance_m=3.0)
+    route = gains.straight_route(3.0, cruise_speed_m_s=5.0, switching_distance_m=3.0)
     r = fly(ol.OuterLoopParameters(route=route), x0, 20.0)
     tail = r["t"] >= 12.0
     assert np.abs(r["ypr"][tail, 0]).max() < 0.01  # measured 0.0026 rad
@@ -499,7 +317,7 @@ def test_heading_capture_and_hold_in_level_flight(trim5):
 
 def test_altitude_hold_scenario_matches_the_review_sim(trim5):
     """AltitudeHold (cruise 4.0 m/s, unreachable, cubs2.md §2.6): tail-mean altitude near the review sim's 2.62 m."""
-    route = gd.straight_route(3.0, cruise_speed_m_s=4.0, switching_distance_m=3.0)
+    route = gains.straight_route(3.0, cruise_speed_m_s=4.0, switching_distance_m=3.0)
     r = fly(ol.OuterLoopParameters(route=route), np.array(trim5.state), 16.0)
     tail = slice(len(r["t"]) // 2, None)
     mean_z = r["state"][tail, 2].mean()
@@ -510,7 +328,7 @@ def test_altitude_hold_scenario_matches_the_review_sim(trim5):
 
 @pytest.fixture(scope="module")
 def takeoff_run():
-    route = gd.RouteParameters(waypoints_m=TAKEOFF_ROUTE, cruise_speed_m_s=4.5)
+    route = gains.route(waypoints_m=TAKEOFF_ROUTE, cruise_speed_m_s=4.5)
     return fly(ol.OuterLoopParameters(route=route), cubs2.initial_state(), 9.0)
 
 
@@ -526,7 +344,7 @@ def test_takeoff_full_throttle_while_on_the_wheels(takeoff_run):
     assert wheels[0] and wheels.sum() > 50
     assert np.all(r["command"][wheels, 3] == 1.0)
     assert np.all(r["tecs"][wheels, 1] == 0.30)
-    assert np.all(np.isin(r["phase"][wheels], [ol.Phase.GROUND_ROLL, ol.Phase.ROTATION]))
+    assert np.all(np.isin(r["phase"][wheels], [tk.Phase.GROUND_ROLL, tk.Phase.ROTATION]))
     held = wheels & (r["t"] > 0.0)  # the 200 Hz hold sampled the pre-tick zero stick at t = 0
     assert np.all(r["controls"][held, 3] == 1.0)
     assert np.abs(r["controls"][wheels, 0]).max() < 1e-6  # wings level
@@ -535,9 +353,9 @@ def test_takeoff_full_throttle_while_on_the_wheels(takeoff_run):
 
 def test_takeoff_rotation_starts_above_the_rotation_speed(takeoff_run):
     r = takeoff_run
-    v_rot = ol.TakeoffParameters().rotation_speed_m_s
+    v_rot = tk.TakeoffParameters().rotation_speed_m_s
     speed_est = r["estimate"][:, ol.FLIGHT_STATE.slice("speed").start]
-    k = first(r["phase"] == ol.Phase.ROTATION)
+    k = first(r["phase"] == tk.Phase.ROTATION)
     assert speed_est[k] >= v_rot > speed_est[k - 1]
     assert r["airspeed"][k] > v_rot  # the estimate lags the truth on the accelerating roll
     assert np.all(r["tecs"][:k, 0] == 0.0)  # level-fuselage pitch command before the rotation
@@ -552,7 +370,7 @@ def test_takeoff_rotation_starts_above_the_rotation_speed(takeoff_run):
 
 def test_takeoff_climb_out_holds_the_flight_path_angle(takeoff_run):
     r = takeoff_run
-    climb = r["phase"] == ol.Phase.CLIMB_OUT
+    climb = r["phase"] == tk.Phase.CLIMB_OUT
     k = first(climb)
     settled = np.flatnonzero(climb & (r["t"] >= r["t"][k] + 0.5))
     assert settled.size > 20
@@ -565,8 +383,8 @@ def test_takeoff_climb_out_holds_the_flight_path_angle(takeoff_run):
 
 def test_takeoff_hands_over_to_tecs_without_a_jump(takeoff_run):
     r = takeoff_run
-    h = first(r["phase"] == ol.Phase.HANDOVER)
-    c = first(r["phase"] == ol.Phase.CRUISE)
+    h = first(r["phase"] == tk.Phase.HANDOVER)
+    c = first(r["phase"] == tk.Phase.CRUISE)
     assert r["estimate"][h, 2] >= 2.5 > r["estimate"][h - 1, 2]
     assert (c - h) == 49  # 1 s blend: 0.02 .. 0.98 in HANDOVER, 1 in CRUISE
     # The jump that an instant switch would have made (TECS's own thrust against full thrust) ...
@@ -601,7 +419,7 @@ def test_ground_roll_holds_the_runway_heading_off_the_axes():
     x0[6:10] = (0.38268343236508984, 0.0, 0.0, -0.9238795325112867)
     r = fly(ol.OuterLoopParameters(), x0, 3.0)
     wheels = r["on_wheels"]
-    heading_error = np.array([gd.wrap(y + 3.0 * math.pi / 4) for y in r["ypr"][:, 0]])
+    heading_error = np.array([wrap_angle(y + 3.0 * math.pi / 4) for y in r["ypr"][:, 0]])
     # Measured 0.065 rad: the estimate starts at yaw 0, so the first ticks steer right until it converges.
     assert np.abs(heading_error[wheels]).max() < 0.1
     assert abs(heading_error[wheels][-1]) < 0.05  # measured 0.034 rad at lift-off

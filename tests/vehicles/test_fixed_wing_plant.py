@@ -141,7 +141,7 @@ def test_body_wrench_matches_hand_computed_aerodynamics(gear_plant, v_body, w_bo
     ctx = gear_plant.CreateDefaultContext()
     ctx.SetContinuousState(x)
     gear_plant.controls_port.FixValue(ctx, cmd)
-    F_plant = MASS * gear_plant.specific_force_port.Eval(ctx)
+    F_plant = MASS * gear_plant.specific_force_body_port.Eval(ctx)
     xdot = derivative(gear_plant, x, cmd)
     w = np.array(w_body)
     M_plant = J @ xdot[10:13] + np.cross(w, J @ w)
@@ -329,7 +329,7 @@ def test_ground_settle_onto_the_tail_wheel(gear_plant):
     normal_forces = []
 
     def monitor(root_context):
-        f = gear_plant.contact_force_port.Eval(root_context)
+        f = gear_plant.contact_force_world_port.Eval(root_context)
         normal_forces.append(f[2::3].copy())
         return EventStatus.Succeeded()
 
@@ -342,7 +342,7 @@ def test_ground_settle_onto_the_tail_wheel(gear_plant):
     assert x[0] == pytest.approx(-0.01, abs=2e-3)  # the CG slides about 1 cm aft
     heights = fw.wheel_heights(x, cubs2.CUBS2)
     assert all(-40e-6 < h < -10e-6 for h in heights)  # 20-30 um on the mains, 18 um on the tail
-    f = gear_plant.contact_force_port.Eval(ctx)
+    f = gear_plant.contact_force_world_port.Eval(ctx)
     assert np.all(f[2::3] > 0.1) and sum(f[2::3]) == pytest.approx(MASS * G, rel=1e-4)  # at rest: N = m g
     forces = np.array(normal_forces)
     assert forces.min() >= 0.0 and forces.max() <= 20.0
@@ -383,13 +383,7 @@ def test_linearisation_at_5_m_s_trim(free_plant, gear_plant, trim5):
     err_B = np.max(np.abs(lin.B - B_fd)) / np.max(np.abs(lin.B))
     assert err_A < 1e-6 and err_B < 1e-6, (err_A, err_B)
     # The float and AutoDiffXd instantiations compute the same derivative values.
-    ad = free_plant.ToAutoDiffXd()
-    ctx = ad.CreateDefaultContext()
-    ctx.SetContinuousState(x0)
-    ad.controls_port.FixValue(ctx, u0)
-    d = ad.AllocateTimeDerivatives()
-    ad.CalcTimeDerivatives(ctx, d)
-    values = np.array([e.value() for e in d.CopyToVector()])
+    values = np.array([e.value() for e in derivative(free_plant.ToAutoDiffXd(), x0, u0)])
     np.testing.assert_allclose(values, derivative(free_plant, x0, u0), rtol=1e-15, atol=1e-15)
     # The plant with the gear linearises through its gear-free twin (Linearize needs continuous-only state).
     np.testing.assert_allclose(tr.linearize_at_trim(gear_plant, trim5).A, lin.A, rtol=0, atol=1e-12)
@@ -412,17 +406,14 @@ def test_float_and_autodiff_agree_on_the_ground(gear_plant):
     u = [0.1, -0.2, 0.3, 0.8]
     ad = gear_plant.ToAutoDiffXd()
     assert len(gear_plant.GetWitnessFunctions(gear_plant.CreateDefaultContext())) == 6
-    ctx = ad.CreateDefaultContext()
+    ctx = _context(ad, x, u)
     assert ctx.num_discrete_state_groups() == 1  # the counters exist in every instantiation
     assert len(ad.GetWitnessFunctions(ctx)) == 0  # events with Python callbacks are float-only
-    ctx.SetContinuousState(x)
-    ad.controls_port.FixValue(ctx, u)
-    d = ad.AllocateTimeDerivatives()
-    ad.CalcTimeDerivatives(ctx, d)
-    values = np.array([e.value() for e in d.CopyToVector()])
+    values = np.array([e.value() for e in derivative(ad, x, u)])
     np.testing.assert_allclose(values, derivative(gear_plant, x, u), rtol=1e-14, atol=1e-14)
-    forces = np.array([e.value() for e in ad.contact_force_port.Eval(ctx)])
-    np.testing.assert_allclose(forces, gear_plant.contact_force_port.Eval(_context(gear_plant, x, u)), atol=1e-14)
+    forces = np.array([e.value() for e in ad.contact_force_world_port.Eval(ctx)])
+    floats = gear_plant.contact_force_world_port.Eval(_context(gear_plant, x, u))
+    np.testing.assert_allclose(forces, floats, atol=1e-14)
 
 
 def test_autodiff_jacobian_of_the_pure_derivative_on_the_ground():
@@ -458,7 +449,7 @@ def test_ports_and_feedthrough(gear_plant, free_plant):
     assert fw.CONTROLS.columns() == ["aileron", "elevator", "rudder", "throttle"]
     assert gear_plant.contact_force_layout.columns()[:3] == ["left_main.x", "left_main.y", "left_main.z"]
     assert free_plant.CreateDefaultContext().num_discrete_state_groups() == 0
-    assert np.all(free_plant.contact_force_port.Eval(_context(free_plant, cubs2.initial_state(), [0] * 4)) == 0)
+    assert np.all(free_plant.contact_force_world_port.Eval(_context(free_plant, cubs2.initial_state(), [0] * 4)) == 0)
     x = rb.initial_state((0, 0, 5), (4.0, 0.0, 0.0), (math.cos(0.3), 0.0, 0.0, math.sin(0.3)))
     np.testing.assert_allclose(free_plant.world_velocity_port.Eval(_context(free_plant, x, [0] * 4)),
                                [4.0 * math.cos(0.6), 4.0 * math.sin(0.6), 0.0], atol=1e-14)

@@ -9,11 +9,12 @@ up (the B321 pitch decreases; B321 pitch is positive nose-down), positive ailero
 positive rudder yaws the nose left (aerodynamically and on the tail wheel).
 
 The deployable outer loop (cubs2.md §4, §10) is :class:`vehicles.cubs2.outer_loop.OuterLoop`:
-a 50 Hz LeafSystem over the pure tick :func:`vehicles.cubs2.outer_loop.outer_loop_tick`
-(mocap smoother, :mod:`vehicles.cubs2.guidance` cross-track guidance, :mod:`vehicles.cubs2.tecs`
-total-energy control with anti-windup, attitude and stick mapping) with the takeoff phase
-(ground roll at full throttle, rotation above 1.2 x the 3.44 m/s stall speed, a climb-out at a
-fixed flight-path angle, a 1 s blended hand-over to TECS). It takes a
+a 50 Hz LeafSystem over the pure tick :func:`vehicles.cubs2.outer_loop.outer_loop_tick`, which
+composes the generic laws of :mod:`controllers.fixed_wing` (mocap smoother, cross-track guidance,
+total-energy control with anti-windup, attitude and stick mapping) on the CUBS2 parameter set
+:mod:`vehicles.cubs2.gains` with the takeoff phase :mod:`vehicles.cubs2.takeoff` (ground roll at
+full throttle, rotation above 1.2 x the 3.44 m/s stall speed, a climb-out at a fixed flight-path
+angle, a 1 s blended hand-over to TECS). It takes a
 :data:`systems.avionics.NAVIGATION_ESTIMATE` and puts out pilot-style sticks
 ``(roll, pitch, yaw, throttle)``.
 

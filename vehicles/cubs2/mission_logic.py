@@ -54,6 +54,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from geometry import checks
+from geometry.checks import FINITE, POSITIVE
 from systems import rigid_body as rb
 from systems.avionics import ARMED
 from systems.layouts import Field, VectorLayout
@@ -95,10 +96,8 @@ class MissionLogicParameters:
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 raise ValueError(f"{owner}.{name} must be an integer >= 1, got {value!r}")
             object.__setattr__(self, name, int(value))
-        for name, check, unit in (("lap_altitude_m", checks.real, "m"), ("disarm_altitude_m", checks.real, "m"),
-                                  ("phase_altitude_m", checks.real, "m"),
-                                  ("sample_period_s", checks.positive, "s")):
-            object.__setattr__(self, name, check(f"{owner}.{name}", getattr(self, name), unit))
+        checks.validate_fields(self, {"lap_altitude_m": (FINITE, "m"), "disarm_altitude_m": (FINITE, "m"),
+                                      "phase_altitude_m": (FINITE, "m"), "sample_period_s": (POSITIVE, "s")})
         stick = checks.finite_array(f"{owner}.landing_stick", self.landing_stick)
         if stick.shape != (4,):
             raise ValueError(f"{owner}.landing_stick must be 4 sticks (roll, pitch, yaw, throttle), got {stick.shape}")
@@ -161,14 +160,14 @@ def overrides(params: MissionLogicParameters, landing: bool, command, z_m: float
     return Overrides(stick, armed, phase)
 
 
-MISSION_STATUS = VectorLayout("mission_status", [
+LAP_MISSION_STATUS = VectorLayout("lap_mission_status", [
     Field("lap_count", 1, "1", "laps counted so far (the reference's lapCount)"),
     Field("landing", 1, "1", "1 once the landing has latched"),
     Field("armed", 1, "1", "armed level sent to the stabilizer (0 or 1)"),
     Field("mission_phase", 1, "1", "1 ground, 2 airborne, 3 landing (pattern); 1 for the lap counter"),
     Field("previous_waypoint", 1, "1", "the tick's current_waypoint, remembered for the next lap test"),
 ])
-"""The logic's diagnostics output."""
+"""The logic's diagnostics, the ``mission_status`` output (trace columns ``mission_logic.mission_status.*``)."""
 
 
 _STATE = VectorLayout("mission_logic_state", [
@@ -187,12 +186,27 @@ class MissionLogic(LeafSystem):
         outer_loop_status (11) ─▶ │ MissionLogic │ ──▶ armed          (1)
         vehicle_state     (13) ─▶ └──────────────┘ ──▶ mission_status (5)
 
+    .. pydrake_system::
+
+        name: MissionLogic
+        input_ports:
+        - command
+        - outer_loop_status
+        - vehicle_state
+        output_ports:
+        - pilot_command
+        - armed
+        - mission_status
+
+    Port attributes: ``command_port``, ``outer_loop_status_port``, ``vehicle_state_port``,
+    ``pilot_command_port``, ``armed_port``, ``mission_status_port``.
+
     Inputs: ``command`` (:data:`~vehicles.cubs2.outer_loop.PILOT_COMMAND`, the outer loop's
     sticks), ``outer_loop_status`` (:data:`~vehicles.cubs2.outer_loop.OUTER_LOOP_STATUS`; only
     ``current_waypoint`` is read) and ``vehicle_state`` (the plant's 13-entry state; only z is
     read). Outputs: ``pilot_command`` (the stick selection, for the stabilizer), ``armed``
     (:data:`ARMED`, for the stabilizer's ``armed`` input) and ``mission_status``
-    (:data:`MISSION_STATUS`). Every output feeds through from ``outer_loop_status`` (the
+    (:data:`LAP_MISSION_STATUS`). Every output feeds through from ``outer_loop_status`` (the
     current tick's waypoint), ``command`` and ``vehicle_state`` (the continuous z of the
     overrides); connect them to state outputs (the outer loop's, the plant's), as the mission
     diagram does, and no algebraic loop forms.
@@ -204,11 +218,9 @@ class MissionLogic(LeafSystem):
 
     def __init__(self, params: MissionLogicParameters):
         super().__init__()
-        if not isinstance(params, MissionLogicParameters):
-            raise ValueError(f"params must be a MissionLogicParameters, got {type(params).__name__}: {params!r}")
-        self.params = params
+        self.params = checks.instance_of("params", params, MissionLogicParameters)
         self.command_port = PILOT_COMMAND.declare_input(self, "command")
-        self.status_port = OUTER_LOOP_STATUS.declare_input(self)
+        self.outer_loop_status_port = OUTER_LOOP_STATUS.declare_input(self, "outer_loop_status")
         self.vehicle_state_port = self.DeclareVectorInputPort("vehicle_state", rb.STATE_SIZE)
         initial = _STATE.pack(lap_count=0, previous_waypoint=INITIAL_MEMORY.previous_waypoint, landing=0,
                               tick_z=0.0, started=0)
@@ -216,7 +228,7 @@ class MissionLogic(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(params.sample_period_s, 0.0, self._update)
         self.pilot_command_port = PILOT_COMMAND.declare_output(self, self._calc_pilot_command, "pilot_command")
         self.armed_port = ARMED.declare_output(self, self._calc_armed, "armed")
-        self.mission_status_port = MISSION_STATUS.declare_output(self, self._calc_status, "mission_status")
+        self.mission_status_port = LAP_MISSION_STATUS.declare_output(self, self._calc_status, "mission_status")
 
     def _memory(self, x) -> LapMemory:
         return LapMemory(int(round(x[0])), int(round(x[1])), x[2] > 0.5)
@@ -227,7 +239,7 @@ class MissionLogic(LeafSystem):
         memory = self._memory(x)
         if x[4] < 0.5:
             return memory
-        return lap_step(self.params, memory, self.status_port.Eval(context)[_WAYPOINT], x[3])
+        return lap_step(self.params, memory, self.outer_loop_status_port.Eval(context)[_WAYPOINT], x[3])
 
     def _overrides(self, context) -> tuple[LapMemory, Overrides]:
         memory = self.tick_memory(context)

@@ -8,7 +8,8 @@ gear-free trim or free-flight plant. Every record is frozen and validated on con
 a bad value raises ``ValueError`` naming the field and the value.
 
 Note the reference's gravity 9.81 m/s^2 (not the project's standard 9.80665) and that the
-outer loop's flight-tuned mass (0.063 kg, cubs2.md §4.2) is not the plant's 0.065 kg.
+outer loop's flight-tuned mass (0.063 kg, cubs2.md §4.2; :data:`vehicles.cubs2.gains.VEHICLE`) is
+not the plant's 0.065 kg.
 """
 
 from __future__ import annotations

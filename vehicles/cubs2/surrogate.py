@@ -47,6 +47,8 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from geometry import checks
+from geometry._scalar import clip
+from geometry.checks import FINITE, NONNEGATIVE, POSITIVE
 from systems import rigid_body as rb
 from systems.layouts import Field, VectorLayout
 from vehicles.templates.fixed_wing import CONTROLS
@@ -55,10 +57,6 @@ from .outer_loop import PILOT_COMMAND
 
 AIRSPEED_EPS_M_S = 1e-6
 """Added to |v_body| for the airspeed, as the plant's ``air_data`` does (no wind)."""
-
-
-def _clip(x: float, lo: float, hi: float) -> float:
-    return lo if x < lo else (hi if x > hi else x)
 
 
 @dataclass(frozen=True)
@@ -94,18 +92,13 @@ class SurrogateParameters:
 
     def __post_init__(self):
         owner = "SurrogateParameters"
-        for name, check, unit in (("max_roll_setpoint_rad", checks.nonnegative, "rad"),
-                                  ("max_pitch_setpoint_rad", checks.nonnegative, "rad"),
-                                  ("max_yaw_rate_rad_s", checks.real, "rad/s"),
-                                  ("roll_tilt_gain", checks.real, "1/s"), ("pitch_tilt_gain", checks.real, "1/s"),
-                                  ("max_roll_rate_rad_s", checks.nonnegative, "rad/s"),
-                                  ("max_pitch_rate_rad_s", checks.nonnegative, "rad/s"),
-                                  ("protection_speed_low_m_s", checks.real, "m/s"),
-                                  ("protection_speed_high_m_s", checks.real, "m/s"),
-                                  ("protection_pitch_slope_rad_per_m_s", checks.real, "rad s/m"),
-                                  ("protection_blend_speed_m_s", checks.positive, "m/s"),
-                                  ("sample_period_s", checks.positive, "s")):
-            object.__setattr__(self, name, check(f"{owner}.{name}", getattr(self, name), unit))
+        checks.validate_fields(self, {
+            "max_roll_setpoint_rad": (NONNEGATIVE, "rad"), "max_pitch_setpoint_rad": (NONNEGATIVE, "rad"),
+            "max_yaw_rate_rad_s": (FINITE, "rad/s"), "roll_tilt_gain": (FINITE, "1/s"),
+            "pitch_tilt_gain": (FINITE, "1/s"), "max_roll_rate_rad_s": (NONNEGATIVE, "rad/s"),
+            "max_pitch_rate_rad_s": (NONNEGATIVE, "rad/s"), "protection_speed_low_m_s": (FINITE, "m/s"),
+            "protection_speed_high_m_s": (FINITE, "m/s"), "protection_pitch_slope_rad_per_m_s": (FINITE, "rad s/m"),
+            "protection_blend_speed_m_s": (POSITIVE, "m/s"), "sample_period_s": (POSITIVE, "s")})
         gains = checks.finite_array(f"{owner}.rate_gains", self.rate_gains)
         if gains.shape != (3,):
             raise ValueError(f"{owner}.rate_gains must be 3 gains (aileron, elevator, rudder; s/rad), "
@@ -139,8 +132,8 @@ def tilt_rate_setpoint(up_body, roll_sp: float, pitch_sp: float, roll_gain: floa
     dx, dy, dz = -math.sin(pitch_sp), cp * math.sin(roll_sp), cp * math.cos(roll_sp)
     e1 = uy * dz - uz * dy
     e2 = uz * dx - ux * dz
-    return (_clip(-roll_gain * e1, -max_roll_rate, max_roll_rate),
-            _clip(pitch_gain * e2, -max_pitch_rate, max_pitch_rate))
+    return (clip(-roll_gain * e1, -max_roll_rate, max_roll_rate),
+            clip(pitch_gain * e2, -max_pitch_rate, max_pitch_rate))
 
 
 def surrogate_law(params: SurrogateParameters, pilot_command, armed: float, gyro, up_body,
@@ -150,21 +143,21 @@ def surrogate_law(params: SurrogateParameters, pilot_command, armed: float, gyro
     wx, wy, wz = (float(c) for c in gyro)
     v = float(airspeed_m_s)
     p = params
-    a = _clip(float(armed), 0.0, 1.0)
+    a = clip(float(armed), 0.0, 1.0)
     v_lo, v_hi = p.protection_speed_low_m_s, p.protection_speed_high_m_s
-    authority = _clip((v - v_lo) / (v_hi - v_lo), 0.0, 1.0)
+    authority = clip((v - v_lo) / (v_hi - v_lo), 0.0, 1.0)
     phi_max, theta_max = p.max_roll_setpoint_rad, p.max_pitch_setpoint_rad
-    phi_sp = a * _clip(phi_max * s1, -phi_max, phi_max)
-    theta_sp = a * _clip(theta_max * (min(s2, 0.0) + authority * max(s2, 0.0)), -theta_max, theta_max)
-    w_low = _clip((v_lo - v) / p.protection_blend_speed_m_s, 0.0, 1.0)
+    phi_sp = a * clip(phi_max * s1, -phi_max, phi_max)
+    theta_sp = a * clip(theta_max * (min(s2, 0.0) + authority * max(s2, 0.0)), -theta_max, theta_max)
+    w_low = clip((v_lo - v) / p.protection_blend_speed_m_s, 0.0, 1.0)
     theta_prot = -p.protection_pitch_slope_rad_per_m_s * max(v_lo - v, 0.0)
     theta_eff = theta_sp + w_low * (min(theta_sp, theta_prot) - theta_sp)
     p_sp, q_sp = tilt_rate_setpoint(up_body, phi_sp, theta_eff, p.roll_tilt_gain, p.pitch_tilt_gain,
                                     p.max_roll_rate_rad_s, p.max_pitch_rate_rad_s)
     r_sp = p.max_yaw_rate_rad_s * s3
     ka, ke, kr = p.rate_gains
-    controls = (a * _clip(ka * (p_sp - wx), -1.0, 1.0), a * _clip(ke * (q_sp + wy), -1.0, 1.0),
-                a * _clip(kr * (r_sp - wz), -1.0, 1.0), a * _clip(s4, 0.0, 1.0))
+    controls = (a * clip(ka * (p_sp - wx), -1.0, 1.0), a * clip(ke * (q_sp + wy), -1.0, 1.0),
+                a * clip(kr * (r_sp - wz), -1.0, 1.0), a * clip(s4, 0.0, 1.0))
     return SurrogateOutput(controls, phi_sp, theta_sp, theta_eff, (p_sp, q_sp, r_sp))
 
 
@@ -197,12 +190,27 @@ class OnboardStabilizerSurrogate(LeafSystem):
         armed          (1) ──▶ │ OnboardStabilizerSurrogate │ ──▶ attitude_command (2)
         vehicle_state (13) ──▶ └────────────────────────────┘
 
+    .. pydrake_system::
+
+        name: OnboardStabilizerSurrogate
+        input_ports:
+        - pilot_command
+        - armed
+        - vehicle_state
+        output_ports:
+        - controls
+        - attitude_command
+
+    Port attributes: ``pilot_command_port``, ``armed_port``, ``vehicle_state_port``,
+    ``controls_port``, ``attitude_command_port``.
+
     Inputs: ``pilot_command`` (:data:`vehicles.cubs2.outer_loop.PILOT_COMMAND`: normalised
     sticks), ``armed`` (a level in [0, 1]; **optional**: unconnected means armed, 1.0) and
     ``vehicle_state`` (the plant's 13-entry ``state``, from which :func:`vehicle_signals` takes
     the FLU gyro, up_body and the airspeed). Every ``params.sample_period_s`` (0.005 s, offset 0)
-    a periodic discrete update evaluates :func:`surrogate_law` and latches the result; the
-    outputs are read from that state (zero-order hold, zeros before the first sample at t = 0),
+    a periodic discrete update evaluates :func:`surrogate_law` and latches the result in two
+    discrete-state groups, one per output; both outputs are state output ports (zero-order hold,
+    zeros before the first sample at t = 0),
     so ``controls`` (:data:`vehicles.templates.fixed_wing.CONTROLS`) can feed the plant without
     an algebraic loop. The reference surrogate is continuous and cubs2.md §6 holds its output at 200 Hz;
     this system is that held fixture.
@@ -219,28 +227,20 @@ class OnboardStabilizerSurrogate(LeafSystem):
 
     def __init__(self, params: SurrogateParameters = SurrogateParameters()):
         super().__init__()
-        if not isinstance(params, SurrogateParameters):
-            raise ValueError(f"params must be a SurrogateParameters, got {type(params).__name__}: {params!r}")
-        self.params = params
+        self.params = checks.instance_of("params", params, SurrogateParameters)
         self.pilot_command_port = PILOT_COMMAND.declare_input(self)
         self.armed_port = self.DeclareVectorInputPort("armed", 1)
         self.vehicle_state_port = self.DeclareVectorInputPort("vehicle_state", rb.STATE_SIZE)
-        self._state_index = self.DeclareDiscreteState(BasicVector(np.zeros(CONTROLS.size + ATTITUDE_COMMAND.size)))
+        self._controls_index = self.DeclareDiscreteState(BasicVector(np.zeros(CONTROLS.size)))
+        self._attitude_command_index = self.DeclareDiscreteState(BasicVector(np.zeros(ATTITUDE_COMMAND.size)))
         self.DeclarePeriodicDiscreteUpdateEvent(params.sample_period_s, 0.0, self._update)
-        state_only = {self.xd_ticket()}
-        self.controls_port = CONTROLS.declare_output(self, self._calc_controls, "controls", state_only)
-        self.attitude_command_port = ATTITUDE_COMMAND.declare_output(
-            self, self._calc_attitude_command, "attitude_command", state_only)
+        self.controls_port = self.DeclareStateOutputPort("controls", self._controls_index)
+        self.attitude_command_port = self.DeclareStateOutputPort("attitude_command", self._attitude_command_index)
 
     def _update(self, context, discrete_state):
         armed = self.armed_port.Eval(context)[0] if self.armed_port.HasValue(context) else 1.0
         gyro, up, airspeed = vehicle_signals(self.vehicle_state_port.Eval(context))
         out = surrogate_law(self.params, self.pilot_command_port.Eval(context).tolist(), armed, gyro, up, airspeed)
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(
-            np.array([*out.controls, out.roll_setpoint, out.pitch_setpoint]))
-
-    def _calc_controls(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._state_index).get_value()[:4])
-
-    def _calc_attitude_command(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._state_index).get_value()[4:])
+        discrete_state.get_mutable_vector(self._controls_index).SetFromVector(np.array(out.controls))
+        discrete_state.get_mutable_vector(self._attitude_command_index).SetFromVector(
+            np.array([out.roll_setpoint, out.pitch_setpoint]))

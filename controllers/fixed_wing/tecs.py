@@ -1,8 +1,11 @@
-"""CUBS2 total-energy control (TECS): the vehicle and gain records and one tick (cubs2.md §4.2, §4.5).
+"""Total-energy control (TECS) of a fixed-wing aircraft: the airframe and gain records and one tick.
 
 Reference: ``tecsTransition`` / ``TECSController`` in ``Vehicles/Cubs2/OuterLoopComponents.mo`` of
-CogniPilot/modelica_models, after NASA CR-178285 Eq. 3-4. With the weight ``W = m g``, the drag
-``D``, the estimated flight-path angle ``gamma``, acceleration ``a`` and roll ``phi``, each tick:
+CogniPilot/modelica_models (cubs2.md §4.2, §4.5), after NASA CR-178285 Eq. 3-4. The records carry
+no defaults: an aircraft supplies its own (the CUBS2 set is :mod:`vehicles.cubs2.gains`).
+
+With the weight ``W = m g``, the drag ``D``, the estimated flight-path angle ``gamma``,
+acceleration ``a`` and roll ``phi``, each tick:
 
 * ``a_b = clip(a_sp, -D/m, (T_max - D)/m)``;
 * total-energy rate (specific, in units of g): ``TE_c = gamma_sp + a_b/g``, ``TE_e = gamma + a/g``;
@@ -19,9 +22,9 @@ CogniPilot/modelica_models, after NASA CR-178285 Eq. 3-4. With the weight ``W = 
 
 Pitch sign (cubs2.md §3): ``pitch`` is a **B321 pitch angle, positive nose-down** in this
 project's ENU/FLU frames. The reference math is kept as written, so TECS asks for a positive
-(nose-down) pitch when it wants more flight-path angle; with ``pitchKp = 0.075`` the command
-stays within about +-0.05 rad, the loop gain is about 0.07 and altitude is flown through thrust.
-Changing that sign is a lead decision (see ``tests/vehicles/test_cubs2_outer_loop.py``).
+(nose-down) pitch when it wants more flight-path angle; with the CUBS2 ``pitch_kp = 0.075`` the
+command stays within about +-0.05 rad, the loop gain is about 0.07 and altitude is flown through
+thrust. Changing that sign is a lead decision (see ``tests/vehicles/test_cubs2_outer_loop.py``).
 
 Consequence kept from the reference: on the first tick ``pre(thrust) = 0`` while ``T_ff`` is
 large, so the tracking term drives the thrust integral straight to its lower clamp.
@@ -30,38 +33,34 @@ large, so the tracking term drives the thrust integral straight to its lower cla
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import NamedTuple
 
 from controllers import pid
 from geometry import checks
-
-
-def _clip(x: float, lo: float, hi: float) -> float:
-    return lo if x < lo else (hi if x > hi else x)
+from geometry._scalar import clip
+from geometry.checks import FINITE, NONNEGATIVE, POSITIVE
 
 
 @dataclass(frozen=True)
 class VehicleParameters:
-    """The outer loop's model of the airframe (the reference's ``VehicleParameters``; immutable)."""
+    """The energy controller's model of the airframe (the reference's ``VehicleParameters``; immutable)."""
 
-    gravity_m_s2: float = 9.81
+    gravity_m_s2: float
     """g (m/s^2), > 0."""
-    mass_kg: float = 0.063
-    """Flight-tuned mass (kg), > 0 (the plant simulates 0.065 kg)."""
-    max_thrust_n: float = 0.30
+    mass_kg: float
+    """Mass (kg), > 0: the controller's (flight-tuned) value, which need not be the plant's."""
+    max_thrust_n: float
     """Thrust at full throttle (N), > 0; throttle stick = thrust / max_thrust_n."""
-    trim_thrust_n: float = 0.12
-    """Thrust feedforward at zero energy rate (N), >= 0 (40 % throttle)."""
-    envelope_drag_n: float = 0.07
+    trim_thrust_n: float
+    """Thrust feedforward at zero energy rate (N), >= 0."""
+    envelope_drag_n: float
     """Drag D used for the acceleration bounds (N), >= 0."""
 
     def __post_init__(self):
-        owner = "VehicleParameters"
-        for name, check, unit in (("gravity_m_s2", checks.positive, "m/s^2"), ("mass_kg", checks.positive, "kg"),
-                                  ("max_thrust_n", checks.positive, "N"), ("trim_thrust_n", checks.nonnegative, "N"),
-                                  ("envelope_drag_n", checks.nonnegative, "N")):
-            object.__setattr__(self, name, check(f"{owner}.{name}", getattr(self, name), unit))
+        checks.validate_fields(self, {
+            "gravity_m_s2": (POSITIVE, "m/s^2"), "mass_kg": (POSITIVE, "kg"), "max_thrust_n": (POSITIVE, "N"),
+            "trim_thrust_n": (NONNEGATIVE, "N"), "envelope_drag_n": (NONNEGATIVE, "N")})
 
     @property
     def weight_n(self) -> float:
@@ -73,44 +72,40 @@ class VehicleParameters:
 class TecsParameters:
     """TECS gains and limits (the reference's ``TecsParameters``; immutable)."""
 
-    thrust_kp: float = 0.05
+    thrust_kp: float
     """Thrust proportional gain per unit of energy-rate error, times W (1)."""
-    thrust_ki: float = 0.004854133294500267
-    """Thrust integral gain, times W (1/s): a 10 s unit-error ramp to 10 % throttle."""
-    thrust_integral_limit_n: float = 0.03
+    thrust_ki: float
+    """Thrust integral gain, times W (1/s)."""
+    thrust_integral_limit_n: float
     """Clamp of the thrust integral (N), >= 0."""
-    pitch_kp: float = 0.075
+    pitch_kp: float
     """Pitch proportional gain per unit of energy-distribution error (rad)."""
-    pitch_ki: float = 0.0
+    pitch_ki: float
     """Pitch integral gain (rad/s)."""
-    pitch_integral_limit_rad: float = 0.0
+    pitch_integral_limit_rad: float
     """Clamp of the pitch integral (rad), >= 0 (0: no integral)."""
-    tracking_time_s: float = 0.2
-    """Back-calculation time constant of both PIDs (s)."""
-    pitch_limit_rad: float = 0.20943951023931953
-    """|pitch| command limit (rad), >= 0 (12 deg)."""
-    turn_thrust_gain: float = 0.5
+    tracking_time_s: float
+    """Back-calculation time constant of both PIDs (s), > 0 and >= sample_period_s."""
+    pitch_limit_rad: float
+    """|pitch| command limit (rad), >= 0."""
+    turn_thrust_gain: float
     """Thrust feedforward per unit of excess load factor, times W (1)."""
-    turn_pitch_gain: float = 0.0
+    turn_pitch_gain: float
     """Pitch feedforward per unit of excess load factor (rad)."""
-    sample_period_s: float = 0.02
+    sample_period_s: float
     """Tick period dt (s), > 0."""
-    vehicle: VehicleParameters = field(default_factory=VehicleParameters)
+    vehicle: VehicleParameters
     """The airframe model (weight, thrust, drag)."""
 
     def __post_init__(self):
         owner = "TecsParameters"
-        if not isinstance(self.vehicle, VehicleParameters):
-            raise ValueError(f"{owner}.vehicle must be a VehicleParameters, got {type(self.vehicle).__name__}")
-        for name, check, unit in (("thrust_kp", checks.real, ""), ("thrust_ki", checks.real, "1/s"),
-                                  ("thrust_integral_limit_n", checks.nonnegative, "N"),
-                                  ("pitch_kp", checks.real, "rad"), ("pitch_ki", checks.real, "rad/s"),
-                                  ("pitch_integral_limit_rad", checks.nonnegative, "rad"),
-                                  ("tracking_time_s", checks.positive, "s"),
-                                  ("pitch_limit_rad", checks.nonnegative, "rad"),
-                                  ("turn_thrust_gain", checks.real, ""), ("turn_pitch_gain", checks.real, "rad"),
-                                  ("sample_period_s", checks.positive, "s")):
-            object.__setattr__(self, name, check(f"{owner}.{name}", getattr(self, name), unit))
+        checks.instance_of(f"{owner}.vehicle", self.vehicle, VehicleParameters)
+        checks.validate_fields(self, {
+            "thrust_kp": FINITE, "thrust_ki": (FINITE, "1/s"), "thrust_integral_limit_n": (NONNEGATIVE, "N"),
+            "pitch_kp": (FINITE, "rad"), "pitch_ki": (FINITE, "rad/s"),
+            "pitch_integral_limit_rad": (NONNEGATIVE, "rad"), "tracking_time_s": (POSITIVE, "s"),
+            "pitch_limit_rad": (NONNEGATIVE, "rad"), "turn_thrust_gain": FINITE, "turn_pitch_gain": (FINITE, "rad"),
+            "sample_period_s": (POSITIVE, "s")})
         v = self.vehicle
         w = v.weight_n
         try:
@@ -181,7 +176,7 @@ def tecs_step(params: TecsParameters, state: TecsState, flight_path_angle_sp: fl
     v = params.vehicle
     g, w = v.gravity_m_s2, v.weight_n
     a_lo, a_hi = params._bounds
-    a_b = _clip(float(acceleration_sp), a_lo, a_hi)
+    a_b = clip(float(acceleration_sp), a_lo, a_hi)
     te_c = flight_path_angle_sp + a_b / g
     te_e = flight_path_angle + acceleration / g
     ed_c = flight_path_angle_sp - a_b / g
@@ -193,10 +188,10 @@ def tecs_step(params: TecsParameters, state: TecsState, flight_path_angle_sp: fl
     r_p, s_p = pid.step(params.pitch_pid, state.pitch, ed_c, ed_e, state.applied_pitch - theta_ff)
     t_max, p_max = v.max_thrust_n, params.pitch_limit_rad
     commands = TecsCommands(
-        pitch=_clip(theta_ff + r_p.unconstrained, -p_max, p_max),
-        thrust=_clip(t_ff + r_t.unconstrained, 0.0, t_max),
-        pitch_preview=_clip(theta_ff + r_p.preview, -p_max, p_max),
-        thrust_preview=_clip(t_ff + r_t.preview, 0.0, t_max),
+        pitch=clip(theta_ff + r_p.unconstrained, -p_max, p_max),
+        thrust=clip(t_ff + r_t.unconstrained, 0.0, t_max),
+        pitch_preview=clip(theta_ff + r_p.preview, -p_max, p_max),
+        thrust_preview=clip(t_ff + r_t.preview, 0.0, t_max),
     )
     return TecsResult(commands, TecsState(s_t, s_p, commands.pitch, commands.thrust),
                       te_c - te_e, ed_c - ed_e, a_b, t_ff)

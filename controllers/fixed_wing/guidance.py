@@ -1,7 +1,9 @@
-"""CUBS2 route guidance: the route record and the cross-track guidance law (cubs2.md §4.2, §4.4).
+"""Fixed-wing route guidance: the route record and the cross-track guidance law.
 
 Reference: ``RouteParameters`` and ``CrossTrackGuidance`` in ``Vehicles/Cubs2/OuterLoopComponents.mo``
-of CogniPilot/modelica_models. The route is a closed list of straight segments between
+of CogniPilot/modelica_models (cubs2.md §4.2, §4.4). The record carries no defaults: an aircraft
+supplies its route and gains (the CUBS2 set, with the reference's route, is
+:mod:`vehicles.cubs2.gains`). The route is a closed list of straight segments between
 waypoints (ENU, m); the aircraft flies segment ``k`` from ``waypoints[k-1]`` to ``waypoints[k]``
 (1-based ``k`` = the reference's ``currentWaypoint``). Each tick, with ``p`` the estimated
 position and ``V`` the estimated speed:
@@ -12,10 +14,12 @@ position and ``V`` the estimated speed:
 * altitude: ``z_path = z_start + progress (z_end - z_start)``, ``e_z = z_path - p_z``;
   ``gamma_sp = clip(atan2(k_h e_z, d_look), +-gamma_max)``;
 * cross-track: ``e_ct = r.n`` (positive left of the track), ``delta = atan2(-e_ct, d_ct)``,
-  ``heading_sp = wrap(psi_seg + delta)`` (ENU yaw sense: counter-clockwise from East);
+  ``heading_sp = wrap_angle(psi_seg + delta)`` (ENU yaw sense: counter-clockwise from East);
 * speed: ``speed_sp = V_cruise``, ``acceleration_sp = k_v (V_cruise - V)``;
 * switching, along-track only: when ``remaining < d_switch`` the next tick flies segment
   ``k + 1`` (``1`` after the last). There is no airborne gate (the newest reference).
+
+:func:`straight_waypoints` lays out a straight route's waypoints (the scenarios' level routes).
 """
 
 from __future__ import annotations
@@ -27,40 +31,29 @@ from typing import NamedTuple
 import numpy as np
 
 from geometry import checks
-
-DEFAULT_WAYPOINTS_M = ((0.0, 0.0, 0.0), (-8.0, -8.0, 3.0), (-8.0, 2.0, 3.0), (18.0, 2.0, 3.0),
-                       (18.0, -8.0, 3.0), (5.0, -8.0, 3.0), (-8.0, -8.0, 3.0))
-"""The reference's default route (7 waypoints, 6 segments; ENU, m)."""
-
-
-def wrap(angle: float) -> float:
-    """``atan2(sin a, cos a)``: the angle in (-pi, pi]."""
-    return math.atan2(math.sin(angle), math.cos(angle))
-
-
-def _clip(x: float, lo: float, hi: float) -> float:
-    return lo if x < lo else (hi if x > hi else x)
+from geometry._scalar import clip, wrap_angle
+from geometry.checks import NONNEGATIVE, POSITIVE
 
 
 @dataclass(frozen=True, eq=False)
 class RouteParameters:
     """The route and the guidance gains (the reference's ``RouteParameters``; immutable)."""
 
-    waypoints_m: object = DEFAULT_WAYPOINTS_M
+    waypoints_m: object
     """(n + 1, 3) waypoints, ENU (m); segment k runs from row k-1 to row k (n >= 1 segments)."""
-    cruise_speed_m_s: float = 4.5
+    cruise_speed_m_s: float
     """Speed setpoint (m/s), > 0."""
-    altitude_to_flight_path_gain: float = 2.0
+    altitude_to_flight_path_gain: float
     """k_h in ``atan2(k_h e_z, d_look)`` (1), >= 0."""
-    altitude_lookahead_m: float = 8.0
+    altitude_lookahead_m: float
     """d_look (m), > 0."""
-    flight_path_angle_limit_rad: float = 0.12
+    flight_path_angle_limit_rad: float
     """|gamma_sp| limit (rad), >= 0."""
-    speed_to_acceleration_gain: float = 1.0
+    speed_to_acceleration_gain: float
     """k_v (1/s), >= 0."""
-    cross_track_steering_m: float = 4.25
+    cross_track_steering_m: float
     """d_ct (m), > 0: the heading correction is 45 deg when |e_ct| = d_ct."""
-    switching_distance_m: float = 4.0
+    switching_distance_m: float
     """Switch to the next segment when the remaining along-track distance is below this (m), >= 0."""
     n_segments: int = field(init=False)
     """Number of segments, len(waypoints_m) - 1."""
@@ -74,14 +67,11 @@ class RouteParameters:
         wp.setflags(write=False)
         object.__setattr__(self, "waypoints_m", wp)
         object.__setattr__(self, "n_segments", wp.shape[0] - 1)
-        for name, check, unit in (("cruise_speed_m_s", checks.positive, "m/s"),
-                                  ("altitude_to_flight_path_gain", checks.nonnegative, ""),
-                                  ("altitude_lookahead_m", checks.positive, "m"),
-                                  ("flight_path_angle_limit_rad", checks.nonnegative, "rad"),
-                                  ("speed_to_acceleration_gain", checks.nonnegative, "1/s"),
-                                  ("cross_track_steering_m", checks.positive, "m"),
-                                  ("switching_distance_m", checks.nonnegative, "m")):
-            object.__setattr__(self, name, check(f"{owner}.{name}", getattr(self, name), unit))
+        checks.validate_fields(self, {
+            "cruise_speed_m_s": (POSITIVE, "m/s"), "altitude_to_flight_path_gain": NONNEGATIVE,
+            "altitude_lookahead_m": (POSITIVE, "m"), "flight_path_angle_limit_rad": (NONNEGATIVE, "rad"),
+            "speed_to_acceleration_gain": (NONNEGATIVE, "1/s"), "cross_track_steering_m": (POSITIVE, "m"),
+            "switching_distance_m": (NONNEGATIVE, "m")})
         # Per-segment constants for the tick (plain floats).
         segments = []
         for k in range(self.n_segments):
@@ -133,16 +123,16 @@ def guidance_step(route: RouteParameters, current_waypoint: int, position_m, spe
     px, py, pz = (float(c) for c in position_m)
     rx, ry = px - x0, py - y0
     s = rx * ux + ry * uy
-    remaining = max(0.0, length - _clip(s, 0.0, length))
-    progress = _clip(s / length, 0.0, 1.0)
+    remaining = max(0.0, length - clip(s, 0.0, length))
+    progress = clip(s / length, 0.0, 1.0)
     e_z = z0 + progress * (z1 - z0) - pz
     e_ct = -rx * uy + ry * ux
     gmax = route.flight_path_angle_limit_rad
     setpoints = GuidanceSetpoints(
         speed=route.cruise_speed_m_s,
-        flight_path_angle=_clip(math.atan2(route.altitude_to_flight_path_gain * e_z, route.altitude_lookahead_m),
+        flight_path_angle=clip(math.atan2(route.altitude_to_flight_path_gain * e_z, route.altitude_lookahead_m),
                                 -gmax, gmax),
-        heading=wrap(psi + math.atan2(-e_ct, route.cross_track_steering_m)),
+        heading=wrap_angle(psi + math.atan2(-e_ct, route.cross_track_steering_m)),
         acceleration=route.speed_to_acceleration_gain * (route.cruise_speed_m_s - float(speed_m_s)),
     )
     if remaining < route.switching_distance_m:
@@ -150,12 +140,12 @@ def guidance_step(route: RouteParameters, current_waypoint: int, position_m, spe
     return GuidanceResult(setpoints, k, e_ct, e_z, remaining)
 
 
-def straight_route(altitude_m: float, heading_rad: float = 0.0, spacing_m: float = 30.0, n_segments: int = 6,
-                   start_m=(0.0, 0.0), **gains) -> RouteParameters:
-    """A straight route of ``n_segments`` legs at ``altitude_m`` along ``heading_rad`` (the scenarios' 3 m route)."""
+def straight_waypoints(altitude_m: float, heading_rad: float, spacing_m: float, n_segments: int,
+                       start_m=(0.0, 0.0)) -> np.ndarray:
+    """The ``(n_segments + 1, 3)`` waypoints of a straight route at ``altitude_m`` along ``heading_rad`` (ENU, m)."""
     h = checks.real("altitude_m", altitude_m, "m")
     psi = checks.real("heading_rad", heading_rad, "rad")
     d = checks.positive("spacing_m", spacing_m, "m")
     x0, y0 = (checks.real("start_m", c, "m") for c in start_m)
     rows = [(x0 + i * d * math.cos(psi), y0 + i * d * math.sin(psi), h) for i in range(int(n_segments) + 1)]
-    return RouteParameters(waypoints_m=np.array(rows), **gains)
+    return np.array(rows)

@@ -1,0 +1,199 @@
+"""The fixed-wing Drake plant: :class:`FixedWingPlant` (scalar-templated over float and AutoDiffXd)."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.systems.framework import BasicVector_, ContinuousStateIndex, LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from geometry import quaternion
+from geometry._scalar import unit_quaternion, vector
+from systems import contact
+from systems import rigid_body as rb
+
+from .aerodynamics import _air_data, _deflections
+from .dynamics import _wrench
+from .gear import _ground
+from .layouts import AIR_DATA, CONTROLS, contact_force_layout
+from .parameters import FixedWingParameters, check_parameters
+
+
+@TemplateSystem.define("FixedWingPlant_", T_list=(float, AutoDiffXd))
+def FixedWingPlant_(T):
+    class Impl(LeafSystem_[T]):
+        """A fixed-wing aircraft: rigid body, aerodynamics, thrust and an eventful wheeled gear.
+
+        ::
+
+                        ┌────────────────┐ ──▶ state                (13)
+                        │                │ ──▶ air_data              (7)
+            controls ─▶ │ FixedWingPlant │ ──▶ specific_force_body   (3)
+              (4)       │                │ ──▶ world_velocity        (3)
+                        └────────────────┘ ──▶ contact_force_world (3 n)
+
+        .. pydrake_system::
+
+            name: FixedWingPlant
+            input_ports:
+            - controls
+            output_ports:
+            - state
+            - air_data
+            - specific_force_body
+            - world_velocity
+            - contact_force_world
+
+        Port attributes: ``controls_port``, ``state_port``, ``air_data_port``,
+        ``specific_force_body_port``, ``world_velocity_port``, ``contact_force_world_port``.
+
+        Input ``controls`` (:data:`CONTROLS`): aileron, elevator, rudder in [-1, 1] and throttle
+        in [0, 1], all clipped. Continuous state (13), and output ``state`` (a state output port, the
+        continuous state itself): :data:`systems.rigid_body.STATE`
+        ``[p_world (ENU, m), v_body (FLU, m/s), q_wxyz (body to world), omega_body (rad/s)]``.
+        Outputs: ``air_data`` (:data:`AIR_DATA`: airspeed m/s, alpha incl. incidence in rad —
+        the reference's ``alpha_deg`` is this times 57.29577951308232 — beta rad, deflections rad,
+        clipped throttle); ``specific_force_body`` (:data:`systems.rigid_body.SPECIFIC_FORCE`, ``F_b/m`` in m/s^2,
+        FLU); ``world_velocity`` (``R v_b``, ENU m/s); ``contact_force_world``
+        (:func:`contact_force_layout`, N per wheel, ENU). ``state``, ``world_velocity`` and
+        ``contact_force_world`` depend on the state only; ``air_data`` and ``specific_force_body``
+        also on ``controls`` (deflections, thrust, control forces), so only they feed through.
+
+        Equations: with ``R = R(q)`` and the FRD air-relative velocity ``(U, V, W) = (u, -v, -w)``,
+        ``Vt = |(U, V, W)| + eps``, ``alpha = atan2(W, U) + i_w``, ``beta = atan2(V, |(U, W)| + eps)``,
+        the aerodynamic force ``q S (-CD wx + CY wy - CL wz)`` (wind axes, FRD) and moment
+        ``q S (b Cl, c Cm, b Cn)`` with ``q = rho Vt^2/2`` and the stall-blended coefficients of
+        :func:`aerodynamic_coefficients` are flipped back to FLU, the thrust ``thr_max * thr`` acts
+        along body x, and each wheel adds the clipped spring-damper and capped viscous force of
+        :func:`ground_wrench` while its height ``p_z + (R r_i)_z`` is negative (plus the tail-wheel
+        steering moment); the sum drives :func:`systems.rigid_body.state_derivative` (gravity
+        ``(0, 0, -g)``, quaternion-norm gain).
+
+        Events: the contact gate ``h_i < 0`` is a value branch, localised by one touchdown and one
+        lift-off witness per wheel (:class:`systems.contact.GroundContactEvents`; the float
+        instantiation declares the witnesses, every instantiation declares the counter state, so
+        scalar conversion keeps the state layout). ``disable_ground = 1`` removes the gear, the
+        witnesses and the counters. A simulation with witnesses needs ``context.SetAccuracy``
+        (e.g. RK3, accuracy 1e-6, max step 1 ms: the gear's fastest mode is 0.26 ms).
+
+        Scalar types: float and AutoDiffXd. Expression is left out on purpose: the model has
+        value branches — the wind-axis reference switch (``W^2 < U^2``), the contact gate
+        ``h < 0``, the normal-force, Coulomb-cap and deflection clips — which a symbolic
+        ``Formula`` cannot decide (``__bool__`` raises), and rewriting them with ``if_then_else``
+        would cost the float hot path for no user (``Linearize`` and LQR use AutoDiffXd).
+
+        Sign conventions: positive elevator pitches the nose up (B321 pitch decreases), positive
+        aileron rolls right, positive rudder yaws the nose left, aerodynamically and on the tail
+        wheel (see the module docstring).
+
+        Hot path: one ``tolist()`` of the state and input, plain-float arithmetic on
+        parameters cached as tuples, ``R(q)`` computed once per call for the gear (the rigid-body
+        field evaluates its own), and the gear skipped while ``p_z`` exceeds the farthest wheel's
+        distance from the centre of mass. Measured per ``CalcTimeDerivatives`` (this machine,
+        pydrake 1.51.1): about 15 us in the air (with or without the gear), 24 us on three wheels.
+
+        At exactly zero airspeed the values are regular (eps) but the AutoDiffXd derivatives of
+        ``sqrt(U^2 + V^2 + W^2)`` are not: do not linearise at rest.
+        """
+
+        def _construct(self, params: FixedWingParameters, x0=None, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self.params = check_parameters(params)
+            if x0 is None:
+                x0 = rb.initial_state()
+            x = vector(x0, rb.STATE_SIZE, "x0")
+            if not np.all(np.isfinite(x)):
+                raise ValueError(f"x0 must be finite, got {x.tolist()}")
+            unit_quaternion(x[rb.ATTITUDE], "x0 attitude")
+            self.x0 = np.array(x, dtype=float)
+            self.x0.setflags(write=False)
+            self.DeclareContinuousState(BasicVector_[T](self.x0.tolist()), 3, 3, 7)
+            self.controls_port = CONTROLS.declare_input(self)
+
+            gear = self.params.gear
+            self.contact_force_layout = contact_force_layout(gear.wheel_names)
+            self._witnesses = []
+            self.contact_events = None
+            if self.params.has_gear:
+                self._height_key = None
+                self._height_value = None
+                self.contact_events = contact.GroundContactEvents(
+                    self, gear.wheel_names, self._witness_heights, 0.0, declare_events=T is float)
+                self._witnesses = list(self.contact_events.witnesses)
+
+            state_only = {self.xc_ticket()}
+            with_input = {self.xc_ticket(), self.input_port_ticket(self.controls_port.get_index())}
+            self.state_port = self.DeclareStateOutputPort("state", ContinuousStateIndex(0))
+            self.air_data_port = AIR_DATA.declare_output(self, self._calc_air_data, "air_data", with_input)
+            self.specific_force_body_port = rb.SPECIFIC_FORCE.declare_output(
+                self, self._calc_specific_force, "specific_force_body", with_input)
+            self.world_velocity_port = rb.WORLD_VELOCITY.declare_output(
+                self, self._calc_world_velocity, "world_velocity", state_only)
+            self.contact_force_world_port = self.contact_force_layout.declare_output(
+                self, self._calc_contact_force, "contact_force_world", state_only)
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other.params, other.x0, converter=converter)
+
+        # -- events --
+        def DoGetWitnessFunctions(self, context):
+            return self._witnesses
+
+        def _witness_heights(self, context):
+            # The 2 n witnesses of one step all read the same state: compute the heights once.
+            s = context.get_continuous_state_vector().CopyToVector()
+            key = (s[2], s[6], s[7], s[8], s[9])
+            if key != self._height_key:
+                heights, _ = contact.point_kinematics(
+                    quaternion.to_matrix(s[6:10]), s[0:3].tolist(), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
+                    self.params.gear.points_body)
+                self._height_key, self._height_value = key, heights
+            return self._height_value
+
+        # -- dynamics --
+        def _evaluate(self, context):
+            s = context.get_continuous_state_vector().CopyToVector().tolist()
+            c = self.controls_port.Eval(context).tolist()
+            return s, _wrench(s, c, self.params)
+
+        def DoCalcTimeDerivatives(self, context, derivatives):
+            x = context.get_continuous_state_vector().CopyToVector()
+            s = x.tolist()
+            force, moment, *_ = _wrench(s, self.controls_port.Eval(context).tolist(), self.params)
+            derivatives.get_mutable_vector().SetFromVector(
+                rb.state_derivative(x, force, moment, self.params.mass.rigid_body))
+
+        # -- outputs --
+        def _calc_air_data(self, context, output):
+            s = context.get_continuous_state_vector().CopyToVector().tolist()
+            c = self.controls_port.Eval(context).tolist()
+            vt, alpha, beta, *_ = _air_data(s[3], s[4], s[5], self.params)
+            da, de, dr, thr = _deflections(c[0], c[1], c[2], c[3], self.params)
+            output.SetFromVector(np.array([vt, alpha, beta, da, de, dr, thr]))
+
+        def _calc_specific_force(self, context, output):
+            _, (force, *_) = self._evaluate(context)
+            inv_m = self.params._gains[2]
+            output.SetFromVector(np.array([force[0] * inv_m, force[1] * inv_m, force[2] * inv_m]))
+
+        def _calc_world_velocity(self, context, output):
+            x = context.get_continuous_state_vector().CopyToVector()
+            output.SetFromVector(quaternion.to_matrix(x[rb.ATTITUDE]) @ x[rb.VELOCITY])
+
+        def _calc_contact_force(self, context, output):
+            n = self.contact_force_layout.size
+            if not self.params.has_gear:
+                output.SetFromVector(np.zeros(n))
+                return
+            s = context.get_continuous_state_vector().CopyToVector()
+            # The steering moment does not change the forces: no input dependence.
+            _, _, wheels, _ = _ground(quaternion.to_matrix(s[rb.ATTITUDE]), s.tolist(), 0.0, self.params)
+            gain = self.params._gains[1]
+            output.SetFromVector(np.array([gain * f for wheel in wheels for f in wheel], dtype=s.dtype))
+
+    return Impl
+
+
+FixedWingPlant = FixedWingPlant_[None]
+"""The float instantiation; ``FixedWingPlant_[AutoDiffXd]`` or ``plant.ToAutoDiffXd()`` for derivatives."""
+
