@@ -20,7 +20,7 @@ cubs2.md §9, shipped in ``vehicles/cubs2/missions/``) into a Drake Diagram with
   (the reference's outer loop samples the continuous plant outputs at its tick), with the plant's
   gravity 9.81 m/s^2.
 * ``outer_loop``: :class:`vehicles.cubs2.outer_loop.OuterLoop` (50 Hz, first tick at t = 0,
-  with the takeoff phase) on a :class:`~vehicles.cubs2.guidance.RouteParameters` made of the
+  with the takeoff phase) on a :class:`~controllers.fixed_wing.guidance.RouteParameters` made of the
   mission's waypoints, cruise speed and switching distance (the other gains at their defaults).
 * ``mission_logic`` (pattern and laps missions only):
   :class:`vehicles.cubs2.mission_logic.MissionLogic` on the outer loop's clock: the lap counter,
@@ -56,12 +56,13 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
+from controllers.fixed_wing import guidance as gd
 from systems import rigid_body as rb
 from systems.avionics import NAVIGATION_ESTIMATE
 from systems.sensors import TruthNavigation
-from vehicles.cubs2 import guidance as gd
+from vehicles.cubs2 import gains
 from vehicles.cubs2 import outer_loop as ol
-from vehicles.cubs2.mission_logic import MISSION_STATUS, MissionLogic, MissionLogicParameters
+from vehicles.cubs2.mission_logic import LAP_MISSION_STATUS, MissionLogic, MissionLogicParameters
 from vehicles.cubs2.surrogate import ATTITUDE_COMMAND, OnboardStabilizerSurrogate
 from vehicles.missions import FixedWingMission
 from vehicles.templates.fixed_wing import AIR_DATA, CONTROLS, FixedWingPlant
@@ -72,8 +73,8 @@ from .recording import Probe
 
 def route(mission: FixedWingMission) -> gd.RouteParameters:
     """The outer loop's route: the mission's waypoints, cruise speed and switching distance."""
-    return gd.RouteParameters(waypoints_m=mission.waypoints_enu_m, cruise_speed_m_s=mission.cruise_speed_m_s,
-                              switching_distance_m=mission.switching_distance_m)
+    return gains.route(waypoints_m=mission.waypoints_enu_m, cruise_speed_m_s=mission.cruise_speed_m_s,
+                       switching_distance_m=mission.switching_distance_m)
 
 
 def initial_state(mission: FixedWingMission) -> np.ndarray:
@@ -108,8 +109,8 @@ def build(mission: FixedWingMission, vehicle, noise: bool = True, seed: int | No
     loop = builder.AddNamedSystem("outer_loop", ol.OuterLoop(params))
     surrogate = builder.AddNamedSystem("surrogate", OnboardStabilizerSurrogate())
     builder.Connect(plant.state_port, navigation.truth_port)
-    builder.Connect(plant.specific_force_port, navigation.specific_force_port)
-    builder.Connect(navigation.estimate_port, loop.navigation_port)
+    builder.Connect(plant.specific_force_body_port, navigation.specific_force_port)
+    builder.Connect(navigation.estimate_port, loop.navigation_estimate_port)
     builder.Connect(plant.state_port, surrogate.vehicle_state_port)
     builder.Connect(surrogate.controls_port, plant.controls_port)
 
@@ -120,7 +121,7 @@ def build(mission: FixedWingMission, vehicle, noise: bool = True, seed: int | No
     else:
         logic = builder.AddNamedSystem("mission_logic", MissionLogic(logic_params))
         builder.Connect(loop.command_port, logic.command_port)
-        builder.Connect(loop.status_port, logic.status_port)
+        builder.Connect(loop.status_port, logic.outer_loop_status_port)
         builder.Connect(plant.state_port, logic.vehicle_state_port)
         builder.Connect(logic.armed_port, surrogate.armed_port)
         stick_port = logic.pilot_command_port
@@ -147,7 +148,7 @@ def build(mission: FixedWingMission, vehicle, noise: bool = True, seed: int | No
         Probe.of("surrogate.attitude_command", surrogate.attitude_command_port, ATTITUDE_COMMAND),
     ]
     if logic is not None:
-        probes.append(Probe.of("mission_logic.mission_status", logic.mission_status_port, MISSION_STATUS))
+        probes.append(Probe.of("mission_logic.mission_status", logic.mission_status_port, LAP_MISSION_STATUS))
     systems = {"plant": plant, "navigation": navigation, "outer_loop": loop, "surrogate": surrogate}
     if logic is not None:
         systems["mission_logic"] = logic
