@@ -1,0 +1,64 @@
+"""diagrams.recording: the output grid is k * step (no accumulated rounding), and a row shows the
+state after the discrete events of its instant, checked on a diagram whose answer is known
+exactly (a continuous clock x = t and a counter that steps at every 0.25 s tick)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from diagrams.recording import Probe, output_times, record
+from systems.layouts import Field, VectorLayout
+from systems.simulation import make_simulator
+
+CLOCK = VectorLayout("clock", [Field("x", 1, "s", "continuous clock"), Field("count", 1, "1", "ticks taken")])
+
+
+class ClockAndCounter(LeafSystem):
+    """x' = 1 (continuous) and count += 1 at t = 0, 0.25, 0.5, ... (discrete); output [x, count]."""
+
+    def __init__(self):
+        super().__init__()
+        self.DeclareContinuousState(1)
+        self.DeclareDiscreteState(1)
+        self.DeclarePeriodicDiscreteUpdateEvent(0.25, 0.0, self._tick)
+        self.port = self.DeclareVectorOutputPort("clock", BasicVector(2), self._out)
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        derivatives.get_mutable_vector().SetAtIndex(0, 1.0)
+
+    def _tick(self, context, discrete_state):
+        discrete_state.get_mutable_vector().SetAtIndex(0, context.get_discrete_state_vector().GetAtIndex(0) + 1.0)
+
+    def _out(self, context, output):
+        output.SetFromVector([context.get_continuous_state_vector().GetAtIndex(0),
+                              context.get_discrete_state_vector().GetAtIndex(0)])
+
+
+def test_output_times_are_k_times_the_step():
+    t = output_times(1.0, 0.1)
+    assert len(t) == 11
+    np.testing.assert_array_equal(t, np.arange(11) * 0.1)  # 0.30000000000000004 as 3 * 0.1, not 0.1 + 0.1 + 0.1
+    assert t[3] == 3 * 0.1
+    np.testing.assert_array_equal(output_times(1.0, 0.3), [0.0, 0.3, 0.6, 0.8999999999999999])
+    assert output_times(0.999999999999, 0.5).tolist() == [0.0, 0.5, 1.0]  # within 1e-9 of a whole step
+
+
+def test_rows_are_post_event():
+    system = ClockAndCounter()
+    simulator = make_simulator(system)
+    fractions = []
+    columns, data = record(simulator, [Probe.of("c", system.port, CLOCK)], output_times(1.0, 0.125), fractions.append)
+    assert columns == ("time_s", "c.x", "c.count")
+    np.testing.assert_allclose(data[:, 1], data[:, 0], atol=1e-12)  # x = t
+    # ticks at 0, 0.25, 0.5, 0.75, 1.0: the row at a tick already counts it
+    expected = np.floor(data[:, 0] / 0.25 + 1e-9) + 1
+    np.testing.assert_array_equal(data[:, 2], expected)
+    assert fractions[-1] == 1.0 and all(b > a for a, b in zip(fractions, fractions[1:]))
+
+
+def test_a_probe_must_match_its_layout():
+    system = ClockAndCounter()
+    with pytest.raises(ValueError, match="port clock has 2 entries, layout wrong 1"):
+        Probe.of("c", system.port, VectorLayout("wrong", [Field("x", 1, "s", "")]))
