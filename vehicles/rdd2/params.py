@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from geometry import checks
 from vehicles.templates.quadrotor import QuadrotorParameters
 
 MASS_KG = 2.0
@@ -81,15 +82,7 @@ class RotorGeometry:
     """Rotor torque/thrust ratio k (m), > 0; the signs alternate -k, +k, -k, +k."""
 
     def __post_init__(self):
-        for name in ("arm_m", "yaw_ratio_m"):
-            value = getattr(self, name)
-            try:
-                x = float(value)
-            except (TypeError, ValueError):
-                raise ValueError(f"{name} must be a real number > 0, got {value!r}") from None
-            if not (math.isfinite(x) and x > 0.0):
-                raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-            object.__setattr__(self, name, x)
+        checks.validate_fields(self, {"arm_m": checks.POSITIVE, "yaw_ratio_m": checks.POSITIVE}, owner="")
 
     @property
     def lever_m(self) -> float:
