@@ -19,21 +19,21 @@ from estimators.fixed_lag import FixedLagEstimator  # noqa: E402
 per_call_us = _harness.per_call_us
 
 
-def _config() -> sd.EstimatorConfig:
-    return sd.EstimatorConfig(sample_period_s=0.01, gravity_world_m_s2=(0.0, 0.0, -9.81),
-                              initial_position_world_m=(0.0, 0.0, 2.0),
-                              initial_velocity_world_m_s=(1.0, 0.0, 0.0),
-                              initial_variances=sd.InitialVariances(0.04, 0.01, 0.0076, 1e-5, 1e-3))
+def _config() -> EstimatorConfig:
+    return EstimatorConfig(sample_period_s=0.01, gravity_world_m_s2=(0.0, 0.0, -9.81),
+                           initial_position_world_m=(0.0, 0.0, 2.0),
+                           initial_velocity_world_m_s=(1.0, 0.0, 0.0),
+                           initial_variances=InitialVariances(0.04, 0.01, 0.0076, 1e-5, 1e-3))
 
 
-IMU = sd.ImuRecord(0.0, True, True, [0.02, -0.01, 0.05], [0.1, -0.2, 9.8])
-GPS = sd.GpsRecord(0.0, True, True, True, True, [0.05, -0.02, 2.01], [1.0, 0.01, 0.0], 0.25 * np.eye(3),
-                   0.01 * np.eye(3))
-MOCAP = sd.MocapRecord(0.0, True, True, [0.01, 0.0, 2.0], [1.0, 0.0, 0.0, 0.01], 1e-4 * np.eye(3), 1e-4 * np.eye(3))
-FLOW = sd.OpticalFlowRecord(0.0, True, True, [0.98, 0.01], 0.01 * np.eye(2), 2.0, 0.0025, 0.01, 1.0)
+IMU = ImuRecord(0.0, True, True, [0.02, -0.01, 0.05], [0.1, -0.2, 9.8])
+GPS = GpsRecord(0.0, True, True, True, True, [0.05, -0.02, 2.01], [1.0, 0.01, 0.0], 0.25 * np.eye(3),
+                0.01 * np.eye(3))
+MOCAP = MocapRecord(0.0, True, True, [0.01, 0.0, 2.0], [1.0, 0.0, 0.0, 0.01], 1e-4 * np.eye(3), 1e-4 * np.eye(3))
+FLOW = OpticalFlowRecord(0.0, True, True, [0.98, 0.01], 0.01 * np.eye(2), 2.0, 0.0025, 0.01, 1.0)
 
 
-def _warm(f) -> sd.EstimatorState:
+def _warm(f) -> EstimatorState:
     f.step(False, IMU)
     for _ in range(20):
         f.step(False, IMU, gps=GPS)
@@ -84,8 +84,8 @@ def _fixed_lag_rows(cls, base_us: float, number: int):
     for n in range(30):
         w.tick(False, IMU)
     s = w.snapshot()
-    late = sd.GpsRecord(20 * 0.01, True, True, True, True, GPS.position_world, GPS.velocity_world,
-                        GPS.position_covariance_world, GPS.velocity_covariance_world)
+    late = GpsRecord(20 * 0.01, True, True, True, True, GPS.position_world, GPS.velocity_world,
+                     GPS.position_covariance_world, GPS.velocity_covariance_world)
 
     def replay():
         w.restore(s)

@@ -31,7 +31,8 @@ from dataclasses import dataclass, field, replace
 
 from pydrake.systems.framework import DiagramBuilder
 
-from estimators import strapdown
+from estimators.config import EstimatorConfig, InitialVariances, ProcessNoise, TerrainPlane
+from estimators.status import ESTIMATOR_STATUS, NAVIGATION_COVARIANCE_LOCAL
 from estimators.eskf import EskfEstimator
 from estimators.ukf import UkfEstimator
 from estimators.system import StrapdownEstimatorSystem
@@ -72,7 +73,7 @@ def sensor_suite(mission: Rdd2Mission, noise: bool = True, seed: int | None = No
     )
 
 
-MISSION_PRIOR = strapdown.InitialVariances(
+MISSION_PRIOR = InitialVariances(
     position_m2=0.04, velocity_m2_s2=0.01, attitude_rad2=0.007615435494667714,
     gyroscope_bias_rad2_s2=1e-5, accelerometer_bias_m2_s4=1e-3,
 )
@@ -88,15 +89,15 @@ def estimator_backend(mission: Rdd2Mission, suite: SensorSuite):
     imu = suite.imu
     plane = suite.optical_flow.plane
     start = quadrotor.initial_state(RDD2)[:3]
-    config = strapdown.EstimatorConfig(
+    config = EstimatorConfig(
         sample_period_s=ESTIMATOR_PERIOD_S[mission.navigation_source],
         gravity_world_m_s2=(0.0, 0.0, -RDD2.gravity_m_s2),
         initial_position_world_m=tuple(float(a + b) for a, b in zip(start, mission.initial_position_error_m)),
         initial_variances=MISSION_PRIOR,
-        process_noise=strapdown.ProcessNoise(
+        process_noise=ProcessNoise(
             gyroscope_rad2_s=imu.gyro_noise_density_rad2_s, accelerometer_m2_s3=imu.accel_noise_density_m2_s3,
             gyroscope_bias_rad2_s3=imu.gyro_bias_density_rad2_s3, accelerometer_bias_m2_s5=imu.accel_bias_density_m2_s5),
-        terrain_plane=strapdown.TerrainPlane(normal_world=plane.normal, offset_m=plane.offset_m),
+        terrain_plane=TerrainPlane(normal_world=plane.normal, offset_m=plane.offset_m),
     )
     return (EskfEstimator if mission.estimator == "eskf" else UkfEstimator)(config)
 
@@ -139,9 +140,9 @@ def build(mission: Rdd2Mission, noise: bool = True, seed: int | None = None) -> 
         Probe.of("plant.state", plant.GetOutputPort("state"), rigid_body.STATE),
         Probe.of("truth", truth.estimate_port, estimate),
         Probe.of("estimator", estimator.GetOutputPort("navigation_estimate"), estimate),
-        Probe.of("estimator_status", estimator.GetOutputPort("estimator_status"), strapdown.ESTIMATOR_STATUS),
+        Probe.of("estimator_status", estimator.GetOutputPort("estimator_status"), ESTIMATOR_STATUS),
         Probe.of("estimator_covariance", estimator.GetOutputPort("navigation_covariance_local"),
-                 strapdown.NAVIGATION_COVARIANCE_LOCAL),
+                 NAVIGATION_COVARIANCE_LOCAL),
         Probe.of("reference", reference.reference_port, avionics.FLAT_REFERENCE),
         Probe.of("mission", reference.status_port, MISSION_STATUS),
         Probe.of("controller", controller.rotor_command_port, controller.rotor_command_layout),

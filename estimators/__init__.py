@@ -1,9 +1,14 @@
 """Strapdown inertial navigation: aided estimators behind one interface.
 
-* :mod:`estimators.strapdown` — the common interface: configuration (prior,
-  initial variances, process and measurement noise, terrain plane, gate,
-  variance limits, recovery ladder), sensor records, status, publication, and
-  the right-local SE_2(3) error primitives.
+* :mod:`estimators.config` — the configuration (prior, initial variances,
+  process and measurement noise, terrain plane, gate, variance limits, recovery ladder).
+* :mod:`estimators.records` — the sensor records and the one table of aiding
+  sensors (:data:`~estimators.records.AIDING_SENSORS`).
+* :mod:`estimators.error_state` — the nominal state, the right-local SE_2(3)
+  error (``inject``/``local_error`` on :func:`geometry.se23.over`) and correction admission.
+* :mod:`estimators.status` — outcomes, the status record and layouts, the published estimate.
+* :mod:`estimators.strapdown` — the persistent state and the common interface
+  (:class:`~estimators.strapdown.StrapdownEstimator`).
 * :mod:`estimators.eskf` — the 15-state error-state Kalman filter (pure
   functions, then :class:`~estimators.eskf.EskfEstimator`).
 * :mod:`estimators.ukf` — the 31-point manifold unscented Kalman filter over

@@ -14,7 +14,7 @@ analyses) can call every piece on its own:
   (``*_covariance``) and local residuals (``*_residual``) of GPS, mocap and the
   seed-era optical flow, bundled per sensor by ``*_measurement`` as ``(r, H, R)``;
 * :func:`correct_linear`: NaN-safe admission, one Cholesky solve for gain and
-  NIS, the chi-square gate, the attitude trust region, :func:`~estimators.strapdown.inject`,
+  NIS, the chi-square gate, the attitude trust region, :func:`~estimators.error_state.inject`,
   the Joseph update with the (possibly scaled) gain and the reset
   ``P <- J_r(delta) P J_r(delta)^T`` (:func:`conjugate_reset`);
 * the covariance guards :func:`limit_covariance`, :func:`inflate_covariance`,
@@ -39,29 +39,45 @@ from collections import namedtuple
 
 import numpy as np
 
-from geometry import linalg, quaternion, se23, so3
+from geometry import checks, linalg, quaternion, se23, so3
 
-from . import strapdown as sd
-from .strapdown import (
+from .config import EstimatorConfig, ProcessNoise, TerrainPlane
+from .error_state import (
     ACCEL_BIAS,
     ATTITUDE,
     ERR_ATTITUDE,
+    FINITE_LIMIT,
+    FLOW_BORESIGHT_BODY,
     GYRO_BIAS,
     MAX_ATTITUDE_CORRECTION_RAD,
+    MINIMUM_SEED_QUATERNION_NORM,
     POSITION,
+    PROCESS_NOISE_LENGTH,
     RANGE_DENOMINATOR_LIMIT,
     TANGENT_LENGTH,
     VELOCITY,
-    CorrectionReport,
-    EstimatorState,
-    Outcome,
-    Source,
-    _finite,
-    _readonly,
+    covariance_usable,
+    finite,
+    gate_passes,
     inject,
+    innovation_test_ratio,
     local_error,
+    nominal_vector,
     range_to_plane,
+    residual_finite,
 )
+from .records import AIDING, AIDING_SENSORS, Source
+from .status import (
+    NOT_ATTEMPTED,
+    CorrectionReport,
+    EstimatorStatus,
+    Outcome,
+    Recovery,
+    consecutive_rejections,
+    correction_flags,
+    tally_correction,
+)
+from .strapdown import EstimatorState, StrapdownEstimator, admit_imu, count_samples
 
 __all__ = [
     "predict_nominal", "continuous_transition", "noise_input_matrix", "process_noise_matrix",
@@ -111,12 +127,12 @@ def predict_nominal(nominal, angular_velocity_measured, specific_force_measured,
 
 
 def _noise_input() -> np.ndarray:
-    G = np.zeros((TANGENT_LENGTH, sd.PROCESS_NOISE_LENGTH))
+    G = np.zeros((TANGENT_LENGTH, PROCESS_NOISE_LENGTH))
     G[3:6, 3:6] = -_I3   # velocity <- accelerometer noise
     G[6:9, 0:3] = -_I3   # attitude <- gyroscope noise
     G[9:12, 6:9] = _I3   # gyro bias <- its walk
     G[12:15, 9:12] = _I3  # accel bias <- its walk
-    return _readonly(G)
+    return checks.readonly(G)
 
 
 _G = _noise_input()
@@ -124,7 +140,7 @@ _A_TEMPLATE = np.zeros((TANGENT_LENGTH, TANGENT_LENGTH))
 _A_TEMPLATE[0:3, 3:6] = _I3
 _A_TEMPLATE[3:6, 12:15] = -_I3
 _A_TEMPLATE[6:9, 9:12] = -_I3
-_readonly(_A_TEMPLATE)
+checks.readonly(_A_TEMPLATE)
 
 
 def noise_input_matrix() -> np.ndarray:
@@ -132,14 +148,14 @@ def noise_input_matrix() -> np.ndarray:
     return _G.copy()
 
 
-def process_noise_matrix(process_noise: sd.ProcessNoise) -> np.ndarray:
+def process_noise_matrix(process_noise: ProcessNoise) -> np.ndarray:
     """``Q_c = blockdiag(Q_g, Q_a, Q_bg, Q_ba)`` (12x12)."""
     return process_noise.matrix()
 
 
 def input_noise_covariance(process_noise) -> np.ndarray:
-    """``G Q_c G^T`` (15x15) from a :class:`~estimators.strapdown.ProcessNoise` or a 12x12 ``Q_c``."""
-    Qc = process_noise.matrix() if isinstance(process_noise, sd.ProcessNoise) else np.asarray(process_noise, dtype=float)
+    """``G Q_c G^T`` (15x15) from a :class:`~estimators.config.ProcessNoise` or a 12x12 ``Q_c``."""
+    Qc = process_noise.matrix() if isinstance(process_noise, ProcessNoise) else np.asarray(process_noise, dtype=float)
     return linalg.symmetrize(_G @ Qc @ _G.T)
 
 
@@ -281,9 +297,9 @@ def correct_linear(nominal, covariance, residual, jacobian, measurement_covarian
     P = np.asarray(covariance, dtype=float)
     r = np.asarray(residual, dtype=float)
     Rm = np.asarray(measurement_covariance, dtype=float)
-    if not sd.residual_finite(r):
+    if not residual_finite(r):
         return LinearCorrection(x, P, Outcome.REJECTED_NON_FINITE, 0.0)
-    if not sd.covariance_usable(Rm):
+    if not covariance_usable(Rm):
         return LinearCorrection(x, P, Outcome.REJECTED_COVARIANCE, 0.0)
     H = np.asarray(jacobian, dtype=float)
     m = r.shape[0]
@@ -294,7 +310,7 @@ def correct_linear(nominal, covariance, residual, jacobian, measurement_covarian
         return LinearCorrection(x, P, Outcome.REJECTED_FACTORIZATION, 0.0)
     w = sol[:, -1]
     nis = float(r @ w)
-    if not sd.gate_passes(nis, m, innovation_gate):
+    if not gate_passes(nis, m, innovation_gate):
         return LinearCorrection(x, P, Outcome.REJECTED_GATE, nis)
     K = sol[:, :-1].T
     delta = K @ r
@@ -315,21 +331,21 @@ def _selector(rows: int, blocks) -> np.ndarray:
     H = np.zeros((rows, TANGENT_LENGTH))
     for i, col in enumerate(blocks):
         H[3 * i : 3 * i + 3, col : col + 3] = _I3
-    return _readonly(H)
+    return checks.readonly(H)
 
 
 _H_GPS_POSITION = _selector(3, [0])
 _H_GPS_VELOCITY = _selector(3, [3])
 _H_GPS = _selector(6, [0, 3])
 _H_MOCAP = _selector(6, [0, 6])
-_NAN3 = _readonly(np.full(3, np.nan))
-_NAN33 = _readonly(np.full((3, 3), np.nan))
+_NAN3 = checks.readonly(np.full(3, np.nan))
+_NAN33 = checks.readonly(np.full((3, 3), np.nan))
 
 
 def _rotate_covariance(R, cov) -> np.ndarray:
     """``R^T cov R``, or all-NaN (an unusable covariance) when an entry is not below 1e30."""
     c = np.asarray(cov, dtype=float)
-    if not _finite(c):
+    if not finite(c):
         return _NAN33
     return R.T @ c @ R
 
@@ -348,7 +364,7 @@ def gps_position_residual(nominal, position_world) -> np.ndarray:
     """``R_hat^T (p_m - p_hat)`` (body axes); NaN when the measurement is not finite."""
     x = np.asarray(nominal, dtype=float)
     p = np.asarray(position_world, dtype=float)
-    if not _finite(p):
+    if not finite(p):
         return _NAN3.copy()
     return _attitude_matrix(x).T @ (p - x[POSITION])
 
@@ -357,7 +373,7 @@ def gps_velocity_residual(nominal, velocity_world) -> np.ndarray:
     """``R_hat^T (v_m - v_hat)`` (body axes); NaN when the measurement is not finite."""
     x = np.asarray(nominal, dtype=float)
     v = np.asarray(velocity_world, dtype=float)
-    if not _finite(v):
+    if not finite(v):
         return _NAN3.copy()
     return _attitude_matrix(x).T @ (v - x[VELOCITY])
 
@@ -420,7 +436,7 @@ def mocap_residual(nominal, position_world, attitude) -> np.ndarray:
     """
     x = np.asarray(nominal, dtype=float)
     q = np.asarray(attitude, dtype=float)
-    if not _finite(q) or float(np.linalg.norm(q)) < sd.MINIMUM_SEED_QUATERNION_NORM:
+    if not finite(q) or float(np.linalg.norm(q)) < MINIMUM_SEED_QUATERNION_NORM:
         return np.full(6, np.nan)
     phi = quaternion.log(quaternion.product(quaternion.conjugate(x[ATTITUDE]), quaternion.normalize(q)))
     return np.concatenate([gps_position_residual(x, position_world), phi])
@@ -436,7 +452,7 @@ def mocap_covariance(nominal, position_covariance_world, attitude_covariance_bod
     cov = np.zeros((6, 6))
     cov[:3, :3] = gps_position_covariance(nominal, position_covariance_world)
     a = np.asarray(attitude_covariance_body, dtype=float)
-    cov[3:, 3:] = a if _finite(a) else _NAN33
+    cov[3:, 3:] = a if finite(a) else _NAN33
     return cov
 
 
@@ -447,11 +463,11 @@ def mocap_measurement(nominal, position_world, attitude, position_covariance_wor
                        mocap_covariance(nominal, position_covariance_world, attitude_covariance_body))
 
 
-def _range_denominator(R, plane: sd.TerrainPlane) -> float:
-    return float(plane.normal_world @ (R @ sd.FLOW_BORESIGHT_BODY))
+def _range_denominator(R, plane: TerrainPlane) -> float:
+    return float(plane.normal_world @ (R @ FLOW_BORESIGHT_BODY))
 
 
-def optical_flow_prediction(nominal, plane: sd.TerrainPlane = sd.TerrainPlane()) -> np.ndarray:
+def optical_flow_prediction(nominal, plane: TerrainPlane = TerrainPlane()) -> np.ndarray:
     """The seed-era flow map ``h(x) = [(R^T v)[0:2]; range]`` (3); range NaN when the boresight is parallel to the plane."""
     x = np.asarray(nominal, dtype=float)
     R = _attitude_matrix(x)
@@ -461,17 +477,17 @@ def optical_flow_prediction(nominal, plane: sd.TerrainPlane = sd.TerrainPlane())
     return np.array([v_b[0], v_b[1], rho])
 
 
-def optical_flow_residual(nominal, velocity_body, ground_distance_m, plane: sd.TerrainPlane = sd.TerrainPlane()):
+def optical_flow_residual(nominal, velocity_body, ground_distance_m, plane: TerrainPlane = TerrainPlane()):
     """``[v_m - v_hat_b[0:2]; rho_m - rho_hat]``; NaN when a measurement is not finite or ``|n . ray| <= 1e-6``."""
     v = np.asarray(velocity_body, dtype=float)
     rho = float(ground_distance_m)
     h = optical_flow_prediction(nominal, plane)
-    if not (_finite(v) and abs(rho) < sd.FINITE_LIMIT and np.isfinite(h[2])):
+    if not (finite(v) and abs(rho) < FINITE_LIMIT and np.isfinite(h[2])):
         return _NAN3.copy()
     return np.array([v[0] - h[0], v[1] - h[1], rho - h[2]])
 
 
-def optical_flow_range_jacobian(nominal, plane: sd.TerrainPlane = sd.TerrainPlane()) -> np.ndarray:
+def optical_flow_range_jacobian(nominal, plane: TerrainPlane = TerrainPlane()) -> np.ndarray:
     """``d rho / d xi`` (15): ``-n^T R / den`` on the position error, ``(rho/den) n^T R [b]x`` on the attitude error."""
     x = np.asarray(nominal, dtype=float)
     R = _attitude_matrix(x)
@@ -484,11 +500,11 @@ def optical_flow_range_jacobian(nominal, plane: sd.TerrainPlane = sd.TerrainPlan
     rho = (plane.offset_m - n @ x[POSITION]) / den
     nR = n @ R
     row[0:3] = -nR / den
-    row[6:9] = (rho / den) * (nR @ so3.hat(sd.FLOW_BORESIGHT_BODY))
+    row[6:9] = (rho / den) * (nR @ so3.hat(FLOW_BORESIGHT_BODY))
     return row
 
 
-def optical_flow_jacobian(nominal, plane: sd.TerrainPlane = sd.TerrainPlane()) -> np.ndarray:
+def optical_flow_jacobian(nominal, plane: TerrainPlane = TerrainPlane()) -> np.ndarray:
     """``H`` (3x15): rows 0-1 ``[0, I[0:2], [v_b]x[0:2], 0, 0]``, row 2 :func:`optical_flow_range_jacobian`."""
     x = np.asarray(nominal, dtype=float)
     v_b = _attitude_matrix(x).T @ x[VELOCITY]
@@ -509,10 +525,10 @@ def optical_flow_covariance(velocity_covariance_body, ground_distance_variance_m
 
 
 def optical_flow_measurement(nominal, velocity_body, velocity_covariance_body, ground_distance_m,
-                             ground_distance_variance_m2, plane: sd.TerrainPlane = sd.TerrainPlane()) -> Measurement:
+                             ground_distance_variance_m2, plane: TerrainPlane = TerrainPlane()) -> Measurement:
     """``(r, H, R)`` of a seed-era optical-flow sample (``H`` is NaN-free only when the residual is finite)."""
     r = optical_flow_residual(nominal, velocity_body, ground_distance_m, plane)
-    H = optical_flow_jacobian(nominal, plane) if sd.residual_finite(r) else np.zeros((3, TANGENT_LENGTH))
+    H = optical_flow_jacobian(nominal, plane) if residual_finite(r) else np.zeros((3, TANGENT_LENGTH))
     return Measurement(r, H, optical_flow_covariance(velocity_covariance_body, ground_distance_variance_m2))
 
 
@@ -520,10 +536,10 @@ def optical_flow_measurement(nominal, velocity_body, velocity_covariance_body, g
 
 
 def _report(source: int, outcome: int, dim: int, nis: float, gate: float) -> CorrectionReport:
-    return CorrectionReport(int(source), int(outcome), dim, nis, sd.innovation_test_ratio(nis, dim, gate))
+    return CorrectionReport(int(source), int(outcome), dim, nis, innovation_test_ratio(nis, dim, gate))
 
 
-class EskfEstimator(sd.StrapdownEstimator):
+class EskfEstimator(StrapdownEstimator):
     """The ESKF behind the :class:`~estimators.strapdown.StrapdownEstimator` interface (estimation.md §5.13).
 
     Per tick: admission (``valid`` and ``fresh``), stale timers, the anchor latch,
@@ -535,15 +551,15 @@ class EskfEstimator(sd.StrapdownEstimator):
 
     name = "eskf"
 
-    def __init__(self, config: sd.EstimatorConfig | None = None):
+    def __init__(self, config: EstimatorConfig | None = None):
         super().__init__(config)
         c = self.config
-        self._gqg = _readonly(input_noise_covariance(c.process_noise))
+        self._gqg = checks.readonly(input_noise_covariance(c.process_noise))
         T = self.sample_period_s
         A0 = continuous_transition(np.zeros(3), np.zeros(3))
         Phi0, Phi0_half = _transitions(A0, T)
-        self._hold = (_readonly(Phi0), _readonly(_simpson(Phi0, Phi0_half, self._gqg, T)))
-        self._limits = _readonly(c.variance_limits.diagonal())
+        self._hold = (checks.readonly(Phi0), checks.readonly(_simpson(Phi0, Phi0_half, self._gqg, T)))
+        self._limits = checks.readonly(c.variance_limits.diagonal())
         lad = c.recovery
         self._ladder = lad
         self._configured = all(
@@ -563,7 +579,7 @@ class EskfEstimator(sd.StrapdownEstimator):
         dim = meas.residual.shape[0]
         return res.nominal, res.covariance, _report(source, res.outcome, dim, res.nis, gate)
 
-    def _correct_mocap(self, nominal, covariance, record, gate):
+    def _correct_mocap(self, nominal, covariance, record, gate, mode="pose"):
         Sp, Sa = self._measurement_covariances_mocap(record)
         meas = mocap_measurement(nominal, record.position_world, record.attitude, Sp, Sa)
         return self._apply(nominal, covariance, meas, Source.MOCAP, gate)
@@ -573,64 +589,56 @@ class EskfEstimator(sd.StrapdownEstimator):
         meas = gps_measurement(nominal, record.position_world, record.velocity_world, Sp, Sv, mode)
         return self._apply(nominal, covariance, meas, Source.GPS, gate)
 
-    def _correct_flow(self, nominal, covariance, record, gate):
+    def _correct_flow(self, nominal, covariance, record, gate, mode="flow"):
         Sv, sr = self._measurement_covariances_flow(record)
         meas = optical_flow_measurement(nominal, record.velocity_body, Sv, record.ground_distance_m, sr, self._plane)
         return self._apply(nominal, covariance, meas, Source.OPTICAL_FLOW, gate)
 
     # -- the step --
 
-    def step(self, reset, imu, mocap=sd.NO_MOCAP, gps=sd.NO_GPS, flow=sd.NO_FLOW):
+    def _step(self, reset, imu, aiding):
         s: EstimatorState = self._state
         T = self.sample_period_s
         lad = self._ladder
-        # 1. admission
-        imu_finite, imu_usable, held_w, held_f, held_t = sd.admit_imu(s, imu)
-        new_mocap = mocap.valid and mocap.fresh
-        new_gps = gps.valid and gps.fresh
-        new_flow = flow.valid and flow.fresh
-        invalid, rejected = sd.count_samples(s, imu, mocap, gps, flow, imu_finite)
+        # 1. admission: the correction mode of each new aiding record (None: nothing to fuse)
+        imu_finite, imu_usable, held_w, held_f, held_t = admit_imu(s, imu)
+        modes = [self._step_mode(i, rec) if rec.valid and rec.fresh else None for i, rec in enumerate(aiding)]
+        invalid, rejected = count_samples(s, imu, aiding, imu_finite)
         accepted = list(s.accepted_counts)
         ratios = list(s.test_ratios)
         # 2. stale timers
-        st_m, st_g, st_f = s.stale_s
-        st_m = 0.0 if new_mocap else st_m + T
-        st_g = 0.0 if new_gps and (gps.position_valid or gps.velocity_valid) else st_g + T
-        st_f = 0.0 if new_flow else st_f + T
-        # 3. anchor present this tick, latched anchor
+        stale = tuple(0.0 if mode is not None else st + T for st, mode in zip(s.stale_s, modes))
+        # 3. anchor present this tick (the first source in priority order that is not stale), latched anchor
         timeout = lad.aiding_stale_timeout_s
-        present = (Source.MOCAP if st_m <= timeout else Source.GPS if st_g <= timeout
-                   else Source.OPTICAL_FLOW if st_f <= timeout else Source.NONE)
+        present = next((sensor.source for sensor, st in zip(AIDING_SENSORS, stale) if st <= timeout), Source.NONE)
         anchor = int(present) if present != Source.NONE else s.anchor_source
         anchor_changed = anchor != s.anchor_source
         # 4. ladder (previous tick's elapsed time)
         live = self._configured and s.initialized and not reset
         inflate_now = live and s.elapsed_s >= lad.covariance_inflate_window_s
         divergent = live and s.elapsed_s >= lad.aiding_divergent_window_s
-        stage = (sd.Recovery.MISCONFIGURED if not self._configured else sd.Recovery.AIDING_DIVERGENT if divergent
-                 else sd.Recovery.COVARIANCE_INFLATED if inflate_now else sd.Recovery.NOMINAL)
-        exclusive = stage == sd.Recovery.COVARIANCE_INFLATED and present != Source.NONE
+        stage = (Recovery.MISCONFIGURED if not self._configured else Recovery.AIDING_DIVERGENT if divergent
+                 else Recovery.COVARIANCE_INFLATED if inflate_now else Recovery.NOMINAL)
+        exclusive = stage == Recovery.COVARIANCE_INFLATED and present != Source.NONE
 
         x, P = s.nominal, s.covariance
         consecutive, elapsed = s.consecutive, s.elapsed_s
         src_c = list(s.source_consecutive)
         predicted = False
-        report = sd.NOT_ATTEMPTED
-        flags = [False, False, False, False]  # mocap, gps position, gps velocity, flow
+        report = NOT_ATTEMPTED
+        flags = {}
         if not s.initialized or reset:
-            # 5. initialisation with seeding (no correction on this tick)
+            # 5. initialisation with seeding from the first aiding record that can seed (no correction on this tick)
             c = self.config
-            if mocap.seed_usable():
-                p_seed, q_seed = mocap.position_world, mocap.attitude
-            elif gps.valid and gps.position_valid and _finite(gps.position_world):
-                p_seed, q_seed = gps.position_world, c.initial_attitude
-            else:
-                p_seed, q_seed = c.initial_position_world_m, c.initial_attitude
-            x = _readonly(sd.nominal_vector(p_seed, c.initial_velocity_world_m_s, q_seed,
-                                            c.initial_gyroscope_bias_body_rad_s, c.initial_accelerometer_bias_body_m_s2))
+            seed = next((found for found in (rec.seed() for rec in aiding) if found is not None), None)
+            p_seed, q_seed = (c.initial_position_world_m, None) if seed is None else seed
+            x = checks.readonly(nominal_vector(p_seed, c.initial_velocity_world_m_s,
+                                               c.initial_attitude if q_seed is None else q_seed,
+                                               c.initial_gyroscope_bias_body_rad_s,
+                                               c.initial_accelerometer_bias_body_m_s2))
             P = self._initial_covariance
             consecutive, elapsed = 0, 0.0
-            src_c = [0, 0, 0]
+            src_c = [0] * len(AIDING)
             initialized = True
         else:
             initialized = True
@@ -644,27 +652,12 @@ class EskfEstimator(sd.StrapdownEstimator):
             elif not imu_finite:
                 P = hold_covariance(P, self._gqg, T, self._hold)
             P = limit_covariance(P, self._limits)
-            # 7. at most one correction
-            gate = self._gate
-
-            def allowed(src):
-                return not exclusive or present == src
-
-            if new_mocap and allowed(Source.MOCAP):
-                x, P, report = self._correct_mocap(x, P, mocap, gate)
-                flags[0] = report.accepted
-            elif new_gps and gps.position_valid and gps.velocity_valid and allowed(Source.GPS):
-                x, P, report = self._correct_gps(x, P, gps, gate, "joint")
-                flags[1] = flags[2] = report.accepted
-            elif new_gps and gps.position_valid and allowed(Source.GPS):
-                x, P, report = self._correct_gps(x, P, gps, gate, "position")
-                flags[1] = report.accepted
-            elif new_gps and gps.velocity_valid and allowed(Source.GPS):
-                x, P, report = self._correct_gps(x, P, gps, gate, "velocity")
-                flags[2] = report.accepted
-            elif new_flow and allowed(Source.OPTICAL_FLOW):
-                x, P, report = self._correct_flow(x, P, flow, gate)
-                flags[3] = report.accepted
+            # 7. at most one correction: the first new record in priority order (only the anchor's when exclusive)
+            for i, (sensor, rec, mode) in enumerate(zip(AIDING_SENSORS, aiding, modes)):
+                if mode is not None and (not exclusive or present == sensor.source):
+                    x, P, report = self._correct_with(i, x, P, rec, self._gate, mode)
+                    flags = correction_flags(report, mode)
+                    break
             attempted = report.source != Source.NONE
             # 8. rejection clock
             if present == Source.NONE:
@@ -679,16 +672,13 @@ class EskfEstimator(sd.StrapdownEstimator):
             else:
                 elapsed = elapsed + T
             if attempted:
-                sd.tally_correction(report, src_c, ratios, accepted, rejected)
-            x = _readonly(x) if x.flags.writeable else x
-            P = _readonly(P) if P.flags.writeable else P
-        status = sd.EstimatorStatus(
-            initialized=initialized, prediction_accepted=predicted,
-            mocap_correction_accepted=flags[0], gps_position_correction_accepted=flags[1],
-            gps_velocity_correction_accepted=flags[2], optical_flow_correction_accepted=flags[3],
+                tally_correction(report, src_c, ratios, accepted, rejected)
+            x = checks.readonly(x) if x.flags.writeable else x
+            P = checks.readonly(P) if P.flags.writeable else P
+        status = EstimatorStatus(
+            initialized=initialized, prediction_accepted=predicted, **flags,
             consecutive_rejected_corrections=consecutive, rejection_elapsed_s=elapsed,
-            mocap_consecutive_rejections=src_c[0], gps_consecutive_rejections=src_c[1],
-            optical_flow_consecutive_rejections=src_c[2],
+            **consecutive_rejections(src_c),
             correction_outcome=int(report.outcome), correction_source=int(report.source),
             correction_dimension=report.dimension, normalized_innovation_squared=report.nis,
             recovery_stage=int(stage), imu_payload_held=not imu_finite, anchor_source=anchor,
@@ -697,7 +687,7 @@ class EskfEstimator(sd.StrapdownEstimator):
         )
         state = EstimatorState(
             nominal=x, covariance=P, initialized=initialized, consecutive=consecutive, elapsed_s=elapsed,
-            source_consecutive=tuple(src_c), anchor_source=anchor, stale_s=(st_m, st_g, st_f),
+            source_consecutive=tuple(src_c), anchor_source=anchor, stale_s=stale,
             held_angular_velocity=held_w, held_specific_force=held_f, held_timestamp_s=held_t,
             accepted_counts=tuple(accepted), rejected_counts=tuple(rejected), invalid_counts=tuple(invalid),
             test_ratios=tuple(ratios), tick_count=s.tick_count + 1, status=status,

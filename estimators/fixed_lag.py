@@ -7,8 +7,9 @@ and never reads the backend's state, covariance, biases or tangent ordering:
 * ``sample_period_s`` ``T``;
 * ``snapshot()`` -> an opaque value holding *all* persistent backend state, and
   ``restore(snapshot)``;
-* ``step(reset, imu, mocap, gps, flow)`` -> status: exactly one backend tick
-  (one prediction, at most one correction); ``estimate()`` publishes the
+* ``step(reset, imu, **aiding)`` -> status: exactly one backend tick
+  (one prediction, at most one correction; the aiding records are keywords named
+  after :data:`estimators.records.AIDING_SENSORS`); ``estimate()`` publishes the
   current state. (``tick`` = ``step`` then ``estimate``.)
 
 The IMU is undelayed; aiding records arrive late and carry their capture time
@@ -43,11 +44,11 @@ import numpy as np
 from geometry import checks
 from systems.layouts import Field, VectorLayout
 
-from . import strapdown as sd
+from .error_state import FINITE_LIMIT
+from .records import AIDING, NO_AIDING, ImuRecord, aiding_records
 
-SOURCES = ("mocap", "gps", "optical_flow")
-_NO_RECORD = (sd.NO_MOCAP, sd.NO_GPS, sd.NO_FLOW)
-_RECORD_TYPES = (sd.MocapRecord, sd.GpsRecord, sd.OpticalFlowRecord)
+SOURCES = AIDING
+_NONE = (None,) * len(AIDING)
 TIMESTAMP_NOVELTY_S = 1e-9
 """A record is new when it is valid and fresh, or its timestamp exceeds the last one seen by this much."""
 
@@ -62,7 +63,7 @@ class FixedLagBackend(Protocol):
 
     def restore(self, snapshot) -> None: ...
 
-    def step(self, reset, imu, mocap, gps, flow): ...
+    def step(self, reset, imu, **aiding): ...
 
     def estimate(self) -> np.ndarray: ...
 
@@ -112,8 +113,8 @@ def _slot(record) -> _Slot:
 class _Entry:
     k: int
     before: object  # backend snapshot before tick k
-    imu: sd.ImuRecord
-    slots: tuple  # (mocap, gps, flow): _Slot or None
+    imu: ImuRecord
+    slots: tuple  # one per aiding source (table order): _Slot or None
     status: object = None
     after: object = None  # backend snapshot after tick k
     reset: bool = False
@@ -124,8 +125,8 @@ class _WrapperState:
     n: int = 0
     ring: tuple = ()
     pending: tuple = ()  # (k, source index, _Slot)
-    last_seen: tuple = (-math.inf, -math.inf, -math.inf)
-    held_evicted: tuple = (None, None, None)
+    last_seen: tuple = (-math.inf,) * len(AIDING)
+    held_evicted: tuple = _NONE
     floor: int = 0
     refused_late: int = 0
     status: FixedLagStatus = FixedLagStatus()
@@ -185,8 +186,8 @@ class FixedLagEstimator:
         self.backend.restore(self._state.backend)
         return self.backend.estimate()
 
-    def tick(self, reset, imu, mocap=sd.NO_MOCAP, gps=sd.NO_GPS, flow=sd.NO_FLOW):
-        status = self.step(reset, imu, mocap, gps, flow)
+    def tick(self, reset, imu, **aiding):
+        status = self.step(reset, imu, **aiding)
         return self.estimate(), status
 
     @property
@@ -235,16 +236,16 @@ class FixedLagEstimator:
         self.on_final(entry.k, self.backend.estimate(), entry.status)
         self.backend.restore(current)
 
-    def step(self, reset, imu, mocap=sd.NO_MOCAP, gps=sd.NO_GPS, flow=sd.NO_FLOW):
+    def _backend_step(self, reset: bool, imu, records) -> object:
+        return self.backend.step(reset, imu, **dict(zip(AIDING, records)))
+
+    def step(self, reset, imu, **aiding):
         st = self._state
         b = self.backend
         T = self.sample_period_s
         N = self.window_ticks
         n = st.n
-        live = (mocap, gps, flow)
-        for i, rec in enumerate(live):
-            if not isinstance(rec, _RECORD_TYPES[i]):
-                raise ValueError(f"{SOURCES[i]} must be a {_RECORD_TYPES[i].__name__}, got {type(rec).__name__}")
+        live = aiding_records(aiding)
         last_seen = list(st.last_seen)
         b.restore(st.backend)
 
@@ -252,17 +253,17 @@ class FixedLagEstimator:
             for e in st.ring:
                 self._emit(e, st.backend)
             before = b.snapshot()
-            status = b.step(True, imu, mocap, gps, flow)
+            status = self._backend_step(True, imu, live)
             slots = []
             for i, rec in enumerate(live):
                 new = self._is_new(rec, last_seen[i])
-                if new and abs(rec.timestamp_s) < sd.FINITE_LIMIT:
+                if new and abs(rec.timestamp_s) < FINITE_LIMIT:
                     last_seen[i] = max(last_seen[i], rec.timestamp_s)
                 slots.append(_slot(rec) if new else None)
             entry = _Entry(n, before, imu, tuple(slots), status, b.snapshot(), reset=True)
             pending = tuple(p for p in st.pending if p[0] > n)
             self._state = _WrapperState(
-                n=n + 1, ring=(entry,), pending=pending, last_seen=tuple(last_seen), held_evicted=(None, None, None),
+                n=n + 1, ring=(entry,), pending=pending, last_seen=tuple(last_seen), held_evicted=_NONE,
                 floor=n + 1, refused_late=st.refused_late,
                 status=FixedLagStatus(0, 0, st.refused_late, 0.0, 1, len(pending)), backend=b.snapshot(),
             )
@@ -270,7 +271,7 @@ class FixedLagEstimator:
 
         # 2. append entry n, evict entries older than the window, attach records due now
         ring = list(st.ring)
-        ring.append(_Entry(n, st.backend, imu, (None, None, None)))
+        ring.append(_Entry(n, st.backend, imu, _NONE))
         held_evicted = list(st.held_evicted)
         while ring[0].k < n - N:
             e = ring.pop(0)
@@ -310,7 +311,7 @@ class FixedLagEstimator:
             if not self._is_new(rec, last_seen[i]):
                 continue
             t_m = rec.timestamp_s
-            if not abs(t_m) < sd.FINITE_LIMIT:
+            if not abs(t_m) < FINITE_LIMIT:
                 refused += 1
                 continue
             last_seen[i] = max(last_seen[i], t_m)
@@ -327,7 +328,7 @@ class FixedLagEstimator:
         # 4. replay from k0
         k0 = n if k_min is None else k_min
         held = []
-        for i in range(3):
+        for i in range(len(AIDING)):
             h = held_evicted[i]
             for e in ring[: k0 - base]:
                 if e.slots[i] is not None:
@@ -340,14 +341,14 @@ class FixedLagEstimator:
             e = ring[j]
             before = e.before if k == k0 else b.snapshot()
             presented = []
-            for i in range(3):
+            for i in range(len(AIDING)):
                 s = e.slots[i]
                 if s is not None:
                     presented.append(s.fresh)
                     held[i] = s
                 else:
-                    presented.append(held[i].held if held[i] is not None else _NO_RECORD[i])
-            status = b.step(False, e.imu, *presented)
+                    presented.append(held[i].held if held[i] is not None else NO_AIDING[i])
+            status = self._backend_step(False, e.imu, presented)
             ring[j] = _Entry(k, before, e.imu, e.slots, status, b.snapshot(), e.reset)
         self._state = _WrapperState(
             n=n + 1, ring=tuple(ring), pending=tuple(pending), last_seen=tuple(last_seen),

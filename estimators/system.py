@@ -36,28 +36,25 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 
 from systems import avionics
 
-from . import strapdown as sd
 from .fixed_lag import FIXED_LAG_STATUS, FixedLagEstimator
+from .records import AIDING_SENSORS, NO_IMU, ImuRecord
+from .status import ESTIMATOR_STATUS, IMU_BIAS_ESTIMATE, NAVIGATION_COVARIANCE_LOCAL, EstimatorStatus
 
 FLOW_MISSION_PERIOD_S = 0.01
 """Estimator tick of the reference's optical-flow missions (the flow sensor's period)."""
 GPS_MISSION_PERIOD_S = 0.02
 """Estimator tick of the reference's GPS missions (the GPS sensor's period)."""
 
-_SEQUENCE = {
-    "imu": avionics.IMU_SAMPLE.slice("sequence").start,
-    "mocap": avionics.MOCAP_SAMPLE.slice("sequence").start,
-    "gps": avionics.GPS_SAMPLE.slice("sequence").start,
-    "optical_flow": avionics.OPTICAL_FLOW_SAMPLE.slice("sequence").start,
-}
-_RECORDS = {"imu": sd.ImuRecord, "mocap": sd.MocapRecord, "gps": sd.GpsRecord, "optical_flow": sd.OpticalFlowRecord}
-_INVALID = {"imu": sd.NO_IMU, "mocap": sd.NO_MOCAP, "gps": sd.NO_GPS, "optical_flow": sd.NO_FLOW}
+_SEQUENCE = avionics.SEQUENCE_INDEX
+_INPUTS = ((avionics.IMU_SAMPLE, ImuRecord, NO_IMU),) + tuple(
+    (sensor.layout, sensor.record, sensor.invalid) for sensor in AIDING_SENSORS)
+"""``(layout, record type, invalid record)`` of every sensor input, IMU first, then the aiding table's order."""
 
 
 @dataclass(frozen=True, slots=True)
 class _SystemState:
     backend: object
-    sequences: tuple  # last sequence seen per sensor (imu, mocap, gps, flow)
+    sequences: tuple  # last sequence seen per sensor input (_INPUTS order)
     estimate: np.ndarray
     status: np.ndarray
     covariance: np.ndarray
@@ -86,10 +83,37 @@ def _initial_estimate() -> np.ndarray:
 class StrapdownEstimatorSystem(LeafSystem):
     """A strapdown estimator as a Drake LeafSystem (see the module docstring for ports and timing).
 
+    ::
+
+                  imu_sample ──▶ ┌──────────────────────────┐ ──▶ navigation_estimate
+                mocap_sample ──▶ │                          │ ──▶ estimator_status
+                  gps_sample ──▶ │ StrapdownEstimatorSystem │ ──▶ navigation_covariance_local
+         optical_flow_sample ──▶ │                          │ ──▶ imu_bias_estimate
+                       reset ──▶ └──────────────────────────┘ ──▶ fixed_lag_status (wrapped backends only)
+
+    .. pydrake_system::
+
+        name: StrapdownEstimatorSystem
+        input_ports:
+        - imu_sample
+        - mocap_sample
+        - gps_sample
+        - optical_flow_sample
+        - reset
+        output_ports:
+        - navigation_estimate
+        - estimator_status
+        - navigation_covariance_local
+        - imu_bias_estimate
+        - fixed_lag_status
+
     ``backend`` is a :class:`~estimators.strapdown.StrapdownEstimator` (ESKF, UKF)
     or a :class:`~estimators.fixed_lag.FixedLagEstimator` over one; the system
     owns its state through ``snapshot``/``restore``, so one backend object can
-    serve several contexts.
+    serve several contexts. The aiding inputs are those of
+    :data:`estimators.records.AIDING_SENSORS`, each port named after its sample
+    layout; every port attribute is named after its port (``gps_sample_port``),
+    and :attr:`sensor_ports` lists the sensor inputs by port name.
     """
 
     def __init__(self, backend):
@@ -99,31 +123,29 @@ class StrapdownEstimatorSystem(LeafSystem):
         self.backend = backend
         self.period_s = float(backend.sample_period_s)
         self._wrapped = isinstance(backend, FixedLagEstimator)
-        self.sensor_ports = {
-            "imu": avionics.IMU_SAMPLE.declare_input(self),
-            "mocap": avionics.MOCAP_SAMPLE.declare_input(self),
-            "gps": avionics.GPS_SAMPLE.declare_input(self),
-            "optical_flow": avionics.OPTICAL_FLOW_SAMPLE.declare_input(self),
-        }
+        self.sensor_ports = {}
+        for layout, _, _ in _INPUTS:
+            port = layout.declare_input(self)
+            self.sensor_ports[layout.name] = port
+            setattr(self, f"{layout.name}_port", port)
         self.reset_port = self.DeclareVectorInputPort("reset", 1)
         initial = _SystemState(
-            backend=backend.snapshot(), sequences=(-math.inf,) * 4, estimate=_readonly(_initial_estimate()),
-            status=_readonly(sd.EstimatorStatus().to_vector()), covariance=_readonly(np.zeros(36)),
+            backend=backend.snapshot(), sequences=(-math.inf,) * len(_INPUTS), estimate=_readonly(_initial_estimate()),
+            status=_readonly(EstimatorStatus().to_vector()), covariance=_readonly(np.zeros(36)),
             biases=_readonly(np.zeros(6)), fixed_lag=_readonly(np.zeros(FIXED_LAG_STATUS.size)),
         )
         self._state_index = self.DeclareAbstractState(AbstractValue.Make(initial))
         state_only = {self.abstract_state_ticket(self._state_index)}
-        self.estimate_port = avionics.NAVIGATION_ESTIMATE.declare_output(
-            self, self._output("estimate"), "navigation_estimate", state_only)
-        self.status_port = sd.ESTIMATOR_STATUS.declare_output(self, self._output("status"), "estimator_status",
-                                                              state_only)
-        self.covariance_port = sd.NAVIGATION_COVARIANCE_LOCAL.declare_output(
-            self, self._output("covariance"), "navigation_covariance_local", state_only)
-        self.bias_port = sd.IMU_BIAS_ESTIMATE.declare_output(self, self._output("biases"), "imu_bias_estimate",
-                                                            state_only)
+
+        def output(layout, name):
+            return layout.declare_output(self, self._output(name), layout.name, state_only)
+
+        self.navigation_estimate_port = output(avionics.NAVIGATION_ESTIMATE, "estimate")
+        self.estimator_status_port = output(ESTIMATOR_STATUS, "status")
+        self.navigation_covariance_local_port = output(NAVIGATION_COVARIANCE_LOCAL, "covariance")
+        self.imu_bias_estimate_port = output(IMU_BIAS_ESTIMATE, "biases")
         if self._wrapped:
-            self.fixed_lag_port = FIXED_LAG_STATUS.declare_output(self, self._output("fixed_lag"), "fixed_lag_status",
-                                                                  state_only)
+            self.fixed_lag_status_port = output(FIXED_LAG_STATUS, "fixed_lag")
         self.DeclarePeriodicUnrestrictedUpdateEvent(self.period_s, 0.0, self._update)
 
     def _output(self, name: str):
@@ -135,20 +157,21 @@ class StrapdownEstimatorSystem(LeafSystem):
         s: _SystemState = context.get_abstract_state(self._state_index).get_value()
         records = []
         sequences = []
-        for i, (name, port) in enumerate(self.sensor_ports.items()):
+        for i, ((_, record_type, invalid), port) in enumerate(zip(_INPUTS, self.sensor_ports.values())):
             if not port.HasValue(context):
-                records.append(_INVALID[name])
+                records.append(invalid)
                 sequences.append(s.sequences[i])
                 continue
             v = port.Eval(context)
-            seq = float(v[_SEQUENCE[name]])
+            seq = float(v[_SEQUENCE])
             fresh = math.isfinite(seq) and seq != s.sequences[i]  # a NaN counter never reads as advanced
-            records.append(_RECORDS[name].from_sample(v, fresh))
+            records.append(record_type.from_sample(v, fresh))
             sequences.append(seq if math.isfinite(seq) else s.sequences[i])
         reset = bool(self.reset_port.HasValue(context) and self.reset_port.Eval(context)[0] > 0.5)
         b = self.backend
         b.restore(s.backend)
-        estimate, status = b.tick(reset, *records)
+        aiding = {sensor.name: r for sensor, r in zip(AIDING_SENSORS, records[1:])}
+        estimate, status = b.tick(reset, records[0], **aiding)
         new = _SystemState(
             backend=b.snapshot(), sequences=tuple(sequences), estimate=_readonly(estimate),
             status=_readonly(status.to_vector()), covariance=_readonly(b.navigation_covariance_local().ravel()),

@@ -10,7 +10,7 @@ Sigma points: ``n = 15``, ``alpha = 1``, ``beta = 2``, ``kappa = 0`` so
 ``L`` the lower Cholesky factor of ``P``; mean weights ``W_0 = 0``,
 ``W_i = 1/30``; covariance weights ``W_0 = 2``, ``W_i = 1/30`` (they sum to 3,
 the standard ``beta = 2`` form: not renormalised). Points are
-``chi_i = x_hat [+] sigma_i`` (:func:`~estimators.strapdown.inject`).
+``chi_i = x_hat [+] sigma_i`` (:func:`~estimators.error_state.inject`).
 
 Prediction propagates all 31 points through the exact held-input map at once
 (each with its own biases), takes the mean on the manifold by 4 fixed-point
@@ -36,23 +36,40 @@ import math
 
 import numpy as np
 
-from geometry import linalg, quaternion
+from geometry import checks, linalg, quaternion
 
 from . import _manifold as M
 from . import eskf
-from . import strapdown as sd
-from .strapdown import (
+from .config import EstimatorConfig, TerrainPlane
+from .error_state import (
+    ACCEL_BIAS,
+    ATTITUDE,
     ERR_ATTITUDE,
+    FLOW_BORESIGHT_BODY,
+    GYRO_BIAS,
     MAX_ATTITUDE_CORRECTION_RAD,
+    MINIMUM_SEED_QUATERNION_NORM,
     RANGE_DENOMINATOR_LIMIT,
     TANGENT_LENGTH,
-    CorrectionReport,
-    EstimatorState,
-    Outcome,
-    Source,
-    _finite,
-    _readonly,
+    covariance_usable,
+    finite,
+    gate_passes,
+    inject,
+    innovation_test_ratio,
+    residual_finite,
 )
+from .records import Source
+from .status import (
+    NOT_ATTEMPTED,
+    CorrectionReport,
+    EstimatorStatus,
+    Outcome,
+    Recovery,
+    consecutive_rejections,
+    correction_flags,
+    tally_correction,
+)
+from .strapdown import EstimatorState, StrapdownEstimator, admit_imu, count_samples
 
 __all__ = [
     "SIGMA_COUNT", "SIGMA_SCALE", "SIGMA_WEIGHT", "CENTRAL_MEAN_WEIGHT", "CENTRAL_COVARIANCE_WEIGHT",
@@ -82,7 +99,7 @@ def sigma_tangents(covariance):
     """
     P = linalg.symmetrize(np.asarray(covariance, dtype=float))
     sigma = np.zeros((SIGMA_COUNT, STATE_DIMENSION))
-    if not _finite(P):
+    if not finite(P):
         return sigma, False
     try:
         L = np.linalg.cholesky(P)
@@ -111,7 +128,7 @@ def manifold_mean(points, iterations: int = MEAN_ITERATIONS) -> np.ndarray:
     x = chi[0]
     outer = chi[1:]
     for _ in range(iterations):
-        x = sd.inject(x, SIGMA_WEIGHT * np.sum(M.local_error(x, outer), axis=0))
+        x = inject(x, SIGMA_WEIGHT * np.sum(M.local_error(x, outer), axis=0))
     return x
 
 
@@ -131,8 +148,8 @@ def predict(nominal, covariance, angular_velocity_measured, specific_force_measu
     mean = manifold_mean(chi)
     e = M.local_error(mean, chi)
     P_pred = _weighted_covariance(e[0], e[1:])
-    w = np.asarray(angular_velocity_measured, dtype=float) - mean[sd.GYRO_BIAS]
-    f = np.asarray(specific_force_measured, dtype=float) - mean[sd.ACCEL_BIAS]
+    w = np.asarray(angular_velocity_measured, dtype=float) - mean[GYRO_BIAS]
+    f = np.asarray(specific_force_measured, dtype=float) - mean[ACCEL_BIAS]
     Qd = eskf.discrete_process_covariance(eskf.continuous_transition(w, f), noise_covariance, dt)
     return mean, linalg.symmetrize(P_pred + Qd), True
 
@@ -156,13 +173,13 @@ def mocap_sigma_measurements(points, reference_attitude) -> np.ndarray:
     return Z
 
 
-def optical_flow_sigma_measurements(points, plane: sd.TerrainPlane = sd.TerrainPlane()):
+def optical_flow_sigma_measurements(points, plane: TerrainPlane = TerrainPlane()):
     """``(Z, ok)``: ``Z_i = [(R_i^T v_i)[0:2]; range_i]`` (31, 3); ``ok`` False if a boresight is parallel to the plane."""
     chi = np.asarray(points, dtype=float)
     R = M.quat_to_matrix(chi[:, 6:10])
     Z = np.empty((chi.shape[0], 3))
     Z[:, 0:2] = (chi[:, None, 3:6] @ R)[:, 0, 0:2]  # rows (R_i^T v_i)^T = v_i^T R_i
-    den = (R @ sd.FLOW_BORESIGHT_BODY) @ plane.normal_world
+    den = (R @ FLOW_BORESIGHT_BODY) @ plane.normal_world
     if not np.all(np.abs(den) > RANGE_DENOMINATOR_LIMIT):
         Z[:, 2] = np.nan
         return Z, False
@@ -192,11 +209,11 @@ def correct_unscented(nominal, covariance, sigma_measurements, measurement, meas
             return eskf.LinearCorrection(x, P, Outcome.REJECTED_FACTORIZATION, 0.0)
     Z = np.asarray(sigma_measurements, dtype=float)
     m = z.shape[0]
-    if not (_finite(z) and _finite(Z) and sd.covariance_usable(Rm)):
+    if not (finite(z) and finite(Z) and covariance_usable(Rm)):
         return eskf.LinearCorrection(x, P, Outcome.REJECTED_COVARIANCE, 0.0)
     z_bar = SIGMA_WEIGHT * np.sum(Z[1:], axis=0)
     r = z - z_bar
-    if not sd.residual_finite(r):
+    if not residual_finite(r):
         return eskf.LinearCorrection(x, P, Outcome.REJECTED_COVARIANCE, 0.0)
     dZ = Z - z_bar
     S = linalg.symmetrize(Rm + _weighted_covariance(dZ[0], dZ[1:]))
@@ -206,7 +223,7 @@ def correct_unscented(nominal, covariance, sigma_measurements, measurement, meas
     if not ok:
         return eskf.LinearCorrection(x, P, Outcome.REJECTED_FACTORIZATION, 0.0)
     nis = float(r @ sol[:, -1])
-    if not sd.gate_passes(nis, m, innovation_gate):
+    if not gate_passes(nis, m, innovation_gate):
         return eskf.LinearCorrection(x, P, Outcome.REJECTED_GATE, nis)
     K = sol[:, :-1].T
     delta = K @ r
@@ -214,17 +231,17 @@ def correct_unscented(nominal, covariance, sigma_measurements, measurement, meas
     if alpha > MAX_ATTITUDE_CORRECTION_RAD:
         K[ERR_ATTITUDE, :] *= MAX_ATTITUDE_CORRECTION_RAD / alpha
         delta = K @ r
-    x1 = sd.inject(x, delta)
+    x1 = inject(x, delta)
     KPxz = K @ Pxz.T
     P_post = linalg.symmetrize(P - KPxz - KPxz.T + K @ S @ K.T)
     return eskf.LinearCorrection(x1, eskf.conjugate_reset(eskf.reset_jacobian(delta), P_post), Outcome.ACCEPTED, nis)
 
 
 def _report(source, outcome, dim, nis, gate) -> CorrectionReport:
-    return CorrectionReport(int(source), int(outcome), dim, nis, sd.innovation_test_ratio(nis, dim, gate))
+    return CorrectionReport(int(source), int(outcome), dim, nis, innovation_test_ratio(nis, dim, gate))
 
 
-class UkfEstimator(sd.StrapdownEstimator):
+class UkfEstimator(StrapdownEstimator):
     """The manifold UKF behind the :class:`~estimators.strapdown.StrapdownEstimator` interface (estimation.md §6.6).
 
     Per tick (seed-era UKF step): ``reset`` or not yet initialised -> initialise
@@ -237,10 +254,12 @@ class UkfEstimator(sd.StrapdownEstimator):
     """
 
     name = "ukf"
+    step_modes = {"gps": ("joint",)}
+    """A tick fuses GPS only when position and velocity are both valid (the seed UKF step)."""
 
-    def __init__(self, config: sd.EstimatorConfig | None = None):
+    def __init__(self, config: EstimatorConfig | None = None):
         super().__init__(config)
-        self._gqg = _readonly(eskf.input_noise_covariance(self.config.process_noise))
+        self._gqg = checks.readonly(eskf.input_noise_covariance(self.config.process_noise))
 
     def _predict(self, nominal, covariance, angular_velocity, specific_force, dt):
         return predict(nominal, covariance, angular_velocity, specific_force, self._gravity, dt, self._gqg)
@@ -248,15 +267,15 @@ class UkfEstimator(sd.StrapdownEstimator):
     def _finish(self, nominal, covariance, res, source, dim, gate):
         return res.nominal, res.covariance, _report(source, res.outcome, dim, res.nis, gate)
 
-    def _correct_mocap(self, nominal, covariance, record, gate):
+    def _correct_mocap(self, nominal, covariance, record, gate, mode="pose"):
         Sp, Sa = self._measurement_covariances_mocap(record)
         q = record.attitude
-        if not (_finite(record.position_world, q) and float(np.linalg.norm(q)) >= sd.MINIMUM_SEED_QUATERNION_NORM):
+        if not (finite(record.position_world, q) and float(np.linalg.norm(q)) >= MINIMUM_SEED_QUATERNION_NORM):
             return nominal, covariance, _report(Source.MOCAP, Outcome.REJECTED_COVARIANCE, 6, 0.0, gate)
         chi, _, ok = sigma_points(nominal, covariance)
         if not ok:
             return nominal, covariance, _report(Source.MOCAP, Outcome.REJECTED_FACTORIZATION, 6, 0.0, gate)
-        q_ref = nominal[sd.ATTITUDE]
+        q_ref = nominal[ATTITUDE]
         Z = mocap_sigma_measurements(chi, q_ref)
         z = np.concatenate([record.position_world,
                             quaternion.log(quaternion.product(quaternion.conjugate(q_ref), quaternion.normalize(q)))])
@@ -277,7 +296,7 @@ class UkfEstimator(sd.StrapdownEstimator):
         res = correct_unscented(nominal, covariance, Z, z, R, gate, chi)
         return self._finish(nominal, covariance, res, Source.GPS, dim, gate)
 
-    def _correct_flow(self, nominal, covariance, record, gate):
+    def _correct_flow(self, nominal, covariance, record, gate, mode="flow"):
         Sv, sr = self._measurement_covariances_flow(record)
         chi, _, ok = sigma_points(nominal, covariance)
         if not ok:
@@ -290,21 +309,19 @@ class UkfEstimator(sd.StrapdownEstimator):
         res = correct_unscented(nominal, covariance, Z, z, R, gate, chi)
         return self._finish(nominal, covariance, res, Source.OPTICAL_FLOW, 3, gate)
 
-    def step(self, reset, imu, mocap=sd.NO_MOCAP, gps=sd.NO_GPS, flow=sd.NO_FLOW):
+    def _step(self, reset, imu, aiding):
         s: EstimatorState = self._state
         T = self.sample_period_s
-        imu_finite, imu_usable, held_w, held_f, held_t = sd.admit_imu(s, imu)
-        new_mocap = mocap.valid and mocap.fresh
-        new_gps = gps.valid and gps.fresh and gps.position_valid and gps.velocity_valid
-        new_flow = flow.valid and flow.fresh
-        invalid, rejected = sd.count_samples(s, imu, mocap, gps, flow, imu_finite)
+        imu_finite, imu_usable, held_w, held_f, held_t = admit_imu(s, imu)
+        modes = [self._step_mode(i, rec) if rec.valid and rec.fresh else None for i, rec in enumerate(aiding)]
+        invalid, rejected = count_samples(s, imu, aiding, imu_finite)
         accepted = list(s.accepted_counts)
         ratios = list(s.test_ratios)
         src_c = list(s.source_consecutive)
         x, P = s.nominal, s.covariance
         predicted = False
         if reset or not s.initialized:
-            x = _readonly(self.config.initial_nominal())
+            x = checks.readonly(self.config.initial_nominal())
             P = self._initial_covariance
         elif imu_usable:
             x1, P1, ok = self._predict(x, P, imu.angular_velocity_body, imu.specific_force_body, T)
@@ -314,31 +331,24 @@ class UkfEstimator(sd.StrapdownEstimator):
                 accepted[0] += 1
             else:
                 rejected[0] += 1
-        gate = self._gate
-        report = sd.NOT_ATTEMPTED
-        if new_mocap:
-            x, P, report = self._correct_mocap(x, P, mocap, gate)
-        elif new_gps:
-            x, P, report = self._correct_gps(x, P, gps, gate, "joint")
-        elif new_flow:
-            x, P, report = self._correct_flow(x, P, flow, gate)
+        report = NOT_ATTEMPTED
+        flags = {}
+        for i, (rec, mode) in enumerate(zip(aiding, modes)):  # one correction, by priority
+            if mode is not None:
+                x, P, report = self._correct_with(i, x, P, rec, self._gate, mode)
+                flags = correction_flags(report, mode)
+                break
         if report.source != Source.NONE:
-            sd.tally_correction(report, src_c, ratios, accepted, rejected)
-        x = _readonly(x) if x.flags.writeable else x
-        P = _readonly(P) if P.flags.writeable else P
+            tally_correction(report, src_c, ratios, accepted, rejected)
+        x = checks.readonly(x) if x.flags.writeable else x
+        P = checks.readonly(P) if P.flags.writeable else P
         worst = max(src_c)
-        gps_ok = report.source == Source.GPS and report.accepted
-        status = sd.EstimatorStatus(
-            initialized=True, prediction_accepted=predicted,
-            mocap_correction_accepted=report.source == Source.MOCAP and report.accepted,
-            gps_position_correction_accepted=gps_ok, gps_velocity_correction_accepted=gps_ok,
-            optical_flow_correction_accepted=report.source == Source.OPTICAL_FLOW and report.accepted,
-            consecutive_rejected_corrections=worst, rejection_elapsed_s=T * worst,
-            mocap_consecutive_rejections=src_c[0], gps_consecutive_rejections=src_c[1],
-            optical_flow_consecutive_rejections=src_c[2],
+        status = EstimatorStatus(
+            initialized=True, prediction_accepted=predicted, **flags,
+            consecutive_rejected_corrections=worst, rejection_elapsed_s=T * worst, **consecutive_rejections(src_c),
             correction_outcome=int(report.outcome), correction_source=int(report.source),
             correction_dimension=report.dimension, normalized_innovation_squared=report.nis,
-            recovery_stage=int(sd.Recovery.NOMINAL), imu_payload_held=not imu_finite,
+            recovery_stage=int(Recovery.NOMINAL), imu_payload_held=not imu_finite,
             anchor_source=int(report.source),
             accepted_counts=tuple(accepted), rejected_counts=tuple(rejected), invalid_counts=tuple(invalid),
             innovation_test_ratios=tuple(ratios),

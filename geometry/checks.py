@@ -64,3 +64,16 @@ def readonly(a: np.ndarray) -> np.ndarray:
     """``a`` with its write flag cleared (returned for chaining)."""
     a.setflags(write=False)
     return a
+
+
+def vector(name: str, value, n: int) -> np.ndarray:
+    """``value`` as an owned float array of exactly ``n`` finite entries."""
+    a = finite_array(name, value)
+    if a.shape != (n,):
+        raise ValueError(f"{name} must have {n} entries, got shape {a.shape}: {a.tolist()}")
+    return a
+
+
+def store(obj, name: str, value) -> None:
+    """Set attribute ``name`` of a frozen dataclass instance (its ``__post_init__`` storing a checked value)."""
+    object.__setattr__(obj, name, value)

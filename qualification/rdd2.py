@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from diagrams import rdd2 as rdd2_diagrams
-from estimators.strapdown import ESTIMATOR_STATUS
+from estimators.status import ESTIMATOR_STATUS
 
 from . import playback, reports
 from .checks import Check, compare, condition, guarded, within

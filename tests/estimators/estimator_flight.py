@@ -21,26 +21,28 @@ from dataclasses import dataclass
 import numpy as np
 
 from estimators import _manifold
-from estimators import strapdown as sd
+from estimators.config import EstimatorConfig, InitialVariances, TerrainPlane
+from estimators.error_state import local_error, range_to_plane
+from estimators.records import NO_FLOW, NO_GPS, NO_MOCAP, GpsRecord, ImuRecord, OpticalFlowRecord
 
 
-def mission_config(sample_period_s: float = 0.02, **overrides) -> sd.EstimatorConfig:
+def mission_config(sample_period_s: float = 0.02, **overrides) -> EstimatorConfig:
     """The RDD2 mission prior (estimation.md §8) with the generic process noise."""
     kw = dict(
         sample_period_s=sample_period_s,
         gravity_world_m_s2=(0.0, 0.0, -9.81),
         initial_velocity_world_m_s=(1.0, 0.0, 0.0),
-        initial_variances=sd.InitialVariances(0.04, 0.01, 0.007615435494667714, 1e-5, 1e-3),
+        initial_variances=InitialVariances(0.04, 0.01, 0.007615435494667714, 1e-5, 1e-3),
     )
     kw.update(overrides)
-    return sd.EstimatorConfig(**kw)
+    return EstimatorConfig(**kw)
 
 
 @dataclass
 class Flight:
     """``truth`` (runs, ticks + 1, 16), and per run the record lists (index = tick)."""
 
-    config: sd.EstimatorConfig
+    config: EstimatorConfig
     truth: np.ndarray
     imu: list
     gps: list
@@ -63,7 +65,7 @@ def world_acceleration(t, scale=1.0):
     return scale * np.array([0.5 * np.sin(0.4 * t), 0.4 * np.cos(0.3 * t), 0.2 * np.sin(0.5 * t)])
 
 
-def synthetic_flight(rng: np.random.Generator, config: sd.EstimatorConfig, runs: int, ticks: int,
+def synthetic_flight(rng: np.random.Generator, config: EstimatorConfig, runs: int, ticks: int,
                      gps_every: int = 1, gps_position_m2: float = 0.25, gps_velocity_m2_s2: float = 0.01,
                      acceleration_scale: float = 1.0) -> Flight:
     T = config.sample_period_s
@@ -99,10 +101,10 @@ def synthetic_flight(rng: np.random.Generator, config: sd.EstimatorConfig, runs:
                                     rng.standard_normal((runs, ticks + 1, 3)) * np.sqrt(gps_velocity_m2_s2)], axis=2)
     imu, gps = [], []
     for r in range(runs):
-        imu.append([sd.ImuRecord(k * T, True, True, omega_m[r, k], force_m[r, k]) for k in range(ticks + 1)])
+        imu.append([ImuRecord(k * T, True, True, omega_m[r, k], force_m[r, k]) for k in range(ticks + 1)])
         gps.append([
-            sd.GpsRecord(k * T, True, True, True, True, noisy[r, k, 0:3], noisy[r, k, 3:6], Sp, Sv)
-            if (k > 0 and k % gps_every == 0) else sd.NO_GPS
+            GpsRecord(k * T, True, True, True, True, noisy[r, k, 0:3], noisy[r, k, 3:6], Sp, Sv)
+            if (k > 0 and k % gps_every == 0) else NO_GPS
             for k in range(ticks + 1)
         ])
     return Flight(config, truth, imu, gps, clean)
@@ -110,7 +112,7 @@ def synthetic_flight(rng: np.random.Generator, config: sd.EstimatorConfig, runs:
 
 def nees(estimate_nominal, covariance, truth_nominal) -> float:
     """``e^T P^-1 e`` with ``e = local_error(estimate, truth)`` (15 dof)."""
-    e = sd.local_error(estimate_nominal, truth_nominal)
+    e = local_error(estimate_nominal, truth_nominal)
     return float(e @ np.linalg.solve(covariance, e))
 
 
@@ -119,26 +121,26 @@ def run(estimator, flight: Flight, r: int, gps=None):
     gps = flight.gps[r] if gps is None else gps
     nominal, cov, status = [], [], []
     for k in range(flight.ticks + 1):
-        status.append(estimator.step(False, flight.imu[r][k], sd.NO_MOCAP, gps[k], sd.NO_FLOW))
+        status.append(estimator.step(False, flight.imu[r][k], gps=gps[k]))
         nominal.append(estimator.nominal_state)
         cov.append(estimator.covariance)
     return np.array(nominal), np.array(cov), status
 
 
 def flow_records(rng: np.random.Generator, flight: Flight, r: int, every: int = 1, velocity_m2_s2: float = 0.01,
-                 range_m2: float = 0.0025, plane: sd.TerrainPlane = sd.TerrainPlane()) -> list:
+                 range_m2: float = 0.0025, plane: TerrainPlane = TerrainPlane()) -> list:
     """Seed-era optical-flow samples of run ``r``: compensated body velocity (forward, left) and nadir range."""
     T = flight.config.sample_period_s
     out = []
     for k in range(flight.ticks + 1):
         if k == 0 or k % every:
-            out.append(sd.NO_FLOW)
+            out.append(NO_FLOW)
             continue
         x = flight.truth[r, k]
         R = _manifold.quat_to_matrix(x[None, 6:10])[0]
         v_b = R.T @ x[3:6]
-        rho = sd.range_to_plane(x[0:3], x[6:10], plane.normal_world, plane.offset_m)
-        out.append(sd.OpticalFlowRecord(
+        rho = range_to_plane(x[0:3], x[6:10], plane.normal_world, plane.offset_m)
+        out.append(OpticalFlowRecord(
             k * T, True, True, v_b[0:2] + rng.standard_normal(2) * np.sqrt(velocity_m2_s2),
             velocity_m2_s2 * np.eye(2), rho + rng.standard_normal() * np.sqrt(range_m2), range_m2, T, 1.0))
     return out

@@ -10,8 +10,12 @@ import pytest
 from truths import axis_angle_quaternion, central_difference, quat_to_matrix, rodrigues, skew
 
 from estimators import eskf
-from estimators import strapdown as sd
+from estimators.config import EstimatorConfig, InitialVariances, ProcessNoise, TerrainPlane
+from estimators.error_state import inject, local_error, nominal_vector, range_to_plane
+from estimators.records import GpsRecord, ImuRecord, MocapRecord, OpticalFlowRecord
+from estimators.status import Outcome
 from geometry import quaternion, se23
+from systems import avionics
 
 TOL = 1e-8
 G_UNIT = np.array([0.0, 0.0, -9.81])
@@ -20,9 +24,9 @@ HOVER_F = np.array([0.0, 0.0, 9.81])
 
 def unit_config():
     """The §5.14 setup: variances {pos 1.0, vel 0.5, att 0.1, gyro bias 0.01, accel bias 0.02}, generic noise."""
-    return sd.EstimatorConfig(
+    return EstimatorConfig(
         sample_period_s=0.01, gravity_world_m_s2=G_UNIT,
-        initial_variances=sd.InitialVariances(1.0, 0.5, 0.1, 0.01, 0.02),
+        initial_variances=InitialVariances(1.0, 0.5, 0.1, 0.01, 0.02),
     )
 
 
@@ -35,11 +39,11 @@ def filt():
 
 def hover(f, steps=1):
     for _ in range(steps):
-        assert f.predict(sd.ImuRecord(0.0, True, True, np.zeros(3), HOVER_F))
+        assert f.predict(ImuRecord(0.0, True, True, np.zeros(3), HOVER_F))
 
 
-FD_NOMINAL = sd.nominal_vector([1.0, -2.0, 0.5], [0.4, -0.2, 0.1], axis_angle_quaternion([0.2, -0.1, 0.3]),
-                               [0.01, -0.02, 0.03], [0.1, -0.05, 0.02])
+FD_NOMINAL = nominal_vector([1.0, -2.0, 0.5], [0.4, -0.2, 0.1], axis_angle_quaternion([0.2, -0.1, 0.3]),
+                            [0.01, -0.02, 0.03], [0.1, -0.05, 0.02])
 FD_OMEGA = np.array([0.5, -0.2, 0.4])
 FD_FORCE = np.array([1.0, 0.3, 9.0])
 
@@ -66,7 +70,7 @@ def test_transition_matches_finite_differences_of_the_nominal_map():
     x1 = eskf.predict_nominal(FD_NOMINAL, FD_OMEGA, FD_FORCE, G_UNIT, dt)
 
     def propagated_error(e):
-        return sd.local_error(x1, eskf.predict_nominal(sd.inject(FD_NOMINAL, e), FD_OMEGA, FD_FORCE, G_UNIT, dt))
+        return local_error(x1, eskf.predict_nominal(inject(FD_NOMINAL, e), FD_OMEGA, FD_FORCE, G_UNIT, dt))
 
     J = central_difference(propagated_error, np.zeros(15), h=1e-6)
     A = eskf.continuous_transition(FD_OMEGA - FD_NOMINAL[10:13], FD_FORCE - FD_NOMINAL[13:16])
@@ -104,7 +108,7 @@ def test_noise_input_matrix_exact():
 
 
 def test_process_noise_matrix_block_order():
-    pn = sd.ProcessNoise()
+    pn = ProcessNoise()
     Q = eskf.process_noise_matrix(pn)
     assert np.array_equal(np.diag(Q), np.repeat([1e-5, 1e-3, 1e-8, 1e-6], 3))
     assert np.count_nonzero(Q - np.diag(np.diag(Q))) == 0
@@ -112,8 +116,8 @@ def test_process_noise_matrix_block_order():
 
 def test_process_covariance_with_zero_transition_is_dt_gqg():
     dt = 0.01
-    GQG = eskf.input_noise_covariance(sd.ProcessNoise())
-    G, Qc = eskf.noise_input_matrix(), sd.ProcessNoise().matrix()
+    GQG = eskf.input_noise_covariance(ProcessNoise())
+    G, Qc = eskf.noise_input_matrix(), ProcessNoise().matrix()
     assert np.allclose(GQG, G @ Qc @ G.T, atol=0, rtol=0)
     Qd = eskf.discrete_process_covariance(np.zeros((15, 15)), GQG, dt)
     assert np.max(np.abs(Qd - dt * GQG)) < 1e-20
@@ -122,7 +126,7 @@ def test_process_covariance_with_zero_transition_is_dt_gqg():
 def test_process_covariance_is_simpsons_rule():
     dt = 0.05
     A = eskf.continuous_transition(FD_OMEGA, FD_FORCE)
-    GQG = eskf.input_noise_covariance(sd.ProcessNoise())
+    GQG = eskf.input_noise_covariance(ProcessNoise())
     Ph, P1 = eskf.discrete_transition(A, dt / 2), eskf.discrete_transition(A, dt)
     expected = dt / 6 * (GQG + 4 * Ph @ GQG @ Ph.T + P1 @ GQG @ P1.T)
     Qd = eskf.discrete_process_covariance(A, GQG, dt)
@@ -133,7 +137,7 @@ def test_process_covariance_is_simpsons_rule():
 def test_predict_covariance_is_phi_p_phi_plus_qd(filt):
     P0 = filt.covariance
     x0 = filt.nominal_state
-    GQG = eskf.input_noise_covariance(sd.ProcessNoise())
+    GQG = eskf.input_noise_covariance(ProcessNoise())
     x1, P1 = eskf.predict(x0, P0, FD_OMEGA, FD_FORCE, G_UNIT, 0.01, GQG)
     A = eskf.continuous_transition(FD_OMEGA - x0[10:13], FD_FORCE - x0[13:16])
     Phi = eskf.discrete_transition(A, 0.01)
@@ -171,7 +175,7 @@ def test_attitude_trust_region_scales_the_gain_rows(filt):
     H[:, 6:9] = np.eye(3)
     R = 0.01 * np.eye(3)
     res = eskf.correct_linear(x, P, r, H, R)
-    assert res.outcome == sd.Outcome.ACCEPTED
+    assert res.outcome == Outcome.ACCEPTED
     # the unscaled correction would be 0.1 / 0.11 = 0.909 rad
     K = P @ H.T @ np.linalg.inv(H @ P @ H.T + R)
     assert np.linalg.norm((K @ r)[6:9]) == pytest.approx(0.1 / 0.11, rel=1e-12)
@@ -182,7 +186,7 @@ def test_attitude_trust_region_scales_the_gain_rows(filt):
     Pj = F @ P @ F.T + K @ R @ K.T
     J = np.eye(15)
     J[:9, :9] = se23.right_jacobian(delta[:9])
-    assert np.allclose(res.nominal, sd.inject(x, delta), atol=TOL)
+    assert np.allclose(res.nominal, inject(x, delta), atol=TOL)
     assert np.allclose(res.covariance, J @ Pj @ J.T, atol=TOL)
 
 
@@ -190,16 +194,16 @@ def test_attitude_trust_region_scales_the_gain_rows(filt):
 
 
 def gps(p=(1.0, 0.0, 0.0), v=(0.5, 0.0, 0.0), Sp=0.01, Sv=0.02, pos=True, vel=True):
-    return sd.GpsRecord(0.0, True, True, pos, vel, p, v, Sp * np.eye(3), Sv * np.eye(3))
+    return GpsRecord(0.0, True, True, pos, vel, p, v, Sp * np.eye(3), Sv * np.eye(3))
 
 
 def test_gps_position_then_velocity_accepted(filt):
     hover(filt)
     rep = filt.correct(gps(), gate=0.0, mode="position")
-    assert rep.outcome == sd.Outcome.ACCEPTED and rep.dimension == 3
+    assert rep.outcome == Outcome.ACCEPTED and rep.dimension == 3
     assert 0.0 < filt.nominal_state[0] < 1.0
     rep = filt.correct(gps(), gate=0.0, mode="velocity")
-    assert rep.outcome == sd.Outcome.ACCEPTED
+    assert rep.outcome == Outcome.ACCEPTED
     assert 0.0 < filt.nominal_state[0] < 1.0
     assert 0.0 < filt.nominal_state[3] < 0.5
 
@@ -216,10 +220,10 @@ def test_gps_joint_default_and_nis(filt):
 
 def test_mocap_accepted_and_published_attitude(filt):
     q_m = axis_angle_quaternion([0.0, 0.0, 0.1])
-    rec = sd.MocapRecord(0.0, True, True, np.zeros(3), q_m, 0.001 * np.eye(3), 0.001 * np.eye(3))
-    assert filt.correct(rec, gate=0.0).outcome == sd.Outcome.ACCEPTED
+    rec = MocapRecord(0.0, True, True, np.zeros(3), q_m, 0.001 * np.eye(3), 0.001 * np.eye(3))
+    assert filt.correct(rec, gate=0.0).outcome == Outcome.ACCEPTED
     est = filt.estimate()
-    u = sd.avionics.NAVIGATION_ESTIMATE.unpack(est)
+    u = avionics.NAVIGATION_ESTIMATE.unpack(est)
     assert u.euler_rpy[2] == pytest.approx(0.1, abs=1e-2)
     assert np.allclose(u.rotation_world_body.reshape(3, 3), quat_to_matrix(u.attitude), atol=1e-8)
     assert np.allclose(u.rotation_world_body.reshape(3, 3), quat_to_matrix(filt.nominal_state[6:10]), atol=1e-8)
@@ -236,37 +240,37 @@ def test_mocap_sign_flipped_quaternion_gives_the_same_residual():
 
 
 def flow_record(v=(0.5, 0.0), rho=1.0):
-    return sd.OpticalFlowRecord(0.0, True, True, v, 0.01 * np.eye(2), rho, 0.01, 0.01, 1.0)
+    return OpticalFlowRecord(0.0, True, True, v, 0.01 * np.eye(2), rho, 0.01, 0.01, 1.0)
 
 
 def test_optical_flow_seed_correction():
-    f = eskf.EskfEstimator(sd.EstimatorConfig(
+    f = eskf.EskfEstimator(EstimatorConfig(
         sample_period_s=0.01, gravity_world_m_s2=G_UNIT, initial_velocity_world_m_s=(1.0, 0.0, 0.0),
-        initial_variances=sd.InitialVariances(1.0, 0.5, 0.1, 0.01, 0.02)))
+        initial_variances=InitialVariances(1.0, 0.5, 0.1, 0.01, 0.02)))
     f.initialize()
     rep = f.correct(flow_record(), gate=0.0)
-    assert rep.outcome == sd.Outcome.ACCEPTED and rep.dimension == 3
+    assert rep.outcome == Outcome.ACCEPTED and rep.dimension == 3
     assert 0.5 < f.nominal_state[3] < 1.0
 
 
 def test_disabled_gate_accepts_every_correction(filt):
     hover(filt)
-    rec_m = sd.MocapRecord(0.0, True, True, [30.0, 0, 0], [1, 0, 0, 0], 1e-4 * np.eye(3), 1e-4 * np.eye(3))
+    rec_m = MocapRecord(0.0, True, True, [30.0, 0, 0], [1, 0, 0, 0], 1e-4 * np.eye(3), 1e-4 * np.eye(3))
     for rec in (gps(p=(50.0, 0, 0)), rec_m, flow_record(v=(40.0, 0.0))):
-        assert filt.correct(rec, gate=0.0).outcome == sd.Outcome.ACCEPTED
+        assert filt.correct(rec, gate=0.0).outcome == Outcome.ACCEPTED
     rep = filt.correct(gps(p=(500.0, 0, 0)), gate=6.0)
-    assert rep.outcome == sd.Outcome.REJECTED_GATE and rep.nis > 36
+    assert rep.outcome == Outcome.REJECTED_GATE and rep.nis > 36
 
 
 def test_gate_threshold_is_per_dof():
     P = np.eye(15)
-    x = sd.nominal_vector(np.zeros(3), np.zeros(3), [1, 0, 0, 0])
+    x = nominal_vector(np.zeros(3), np.zeros(3), [1, 0, 0, 0])
     H = eskf.gps_position_jacobian()
     R = np.eye(3)  # S = 2 I, NIS = |r|^2 / 2
     for nis, ok in ((17.99, True), (18.01, False)):
         r = np.array([math.sqrt(2 * nis), 0, 0])
         res = eskf.correct_linear(x, P, r, H, R, innovation_gate=6.0)
-        assert (res.outcome == sd.Outcome.ACCEPTED) is ok
+        assert (res.outcome == Outcome.ACCEPTED) is ok
         assert res.nis == pytest.approx(nis, rel=1e-12)
 
 
@@ -276,14 +280,14 @@ def test_rejection_codes_and_priority():
     H = eskf.gps_position_jacobian()
     good_r, good_R = np.ones(3), np.eye(3)
     cases = [
-        (np.array([np.nan, 0, 0]), good_R, sd.Outcome.REJECTED_NON_FINITE),
-        (np.array([np.inf, 0, 0]), np.full((3, 3), np.nan), sd.Outcome.REJECTED_NON_FINITE),  # 2 before 5
-        (np.array([2e30, 0, 0]), good_R, sd.Outcome.REJECTED_NON_FINITE),
-        (good_r, np.diag([1.0, 0.0, 1.0]), sd.Outcome.REJECTED_COVARIANCE),
-        (good_r, np.diag([1.0, 1e31, 1.0]), sd.Outcome.REJECTED_COVARIANCE),
-        (good_r, np.full((3, 3), np.nan), sd.Outcome.REJECTED_COVARIANCE),
+        (np.array([np.nan, 0, 0]), good_R, Outcome.REJECTED_NON_FINITE),
+        (np.array([np.inf, 0, 0]), np.full((3, 3), np.nan), Outcome.REJECTED_NON_FINITE),  # 2 before 5
+        (np.array([2e30, 0, 0]), good_R, Outcome.REJECTED_NON_FINITE),
+        (good_r, np.diag([1.0, 0.0, 1.0]), Outcome.REJECTED_COVARIANCE),
+        (good_r, np.diag([1.0, 1e31, 1.0]), Outcome.REJECTED_COVARIANCE),
+        (good_r, np.full((3, 3), np.nan), Outcome.REJECTED_COVARIANCE),
         # admitted R, but S = P + R = [[2, 3, 0], [3, 2, 0], [0, 0, 2]] is indefinite: factorisation, NIS 0
-        (good_r, np.array([[1.0, 3.0, 0], [3.0, 1.0, 0], [0, 0, 1.0]]), sd.Outcome.REJECTED_FACTORIZATION),
+        (good_r, np.array([[1.0, 3.0, 0], [3.0, 1.0, 0], [0, 0, 1.0]]), Outcome.REJECTED_FACTORIZATION),
     ]
     for r, R, code in cases:
         res = eskf.correct_linear(x, P, r, H, R, 6.0)
@@ -308,20 +312,20 @@ def test_joseph_update_equals_standard_form_with_optimal_gain(filt):
 
 # --- measurement Jacobians against finite differences of the residuals ----------------------------
 
-PLANE = sd.TerrainPlane([0.2, -0.1, math.sqrt(0.95)], 0.3)
+PLANE = TerrainPlane([0.2, -0.1, math.sqrt(0.95)], 0.3)
 
 
 @pytest.mark.parametrize("which", ["gps", "mocap", "flow"])
 def test_measurement_jacobians_match_residual_differences(which):
     """``r(x_hat [+] e) ~ r - H e`` with the true state ``x_hat [+] e``; the position residuals are resolved in
     the *nominal* body axes ``R_hat`` (fixed during one update), the rotation and flow residuals use the true state."""
-    x = sd.nominal_vector([1.0, -0.5, 4.0], [0.7, 0.2, -0.3], axis_angle_quaternion([0.1, -0.15, 0.4]))
+    x = nominal_vector([1.0, -0.5, 4.0], [0.7, 0.2, -0.3], axis_angle_quaternion([0.1, -0.15, 0.4]))
     Rt = quat_to_matrix(x[6:10]).T
     p_m, v_m = np.array([1.0, 2.0, 3.0]), np.array([0.1, 0.2, 0.3])
     qm = axis_angle_quaternion([0.12, -0.1, 0.45])
     if which == "gps":
         def res(e):
-            t = sd.inject(x, e)
+            t = inject(x, e)
             return np.r_[Rt @ (p_m - t[0:3]), Rt @ (v_m - t[3:6])]
         H = eskf.gps_jacobian()
         assert np.allclose(res(np.zeros(15)), eskf.gps_measurement(x, p_m, v_m, np.eye(3), np.eye(3)).residual)
@@ -330,13 +334,13 @@ def test_measurement_jacobians_match_residual_differences(which):
         Rt = quat_to_matrix(qm).T
 
         def res(e):
-            t = sd.inject(x, e)
+            t = inject(x, e)
             return np.r_[Rt @ (p_m - t[0:3]), quaternion.log(quaternion.product(quaternion.conjugate(t[6:10]), qm))]
         H = eskf.mocap_jacobian()
         assert np.allclose(res(np.zeros(15)), eskf.mocap_residual(x, p_m, qm))
     else:
         def res(e):
-            return eskf.optical_flow_residual(sd.inject(x, e), [0.3, -0.2], 3.0, PLANE)
+            return eskf.optical_flow_residual(inject(x, e), [0.3, -0.2], 3.0, PLANE)
         H = eskf.optical_flow_jacobian(x, PLANE)
     J = central_difference(res, np.zeros(15), h=1e-6)
     assert np.max(np.abs(J + H)) < 2e-5
@@ -344,22 +348,22 @@ def test_measurement_jacobians_match_residual_differences(which):
 
 def test_flat_plane_range_and_inclined_plane():
     q = np.array([1.0, 0, 0, 0])
-    assert sd.range_to_plane([0, 0, 2], q) == pytest.approx(2.0, abs=2e-5)
+    assert range_to_plane([0, 0, 2], q) == pytest.approx(2.0, abs=2e-5)
     inclined = [0.2, -0.1, math.sqrt(0.95)]
     # straight above the origin the nadir range to a plane through it does not depend on the tilt ...
-    assert sd.range_to_plane([0, 0, 2], q, inclined, 0.0) == pytest.approx(2.0, abs=1e-12)
+    assert range_to_plane([0, 0, 2], q, inclined, 0.0) == pytest.approx(2.0, abs=1e-12)
     # ... off to the side it does: (d - n.p) / (n . ray)
-    r_inc = sd.range_to_plane([1.0, -0.5, 4.0], q, inclined, 0.3)
+    r_inc = range_to_plane([1.0, -0.5, 4.0], q, inclined, 0.3)
     assert r_inc == pytest.approx((0.3 - (0.2 + 0.05 + 4 * math.sqrt(0.95))) / -math.sqrt(0.95), abs=1e-12)
-    assert r_inc > 0 and abs(r_inc - sd.range_to_plane([1.0, -0.5, 4.0], q)) > 1e-6
-    x = sd.nominal_vector([0, 0, 2], [1, -0.5, 0.2], q)
+    assert r_inc > 0 and abs(r_inc - range_to_plane([1.0, -0.5, 4.0], q)) > 1e-6
+    x = nominal_vector([0, 0, 2], [1, -0.5, 0.2], q)
     assert eskf.optical_flow_prediction(x)[2] == pytest.approx(2.0, abs=2e-5)
 
 
 def test_range_jacobian_matches_finite_differences():
-    x = sd.nominal_vector([1.0, -0.5, 4.0], np.zeros(3), [1, 0, 0, 0])
+    x = nominal_vector([1.0, -0.5, 4.0], np.zeros(3), [1, 0, 0, 0])
     row = eskf.optical_flow_range_jacobian(x, PLANE)
-    J = central_difference(lambda e: eskf.optical_flow_prediction(sd.inject(x, e), PLANE)[2:3], np.zeros(15), h=1e-6)[0]
+    J = central_difference(lambda e: eskf.optical_flow_prediction(inject(x, e), PLANE)[2:3], np.zeros(15), h=1e-6)[0]
     idx = [0, 1, 2, 6, 7, 8]
     assert np.max(np.abs(J[idx] - row[idx])) < 2e-5
     assert np.max(np.abs(np.delete(row, idx))) == 0.0
@@ -367,10 +371,10 @@ def test_range_jacobian_matches_finite_differences():
 
 def test_flow_parallel_boresight_is_rejected_as_non_finite():
     # a vertical plane n = (1, 0, 0) and a level camera looking down: n . ray = 0
-    f = eskf.EskfEstimator(sd.EstimatorConfig(terrain_plane=sd.TerrainPlane([1.0, 0.0, 0.0], 5.0)))
+    f = eskf.EskfEstimator(EstimatorConfig(terrain_plane=TerrainPlane([1.0, 0.0, 0.0], 5.0)))
     f.initialize()
     rep = f.correct(flow_record(), gate=0.0)
-    assert rep.outcome == sd.Outcome.REJECTED_NON_FINITE
+    assert rep.outcome == Outcome.REJECTED_NON_FINITE
 
 
 # --- covariance guards --------------------------------------------------------------------------
@@ -405,7 +409,7 @@ def test_inflate_covariance_only_position_velocity_and_capped():
 
 
 def test_hold_covariance_uses_the_zero_input_transition():
-    GQG = eskf.input_noise_covariance(sd.ProcessNoise())
+    GQG = eskf.input_noise_covariance(ProcessNoise())
     P = np.eye(15)
     out = eskf.hold_covariance(P, GQG, 0.02)
     A0 = eskf.continuous_transition(np.zeros(3), np.zeros(3))
@@ -420,12 +424,12 @@ def test_publication_fields_equal_their_sources():
     cfg = unit_config()
     f = eskf.EskfEstimator(cfg)
     q = axis_angle_quaternion([0.3, -0.2, 2.5])
-    imu = sd.ImuRecord(0.0, True, True, [0.1, 0.2, 0.3], [0.5, -0.4, 9.0])
-    mocap = sd.MocapRecord(0.0, True, True, [1.0, 2.0, 3.0], -q, 0.01 * np.eye(3), 0.01 * np.eye(3))
-    f.tick(False, imu, mocap)  # initialisation tick, seeded from mocap
-    imu2 = sd.ImuRecord(1.25, True, True, [0.1, 0.2, 0.3], [0.5, -0.4, 9.0])
+    imu = ImuRecord(0.0, True, True, [0.1, 0.2, 0.3], [0.5, -0.4, 9.0])
+    mocap = MocapRecord(0.0, True, True, [1.0, 2.0, 3.0], -q, 0.01 * np.eye(3), 0.01 * np.eye(3))
+    f.tick(False, imu, mocap=mocap)  # initialisation tick, seeded from mocap
+    imu2 = ImuRecord(1.25, True, True, [0.1, 0.2, 0.3], [0.5, -0.4, 9.0])
     est, status = f.tick(False, imu2)
-    u = sd.avionics.NAVIGATION_ESTIMATE.unpack(est)
+    u = avionics.NAVIGATION_ESTIMATE.unpack(est)
     x = f.nominal_state
     R = quat_to_matrix(quaternion.canonical(x[6:10]))
     w_b = imu2.angular_velocity_body - x[10:13]
@@ -436,6 +440,6 @@ def test_publication_fields_equal_their_sources():
     assert np.allclose(u.angular_velocity_body, w_b, atol=1e-15)
     assert np.allclose(u.angular_velocity_world, R @ w_b, atol=1e-15)
     assert np.allclose(u.acceleration_world, R @ (imu2.specific_force_body - x[13:16]) + G_UNIT, atol=1e-14)
-    yaw, pitch, roll = sd.avionics.rotations.euler.from_matrix(R, "B321")
+    yaw, pitch, roll = avionics.rotations.euler.from_matrix(R, "B321")
     assert np.allclose(u.euler_rpy, [roll, pitch, yaw], atol=1e-14)
     assert status.prediction_accepted

@@ -13,7 +13,8 @@ from estimator_flight import mission_config, run, synthetic_flight
 from scipy.stats import chi2
 
 from estimators import eskf, ukf
-from estimators import strapdown as sd
+from estimators.error_state import local_error
+from estimators.records import Source
 
 RUNS = 30
 TICKS = 200
@@ -33,11 +34,11 @@ def monte_carlo(cls, flight):
         x, P, status = run(cls(flight.config), flight, r)
         nominal[r] = x
         for k in range(1, TICKS + 1):
-            e = sd.local_error(x[k], flight.truth[r, k])
+            e = local_error(x[k], flight.truth[r, k])
             nees[r, k - 1] = e @ np.linalg.solve(P[k], e)
             nees6[r, k - 1] = e[:6] @ np.linalg.solve(P[k][:6, :6], e[:6])
             s = status[k]
-            assert s.correction_source == sd.Source.GPS and s.correction_dimension == 6
+            assert s.correction_source == Source.GPS and s.correction_dimension == 6
             nis[r, k - 1] = s.normalized_innovation_squared
     return dict(nees=nees, nees6=nees6, nis=nis, nominal=nominal)
 
@@ -73,7 +74,7 @@ def test_eskf_and_ukf_agree_on_a_benign_trajectory(results, flight):
     a, b = results["eskf"]["nominal"], results["ukf"]["nominal"]
     assert np.max(np.abs(a[:, :, 0:3] - b[:, :, 0:3])) < 0.005  # m
     assert np.max(np.abs(a[:, :, 3:6] - b[:, :, 3:6])) < 0.01   # m/s
-    rel = np.array([[sd.local_error(a[r, k], b[r, k])[6:9] for k in range(0, TICKS + 1, 10)] for r in range(RUNS)])
+    rel = np.array([[local_error(a[r, k], b[r, k])[6:9] for k in range(0, TICKS + 1, 10)] for r in range(RUNS)])
     assert np.max(np.abs(rel)) < 1e-3  # rad
     err = {n: np.sqrt(np.mean(np.sum((results[n]["nominal"][:, 1:, 0:3] - flight.truth[:, 1:, 0:3]) ** 2, axis=2)))
            for n in results}

@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 from estimators import eskf, ukf
-from estimators import strapdown as sd
+from estimators.config import EstimatorConfig
+from estimators.records import NO_FLOW, NO_GPS, NO_MOCAP, GpsRecord, ImuRecord, MocapRecord, OpticalFlowRecord
+from estimators.status import Outcome
 
 T = 0.01
 NAN3 = np.array([np.nan, 0.0, 0.0])
@@ -16,20 +18,20 @@ NAN3 = np.array([np.nan, 0.0, 0.0])
 
 def stream_tick(k: int, rng: np.random.Generator):
     """Hover with IMU noise; GPS every 5 ticks, flow every 2, mocap every 7; faults on fixed schedules."""
-    imu = sd.ImuRecord(k * T, True, True, rng.normal(0, 0.03, 3), np.array([0.0, 0.0, 9.81]) + rng.normal(0, 0.3, 3))
+    imu = ImuRecord(k * T, True, True, rng.normal(0, 0.03, 3), np.array([0.0, 0.0, 9.81]) + rng.normal(0, 0.3, 3))
     gps = mocap = flow = None
     expect = dict(imu_rejected=0, invalid=np.zeros(4, int), rejected=np.zeros(4, int))
     if k % 101 == 3:
-        imu = sd.ImuRecord(k * T, True, True, NAN3, imu.specific_force_body)
+        imu = ImuRecord(k * T, True, True, NAN3, imu.specific_force_body)
         expect["imu_rejected"] = 1
     elif k % 89 == 5:
-        imu = sd.ImuRecord(k * T, False, True)
+        imu = ImuRecord(k * T, False, True)
         expect["invalid"][0] = 1
     if k % 7 == 0:
         p = np.array([0.0, 0.0, 1.0]) + rng.normal(0, 0.03, 3)
         if k % 91 == 0:
             p = NAN3
-        mocap = sd.MocapRecord(k * T, True, True, p, [1.0, 0, 0, 0], 1e-3 * np.eye(3), 1e-3 * np.eye(3))
+        mocap = MocapRecord(k * T, True, True, p, [1.0, 0, 0, 0], 1e-3 * np.eye(3), 1e-3 * np.eye(3))
     elif k % 5 == 0:
         Sp = 0.25 * np.eye(3)
         valid = True
@@ -38,17 +40,17 @@ def stream_tick(k: int, rng: np.random.Generator):
         elif k % 85 == 0:
             valid = False
         p = np.array([0.0, 0.0, 1.0]) + rng.normal(0, 0.5, 3)
-        gps = sd.GpsRecord(k * T, valid, True, True, True, p, rng.normal(0, 0.1, 3), Sp, 0.01 * np.eye(3))
+        gps = GpsRecord(k * T, valid, True, True, True, p, rng.normal(0, 0.1, 3), Sp, 0.01 * np.eye(3))
     elif k % 2 == 0:
         v = rng.normal(0, 0.1, 2)
         if k % 62 == 0:
             v = np.array([np.inf, 0.0])
-        flow = sd.OpticalFlowRecord(k * T, True, True, v, 0.01 * np.eye(2), 1.0 + rng.normal(0, 0.05), 0.0025, T, 1.0)
-    return imu, mocap or sd.NO_MOCAP, gps or sd.NO_GPS, flow or sd.NO_FLOW
+        flow = OpticalFlowRecord(k * T, True, True, v, 0.01 * np.eye(2), 1.0 + rng.normal(0, 0.05), 0.0025, T, 1.0)
+    return imu, mocap or NO_MOCAP, gps or NO_GPS, flow or NO_FLOW
 
 
 def long_run(cls, ticks: int, seed: int = 0):
-    cfg = sd.EstimatorConfig(sample_period_s=T, gravity_world_m_s2=(0.0, 0.0, -9.81), initial_position_world_m=(0, 0, 1))
+    cfg = EstimatorConfig(sample_period_s=T, gravity_world_m_s2=(0.0, 0.0, -9.81), initial_position_world_m=(0, 0, 1))
     f = cls(cfg)
     rng = np.random.default_rng(seed)
     nan_imu = invalid_imu = 0
@@ -56,11 +58,11 @@ def long_run(cls, ticks: int, seed: int = 0):
         imu, mocap, gps, flow = stream_tick(k, rng)
         nan_imu += int(imu.valid and not imu.is_finite())
         invalid_imu += int(not imu.valid)
-        s = f.step(False, imu, mocap, gps, flow)
+        s = f.step(False, imu, mocap=mocap, gps=gps, optical_flow=flow)
         P = f.snapshot().covariance
         assert np.array_equal(P, P.T), k
         np.linalg.cholesky(P)  # raises if not positive definite
-        if s.correction_outcome not in (sd.Outcome.NOT_ATTEMPTED, sd.Outcome.ACCEPTED):
+        if s.correction_outcome not in (Outcome.NOT_ATTEMPTED, Outcome.ACCEPTED):
             assert not (s.mocap_correction_accepted or s.gps_position_correction_accepted
                         or s.optical_flow_correction_accepted)
     assert np.all(np.isfinite(f.nominal_state))

@@ -10,8 +10,10 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
 from estimators import eskf, ukf
-from estimators import strapdown as sd
+from estimators.config import EstimatorConfig, InitialVariances
 from estimators.fixed_lag import FIXED_LAG_STATUS, FixedLagEstimator
+from estimators.records import NO_FLOW, NO_GPS, NO_MOCAP, GpsRecord, ImuRecord
+from estimators.status import ESTIMATOR_STATUS, EstimatorStatus
 from estimators.system import StrapdownEstimatorSystem
 from systems import avionics
 
@@ -57,8 +59,8 @@ def build(backend, gps=True):
 
 
 def config():
-    return sd.EstimatorConfig(sample_period_s=T_EST, gravity_world_m_s2=(0.0, 0.0, -9.81),
-                              initial_variances=sd.InitialVariances(0.04, 0.01, 0.0076, 1e-5, 1e-3))
+    return EstimatorConfig(sample_period_s=T_EST, gravity_world_m_s2=(0.0, 0.0, -9.81),
+                           initial_variances=InitialVariances(0.04, 0.01, 0.0076, 1e-5, 1e-3))
 
 
 def simulate(diagram, est, t_end):
@@ -74,13 +76,13 @@ def replay_bare(backend, ticks: int, gps=True):
     out = None
     for n in range(ticks):
         t = n * T_EST
-        imu = sd.ImuRecord.from_sample(imu_sample(int(np.floor(t / T_IMU + 1e-9))), True)
-        g = sd.NO_GPS
+        imu = ImuRecord.from_sample(imu_sample(int(np.floor(t / T_IMU + 1e-9))), True)
+        g = NO_GPS
         if gps:
             j = int(np.floor(t / T_GPS + 1e-9))
-            g = sd.GpsRecord.from_sample(gps_sample(j), j != last_gps)
+            g = GpsRecord.from_sample(gps_sample(j), j != last_gps)
             last_gps = j
-        out = backend.tick(False, imu, sd.NO_MOCAP, g, sd.NO_FLOW)
+        out = backend.tick(False, imu, gps=g)
     return out
 
 
@@ -91,7 +93,7 @@ def test_ports_and_declared_period():
     assert inputs == ["imu_sample", "mocap_sample", "gps_sample", "optical_flow_sample", "reset"]
     assert outputs == ["navigation_estimate", "estimator_status", "navigation_covariance_local", "imu_bias_estimate"]
     assert est.GetOutputPort("navigation_estimate").size() == avionics.NAVIGATION_ESTIMATE.size
-    assert est.GetOutputPort("estimator_status").size() == sd.ESTIMATOR_STATUS.size
+    assert est.GetOutputPort("estimator_status").size() == ESTIMATOR_STATUS.size
     assert est.period_s == T_EST  # the tick count of the simulations below checks the event itself
     ctx = est.CreateDefaultContext()
     v = avionics.NAVIGATION_ESTIMATE.unpack(est.GetOutputPort("navigation_estimate").Eval(ctx))
@@ -104,7 +106,7 @@ def test_ports_and_declared_period():
 def test_each_sample_fused_once_and_outputs_match_the_bare_estimator(cls):
     diagram, est = build(cls(config()))
     sim, ctx = simulate(diagram, est, 1.0)
-    status = sd.EstimatorStatus.from_vector(est.GetOutputPort("estimator_status").Eval(ctx))
+    status = EstimatorStatus.from_vector(est.GetOutputPort("estimator_status").Eval(ctx))
     estimate = est.GetOutputPort("navigation_estimate").Eval(ctx)
     ticks = int(avionics.NAVIGATION_ESTIMATE.unpack(estimate).sequence)
     assert ticks in (50, 51)  # t = 0, 0.02, ..., 1.0 (the event at exactly t_end may be pending)
@@ -124,7 +126,7 @@ def test_each_sample_fused_once_and_outputs_match_the_bare_estimator(cls):
 def test_unconnected_aiding_ports_read_as_silent_sources():
     diagram, est = build(eskf.EskfEstimator(config()), gps=False)
     sim, ctx = simulate(diagram, est, 0.5)
-    status = sd.EstimatorStatus.from_vector(est.GetOutputPort("estimator_status").Eval(ctx))
+    status = EstimatorStatus.from_vector(est.GetOutputPort("estimator_status").Eval(ctx))
     assert status.accepted_counts[1:] == (0, 0, 0) and status.invalid_counts == (0, 0, 0, 0)
     assert status.anchor_source == 0 and status.initialized
 
@@ -138,7 +140,7 @@ def test_reset_port_reinitialises():
     reset = b.AddSystem(ConstantVectorSource([1.0]))
     b.Connect(reset.get_output_port(0), est.GetInputPort("reset"))
     sim, ctx = simulate(b.Build(), est, 0.2)
-    status = sd.EstimatorStatus.from_vector(est.GetOutputPort("estimator_status").Eval(ctx))
+    status = EstimatorStatus.from_vector(est.GetOutputPort("estimator_status").Eval(ctx))
     assert status.initialized and not status.prediction_accepted and status.accepted_counts[0] == 0
 
 

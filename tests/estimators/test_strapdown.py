@@ -8,30 +8,51 @@ import numpy as np
 import pytest
 
 from estimators import eskf, ukf
-from estimators import strapdown as sd
+from estimators.config import (
+    EstimatorConfig,
+    InitialVariances,
+    MeasurementNoise,
+    ProcessNoise,
+    RecoveryLadder,
+    TerrainPlane,
+    VarianceLimits,
+)
+from estimators.error_state import innovation_test_ratio
+from estimators.records import (
+    AIDING,
+    AIDING_SENSORS,
+    SENSORS,
+    GpsRecord,
+    ImuRecord,
+    MocapRecord,
+    OpticalFlowRecord,
+    Source,
+)
+from estimators.status import ESTIMATOR_STATUS, EstimatorStatus, Outcome
+from estimators.system import StrapdownEstimatorSystem
 from systems import avionics
 
 G = (0.0, 0.0, -9.81)
-HOVER = sd.ImuRecord(0.0, True, True, np.zeros(3), [0.0, 0.0, 9.81])
+HOVER = ImuRecord(0.0, True, True, np.zeros(3), [0.0, 0.0, 9.81])
 FILTERS = [eskf.EskfEstimator, ukf.UkfEstimator]
 
 
 def cfg(**kw):
     base = dict(sample_period_s=0.01, gravity_world_m_s2=G)
     base.update(kw)
-    return sd.EstimatorConfig(**base)
+    return EstimatorConfig(**base)
 
 
 def gps(p=(0.0, 0.0, 0.0), v=(0.0, 0.0, 0.0), fresh=True, valid=True, pos=True, vel=True, Sp=0.25, Sv=0.01, t=0.0):
-    return sd.GpsRecord(t, valid, fresh, pos, vel, p, v, Sp * np.eye(3), Sv * np.eye(3))
+    return GpsRecord(t, valid, fresh, pos, vel, p, v, Sp * np.eye(3), Sv * np.eye(3))
 
 
 def mocap(p=(0.0, 0.0, 0.0), q=(1.0, 0, 0, 0), fresh=True, valid=True, S=1e-3):
-    return sd.MocapRecord(0.0, valid, fresh, p, q, S * np.eye(3), S * np.eye(3))
+    return MocapRecord(0.0, valid, fresh, p, q, S * np.eye(3), S * np.eye(3))
 
 
 def flow(v=(0.0, 0.0), rho=1.0, fresh=True, valid=True):
-    return sd.OpticalFlowRecord(0.0, valid, fresh, v, 0.01 * np.eye(2), rho, 0.0025, 0.01, 1.0)
+    return OpticalFlowRecord(0.0, valid, fresh, v, 0.01 * np.eye(2), rho, 0.0025, 0.01, 1.0)
 
 
 # --- bad input ------------------------------------------------------------------------------
@@ -49,25 +70,25 @@ def flow(v=(0.0, 0.0), rho=1.0, fresh=True, valid=True):
 ])
 def test_config_errors_name_the_field(kwargs, field):
     with pytest.raises(ValueError, match=field):
-        sd.EstimatorConfig(**kwargs)
+        EstimatorConfig(**kwargs)
 
 
 @pytest.mark.parametrize("make, field", [
-    (lambda: sd.ProcessNoise(gyroscope_rad2_s=-1e-5), "process_noise.gyroscope_rad2_s"),
-    (lambda: sd.ProcessNoise(accelerometer_m2_s3=0.0), "process_noise.accelerometer_m2_s3"),
-    (lambda: sd.ProcessNoise(gyroscope_bias_rad2_s3=[[1, 2, 0], [2, 1, 0], [0, 0, 1]]), "process_noise.gyroscope_bias"),
-    (lambda: sd.ProcessNoise(accelerometer_bias_m2_s5=[[1, 0.5, 0], [0, 1, 0], [0, 0, 1]]), "must be symmetric"),
-    (lambda: sd.ProcessNoise(gyroscope_rad2_s=np.eye(2)), "process_noise.gyroscope_rad2_s"),
-    (lambda: sd.InitialVariances(position_m2=[1, 0, 1]), "initial_variances.position_m2"),
-    (lambda: sd.InitialVariances(attitude_rad2=-0.1), "initial_variances.attitude_rad2"),
-    (lambda: sd.InitialVariances(velocity_m2_s2=[1, 1]), "initial_variances.velocity_m2_s2"),
-    (lambda: sd.VarianceLimits(position_m2=0.0), "variance_limits.position_m2"),
-    (lambda: sd.TerrainPlane([0, 0, 2.0]), "terrain_plane.normal_world"),
-    (lambda: sd.MeasurementNoise(gps_position_m2=-np.eye(3)), "measurement_noise.gps_position_m2"),
-    (lambda: sd.MeasurementNoise(optical_flow_velocity_m2_s2=np.eye(3)), "measurement_noise.optical_flow_velocity"),
-    (lambda: sd.MeasurementNoise(optical_flow_range_m2=0.0), "measurement_noise.optical_flow_range_m2"),
-    (lambda: sd.RecoveryLadder(covariance_inflate_window_s=0.0), "recovery.covariance_inflate_window_s"),
-    (lambda: sd.RecoveryLadder(aiding_divergent_window_s=0.5), "recovery.aiding_divergent_window_s"),
+    (lambda: ProcessNoise(gyroscope_rad2_s=-1e-5), "process_noise.gyroscope_rad2_s"),
+    (lambda: ProcessNoise(accelerometer_m2_s3=0.0), "process_noise.accelerometer_m2_s3"),
+    (lambda: ProcessNoise(gyroscope_bias_rad2_s3=[[1, 2, 0], [2, 1, 0], [0, 0, 1]]), "process_noise.gyroscope_bias"),
+    (lambda: ProcessNoise(accelerometer_bias_m2_s5=[[1, 0.5, 0], [0, 1, 0], [0, 0, 1]]), "must be symmetric"),
+    (lambda: ProcessNoise(gyroscope_rad2_s=np.eye(2)), "process_noise.gyroscope_rad2_s"),
+    (lambda: InitialVariances(position_m2=[1, 0, 1]), "initial_variances.position_m2"),
+    (lambda: InitialVariances(attitude_rad2=-0.1), "initial_variances.attitude_rad2"),
+    (lambda: InitialVariances(velocity_m2_s2=[1, 1]), "initial_variances.velocity_m2_s2"),
+    (lambda: VarianceLimits(position_m2=0.0), "variance_limits.position_m2"),
+    (lambda: TerrainPlane([0, 0, 2.0]), "terrain_plane.normal_world"),
+    (lambda: MeasurementNoise(gps_position_m2=-np.eye(3)), "measurement_noise.gps_position_m2"),
+    (lambda: MeasurementNoise(optical_flow_velocity_m2_s2=np.eye(3)), "measurement_noise.optical_flow_velocity"),
+    (lambda: MeasurementNoise(optical_flow_range_m2=0.0), "measurement_noise.optical_flow_range_m2"),
+    (lambda: RecoveryLadder(covariance_inflate_window_s=0.0), "recovery.covariance_inflate_window_s"),
+    (lambda: RecoveryLadder(aiding_divergent_window_s=0.5), "recovery.aiding_divergent_window_s"),
 ])
 def test_covariance_and_period_errors_name_the_field(make, field):
     with pytest.raises(ValueError, match=field.replace(".", r"\.")):
@@ -75,15 +96,15 @@ def test_covariance_and_period_errors_name_the_field(make, field):
 
 
 @pytest.mark.parametrize("make, field", [
-    (lambda: sd.ImuRecord(0.0, True, True, [1.0, 2.0], [0, 0, 9.8]), "ImuRecord.angular_velocity_body"),
-    (lambda: sd.ImuRecord(0.0, True, True, np.zeros(3), np.zeros(4)), "ImuRecord.specific_force_body"),
-    (lambda: sd.ImuRecord([0.0, 1.0], True, True), "ImuRecord.timestamp_s"),
-    (lambda: sd.GpsRecord(position_covariance_world=np.eye(2)), "GpsRecord.position_covariance_world"),
-    (lambda: sd.MocapRecord(attitude=[1, 0, 0]), "MocapRecord.attitude"),
-    (lambda: sd.OpticalFlowRecord(velocity_body=[1.0, 2.0, 3.0]), "OpticalFlowRecord.velocity_body"),
-    (lambda: sd.OpticalFlowRecord(velocity_covariance_body=np.eye(3)), "OpticalFlowRecord.velocity_covariance"),
-    (lambda: sd.ImuRecord.from_sample(np.zeros(avionics.IMU_SAMPLE.size + 1), True), "imu_sample"),
-    (lambda: sd.GpsRecord.from_sample(np.zeros(5), True), "gps_sample"),
+    (lambda: ImuRecord(0.0, True, True, [1.0, 2.0], [0, 0, 9.8]), "ImuRecord.angular_velocity_body"),
+    (lambda: ImuRecord(0.0, True, True, np.zeros(3), np.zeros(4)), "ImuRecord.specific_force_body"),
+    (lambda: ImuRecord([0.0, 1.0], True, True), "ImuRecord.timestamp_s"),
+    (lambda: GpsRecord(position_covariance_world=np.eye(2)), "GpsRecord.position_covariance_world"),
+    (lambda: MocapRecord(attitude=[1, 0, 0]), "MocapRecord.attitude"),
+    (lambda: OpticalFlowRecord(velocity_body=[1.0, 2.0, 3.0]), "OpticalFlowRecord.velocity_body"),
+    (lambda: OpticalFlowRecord(velocity_covariance_body=np.eye(3)), "OpticalFlowRecord.velocity_covariance"),
+    (lambda: ImuRecord.from_sample(np.zeros(avionics.IMU_SAMPLE.size + 1), True), "imu_sample"),
+    (lambda: GpsRecord.from_sample(np.zeros(5), True), "gps_sample"),
 ])
 def test_record_size_errors_name_the_field(make, field):
     with pytest.raises(ValueError, match=field):
@@ -98,7 +119,7 @@ def test_estimator_rejects_a_non_config():
 
 
 def test_record_values_are_not_checked_and_matrices_accept_row_major():
-    r = sd.GpsRecord(0.0, True, True, True, True, [np.nan, 0, 0], [0, 0, 0], np.arange(9.0), np.eye(3).ravel())
+    r = GpsRecord(0.0, True, True, True, True, [np.nan, 0, 0], [0, 0, 0], np.arange(9.0), np.eye(3).ravel())
     assert r.position_covariance_world.shape == (3, 3) and r.position_covariance_world[0, 1] == 1.0
     with pytest.raises(ValueError):
         r.position_world[0] = 1.0  # read-only
@@ -109,26 +130,26 @@ def test_records_from_avionics_samples():
         timestamp_s=1.5, valid=1.0, sequence=7, position_valid=1.0, velocity_valid=0.0, geodetic=[40, -86, 180],
         position_world=[1, 2, 3], velocity_world=[4, 5, 6], position_covariance_world=np.eye(3).ravel() * 0.25,
         velocity_covariance_world=np.eye(3).ravel() * 0.01)
-    r = sd.GpsRecord.from_sample(v, fresh=True)
+    r = GpsRecord.from_sample(v, fresh=True)
     assert (r.timestamp_s, r.valid, r.fresh, r.position_valid, r.velocity_valid) == (1.5, True, True, True, False)
     assert np.array_equal(r.position_world, [1, 2, 3]) and r.position_covariance_world[1, 1] == 0.25
     f = avionics.OPTICAL_FLOW_SAMPLE.pack(
         timestamp_s=0.1, valid=1.0, sequence=1, flow_rate=[0.1, 0.2], velocity_body=[0.3, 0.4],
         velocity_covariance_body=[0.01, 0, 0, 0.02], ground_distance_m=2.0, ground_distance_variance_m2=0.0025,
         integration_time_s=0.01, quality=1.0)
-    rf = sd.OpticalFlowRecord.from_sample(f, fresh=False)
+    rf = OpticalFlowRecord.from_sample(f, fresh=False)
     assert rf.velocity_covariance_body[1, 1] == 0.02 and rf.ground_distance_m == 2.0 and not rf.fresh
 
 
 def test_status_vector_round_trip():
-    s = sd.EstimatorStatus(initialized=True, correction_outcome=3, correction_source=2, correction_dimension=6,
-                           normalized_innovation_squared=40.5, anchor_source=2, accepted_counts=(5, 0, 3, 0),
-                           rejected_counts=(0, 0, 1, 0), invalid_counts=(1, 2, 3, 4),
-                           innovation_test_ratios=(0.0, 1.125, 0.0), rejection_elapsed_s=0.02)
+    s = EstimatorStatus(initialized=True, correction_outcome=3, correction_source=2, correction_dimension=6,
+                        normalized_innovation_squared=40.5, anchor_source=2, accepted_counts=(5, 0, 3, 0),
+                        rejected_counts=(0, 0, 1, 0), invalid_counts=(1, 2, 3, 4),
+                        innovation_test_ratios=(0.0, 1.125, 0.0), rejection_elapsed_s=0.02)
     v = s.to_vector()
-    assert v.shape == (sd.ESTIMATOR_STATUS.size,)
-    assert sd.EstimatorStatus.from_vector(v) == s
-    assert sd.ESTIMATOR_STATUS.unpack(v).innovation_test_ratios[1] == 1.125
+    assert v.shape == (ESTIMATOR_STATUS.size,)
+    assert EstimatorStatus.from_vector(v) == s
+    assert ESTIMATOR_STATUS.unpack(v).innovation_test_ratios[1] == 1.125
 
 
 # --- ESKF step -------------------------------------------------------------------------------
@@ -140,7 +161,7 @@ def test_eskf_initialisation_tick_seeds_from_gps_and_does_not_correct():
     assert s.initialized and not s.prediction_accepted
     assert s.correction_source == 0 and s.correction_outcome == 0
     assert np.array_equal(f.nominal_state[0:3], [1, 2, 3])
-    assert s.anchor_source == sd.Source.GPS
+    assert s.anchor_source == Source.GPS
     assert np.array_equal(f.covariance, np.diag(f.config.initial_variances.diagonal()))
     s = f.step(False, HOVER, gps=gps(p=(1.0, 2.0, 3.0)))
     assert s.prediction_accepted and s.gps_position_correction_accepted and s.gps_velocity_correction_accepted
@@ -161,9 +182,9 @@ def test_eskf_fuses_a_sample_only_when_fresh():
     f = eskf.EskfEstimator(cfg())
     f.step(False, HOVER)
     s = f.step(False, HOVER, gps=gps(p=(0.1, 0, 0), fresh=True))
-    assert s.correction_source == sd.Source.GPS and s.accepted_counts[2] == 1
+    assert s.correction_source == Source.GPS and s.accepted_counts[2] == 1
     x = f.nominal_state
-    stale = sd.ImuRecord(0.0, True, False, np.zeros(3), [0, 0, 9.81])
+    stale = ImuRecord(0.0, True, False, np.zeros(3), [0, 0, 9.81])
     s = f.step(False, stale, gps=gps(p=(0.1, 0, 0), fresh=False))
     assert s.correction_source == 0 and not s.prediction_accepted
     assert np.array_equal(f.nominal_state, x)  # valid, finite, not fresh: state and covariance held
@@ -176,16 +197,18 @@ def test_eskf_gps_fallbacks():
     assert s.correction_dimension == 3 and s.gps_position_correction_accepted and not s.gps_velocity_correction_accepted
     s = f.step(False, HOVER, gps=gps(pos=False))
     assert s.correction_dimension == 3 and s.gps_velocity_correction_accepted and not s.gps_position_correction_accepted
-    s = f.step(False, HOVER, gps=gps(pos=False, vel=False), flow=flow())
-    assert s.correction_source == sd.Source.OPTICAL_FLOW  # a GPS with neither part falls through
+    s = f.step(False, HOVER, gps=gps(pos=False, vel=False), optical_flow=flow())
+    assert s.correction_source == Source.OPTICAL_FLOW  # a GPS with neither part falls through
 
 
 def test_eskf_priority_mocap_before_gps_before_flow():
     f = eskf.EskfEstimator(cfg())
     f.step(False, HOVER)
-    assert f.step(False, HOVER, mocap(), gps(), flow()).correction_source == sd.Source.MOCAP
-    assert f.step(False, HOVER, mocap(valid=False), gps(), flow()).correction_source == sd.Source.GPS
-    assert f.step(False, HOVER, mocap(valid=False), gps(valid=False), flow()).correction_source == sd.Source.OPTICAL_FLOW
+    assert f.step(False, HOVER, mocap=mocap(), gps=gps(), optical_flow=flow()).correction_source == Source.MOCAP
+    s = f.step(False, HOVER, mocap=mocap(valid=False), gps=gps(), optical_flow=flow())
+    assert s.correction_source == Source.GPS
+    s = f.step(False, HOVER, mocap=mocap(valid=False), gps=gps(valid=False), optical_flow=flow())
+    assert s.correction_source == Source.OPTICAL_FLOW
 
 
 @pytest.mark.parametrize("cls", FILTERS)
@@ -194,10 +217,10 @@ def test_nan_and_invalid_samples_are_rejected_counted_and_never_fused(cls):
     f.step(False, HOVER)
     f.step(False, HOVER)
     x, P = f.nominal_state, f.covariance
-    nan_imu = sd.ImuRecord(0.02, True, True, [np.nan, 0, 0], [0, 0, 9.81])
+    nan_imu = ImuRecord(0.02, True, True, [np.nan, 0, 0], [0, 0, 9.81])
     s = f.step(False, nan_imu, gps=gps(p=(np.nan, 0, 0)))
-    code = sd.Outcome.REJECTED_NON_FINITE if cls is eskf.EskfEstimator else sd.Outcome.REJECTED_COVARIANCE
-    assert s.correction_outcome == code and s.correction_source == sd.Source.GPS
+    code = Outcome.REJECTED_NON_FINITE if cls is eskf.EskfEstimator else Outcome.REJECTED_COVARIANCE
+    assert s.correction_outcome == code and s.correction_source == Source.GPS
     assert s.imu_payload_held and not s.prediction_accepted
     assert s.rejected_counts == (1, 0, 1, 0)
     assert np.array_equal(f.nominal_state, x)
@@ -209,10 +232,11 @@ def test_nan_and_invalid_samples_are_rejected_counted_and_never_fused(cls):
     assert est.valid == 1.0 and np.all(np.isfinite(f.estimate()))
     assert est.timestamp_s == 0.0  # the held (last finite) IMU payload
     s = f.step(False, HOVER, mocap=mocap(p=(np.inf, 0, 0)), gps=gps(Sp=np.nan))
-    assert s.correction_source == sd.Source.MOCAP and not s.mocap_correction_accepted
+    assert s.correction_source == Source.MOCAP and not s.mocap_correction_accepted
     s = f.step(False, HOVER, gps=gps(Sp=np.nan))
-    assert s.correction_outcome == sd.Outcome.REJECTED_COVARIANCE
-    s = f.step(False, sd.ImuRecord(0.0, False, True), mocap(valid=False), gps(valid=False), flow(valid=False))
+    assert s.correction_outcome == Outcome.REJECTED_COVARIANCE
+    s = f.step(False, ImuRecord(0.0, False, True), mocap=mocap(valid=False), gps=gps(valid=False),
+               optical_flow=flow(valid=False))
     assert s.invalid_counts == (1, 1, 1, 1) and s.correction_source == 0
     assert s.rejected_counts == (1, 1, 2, 0)
     assert s.gps_consecutive_rejections == 2 and s.mocap_consecutive_rejections == 1
@@ -230,7 +254,7 @@ def test_eskf_recovery_ladder_inflates_then_declares_divergence():
         s = f.step(False, HOVER, gps=far)
         stages.append(s.recovery_stage)
         elapsed.append(s.rejection_elapsed_s)
-        assert s.correction_outcome == sd.Outcome.REJECTED_GATE
+        assert s.correction_outcome == Outcome.REJECTED_GATE
     stages = np.array(stages)
     first1, first2 = np.argmax(stages == 1), np.argmax(stages == 2)
     # the first tick latches the anchor (clock cleared); then E grows by T per rejection and the ladder
@@ -239,7 +263,7 @@ def test_eskf_recovery_ladder_inflates_then_declares_divergence():
     assert elapsed[first1 - 1] >= 1.0 > elapsed[first1 - 2] and first1 in (101, 102)
     assert elapsed[first2 - 1] >= 5.0 > elapsed[first2 - 2] and np.all(stages[first2:] == 2)
     assert np.all(stages[first1:first2] == 1) and np.all(stages[:first1] == 0)
-    assert s.consecutive_rejected_corrections == 599 and s.anchor_source == sd.Source.GPS
+    assert s.consecutive_rejected_corrections == 599 and s.anchor_source == Source.GPS
     # the position/velocity variances were inflated towards their limits, attitude and biases were not
     assert f.covariance[0, 0] > 100.0 and f.covariance[0, 0] <= 1e4 * (1 + 1e-12)
     assert f.covariance[6, 6] < 1.0
@@ -258,23 +282,23 @@ def test_eskf_stage_one_is_exclusive_to_the_present_anchor():
         s = f.step(False, HOVER, gps=far)
     assert s.recovery_stage == 1
     held = gps(p=(1e3, 0, 0), Sp=1e-4, Sv=1e-4, fresh=False)
-    s = f.step(False, HOVER, gps=held, flow=flow())
+    s = f.step(False, HOVER, gps=held, optical_flow=flow())
     # GPS is the anchor present (seen within 0.5 s, and it outranks flow): the new flow sample is not allowed
     assert s.recovery_stage == 1 and s.correction_source == 0
     s = f.step(False, HOVER, mocap=mocap(), gps=far)
     # a new mocap sample makes mocap the anchor present this tick, so it is allowed (and outranks GPS)
-    assert s.correction_source == sd.Source.MOCAP and s.anchor_source == sd.Source.MOCAP
+    assert s.correction_source == Source.MOCAP and s.anchor_source == Source.MOCAP
     g = eskf.EskfEstimator(cfg())
     g.step(False, HOVER)
     g.step(False, HOVER, gps=gps())
-    assert g.step(False, HOVER, gps=gps(fresh=False), flow=flow()).correction_source == sd.Source.OPTICAL_FLOW
+    assert g.step(False, HOVER, gps=gps(fresh=False), optical_flow=flow()).correction_source == Source.OPTICAL_FLOW
 
 
 def test_eskf_anchor_latch_and_frozen_clock():
     f = eskf.EskfEstimator(cfg())
     f.step(False, HOVER)
     s = f.step(False, HOVER, gps=gps(p=(1e3, 0, 0), Sp=1e-4, Sv=1e-4))
-    assert s.rejection_elapsed_s == 0.0 and s.anchor_source == sd.Source.GPS  # the anchor changed: cleared
+    assert s.rejection_elapsed_s == 0.0 and s.anchor_source == Source.GPS  # the anchor changed: cleared
     s = f.step(False, HOVER, gps=gps(p=(1e3, 0, 0), Sp=1e-4, Sv=1e-4))
     assert s.rejection_elapsed_s == pytest.approx(0.01) and s.consecutive_rejected_corrections == 1
     for _ in range(49):  # stale timer <= 0.5 s: the anchor is still present, the clock runs
@@ -285,9 +309,9 @@ def test_eskf_anchor_latch_and_frozen_clock():
     e = s.rejection_elapsed_s
     for _ in range(100):  # no anchor present: the clock is frozen, the latched anchor stays
         s = f.step(False, HOVER)
-    assert s.anchor_source == sd.Source.GPS and s.rejection_elapsed_s == e
-    s = f.step(False, HOVER, flow=flow())
-    assert s.anchor_source == sd.Source.OPTICAL_FLOW and s.rejection_elapsed_s == 0.0  # anchor changed
+    assert s.anchor_source == Source.GPS and s.rejection_elapsed_s == e
+    s = f.step(False, HOVER, optical_flow=flow())
+    assert s.anchor_source == Source.OPTICAL_FLOW and s.rejection_elapsed_s == 0.0  # anchor changed
 
 
 def test_eskf_reset_reinitialises_and_clears_counters():
@@ -300,10 +324,10 @@ def test_eskf_reset_reinitialises_and_clears_counters():
 
 
 def test_eskf_variance_limits_hold_every_tick():
-    f = eskf.EskfEstimator(cfg(variance_limits=sd.VarianceLimits(position_m2=2.0)))
+    f = eskf.EskfEstimator(cfg(variance_limits=VarianceLimits(position_m2=2.0)))
     f.step(False, HOVER)
     for _ in range(3000):
-        f.step(False, sd.ImuRecord(0.0, True, True, [np.nan, 0, 0], [0, 0, 9.81]))
+        f.step(False, ImuRecord(0.0, True, True, [np.nan, 0, 0], [0, 0, 9.81]))
     assert np.all(np.diag(f.covariance)[0:3] <= 2.0 * (1 + 1e-12))
 
 
@@ -314,16 +338,16 @@ def test_ukf_initialises_from_parameters_and_corrects_on_that_tick():
     u = ukf.UkfEstimator(cfg(initial_position_world_m=(0.08, -0.06, 0.04)))
     s = u.step(False, HOVER, gps=gps(p=(1.0, 2.0, 3.0), Sp=0.01))
     assert s.initialized and not s.prediction_accepted
-    assert s.correction_source == sd.Source.GPS and s.gps_position_correction_accepted
-    assert s.gps_velocity_correction_accepted and s.anchor_source == sd.Source.GPS
+    assert s.correction_source == Source.GPS and s.gps_position_correction_accepted
+    assert s.gps_velocity_correction_accepted and s.anchor_source == Source.GPS
     assert 0.08 < u.nominal_state[0] < 1.0  # corrected from the parameter, not seeded from the fix
 
 
 def test_ukf_gps_is_joint_only_and_counters_survive_reset():
     u = ukf.UkfEstimator(cfg())
     u.step(False, HOVER)
-    s = u.step(False, HOVER, gps=gps(vel=False), flow=flow())
-    assert s.correction_source == sd.Source.OPTICAL_FLOW  # no position-only fallback
+    s = u.step(False, HOVER, gps=gps(vel=False), optical_flow=flow())
+    assert s.correction_source == Source.OPTICAL_FLOW  # no position-only fallback
     s = u.step(False, HOVER, gps=gps(p=(1e3, 0, 0), Sp=1e-4))
     assert s.gps_consecutive_rejections == 1 and s.consecutive_rejected_corrections == 1
     assert s.rejection_elapsed_s == pytest.approx(0.01) and s.recovery_stage == 0
@@ -350,11 +374,11 @@ def test_interface_snapshot_restore_is_exact():
 
 def test_measurement_noise_override_replaces_the_sample_covariance():
     base = eskf.EskfEstimator(cfg())
-    over = eskf.EskfEstimator(cfg(measurement_noise=sd.MeasurementNoise(gps_position_m2=0.01)))
+    over = eskf.EskfEstimator(cfg(measurement_noise=MeasurementNoise(gps_position_m2=0.01)))
     for f in (base, over):
         f.initialize()
     rec = gps(p=(1.0, 0, 0), vel=False, Sp=np.nan)
-    assert base.correct(rec).outcome == sd.Outcome.REJECTED_COVARIANCE
+    assert base.correct(rec).outcome == Outcome.REJECTED_COVARIANCE
     rep = over.correct(rec)
     assert rep.accepted and over.nominal_state[0] > 0.9
 
@@ -364,4 +388,32 @@ def test_test_ratio_definition():
     f.step(False, HOVER)
     s = f.step(False, HOVER, gps=gps(p=(1.0, 0, 0), vel=False))
     assert s.innovation_test_ratios[1] == pytest.approx(s.normalized_innovation_squared / (6.0 * 3))
-    assert sd.innovation_test_ratio(4.0, 2, 0.0) == 2.0
+    assert innovation_test_ratio(4.0, 2, 0.0) == 2.0
+
+
+# --- the aiding-sensor table ---------------------------------------------------------------------------
+
+
+def test_aiding_table_drives_records_status_and_ports():
+    assert AIDING == ("mocap", "gps", "optical_flow") and SENSORS == ("imu",) + AIDING
+    assert [int(s.source) for s in AIDING_SENSORS] == [1, 2, 3]
+    names = [f.name for f in ESTIMATOR_STATUS.fields]
+    for s in AIDING_SENSORS:
+        assert f"{s.name}_consecutive_rejections" in names
+        assert all(flag in names for flag, _ in s.flags)
+        assert isinstance(s.invalid, s.record) and not s.invalid.valid and not s.invalid.fresh
+    system = StrapdownEstimatorSystem(eskf.EskfEstimator(cfg()))
+    ports = [system.get_input_port(i).get_name() for i in range(system.num_input_ports())]
+    assert ports == ["imu_sample"] + [s.layout.name for s in AIDING_SENSORS] + ["reset"]
+    assert system.gps_sample_port.get_name() == "gps_sample"
+
+
+@pytest.mark.parametrize("filt", FILTERS)
+def test_tick_takes_aiding_records_by_name(filt):
+    f = filt(cfg())
+    with pytest.raises(ValueError, match=r"aiding records are named \['mocap', 'gps', 'optical_flow'\], got 'flow'"):
+        f.step(False, HOVER, flow=flow())
+    with pytest.raises(ValueError, match="gps must be a GpsRecord, got OpticalFlowRecord"):
+        f.step(False, HOVER, gps=flow())
+    with pytest.raises(ValueError, match="mode of a gps correction must be one of"):
+        f.correct(gps(), mode="pose")

@@ -11,8 +11,13 @@ from truths import axis_angle_quaternion
 
 from estimators import _manifold as M
 from estimators import eskf, ukf
-from estimators import strapdown as sd
+from estimators.config import EstimatorConfig, InitialVariances, ProcessNoise, TerrainPlane
+from estimators.error_state import inject, local_error, nominal_vector
+from estimators.records import GpsRecord, ImuRecord, MocapRecord, OpticalFlowRecord
+from estimators.status import Outcome
+from estimators.strapdown import _replace
 from geometry import quaternion
+from systems import avionics
 
 G_UNIT = np.array([0.0, 0.0, -9.81])
 HOVER_F = np.array([0.0, 0.0, 9.81])
@@ -23,9 +28,9 @@ PERTURBATION = np.array([0.01, -0.02, 0.03, 0.04, -0.05, 0.06, 0.01, -0.015, 0.0
 def ukf_config(**kw):
     """The §6.7 setup: mission prior variances, generic noise, init at p = {0.1, -0.1, 1.0}, identity."""
     base = dict(sample_period_s=0.01, gravity_world_m_s2=G_UNIT, initial_position_world_m=(0.1, -0.1, 1.0),
-                initial_variances=sd.InitialVariances(0.04, 0.01, 0.007615435494667714, 1e-5, 1e-3))
+                initial_variances=InitialVariances(0.04, 0.01, 0.007615435494667714, 1e-5, 1e-3))
     base.update(kw)
-    return sd.EstimatorConfig(**base)
+    return EstimatorConfig(**base)
 
 
 @pytest.fixture
@@ -61,21 +66,21 @@ def test_negative_pivot_fails(filt):
     _, ok = ukf.sigma_tangents(P)
     assert not ok
     x, P2, ok = ukf.predict(filt.nominal_state, P, np.zeros(3), HOVER_F, G_UNIT, 0.01,
-                            eskf.input_noise_covariance(sd.ProcessNoise()))
+                            eskf.input_noise_covariance(ProcessNoise()))
     assert not ok and np.array_equal(P2, P)
     assert not ukf.sigma_tangents(np.full((15, 15), np.nan))[1]
 
 
 def test_inject_local_error_round_trip(filt):
     x = filt.nominal_state
-    assert np.max(np.abs(sd.local_error(x, sd.inject(x, PERTURBATION)) - PERTURBATION)) < 1e-8
+    assert np.max(np.abs(local_error(x, inject(x, PERTURBATION)) - PERTURBATION)) < 1e-8
     batch = M.local_error(x, M.inject(x, PERTURBATION[None, :]))[0]
     assert np.max(np.abs(batch - PERTURBATION)) < 1e-8
 
 
 def test_hover_prediction(filt):
     x0 = filt.nominal_state
-    assert filt.predict(sd.ImuRecord(0.0, True, True, np.zeros(3), HOVER_F))
+    assert filt.predict(ImuRecord(0.0, True, True, np.zeros(3), HOVER_F))
     x1, P1 = filt.nominal_state, filt.covariance
     assert np.max(np.abs(x1[0:3] - x0[0:3])) < 1e-6
     assert abs(float(x1[6:10] @ x1[6:10]) - 1.0) < 1e-10
@@ -94,10 +99,10 @@ def test_hover_prediction_needs_the_tangent_mean(filt):
 
 def test_gps_correction(filt):
     x0, P0 = filt.nominal_state, filt.covariance
-    rec = sd.GpsRecord(0.0, True, True, True, True, [0.0, 0.0, 1.0], np.zeros(3), 0.01 * np.eye(3),
-                       0.0025 * np.eye(3))
+    rec = GpsRecord(0.0, True, True, True, True, [0.0, 0.0, 1.0], np.zeros(3), 0.01 * np.eye(3),
+                    0.0025 * np.eye(3))
     rep = filt.correct(rec, gate=0.0)
-    assert rep.outcome == sd.Outcome.ACCEPTED and rep.dimension == 6
+    assert rep.outcome == Outcome.ACCEPTED and rep.dimension == 6
     x1, P1 = filt.nominal_state, filt.covariance
     assert abs(x1[0]) < abs(x0[0])
     assert P1[0, 0] < P0[0, 0] and P1[3, 3] < P0[3, 3]
@@ -111,8 +116,8 @@ def test_gps_agrees_with_the_eskf_in_the_linear_regime():
     e, u = eskf.EskfEstimator(cfg), ukf.UkfEstimator(cfg)
     e.initialize()
     u.initialize()
-    rec = sd.GpsRecord(0.0, True, True, True, True, [0.2, -0.3, 1.1], [0.1, 0.05, 0.0], 0.01 * np.eye(3),
-                       0.0025 * np.eye(3))
+    rec = GpsRecord(0.0, True, True, True, True, [0.2, -0.3, 1.1], [0.1, 0.05, 0.0], 0.01 * np.eye(3),
+                    0.0025 * np.eye(3))
     re, ru = e.correct(rec, gate=0.0), u.correct(rec, gate=0.0)
     assert ru.nis == pytest.approx(re.nis, rel=1e-9)
     assert np.allclose(u.nominal_state, e.nominal_state, atol=1e-9)
@@ -123,12 +128,12 @@ def test_mocap_and_flow_corrections_accepted():
     u = ukf.UkfEstimator(ukf_config(initial_velocity_world_m_s=(1.0, 0.0, 0.0)))
     u.initialize()
     q_m = axis_angle_quaternion([0.0, 0.0, 0.05])
-    rep = u.correct(sd.MocapRecord(0.0, True, True, [0.1, -0.1, 1.0], -q_m, 1e-3 * np.eye(3), 1e-3 * np.eye(3)),
+    rep = u.correct(MocapRecord(0.0, True, True, [0.1, -0.1, 1.0], -q_m, 1e-3 * np.eye(3), 1e-3 * np.eye(3)),
                     gate=0.0)
     assert rep.accepted and rep.dimension == 6
-    yaw = sd.avionics.NAVIGATION_ESTIMATE.unpack(u.estimate()).euler_rpy[2]
+    yaw = avionics.NAVIGATION_ESTIMATE.unpack(u.estimate()).euler_rpy[2]
     assert 0.0 < yaw < 0.05
-    rep = u.correct(sd.OpticalFlowRecord(0.0, True, True, [0.5, 0.0], 0.01 * np.eye(2), 1.0, 0.01, 0.01, 1.0),
+    rep = u.correct(OpticalFlowRecord(0.0, True, True, [0.5, 0.0], 0.01 * np.eye(2), 1.0, 0.01, 0.01, 1.0),
                     gate=0.0)
     assert rep.accepted and rep.dimension == 3
     assert 0.5 < u.nominal_state[3] < 1.0
@@ -136,26 +141,26 @@ def test_mocap_and_flow_corrections_accepted():
 
 def test_unscented_rejection_codes(filt):
     x, P = filt.nominal_state, filt.covariance
-    bad_values = sd.GpsRecord(0.0, True, True, True, True, [np.nan, 0, 1], np.zeros(3), np.eye(3), np.eye(3))
-    bad_cov = sd.GpsRecord(0.0, True, True, True, True, [0, 0, 1], np.zeros(3), np.zeros((3, 3)), np.eye(3))
-    far = sd.GpsRecord(0.0, True, True, True, True, [100.0, 0, 1], np.zeros(3), 0.01 * np.eye(3), np.eye(3))
-    assert filt.correct(bad_values).outcome == sd.Outcome.REJECTED_COVARIANCE  # the seed UKF has no code 2
-    assert filt.correct(bad_cov).outcome == sd.Outcome.REJECTED_COVARIANCE
+    bad_values = GpsRecord(0.0, True, True, True, True, [np.nan, 0, 1], np.zeros(3), np.eye(3), np.eye(3))
+    bad_cov = GpsRecord(0.0, True, True, True, True, [0, 0, 1], np.zeros(3), np.zeros((3, 3)), np.eye(3))
+    far = GpsRecord(0.0, True, True, True, True, [100.0, 0, 1], np.zeros(3), 0.01 * np.eye(3), np.eye(3))
+    assert filt.correct(bad_values).outcome == Outcome.REJECTED_COVARIANCE  # the seed UKF has no code 2
+    assert filt.correct(bad_cov).outcome == Outcome.REJECTED_COVARIANCE
     rep = filt.correct(far, gate=6.0)
-    assert rep.outcome == sd.Outcome.REJECTED_GATE and rep.nis > 36
+    assert rep.outcome == Outcome.REJECTED_GATE and rep.nis > 36
     assert np.array_equal(filt.nominal_state, x) and np.array_equal(filt.covariance, P)
     broken = filt.snapshot()
     bad_P = P.copy()
     bad_P[0, 0] = -1.0
-    filt.restore(sd._replace(broken, covariance=bad_P))
-    assert filt.correct(far).outcome == sd.Outcome.REJECTED_FACTORIZATION
+    filt.restore(_replace(broken, covariance=bad_P))
+    assert filt.correct(far).outcome == Outcome.REJECTED_FACTORIZATION
 
 
 def test_trust_region_applies_to_the_ukf():
-    u = ukf.UkfEstimator(ukf_config(initial_variances=sd.InitialVariances(0.04, 0.01, 0.1, 1e-5, 1e-3)))
+    u = ukf.UkfEstimator(ukf_config(initial_variances=InitialVariances(0.04, 0.01, 0.1, 1e-5, 1e-3)))
     u.initialize()
     q_m = axis_angle_quaternion([0.0, 0.0, 1.0])
-    rec = sd.MocapRecord(0.0, True, True, [0.1, -0.1, 1.0], q_m, 1e-2 * np.eye(3), 1e-2 * np.eye(3))
+    rec = MocapRecord(0.0, True, True, [0.1, -0.1, 1.0], q_m, 1e-2 * np.eye(3), 1e-2 * np.eye(3))
     assert u.correct(rec, gate=0.0).accepted
     angle = np.linalg.norm(quaternion.log(u.nominal_state[6:10]))
     assert angle == pytest.approx(0.15, abs=1e-9)
@@ -167,13 +172,13 @@ def test_trust_region_applies_to_the_ukf():
 @pytest.mark.parametrize("scale", [1e-9, 1e-3, 0.05, 0.3, 1.2])
 def test_batch_primitives_match_single_state(scale):
     rng = np.random.default_rng(int(scale * 1e9) % 1000)
-    x = sd.nominal_vector(rng.normal(size=3), rng.normal(size=3), quaternion.exp(rng.normal(size=3)),
-                          0.01 * rng.normal(size=3), 0.1 * rng.normal(size=3))
+    x = nominal_vector(rng.normal(size=3), rng.normal(size=3), quaternion.exp(rng.normal(size=3)),
+                       0.01 * rng.normal(size=3), 0.1 * rng.normal(size=3))
     D = scale * rng.normal(size=(31, 15))
     D[0] = 0.0
     X = M.inject(x, D)
-    assert np.max(np.abs(X - np.array([sd.inject(x, d) for d in D]))) < 1e-13
-    assert np.max(np.abs(M.local_error(x, X) - np.array([sd.local_error(x, xi) for xi in X]))) < 1e-12
+    assert np.max(np.abs(X - np.array([inject(x, d) for d in D]))) < 1e-13
+    assert np.max(np.abs(M.local_error(x, X) - np.array([local_error(x, xi) for xi in X]))) < 1e-12
     w, f, dt = rng.normal(size=3) * scale * 30, np.array([0.3, -0.2, 9.7]), 0.02
     assert np.max(np.abs(M.predict_nominal(X, w, f, G_UNIT, dt)
                          - np.array([eskf.predict_nominal(xi, w, f, G_UNIT, dt) for xi in X]))) < 1e-13
@@ -191,15 +196,15 @@ def test_batch_log_near_pi_and_identity():
 
 
 def test_sigma_flow_range_guard():
-    cfg = ukf_config(terrain_plane=sd.TerrainPlane([1.0, 0.0, 0.0], 3.0))
+    cfg = ukf_config(terrain_plane=TerrainPlane([1.0, 0.0, 0.0], 3.0))
     u = ukf.UkfEstimator(cfg)
     u.initialize()
-    rep = u.correct(sd.OpticalFlowRecord(0.0, True, True, [0.0, 0.0], np.eye(2), 1.0, 0.01, 0.01, 1.0))
-    assert rep.outcome == sd.Outcome.REJECTED_COVARIANCE
+    rep = u.correct(OpticalFlowRecord(0.0, True, True, [0.0, 0.0], np.eye(2), 1.0, 0.01, 0.01, 1.0))
+    assert rep.outcome == Outcome.REJECTED_COVARIANCE
 
 
 def test_sigma_measurement_maps():
-    x = sd.nominal_vector([1.0, 2.0, 3.0], [0.5, -0.4, 0.1], axis_angle_quaternion([0.1, 0.2, -0.3]))
+    x = nominal_vector([1.0, 2.0, 3.0], [0.5, -0.4, 0.1], axis_angle_quaternion([0.1, 0.2, -0.3]))
     chi, _, ok = ukf.sigma_points(x, 0.01 * np.eye(15))
     assert ok
     Z = ukf.optical_flow_sigma_measurements(chi)[0]
@@ -207,5 +212,5 @@ def test_sigma_measurement_maps():
         assert np.allclose(Z[i], eskf.optical_flow_prediction(chi[i]), atol=1e-14)
     Zm = ukf.mocap_sigma_measurements(chi, x[6:10])
     assert np.allclose(Zm[0], np.r_[x[0:3], 0, 0, 0], atol=1e-15)
-    assert np.allclose(Zm[5, 3:], sd.local_error(x, chi[5])[6:9], atol=1e-14)
+    assert np.allclose(Zm[5, 3:], local_error(x, chi[5])[6:9], atol=1e-14)
     assert math.isclose(np.linalg.norm(ukf.gps_sigma_measurements(chi)[0] - x[0:6]), 0.0, abs_tol=1e-15)

@@ -1,0 +1,325 @@
+"""The typed sensor records one estimator tick consumes, and the one table of aiding sensors.
+
+Records and freshness
+---------------------
+A record carries ``valid`` and ``fresh``; ``fresh`` is true on the one tick that
+first presents a sample (the LeafSystem derives it from the sample's
+``sequence``), so a sample is fused once. Record sizes are checked (ValueError
+naming the field); record *values* are not: a NaN or an unusable covariance is
+rejected by the filter, counted, and never fused. ``from_sample`` reads the
+packed :mod:`systems.avionics` layout of the sensor.
+
+Aiding sensors
+--------------
+:data:`AIDING_SENSORS` is the single registration of an aiding source, in
+correction priority order (its position is its :class:`Source` code minus one):
+the name (the keyword of :meth:`~estimators.strapdown.StrapdownEstimator.tick`,
+the status label), the record type, the sample layout (the estimator LeafSystem's
+input port is named after it), the filter method that corrects with it, and the
+status flags each correction mode sets. A record's :meth:`correction_mode` says
+which correction its validity flags allow, :meth:`seed` what it can give an
+initialisation. Adding a sensor: a record class here, one :class:`AidingSensor`
+entry, and the correction method in each filter.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import IntEnum
+from types import MappingProxyType
+
+import numpy as np
+
+from geometry import checks
+from systems import avionics
+from systems.layouts import VectorLayout
+
+from .error_state import FINITE_LIMIT, MINIMUM_SEED_QUATERNION_NORM, finite
+
+
+class Source(IntEnum):
+    """Aiding source codes: 0 none, then the position in :data:`AIDING_SENSORS` plus one."""
+
+    NONE = 0
+    MOCAP = 1
+    GPS = 2
+    OPTICAL_FLOW = 3
+
+
+# --- field conversion ------------------------------------------------------------------------
+
+def _field_array(record, name: str, shape: tuple) -> np.ndarray:
+    v = getattr(record, name)
+    try:
+        a = np.array(v, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{type(record).__name__}.{name} must be real numbers, got {v!r}") from None
+    size = math.prod(shape)
+    if a.shape != shape and a.shape != (size,):
+        raise ValueError(f"{type(record).__name__}.{name} must have shape {shape} ({size} entries), got shape {a.shape}")
+    a = a.reshape(shape)
+    a.setflags(write=False)
+    checks.store(record, name, a)
+    return a
+
+
+def _field_scalar(record, name: str) -> float:
+    v = getattr(record, name)
+    if np.ndim(v) != 0 and np.size(v) != 1:
+        raise ValueError(f"{type(record).__name__}.{name} must be a scalar, got shape {np.shape(v)}")
+    try:
+        x = float(np.asarray(v, dtype=float).reshape(-1)[0])
+    except (TypeError, ValueError):
+        raise ValueError(f"{type(record).__name__}.{name} must be a real number, got {v!r}") from None
+    checks.store(record, name, x)
+    return x
+
+
+def _flags(record, *names):
+    for n in names:
+        checks.store(record, n, bool(getattr(record, n)))
+
+
+def _zeros(n):
+    return lambda: np.zeros(n)
+
+
+# --- records -----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class ImuRecord:
+    """One IMU sample: body rate (rad/s, FLU) and specific force (m/s^2, FLU; +g on z when level at rest)."""
+
+    timestamp_s: float = 0.0
+    valid: bool = False
+    fresh: bool = False
+    angular_velocity_body: np.ndarray = field(default_factory=_zeros(3))
+    specific_force_body: np.ndarray = field(default_factory=_zeros(3))
+
+    def __post_init__(self):
+        _field_scalar(self, "timestamp_s")
+        _flags(self, "valid", "fresh")
+        _field_array(self, "angular_velocity_body", (3,))
+        _field_array(self, "specific_force_body", (3,))
+
+    @classmethod
+    def from_sample(cls, vector, fresh: bool) -> ImuRecord:
+        """From a packed :data:`systems.avionics.IMU_SAMPLE`."""
+        u = avionics.IMU_SAMPLE.unpack(np.asarray(vector, dtype=float))
+        return cls(u.timestamp_s, u.valid > 0.5, fresh, u.angular_velocity_body, u.specific_force_body)
+
+    def is_finite(self) -> bool:
+        return abs(self.timestamp_s) < FINITE_LIMIT and finite(self.angular_velocity_body, self.specific_force_body)
+
+
+@dataclass(frozen=True, slots=True)
+class MocapRecord:
+    """One motion-capture pose: ENU position (m), body-to-world quaternion, world position and body attitude covariances."""
+
+    timestamp_s: float = 0.0
+    valid: bool = False
+    fresh: bool = False
+    position_world: np.ndarray = field(default_factory=_zeros(3))
+    attitude: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
+    position_covariance_world: np.ndarray = field(default_factory=lambda: np.eye(3))
+    attitude_covariance_body: np.ndarray = field(default_factory=lambda: np.eye(3))
+
+    def __post_init__(self):
+        _field_scalar(self, "timestamp_s")
+        _flags(self, "valid", "fresh")
+        _field_array(self, "position_world", (3,))
+        _field_array(self, "attitude", (4,))
+        _field_array(self, "position_covariance_world", (3, 3))
+        _field_array(self, "attitude_covariance_body", (3, 3))
+
+    @classmethod
+    def from_sample(cls, vector, fresh: bool) -> MocapRecord:
+        """From a packed :data:`systems.avionics.MOCAP_SAMPLE`."""
+        u = avionics.MOCAP_SAMPLE.unpack(np.asarray(vector, dtype=float))
+        return cls(u.timestamp_s, u.valid > 0.5, fresh, u.position_world, u.attitude,
+                   u.position_covariance_world, u.attitude_covariance_body)
+
+    def seed_usable(self) -> bool:
+        """Valid, finite, and with a quaternion long enough to seed an initialisation."""
+        return (self.valid and finite(self.position_world, self.attitude)
+                and float(np.linalg.norm(self.attitude)) >= MINIMUM_SEED_QUATERNION_NORM)
+
+    def correction_mode(self) -> str:
+        """``pose``: position and attitude together."""
+        return "pose"
+
+    def seed(self):
+        """``(position, attitude)`` when :meth:`seed_usable`, else None."""
+        return (self.position_world, self.attitude) if self.seed_usable() else None
+
+
+@dataclass(frozen=True, slots=True)
+class GpsRecord:
+    """One GPS fix: ENU position (m) and velocity (m/s) with their world covariances and validity flags."""
+
+    timestamp_s: float = 0.0
+    valid: bool = False
+    fresh: bool = False
+    position_valid: bool = False
+    velocity_valid: bool = False
+    position_world: np.ndarray = field(default_factory=_zeros(3))
+    velocity_world: np.ndarray = field(default_factory=_zeros(3))
+    position_covariance_world: np.ndarray = field(default_factory=lambda: np.eye(3))
+    velocity_covariance_world: np.ndarray = field(default_factory=lambda: np.eye(3))
+
+    def __post_init__(self):
+        _field_scalar(self, "timestamp_s")
+        _flags(self, "valid", "fresh", "position_valid", "velocity_valid")
+        _field_array(self, "position_world", (3,))
+        _field_array(self, "velocity_world", (3,))
+        _field_array(self, "position_covariance_world", (3, 3))
+        _field_array(self, "velocity_covariance_world", (3, 3))
+
+    @classmethod
+    def from_sample(cls, vector, fresh: bool) -> GpsRecord:
+        """From a packed :data:`systems.avionics.GPS_SAMPLE` (the geodetic fix is informational and not read)."""
+        u = avionics.GPS_SAMPLE.unpack(np.asarray(vector, dtype=float))
+        return cls(u.timestamp_s, u.valid > 0.5, fresh, u.position_valid > 0.5, u.velocity_valid > 0.5,
+                   u.position_world, u.velocity_world, u.position_covariance_world, u.velocity_covariance_world)
+
+    def correction_mode(self) -> str | None:
+        """``joint`` when both parts are valid, else the valid part (``position``, ``velocity``), else None."""
+        if self.position_valid:
+            return "joint" if self.velocity_valid else "position"
+        return "velocity" if self.velocity_valid else None
+
+    def seed(self):
+        """``(position, None)`` when valid with a finite valid position (GPS has no attitude), else None."""
+        usable = self.valid and self.position_valid and finite(self.position_world)
+        return (self.position_world, None) if usable else None
+
+
+@dataclass(frozen=True, slots=True)
+class OpticalFlowRecord:
+    """One optical-flow sample (seed era): compensated planar body velocity (forward, left; m/s) and slant range (m)."""
+
+    timestamp_s: float = 0.0
+    valid: bool = False
+    fresh: bool = False
+    velocity_body: np.ndarray = field(default_factory=_zeros(2))
+    velocity_covariance_body: np.ndarray = field(default_factory=lambda: np.eye(2))
+    ground_distance_m: float = 0.0
+    ground_distance_variance_m2: float = 1.0
+    integration_time_s: float = 0.0
+    quality: float = 0.0
+
+    def __post_init__(self):
+        _field_scalar(self, "timestamp_s")
+        _flags(self, "valid", "fresh")
+        _field_array(self, "velocity_body", (2,))
+        _field_array(self, "velocity_covariance_body", (2, 2))
+        for name in ("ground_distance_m", "ground_distance_variance_m2", "integration_time_s", "quality"):
+            _field_scalar(self, name)
+
+    @classmethod
+    def from_sample(cls, vector, fresh: bool) -> OpticalFlowRecord:
+        """From a packed :data:`systems.avionics.OPTICAL_FLOW_SAMPLE` (the raw flow rate is informational)."""
+        u = avionics.OPTICAL_FLOW_SAMPLE.unpack(np.asarray(vector, dtype=float))
+        return cls(u.timestamp_s, u.valid > 0.5, fresh, u.velocity_body, u.velocity_covariance_body,
+                   u.ground_distance_m, u.ground_distance_variance_m2, u.integration_time_s, u.quality)
+
+    def correction_mode(self) -> str:
+        """``flow``: the seed-era 3-row correction (planar velocity and range)."""
+        return "flow"
+
+    def seed(self):
+        """None: a flow sample cannot seed an initialisation."""
+        return None
+
+
+NO_IMU = ImuRecord()
+NO_MOCAP = MocapRecord()
+NO_GPS = GpsRecord()
+NO_FLOW = OpticalFlowRecord()
+
+
+# --- the aiding-sensor table -----------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class AidingSensor:
+    """One aiding source: how the estimators receive it, correct with it and report it."""
+
+    name: str
+    """The tick keyword, status label and count-vector label (``mocap``)."""
+    title: str
+    """What it is called in prose (``GPS``)."""
+    source: Source
+    record: type
+    """The record class (``MocapRecord``): ``from_sample``, ``correction_mode``, ``seed``."""
+    layout: VectorLayout
+    """The packed sample; the estimator LeafSystem's input port ``<layout.name>`` reads it."""
+    correct: str
+    """The filter method ``(nominal, covariance, record, gate, mode) -> (nominal, covariance, CorrectionReport)``."""
+    flags: tuple
+    """``((status field, what one acceptance fuses), ...)``: the per-sensor ``*_correction_accepted`` flags."""
+    modes: MappingProxyType
+    """``{correction mode: status flags it sets when accepted}`` (the record's :meth:`correction_mode` values)."""
+    invalid: object = field(init=False, repr=False)
+    """The invalid record: what a source that never delivered presents."""
+
+    def __post_init__(self):
+        checks.store(self, "modes", MappingProxyType(dict(self.modes)))
+        checks.store(self, "invalid", self.record())
+        names = {f for f, _ in self.flags}
+        for mode, set_flags in self.modes.items():
+            if not set(set_flags) <= names:
+                raise ValueError(f"AidingSensor {self.name}: mode {mode!r} sets unknown flags {set_flags}")
+
+    @property
+    def port_name(self) -> str:
+        return self.layout.name
+
+
+AIDING_SENSORS = (
+    AidingSensor("mocap", "mocap", Source.MOCAP, MocapRecord, avionics.MOCAP_SAMPLE, "_correct_mocap",
+                 flags=(("mocap_correction_accepted", "a mocap pose"),),
+                 modes={"pose": ("mocap_correction_accepted",)}),
+    AidingSensor("gps", "GPS", Source.GPS, GpsRecord, avionics.GPS_SAMPLE, "_correct_gps",
+                 flags=(("gps_position_correction_accepted", "a GPS position"),
+                        ("gps_velocity_correction_accepted", "a GPS velocity")),
+                 modes={"joint": ("gps_position_correction_accepted", "gps_velocity_correction_accepted"),
+                        "position": ("gps_position_correction_accepted",),
+                        "velocity": ("gps_velocity_correction_accepted",)}),
+    AidingSensor("optical_flow", "optical-flow", Source.OPTICAL_FLOW, OpticalFlowRecord, avionics.OPTICAL_FLOW_SAMPLE,
+                 "_correct_flow", flags=(("optical_flow_correction_accepted", "an optical-flow sample"),),
+                 modes={"flow": ("optical_flow_correction_accepted",)}),
+)
+"""The aiding sensors in correction priority order (``AIDING_SENSORS[i].source == i + 1``)."""
+
+for _i, _sensor in enumerate(AIDING_SENSORS):
+    if _sensor.source != _i + 1:
+        raise ValueError(f"AIDING_SENSORS[{_i}] ({_sensor.name}) must have source code {_i + 1}, got {_sensor.source}")
+
+AIDING = tuple(s.name for s in AIDING_SENSORS)
+"""Order of the per-aiding-source vectors of the status (index = source code - 1)."""
+SENSORS = ("imu",) + AIDING
+"""Order of the per-sensor count vectors of the status."""
+AIDING_BY_NAME = MappingProxyType({s.name: s for s in AIDING_SENSORS})
+AIDING_BY_RECORD = MappingProxyType({s.record: s for s in AIDING_SENSORS})
+NO_AIDING = tuple(s.invalid for s in AIDING_SENSORS)
+"""Every aiding source silent (invalid records, table order)."""
+
+
+def aiding_records(aiding) -> tuple:
+    """The aiding records of one tick in table order from ``{name: record}`` (a missing source is invalid).
+
+    ValueError for an unknown name or a record of the wrong type.
+    """
+    for name in aiding:
+        if name not in AIDING_BY_NAME:
+            raise ValueError(f"aiding records are named {list(AIDING)}, got {name!r}")
+    out = []
+    for s in AIDING_SENSORS:
+        rec = aiding.get(s.name, s.invalid)
+        if not isinstance(rec, s.record):
+            raise ValueError(f"{s.name} must be a {s.record.__name__}, got {type(rec).__name__}")
+        out.append(rec)
+    return tuple(out)
