@@ -13,8 +13,10 @@ _harness.drop_script_dir()
 import numpy as np  # noqa: E402
 
 from estimators import eskf, ukf  # noqa: E402
-from estimators import strapdown as sd  # noqa: E402
+from estimators.config import EstimatorConfig, InitialVariances  # noqa: E402
 from estimators.fixed_lag import FixedLagEstimator  # noqa: E402
+from estimators.records import GpsRecord, ImuRecord, MocapRecord, OpticalFlowRecord  # noqa: E402
+from estimators.strapdown import EstimatorState  # noqa: E402
 
 per_call_us = _harness.per_call_us
 

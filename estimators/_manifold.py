@@ -2,8 +2,9 @@
 
 Each function is the batch form of a single-state function elsewhere, and the
 tests hold them equal to rounding: :func:`inject` and :func:`local_error` of
-:mod:`estimators.strapdown` (SE_2(3) ``Exp``/``Log`` through the SO(3) left
-Jacobian and its inverse), :func:`predict_nominal` of
+:mod:`estimators.error_state` (SE_2(3) ``Exp``/``Log`` through the SO(3) left
+Jacobian and its inverse; the batch ``inject`` keeps the quaternion's sign, the
+single-state one returns ``w >= 0``: the same rotation), :func:`predict_nominal` of
 :func:`estimators.eskf.predict_nominal` (:func:`geometry.se23.exp_mixed`).
 States are rows of an ``(N, 16)`` array ``[p, v, q, b_g, b_a]``; tangents rows
 of ``(N, 15)``.

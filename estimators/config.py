@@ -95,9 +95,25 @@ class ProcessNoise:
         return Q
 
 
+class _TangentVariances:
+    """Five diagonal variance blocks in tangent order (each a scalar or 3 values, all > 0), checked on construction."""
+
+    _owner = ""
+
+    def __post_init__(self):
+        for f in fields(self):
+            _set(self, f.name, _variances(f"{self._owner}.{f.name}", getattr(self, f.name), f.name.rsplit("_", 1)[-1]))
+
+    def diagonal(self) -> np.ndarray:
+        """The 15 variances in tangent order."""
+        return np.concatenate([getattr(self, f.name) for f in fields(self)])
+
+
 @dataclass(frozen=True, eq=False)
-class InitialVariances:
+class InitialVariances(_TangentVariances):
     """Diagonal initial variances (scalar or 3 values each, all > 0). Defaults: the reference's generic prior."""
+
+    _owner = "initial_variances"
 
     position_m2: object = 1.0
     velocity_m2_s2: object = 1.0
@@ -105,35 +121,22 @@ class InitialVariances:
     gyroscope_bias_rad2_s2: object = 1e-4
     accelerometer_bias_m2_s4: object = 1e-2
 
-    def __post_init__(self):
-        for f in fields(self):
-            _set(self, f.name, _variances(f"initial_variances.{f.name}", getattr(self, f.name), f.name.rsplit("_", 1)[-1]))
-
-    def diagonal(self) -> np.ndarray:
-        """The 15 variances in tangent order."""
-        return np.concatenate([getattr(self, f.name) for f in fields(self)])
-
     def matrix(self) -> np.ndarray:
         """``diag(...)`` (15x15): the covariance an initialisation sets."""
         return np.diag(self.diagonal())
 
 
 @dataclass(frozen=True, eq=False)
-class VarianceLimits:
+class VarianceLimits(_TangentVariances):
     """Upper bounds of the covariance diagonal (ESKF ``limitCovariance``); defaults of ESKF.Estimator."""
+
+    _owner = "variance_limits"
 
     position_m2: object = 1e4
     velocity_m2_s2: object = 4e2
     attitude_rad2: object = 10.0
     gyroscope_bias_rad2_s2: object = 1e-2
     accelerometer_bias_m2_s4: object = 1.0
-
-    def __post_init__(self):
-        for f in fields(self):
-            _set(self, f.name, _variances(f"variance_limits.{f.name}", getattr(self, f.name), f.name.rsplit("_", 1)[-1]))
-
-    def diagonal(self) -> np.ndarray:
-        return np.concatenate([getattr(self, f.name) for f in fields(self)])
 
 
 @dataclass(frozen=True, eq=False)

@@ -12,8 +12,10 @@ axes), and additive biases: tangent order (15) ``[rho_p, rho_v, phi, db_g, db_a]
 :func:`inject` applies a tangent, :func:`local_error` reads one back; they are
 inverse to each other inside the principal domain ``|phi| < pi``. Both are the
 group operations of :func:`geometry.se23.over` the quaternion representation
-(:data:`EXTENDED_POSE`); the nominal quaternion keeps its own sign (no canonical
-``w >= 0``), as the propagation does, so the published attitude is continuous.
+(:data:`EXTENDED_POSE`), so an injected attitude has the canonical sign ``w >= 0``
+(the propagation keeps whatever sign it is given); every consumer of the nominal
+quaternion is sign-invariant (rotation matrices, ``Log``, the published attitude is
+canonical), so the sign never changes a number.
 
 Admission
 ---------
@@ -101,19 +103,14 @@ def extended_pose(nominal) -> tuple:
 
 
 def inject(nominal, delta) -> np.ndarray:
-    """``X_hat Exp(delta[0:9])`` on SE_2(3) (q renormalised) and additive biases (``inject``/``injectVector``).
-
-    Position and velocity are those of ``EXTENDED_POSE.compose(X_hat, EXTENDED_POSE.exp(xi))``;
-    the attitude is the same rotation ``q_hat ⊗ Exp(phi)`` with the nominal's own sign.
-    """
+    """``X_hat Exp(delta[0:9])`` on SE_2(3) (q renormalised, ``w >= 0``) and additive biases (``inject``/``injectVector``)."""
     x = np.asarray(nominal, dtype=float)
     d = np.asarray(delta, dtype=float)
-    q = x[ATTITUDE]
-    p, v, _ = EXTENDED_POSE.compose(extended_pose(x), EXTENDED_POSE.exp(d[ERR_POSE]))
+    p, v, q = EXTENDED_POSE.compose(extended_pose(x), EXTENDED_POSE.exp(d[ERR_POSE]))
     out = np.empty(NOMINAL_LENGTH)
     out[POSITION] = p
     out[VELOCITY] = v
-    out[ATTITUDE] = quaternion.normalize(quaternion.product(q, quaternion.exp(d[ERR_ATTITUDE])))
+    out[ATTITUDE] = quaternion.normalize(q)
     out[BIASES] = x[BIASES] + d[ERR_BIASES]
     return out
 

@@ -32,9 +32,10 @@ def test_inject_is_the_se23_right_perturbation():
         assert np.max(np.abs(y[VELOCITY] - X1[:3, 3])) <= 1e-13 * (1.0 + np.max(np.abs(x[VELOCITY])))
         assert np.max(np.abs(quaternion.to_matrix(y[ATTITUDE]) - X1[:3, :3])) <= 1e-14
         np.testing.assert_array_equal(y[10:], x[10:] + delta[9:])
-        # the nominal quaternion keeps its hemisphere: the attitude is q ⊗ Exp(phi), never sign-flipped
+        # the attitude is q ⊗ Exp(phi) to the last bit, with the canonical sign
         q = quaternion.normalize(quaternion.product(x[ATTITUDE], quaternion.exp(delta[6:9])))
-        np.testing.assert_array_equal(y[ATTITUDE], q)
+        assert y[ATTITUDE][0] >= 0.0
+        np.testing.assert_array_equal(y[ATTITUDE], q if q[0] >= 0.0 else -q)
 
 
 def test_local_error_is_the_se23_log_of_the_relative_pose():
