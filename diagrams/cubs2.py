@@ -15,7 +15,7 @@ cubs2.md §9, shipped in ``vehicles/cubs2/missions/``) into a Drake Diagram with
 * ``plant``: :class:`vehicles.templates.fixed_wing.FixedWingPlant` with
   :data:`vehicles.cubs2.params.CUBS2` (gear on), started at the mission's initial position, body
   velocity and attitude (body rates zero).
-* ``navigation``: :class:`systems.sensors.TruthNavigation` with ``period_s=None``: the plant
+* ``navigation``: :class:`systems.truth_navigation.TruthNavigation` with ``period_s=None``: the plant
   truth as a :data:`~systems.avionics.NAVIGATION_ESTIMATE`, computed at the instant it is read
   (the reference's outer loop samples the continuous plant outputs at its tick), with the plant's
   gravity 9.81 m/s^2.
@@ -59,7 +59,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 
 from systems import rigid_body as rb
 from systems.avionics import NAVIGATION_ESTIMATE
-from systems.sensors import TruthNavigation
+from systems.truth_navigation import TruthNavigation
 from systems.simulation import make_simulator
 from vehicles.cubs2 import guidance as gd
 from vehicles.cubs2 import outer_loop as ol
@@ -126,9 +126,9 @@ def build(mission: Cubs2Mission) -> Cubs2MissionDiagram:
         "navigation", TruthNavigation(period_s=None, gravity_m_s2=cubs2.CUBS2.mass.gravity_m_s2))
     loop = builder.AddNamedSystem("outer_loop", ol.OuterLoop(params))
     surrogate = builder.AddNamedSystem("surrogate", OnboardStabilizerSurrogate())
-    builder.Connect(plant.state_port, navigation.truth_port)
-    builder.Connect(plant.specific_force_port, navigation.specific_force_port)
-    builder.Connect(navigation.estimate_port, loop.navigation_port)
+    builder.Connect(plant.state_port, navigation.state_port)
+    builder.Connect(plant.specific_force_port, navigation.specific_force_body_port)
+    builder.Connect(navigation.navigation_estimate_port, loop.navigation_port)
     builder.Connect(plant.state_port, surrogate.vehicle_state_port)
     builder.Connect(surrogate.controls_port, plant.controls_port)
 
@@ -155,7 +155,7 @@ def build(mission: Cubs2Mission) -> Cubs2MissionDiagram:
     probes = [
         Probe.of("plant.state", plant.state_port, rb.STATE),
         Probe.of("plant.air_data", plant.air_data_port, AIR_DATA),
-        Probe.of("navigation.navigation_estimate", navigation.estimate_port, NAVIGATION_ESTIMATE),
+        Probe.of("navigation.navigation_estimate", navigation.navigation_estimate_port, NAVIGATION_ESTIMATE),
         Probe.of("outer_loop.command", loop.command_port, ol.PILOT_COMMAND),
         Probe.of("outer_loop.setpoints", loop.setpoints_port, ol.SETPOINTS),
         Probe.of("outer_loop.tecs_commands", loop.tecs_commands_port, ol.TECS_COMMANDS),

@@ -39,7 +39,10 @@ from estimators.system import StrapdownEstimatorSystem
 from planning.sources import MISSION_STATUS, WaypointReferenceSource
 from planning.waypoints import WaypointTrajectory
 from systems import avionics, rigid_body
-from systems.sensors import GpsConfig, ImuConfig, OpticalFlowConfig, SensorSuite, TruthNavigation, add_sensors
+from systems.sensor_config import GpsConfig, ImuConfig, OpticalFlowConfig
+from systems.sensor_suite import SensorSuite
+from systems.sensor_systems import add_sensors
+from systems.truth_navigation import TruthNavigation
 from systems.simulation import make_simulator
 from vehicles.missions import Rdd2Mission
 from vehicles.rdd2.controller import rdd2_controller
@@ -119,8 +122,8 @@ def build(mission: Rdd2Mission, noise: bool = True, seed: int | None = None) -> 
     sensors = add_sensors(builder, plant, suite, ("imu", aid))
     estimator = builder.AddNamedSystem("estimator", StrapdownEstimatorSystem(estimator_backend(mission, suite)))
 
-    builder.Connect(plant.GetOutputPort("state"), truth.truth_port)
-    builder.Connect(plant.GetOutputPort("specific_force_body"), truth.specific_force_port)
+    builder.Connect(plant.GetOutputPort("state"), truth.state_port)
+    builder.Connect(plant.GetOutputPort("specific_force_body"), truth.specific_force_body_port)
     builder.Connect(reference.reference_port, controller.reference_port)
     builder.Connect(reference.armed_port, controller.armed_port)
     builder.Connect(controller.rotor_command_port, plant.GetInputPort("rotor_command"))
@@ -130,7 +133,7 @@ def build(mission: Rdd2Mission, noise: bool = True, seed: int | None = None) -> 
         builder.Connect(sensors[aid].GetOutputPort(layout.name), estimator.GetInputPort(layout.name))
         navigation = estimator.GetOutputPort("navigation_estimate")
     else:
-        navigation = truth.estimate_port
+        navigation = truth.navigation_estimate_port
     builder.Connect(navigation, controller.navigation_port)
     diagram = builder.Build()
     diagram.set_name(f"rdd2_{mission.name}")
@@ -138,7 +141,7 @@ def build(mission: Rdd2Mission, noise: bool = True, seed: int | None = None) -> 
     estimate = avionics.NAVIGATION_ESTIMATE
     probes = [
         Probe.of("plant.state", plant.GetOutputPort("state"), rigid_body.STATE),
-        Probe.of("truth", truth.estimate_port, estimate),
+        Probe.of("truth", truth.navigation_estimate_port, estimate),
         Probe.of("estimator", estimator.GetOutputPort("navigation_estimate"), estimate),
         Probe.of("estimator_status", estimator.GetOutputPort("estimator_status"), ESTIMATOR_STATUS),
         Probe.of("estimator_covariance", estimator.GetOutputPort("navigation_covariance_local"),

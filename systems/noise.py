@@ -33,7 +33,7 @@ This replaces the reference's ``standardNormalNoise`` (a ``sin``-hash of the
 floating-point ``time/period``, rdd2.md §7.4), whose phase reaches 1e10 late in a
 run and so agrees between implementations only to about 1e-6; the integer
 counter has no such drift. The reference's channel numbers are kept as names
-(:data:`systems.sensors.CHANNELS`), without its one collision.
+(:data:`systems.sensor_registry.CHANNELS`), without its one collision.
 
 Scaling
 -------

@@ -12,9 +12,11 @@ import numpy as np
 import pytest
 
 from systems import noise
-from systems.sensors import CHANNELS, RDD2_SEED
+from systems.sensor_registry import CHANNELS
 
 ROOT = Path(__file__).resolve().parents[2]
+RDD2_SEED = 20260818
+"""The RDD2 missions' noise seed (rdd2.md §7.1; ``vehicles.rdd2.params.SEED``)."""
 ALL_CHANNELS = tuple(c for chans in CHANNELS.as_dict().values() for c in chans)
 N = 20000
 
@@ -53,7 +55,8 @@ def _hashes_script() -> str:
     return (
         "import hashlib, struct\n"
         "from systems import noise\n"
-        "from systems.sensors import CHANNELS, RDD2_SEED\n"
+        "from systems.sensor_registry import CHANNELS\n"
+        f"RDD2_SEED = {RDD2_SEED}\n"
         "for name, chans in CHANNELS.as_dict().items():\n"
         "    src = noise.NormalSource(RDD2_SEED, chans)\n"
         "    z = [x for k in range(1000) for x in src.draw(k)]\n"

@@ -17,15 +17,33 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from geometry.geodesy import GeodeticOrigin
 from systems import avionics
-from systems import sensors as S
+from systems.sensor_config import GpsConfig, ImuConfig, MocapConfig, OpticalFlowConfig
+from systems.sensor_models import GpsModel, ImuModel, MocapModel, OpticalFlowModel
+from systems.sensor_registry import CHANNELS, MEASUREMENT_NAMES, MODELS, SENSOR_NAMES, SENSORS, ChannelMap
+from systems.sensor_suite import Fault, SensorSuite
+from systems.sensor_systems import add_sensors
 from systems.simulation import make_simulator
+from systems.truth_navigation import TruthNavigation, truth_navigation
 from truths import Rx, Ry, Rz, axis_angle_quaternion, hamilton, quat_to_matrix
 from vehicles.rdd2.params import RDD2
 from vehicles.templates import quadrotor as qt
 
 ROOT = Path(__file__).resolve().parents[2]
 G = 9.80665
-QUIET = S.SensorSuite(enable_sensor_noise=False)
+SEED = 20260818
+"""The RDD2 missions' noise seed (rdd2.md §7.1; ``vehicles.rdd2.params.SEED``)."""
+ORIGIN = GeodeticOrigin(40.4237, -86.9212, 180.0)
+"""The RDD2 missions' geodetic origin (rdd2.md §7.1; ``vehicles.rdd2.params.MISSION_ORIGIN``)."""
+
+
+def rdd2_suite(**kw) -> SensorSuite:
+    """A suite with the RDD2 missions' seed and GPS origin (given explicitly: systems has no vehicle data)."""
+    kw.setdefault("seed", SEED)
+    kw.setdefault("gps", GpsConfig(origin=ORIGIN))
+    return SensorSuite(**kw)
+
+
+QUIET = rdd2_suite(enable_sensor_noise=False)
 N = 5000
 
 
@@ -54,24 +72,24 @@ FORCE = np.array([0.1, -0.2, 9.8])
 
 
 def test_noiseless_samples_read_the_truth():
-    imu = S.ImuModel(QUIET).sample(3, TRUTH, FORCE)
+    imu = ImuModel(QUIET).sample(3, TRUTH, FORCE)
     r = avionics.IMU_SAMPLE.unpack(imu)
     assert (r.timestamp_s, r.valid, r.sequence) == (pytest.approx(0.03), 1.0, 4.0)
     np.testing.assert_array_equal(r.angular_velocity_body, OMEGA)
     np.testing.assert_array_equal(r.specific_force_body, FORCE)
 
-    g = avionics.GPS_SAMPLE.unpack(S.GpsModel(QUIET).sample(0, TRUTH))
+    g = avionics.GPS_SAMPLE.unpack(GpsModel(QUIET).sample(0, TRUTH))
     np.testing.assert_array_equal(g.position_world, TRUTH[:3])
     np.testing.assert_allclose(g.velocity_world, R_TILT @ V_BODY, atol=1e-15)
     assert (g.valid, g.position_valid, g.velocity_valid) == (1.0, 1.0, 1.0)
     np.testing.assert_array_equal(g.position_covariance_world, 0.25 * np.eye(3).ravel())
     np.testing.assert_array_equal(g.velocity_covariance_world, 0.01 * np.eye(3).ravel())
 
-    m = avionics.MOCAP_SAMPLE.unpack(S.MocapModel(QUIET).sample(0, TRUTH))
+    m = avionics.MOCAP_SAMPLE.unpack(MocapModel(QUIET).sample(0, TRUTH))
     np.testing.assert_array_equal(m.position_world, TRUTH[:3])
     np.testing.assert_allclose(m.attitude, Q_TILT, atol=1e-15)
 
-    f = avionics.OPTICAL_FLOW_SAMPLE.unpack(S.OpticalFlowModel(QUIET).sample(0, TRUTH))
+    f = avionics.OPTICAL_FLOW_SAMPLE.unpack(OpticalFlowModel(QUIET).sample(0, TRUTH))
     b = R_TILT @ [0, 0, -1.0]
     assert f.ground_distance_m == pytest.approx(-2.0 / b[2], rel=1e-14)
     np.testing.assert_allclose(f.velocity_body, V_BODY[:2], atol=1e-13)
@@ -80,9 +98,9 @@ def test_noiseless_samples_read_the_truth():
 
 
 def test_imu_biases_stay_at_their_initial_values_without_noise():
-    suite = dataclasses.replace(QUIET, imu=S.ImuConfig(initial_gyro_bias_rad_s=(0.01, 0, 0),
+    suite = dataclasses.replace(QUIET, imu=ImuConfig(initial_gyro_bias_rad_s=(0.01, 0, 0),
                                                         initial_accel_bias_m_s2=(0, 0, -0.2)))
-    model = S.ImuModel(suite)
+    model = ImuModel(suite)
     internal = model.initial_internal().tolist()
     for k in range(5):
         rec, internal = model.step(k * 0.01, float(k), internal, TRUTH.tolist(), FORCE.tolist())
@@ -91,9 +109,8 @@ def test_imu_biases_stay_at_their_initial_values_without_noise():
 
 
 def test_gps_geodetic_round_trips_through_the_mission_origin():
-    origin = S.MISSION_ORIGIN
-    assert (origin.lat_deg, origin.lon_deg, origin.alt_m) == (40.4237, -86.9212, 180.0)
-    model = S.GpsModel(S.SensorSuite())
+    origin = ORIGIN
+    model = GpsModel(rdd2_suite())
     worst = 0.0
     for k, p in enumerate(([0.0, 0.0, 0.0], [4.0, 4.0, 2.0], [-350.0, 1200.0, 35.0], [25e3, -4e4, 800.0])):
         truth = TRUTH.copy()
@@ -108,48 +125,48 @@ def test_gps_geodetic_round_trips_through_the_mission_origin():
     assert worst < 1e-8  # the brief asks 1e-6 m
     # A second origin, far from the first: the field follows the configured origin.
     far = GeodeticOrigin(-33.9, 151.2, 40.0)
-    g = avionics.GPS_SAMPLE.unpack(S.GpsModel(dataclasses.replace(QUIET, gps=S.GpsConfig(origin=far))).sample(0, TRUTH))
+    g = avionics.GPS_SAMPLE.unpack(GpsModel(dataclasses.replace(QUIET, gps=GpsConfig(origin=far))).sample(0, TRUTH))
     np.testing.assert_allclose(far.to_enu(*g.geodetic), TRUTH[:3], atol=1e-8)
 
 
 def test_mocap_quaternion_sign_is_canonical():
     truth = TRUTH.copy()
     truth[6:10] = -Q_TILT  # the same rotation, w < 0
-    for suite in (QUIET, S.SensorSuite()):
-        model = S.MocapModel(suite)
+    for suite in (QUIET, rdd2_suite()):
+        model = MocapModel(suite)
         for k in range(50):
             q = avionics.MOCAP_SAMPLE.unpack(model.sample(k, truth)).attitude
             assert q[0] >= 0.0 and q @ q == pytest.approx(1.0, abs=1e-15)
-    q = avionics.MOCAP_SAMPLE.unpack(S.MocapModel(QUIET).sample(0, truth)).attitude
+    q = avionics.MOCAP_SAMPLE.unpack(MocapModel(QUIET).sample(0, truth)).attitude
     np.testing.assert_allclose(q, Q_TILT, atol=1e-15)
 
 
 def test_tilted_plane_in_the_flow_sensor():
     # Plane z = x tan(a) + 0.5 (normal not unit on purpose), level vehicle at (x0, 0, h).
     a, x0, h = 0.3, 1.2, 3.0
-    cfg = S.OpticalFlowConfig(plane_normal=(-2 * math.sin(a), 0.0, 2 * math.cos(a)),
-                              plane_offset_m=2 * 0.5 * math.cos(a))
+    cfg = OpticalFlowConfig(plane_normal=(-2 * math.sin(a), 0.0, 2 * math.cos(a)),
+                            plane_offset_m=2 * 0.5 * math.cos(a))
     truth = np.concatenate([[x0, 0.0, h], [0.8, -0.3, 0.0], [1, 0, 0, 0], [0, 0, 0]])
-    model = S.OpticalFlowModel(dataclasses.replace(QUIET, optical_flow=cfg))
+    model = OpticalFlowModel(dataclasses.replace(QUIET, optical_flow=cfg))
     f = avionics.OPTICAL_FLOW_SAMPLE.unpack(model.sample(0, truth))
     rho = (h - 0.5 - x0 * math.tan(a)) * math.cos(a) / math.cos(a)  # level: the vertical gap to the plane
     assert f.ground_distance_m == pytest.approx(rho, rel=1e-14)
     np.testing.assert_allclose(f.velocity_body, [0.8, -0.3], atol=1e-14)
     # The flat default gives another range: the tilt is not ignored.
-    flat = avionics.OPTICAL_FLOW_SAMPLE.unpack(S.OpticalFlowModel(QUIET).sample(0, truth))
+    flat = avionics.OPTICAL_FLOW_SAMPLE.unpack(OpticalFlowModel(QUIET).sample(0, truth))
     assert flat.ground_distance_m == pytest.approx(h)
 
 
 def test_pure_rotation_gives_zero_compensated_velocity_in_the_sensor():
     truth = np.concatenate([[0.0, 0.0, 2.0], [0, 0, 0], Q_TILT, [0.5, -0.4, 0.8]])
-    f = avionics.OPTICAL_FLOW_SAMPLE.unpack(S.OpticalFlowModel(QUIET).sample(0, truth))
+    f = avionics.OPTICAL_FLOW_SAMPLE.unpack(OpticalFlowModel(QUIET).sample(0, truth))
     assert f.valid == 1.0 and np.max(np.abs(f.flow_rate)) > 0.3
     np.testing.assert_allclose(f.velocity_body, 0.0, atol=1e-13)
 
 
 def test_flow_invalid_when_the_plane_is_not_visible():
     truth = np.concatenate([[0.0, 0.0, 2.0], [1, 0, 0], quat_of(Rx(math.pi / 2)), [0, 0, 0]])
-    f = avionics.OPTICAL_FLOW_SAMPLE.unpack(S.OpticalFlowModel(S.SensorSuite()).sample(0, truth))
+    f = avionics.OPTICAL_FLOW_SAMPLE.unpack(OpticalFlowModel(rdd2_suite()).sample(0, truth))
     assert (f.valid, f.quality, f.ground_distance_m, f.sequence) == (0.0, 0.0, 0.0, 1.0)
     assert f.velocity_body.tolist() == [0.0, 0.0]
 
@@ -163,7 +180,7 @@ def whiteness_bound(n: int) -> float:
 
 def noise_residuals(suite):
     """Per-sample noise of every sensor (truth subtracted), whitened-by-construction checks follow."""
-    models = {name: cls(suite) for name, cls in S.MODELS.items()}
+    models = {name: cls(suite) for name, cls in MODELS.items()}
     out = {}
     imu = models["imu"]
     internal = imu.initial_internal().tolist()
@@ -196,7 +213,7 @@ def noise_residuals(suite):
 
 @pytest.fixture(scope="module")
 def residuals():
-    return noise_residuals(S.SensorSuite())
+    return noise_residuals(rdd2_suite())
 
 
 def test_each_noise_channel_has_the_declared_variance(residuals):
@@ -226,8 +243,8 @@ def test_noise_is_white_and_channels_are_independent(residuals):
 
 def test_full_covariance_is_reproduced():
     sigma = np.array([[0.25, 0.12, 0.0], [0.12, 0.16, -0.05], [0.0, -0.05, 0.36]])
-    suite = dataclasses.replace(S.SensorSuite(), gps=S.GpsConfig(position_covariance_m2=sigma))
-    model = S.GpsModel(suite)
+    suite = dataclasses.replace(rdd2_suite(), gps=GpsConfig(origin=ORIGIN, position_covariance_m2=sigma))
+    model = GpsModel(suite)
     e = np.array([avionics.GPS_SAMPLE.unpack(model.sample(k, TRUTH)).position_world - TRUTH[:3] for k in range(N)])
     np.testing.assert_allclose(np.cov(e.T), sigma, atol=0.02)
     np.testing.assert_array_equal(avionics.GPS_SAMPLE.unpack(model.sample(0, TRUTH)).position_covariance_world,
@@ -235,14 +252,14 @@ def test_full_covariance_is_reproduced():
 
 
 def test_the_reference_channel_collision_is_gone():
-    channels = [c for chans in S.CHANNELS.as_dict().values() for c in chans]
+    channels = [c for chans in CHANNELS.as_dict().values() for c in chans]
     assert len(channels) == len(set(channels)) == 27
-    assert S.CHANNELS.flow_ground_distance == (21,) and S.CHANNELS.accel_bias_walk[2] == 20
+    assert CHANNELS.flow_ground_distance == (21,) and CHANNELS.accel_bias_walk[2] == 20
     with pytest.raises(ValueError, match=r"ChannelMap\.flow_ground_distance reuses channel 20 of "
                                          r"ChannelMap\.accel_bias_walk"):
-        S.ChannelMap(flow_ground_distance=(20,))
+        ChannelMap(flow_ground_distance=(20,))
     with pytest.raises(ValueError, match=r"ChannelMap\.mocap_attitude reuses channel 22 of ChannelMap\.mocap_position"):
-        S.ChannelMap(mocap_attitude=(22, 23, 24), mocap_position=(22, 23, 24))
+        ChannelMap(mocap_attitude=(22, 23, 24), mocap_position=(22, 23, 24))
 
 
 # --- determinism ---------------------------------------------------------------------------------
@@ -250,7 +267,7 @@ def test_the_reference_channel_collision_is_gone():
 
 def records_digest(suite, count: int = 200) -> str:
     h = hashlib.sha256()
-    for name, cls in S.MODELS.items():
+    for name, cls in MODELS.items():
         model = cls(suite)
         internal = model.initial_internal().tolist()
         for k in range(count):
@@ -260,14 +277,14 @@ def records_digest(suite, count: int = 200) -> str:
 
 
 def test_identical_records_in_two_processes():
-    script = ("import sys; sys.path.insert(0, 'tests'); from systems import sensors as S\n"
-              "from tests.systems.test_sensors import records_digest\n"
-              "print(records_digest(S.SensorSuite()))\n")
+    script = ("import sys; sys.path.insert(0, 'tests')\n"
+              "from tests.systems.test_sensors import rdd2_suite, records_digest\n"
+              "print(records_digest(rdd2_suite()))\n")
     out = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, check=True,
                          timeout=120).stdout.strip()
-    here = records_digest(S.SensorSuite())
+    here = records_digest(rdd2_suite())
     assert out == here
-    assert records_digest(dataclasses.replace(S.SensorSuite(), seed=1)) != here
+    assert records_digest(dataclasses.replace(rdd2_suite(), seed=1)) != here
 
 
 # --- Drake simulation ----------------------------------------------------------------------------
@@ -279,10 +296,10 @@ def hover_diagram(suite, truth_period=0.005):
     hover_command = RDD2.hover_rotor_speed_rad_s / RDD2.max_rotor_speed_rad_s
     command = builder.AddSystem(ConstantVectorSource(np.full(4, hover_command)))
     builder.Connect(command.get_output_port(), plant.command_port)
-    systems = S.add_sensors(builder, plant, suite)
-    nav = builder.AddNamedSystem("truth_navigation", S.TruthNavigation(truth_period))
-    builder.Connect(plant.GetOutputPort("state"), nav.truth_port)
-    builder.Connect(plant.GetOutputPort("specific_force_body"), nav.specific_force_port)
+    systems = add_sensors(builder, plant, suite)
+    nav = builder.AddNamedSystem("truth_navigation", TruthNavigation(truth_period))
+    builder.Connect(plant.GetOutputPort("state"), nav.state_port)
+    builder.Connect(plant.GetOutputPort("specific_force_body"), nav.specific_force_body_port)
     systems["truth_navigation"] = nav
     return builder.Build(), plant, systems
 
@@ -304,7 +321,7 @@ def run_hover(suite, times):
 @pytest.fixture(scope="module")
 def hover_run():
     times = np.round(np.arange(0.0, 0.2 + 1e-12, 0.0025), 10)
-    rows, plant, simulator = run_hover(S.SensorSuite(), times)
+    rows, plant, simulator = run_hover(rdd2_suite(), times)
     return times, rows, plant, simulator
 
 
@@ -351,7 +368,7 @@ def test_imu_at_rest_on_level_ground_reads_plus_g_on_body_z():
     plant = builder.AddNamedSystem("plant", qt.QuadrotorPlant(RDD2, x0))
     command = builder.AddSystem(ConstantVectorSource(np.zeros(4)))
     builder.Connect(command.get_output_port(), plant.command_port)
-    imu = S.add_sensors(builder, plant, QUIET, sensors=("imu",))["imu"]
+    imu = add_sensors(builder, plant, QUIET, sensors=("imu",))["imu"]
     diagram = builder.Build()
     simulator = make_simulator(diagram)
     simulator.AdvanceTo(0.3)
@@ -364,8 +381,8 @@ def test_imu_at_rest_on_level_ground_reads_plus_g_on_body_z():
 
 def test_two_simulations_give_identical_records():
     times = [0.0, 0.033, 0.1]
-    a, _, _ = run_hover(S.SensorSuite(), times)
-    b, _, _ = run_hover(S.SensorSuite(), times)
+    a, _, _ = run_hover(rdd2_suite(), times)
+    b, _, _ = run_hover(rdd2_suite(), times)
     for ra, rb in zip(a, b):
         for name in ra:
             assert ra[name].tobytes() == rb[name].tobytes(), name
@@ -387,9 +404,9 @@ def run_model(model, count, truth=TRUTH):
 
 
 def test_dropout_clears_valid_while_the_sequence_advances():
-    faults = (S.Fault("dropout", "gps", 0.1, 0.2), S.Fault("dropout", "imu", 0.05, 0.08))
-    suite = dataclasses.replace(S.SensorSuite(), faults=faults)
-    gps = run_model(S.GpsModel(suite), 15)  # ticks at 0.00, 0.02, ..., 0.28
+    faults = (Fault("dropout", "gps", 0.1, 0.2), Fault("dropout", "imu", 0.05, 0.08))
+    suite = dataclasses.replace(rdd2_suite(), faults=faults)
+    gps = run_model(GpsModel(suite), 15)  # ticks at 0.00, 0.02, ..., 0.28
     t = gps[:, 0]
     inside = (t >= 0.1 - 1e-12) & (t < 0.2 - 1e-12)
     assert inside.sum() == 5
@@ -397,16 +414,16 @@ def test_dropout_clears_valid_while_the_sequence_advances():
     np.testing.assert_array_equal(gps[:, 3:5], np.where(inside, 0.0, 1.0)[:, None] * [1, 1])
     np.testing.assert_array_equal(gps[:, 2], np.arange(1, 16))
     # Everything else is what the unfaulted sensor reports.
-    clean = run_model(S.GpsModel(S.SensorSuite()), 15)
+    clean = run_model(GpsModel(rdd2_suite()), 15)
     np.testing.assert_array_equal(np.delete(gps, [1, 3, 4], axis=1), np.delete(clean, [1, 3, 4], axis=1))
-    imu = run_model(S.ImuModel(suite), 10)
+    imu = run_model(ImuModel(suite), 10)
     assert imu[:, 1].tolist() == [1, 1, 1, 1, 1, 0, 0, 0, 1, 1]
 
 
 def test_freeze_holds_the_record_and_the_sequence():
-    suite = dataclasses.replace(S.SensorSuite(), faults=(S.Fault("freeze", "imu", 0.03, 0.06),))
-    frozen = run_model(S.ImuModel(suite), 9)
-    clean = run_model(S.ImuModel(S.SensorSuite()), 9)
+    suite = dataclasses.replace(rdd2_suite(), faults=(Fault("freeze", "imu", 0.03, 0.06),))
+    frozen = run_model(ImuModel(suite), 9)
+    clean = run_model(ImuModel(rdd2_suite()), 9)
     seq = frozen[:, 2].tolist()
     assert seq == [1, 2, 3, 3, 3, 3, 4, 5, 6]
     for k in (3, 4, 5):
@@ -418,27 +435,27 @@ def test_freeze_holds_the_record_and_the_sequence():
 
 def test_bias_step_adds_exactly_the_value_in_its_window():
     step = (0.0, 0.0, 0.0, 0.5, 0.0, -1.0)
-    suite = dataclasses.replace(S.SensorSuite(), faults=(S.Fault("bias_step", "imu", 0.02, 0.05, step),
-                                                         S.Fault("bias_step", "optical_flow", 0.0, value=0.25)))
-    stepped, clean = run_model(S.ImuModel(suite), 8), run_model(S.ImuModel(S.SensorSuite()), 8)
+    suite = dataclasses.replace(rdd2_suite(), faults=(Fault("bias_step", "imu", 0.02, 0.05, step),
+                                                         Fault("bias_step", "optical_flow", 0.0, value=0.25)))
+    stepped, clean = run_model(ImuModel(suite), 8), run_model(ImuModel(rdd2_suite()), 8)
     diff = stepped[:, 3:9] - clean[:, 3:9]
     for k in range(8):
         np.testing.assert_allclose(diff[k], step if 2 <= k <= 4 else 0.0, atol=1e-14)
-    flow, clean_flow = run_model(S.OpticalFlowModel(suite), 3), run_model(S.OpticalFlowModel(S.SensorSuite()), 3)
+    flow, clean_flow = run_model(OpticalFlowModel(suite), 3), run_model(OpticalFlowModel(rdd2_suite()), 3)
     lay = avionics.OPTICAL_FLOW_SAMPLE
     np.testing.assert_allclose(flow[:, lay.slice("velocity_body")] - clean_flow[:, lay.slice("velocity_body")], 0.25)
     np.testing.assert_allclose(flow[:, lay.slice("ground_distance_m")] - clean_flow[:, lay.slice("ground_distance_m")],
                                0.25)
     # A mocap attitude step is a right (body) rotation by the step's rotation vector.
-    mocap_step = S.Fault("bias_step", "mocap", 0.0, value=(0.1, 0, 0, 0, 0.05, 0))
-    q = avionics.MOCAP_SAMPLE.unpack(S.MocapModel(dataclasses.replace(QUIET, faults=(mocap_step,))).sample(0, TRUTH))
+    mocap_step = Fault("bias_step", "mocap", 0.0, value=(0.1, 0, 0, 0, 0.05, 0))
+    q = avionics.MOCAP_SAMPLE.unpack(MocapModel(dataclasses.replace(QUIET, faults=(mocap_step,))).sample(0, TRUTH))
     np.testing.assert_allclose(q.position_world, TRUTH[:3] + [0.1, 0, 0], atol=1e-15)
     np.testing.assert_allclose(q.attitude, hamilton(Q_TILT, axis_angle_quaternion([0, 0.05, 0])), atol=1e-15)
 
 
 def test_nan_burst_poisons_the_measurement_but_not_valid():
-    suite = dataclasses.replace(S.SensorSuite(), faults=tuple(S.Fault("nan", s, 0.0, 0.015) for s in S.SENSOR_NAMES))
-    for name, cls in S.MODELS.items():
+    suite = dataclasses.replace(rdd2_suite(), faults=tuple(Fault("nan", s, 0.0, 0.015) for s in SENSOR_NAMES))
+    for name, cls in MODELS.items():
         rec = run_model(cls(suite), 3)
         lay = cls.layout
         fields = {"imu": ["angular_velocity_body", "specific_force_body"],
@@ -453,9 +470,9 @@ def test_nan_burst_poisons_the_measurement_but_not_valid():
 
 
 def test_faults_inside_a_drake_simulation():
-    faults = (S.Fault("dropout", "optical_flow", 0.05, 0.08), S.Fault("freeze", "gps", 0.04, 0.08))
+    faults = (Fault("dropout", "optical_flow", 0.05, 0.08), Fault("freeze", "gps", 0.04, 0.08))
     times = np.round(np.arange(0.0, 0.12 + 1e-12, 0.01), 10)
-    rows, _, _ = run_hover(dataclasses.replace(S.SensorSuite(), faults=faults), times)
+    rows, _, _ = run_hover(dataclasses.replace(rdd2_suite(), faults=faults), times)
     flow_valid = [row["optical_flow"][avionics.VALID_INDEX] for row in rows]
     assert flow_valid == [1, 1, 1, 1, 1, 0, 0, 0, 1, 1, 1, 1, 1]
     gps_seq = [row["gps"][avionics.SEQUENCE_INDEX] for row in rows]
@@ -466,7 +483,7 @@ def test_faults_inside_a_drake_simulation():
 
 
 def test_truth_navigation_record():
-    rec = avionics.NAVIGATION_ESTIMATE.unpack(S.truth_navigation(0.7, TRUTH, FORCE, G, sequence=3))
+    rec = avionics.NAVIGATION_ESTIMATE.unpack(truth_navigation(0.7, TRUTH, FORCE, G, sequence=3))
     assert (rec.timestamp_s, rec.valid, rec.sequence) == (0.7, 1.0, 3.0)
     np.testing.assert_array_equal(rec.position_world, TRUTH[:3])
     np.testing.assert_allclose(rec.velocity_world, R_TILT @ V_BODY, atol=1e-15)
@@ -483,13 +500,13 @@ def test_continuous_truth_navigation_follows_the_plant():
     plant = builder.AddNamedSystem("plant", qt.QuadrotorPlant(RDD2, qt.hover_state(RDD2, yaw_rad=0.4)))
     command = builder.AddSystem(ConstantVectorSource(np.full(4, 0.7)))
     builder.Connect(command.get_output_port(), plant.command_port)
-    nav = builder.AddNamedSystem("nav", S.TruthNavigation(None, RDD2.gravity_m_s2))
-    builder.Connect(plant.GetOutputPort("state"), nav.truth_port)
-    builder.Connect(plant.GetOutputPort("specific_force_body"), nav.specific_force_port)
+    nav = builder.AddNamedSystem("nav", TruthNavigation(None, RDD2.gravity_m_s2))
+    builder.Connect(plant.GetOutputPort("state"), nav.state_port)
+    builder.Connect(plant.GetOutputPort("specific_force_body"), nav.specific_force_body_port)
     simulator = make_simulator(builder.Build())
     simulator.AdvanceTo(0.37)
     ctx = simulator.get_context()
-    rec = avionics.NAVIGATION_ESTIMATE.unpack(nav.estimate_port.Eval(nav.GetMyContextFromRoot(ctx)))
+    rec = avionics.NAVIGATION_ESTIMATE.unpack(nav.navigation_estimate_port.Eval(nav.GetMyContextFromRoot(ctx)))
     pc = plant.GetMyContextFromRoot(ctx)
     assert rec.timestamp_s == pytest.approx(0.37) and rec.sequence == 0.0
     np.testing.assert_array_equal(rec.position_world, plant.state_port.Eval(pc)[:3])
@@ -505,63 +522,103 @@ def test_continuous_truth_navigation_follows_the_plant():
 
 def test_consumer_fuses_each_sample_once():
     # The consumer's rule: fuse when the sequence advances and the sample is valid.
-    suite = dataclasses.replace(S.SensorSuite(), faults=(S.Fault("freeze", "gps", 0.04, 0.08),
-                                                         S.Fault("dropout", "gps", 0.12, 0.14)))
-    records = run_model(S.GpsModel(suite), 10)  # ticks 0, 0.02, ..., 0.18
+    suite = dataclasses.replace(rdd2_suite(), faults=(Fault("freeze", "gps", 0.04, 0.08),
+                                                         Fault("dropout", "gps", 0.12, 0.14)))
+    records = run_model(GpsModel(suite), 10)  # ticks 0, 0.02, ..., 0.18
     fused, last = [], 0.0
     for rec in records:
         if avionics.is_new_sample(rec, last):
             fused.append(round(rec[avionics.TIMESTAMP_INDEX], 6))
         last = rec[avionics.SEQUENCE_INDEX]
     assert fused == [0.0, 0.02, 0.08, 0.1, 0.14, 0.16, 0.18]
-    assert not avionics.is_new_sample(S.GpsModel(suite).initial_sample(), 0.0)
+    assert not avionics.is_new_sample(GpsModel(suite).initial_sample(), 0.0)
 
 
 def test_parameter_records_are_plain_data():
-    suite = S.SensorSuite(faults=(S.Fault("bias_step", "imu", 1.0, 2.0, 0.1),))
+    suite = rdd2_suite(faults=(Fault("bias_step", "imu", 1.0, 2.0, 0.1),))
     back = pickle.loads(pickle.dumps(suite))
     assert back == suite and hash(back) == hash(suite)
     assert back.optical_flow.plane == suite.optical_flow.plane
-    assert S.SensorSuite(seed=20260818.0).seed == 20260818
-    assert S.ImuConfig().gyro_noise_density_rad2_s == ((1e-5, 0.0, 0.0), (0.0, 1e-5, 0.0), (0.0, 0.0, 1e-5))
-    assert S.SensorSuite().faults_of("imu") == ()
+    assert rdd2_suite(seed=20260818.0).seed == 20260818
+    assert ImuConfig().gyro_noise_density_rad2_s == ((1e-5, 0.0, 0.0), (0.0, 1e-5, 0.0), (0.0, 0.0, 1e-5))
+    assert rdd2_suite().faults_of("imu") == ()
 
 
 # --- bad input -------------------------------------------------------------------------------------
 
 
 @pytest.mark.parametrize("build, message", [
-    (lambda: S.ImuConfig(period_s=0.0), r"ImuConfig\.period_s must be > 0 s, got 0\.0"),
-    (lambda: S.GpsConfig(period_s=-0.02), r"GpsConfig\.period_s must be > 0 s, got -0\.02"),
-    (lambda: S.MocapConfig(period_s=math.nan), r"MocapConfig\.period_s must be finite, got nan"),
-    (lambda: S.OpticalFlowConfig(period_s=0), r"OpticalFlowConfig\.period_s must be > 0 s, got 0\.0"),
-    (lambda: S.TruthNavigation(period_s=0.0), r"period_s must be > 0 s, got 0\.0"),
-    (lambda: S.GpsConfig(position_covariance_m2=[[0.25, 0.5, 0], [0.5, 0.25, 0], [0, 0, 0.25]]),
+    (lambda: ImuConfig(period_s=0.0), r"ImuConfig\.period_s must be > 0 s, got 0\.0"),
+    (lambda: GpsConfig(origin=ORIGIN, period_s=-0.02), r"GpsConfig\.period_s must be > 0 s, got -0\.02"),
+    (lambda: MocapConfig(period_s=math.nan), r"MocapConfig\.period_s must be finite, got nan"),
+    (lambda: OpticalFlowConfig(period_s=0), r"OpticalFlowConfig\.period_s must be > 0 s, got 0\.0"),
+    (lambda: TruthNavigation(period_s=0.0), r"period_s must be > 0 s, got 0\.0"),
+    (lambda: GpsConfig(origin=ORIGIN, position_covariance_m2=[[0.25, 0.5, 0], [0.5, 0.25, 0], [0, 0, 0.25]]),
      r"GpsConfig\.position_covariance_m2 must be positive semi-definite \(m\^2\), got \[\[0\.25, 0\.5, 0\.0\]"),
-    (lambda: S.ImuConfig(gyro_noise_density_rad2_s=-1e-5),
+    (lambda: ImuConfig(gyro_noise_density_rad2_s=-1e-5),
      r"ImuConfig\.gyro_noise_density_rad2_s must be positive semi-definite \(rad\^2/s\).*-1e-05"),
-    (lambda: S.MocapConfig(attitude_covariance_rad2=[[1e-4, 1e-5, 0], [0, 1e-4, 0], [0, 0, 1e-4]]),
+    (lambda: MocapConfig(attitude_covariance_rad2=[[1e-4, 1e-5, 0], [0, 1e-4, 0], [0, 0, 1e-4]]),
      r"MocapConfig\.attitude_covariance_rad2 must be symmetric"),
-    (lambda: S.OpticalFlowConfig(velocity_covariance_m2_s2=[0.01, -0.01]),
+    (lambda: OpticalFlowConfig(velocity_covariance_m2_s2=[0.01, -0.01]),
      r"OpticalFlowConfig\.velocity_covariance_m2_s2 must be positive semi-definite.*-0\.01"),
-    (lambda: S.OpticalFlowConfig(ground_distance_variance_m2=-0.0025),
+    (lambda: OpticalFlowConfig(ground_distance_variance_m2=-0.0025),
      r"OpticalFlowConfig\.ground_distance_variance_m2 must be >= 0 m\^2, got -0\.0025"),
-    (lambda: S.OpticalFlowConfig(plane_normal=(0, 0, 0)),
+    (lambda: OpticalFlowConfig(plane_normal=(0, 0, 0)),
      r"OpticalFlowConfig\.plane_normal must be a non-zero 3-vector \(world ENU\), got \[0\.0, 0\.0, 0\.0\]"),
-    (lambda: S.OpticalFlowConfig(grid_radius=-0.35), r"OpticalFlowConfig\.grid_radius must be > 0 .*got -0\.35"),
-    (lambda: S.SensorSuite(seed=-5), r"seed must be an integer in \[0, 18446744073709551615\], got -5"),
-    (lambda: S.SensorSuite(enable_sensor_noise="yes"), r"SensorSuite\.enable_sensor_noise must be a bool, got 'yes'"),
-    (lambda: S.SensorSuite(faults=("dropout",)), r"SensorSuite\.faults must hold Fault records, got 'dropout'"),
-    (lambda: S.Fault("glitch", "imu", 0.0), r"Fault\.kind must be one of .* got 'glitch'"),
-    (lambda: S.Fault("dropout", "lidar", 0.0), r"Fault\.sensor must be one of .* got 'lidar'"),
-    (lambda: S.Fault("dropout", "imu", 1.0, 0.5), r"Fault\.end_s must be > start_s = 1\.0 s .* got 0\.5"),
-    (lambda: S.Fault("bias_step", "gps", 0.0, value=(1.0, 2.0)),
+    (lambda: OpticalFlowConfig(grid_radius=-0.35), r"OpticalFlowConfig\.grid_radius must be > 0 .*got -0\.35"),
+    (lambda: rdd2_suite(seed=-5), r"seed must be an integer in \[0, 18446744073709551615\], got -5"),
+    (lambda: rdd2_suite(enable_sensor_noise="yes"), r"SensorSuite\.enable_sensor_noise must be a bool, got 'yes'"),
+    (lambda: rdd2_suite(faults=("dropout",)), r"SensorSuite\.faults must hold Fault records, got 'dropout'"),
+    (lambda: Fault("glitch", "imu", 0.0), r"Fault\.kind must be one of .* got 'glitch'"),
+    (lambda: Fault("dropout", "lidar", 0.0), r"Fault\.sensor must be one of .* got 'lidar'"),
+    (lambda: Fault("dropout", "imu", 1.0, 0.5), r"Fault\.end_s must be > start_s = 1\.0 s .* got 0\.5"),
+    (lambda: Fault("bias_step", "gps", 0.0, value=(1.0, 2.0)),
      r"Fault\.value of a gps bias_step must have 6 entries .* got \(1\.0, 2\.0\)"),
-    (lambda: S.Fault("bias_step", "imu", 0.0), r"Fault\.value must give the bias step"),
-    (lambda: S.Fault("nan", "imu", 0.0, value=1.0), r"Fault\.value is only for bias_step faults, got 1\.0"),
-    (lambda: S.ChannelMap(imu_gyro=(9, 10)), r"ChannelMap\.imu_gyro must list 3 channels, got \(9, 10\)"),
-    (lambda: S.ChannelMap(imu_gyro=(9, 10, -1)), r"ChannelMap\.imu_gyro must be an integer in \[0, 65535\], got -1"),
+    (lambda: Fault("bias_step", "imu", 0.0), r"Fault\.value must give the bias step"),
+    (lambda: Fault("nan", "imu", 0.0, value=1.0), r"Fault\.value is only for bias_step faults, got 1\.0"),
+    (lambda: ChannelMap(imu_gyro=(9, 10)), r"ChannelMap\.imu_gyro must list 3 channels, got \(9, 10\)"),
+    (lambda: ChannelMap(imu_gyro=(9, 10, -1)), r"ChannelMap\.imu_gyro must be an integer in \[0, 65535\], got -1"),
 ])
 def test_bad_input_names_the_field_and_value(build, message):
     with pytest.raises(ValueError, match=message):
         build()
+
+
+# --- the registry and the vehicle data it does not hold --------------------------------------------
+
+
+def test_registry_drives_the_sensor_tables():
+    assert SENSOR_NAMES == ("imu", "gps", "mocap", "optical_flow")
+    assert tuple(MODELS) == SENSOR_NAMES and tuple(MEASUREMENT_NAMES) == SENSOR_NAMES
+    groups = [g for kind in SENSORS for g in kind.channels]
+    assert sorted(groups) == sorted(ChannelMap.SIZES) and sorted(CHANNELS.as_dict()) == sorted(groups)
+    assert [f for f in SensorSuite.__dataclass_fields__][:4] == list(SENSOR_NAMES)
+    for kind in SENSORS:
+        assert kind.model.sensor == kind.name and kind.layout.name == f"{kind.name}_sample"
+        assert MEASUREMENT_NAMES[kind.name] == kind.model.measurement_names
+
+
+def test_seed_and_gps_origin_are_required():
+    with pytest.raises(TypeError, match="seed"):
+        SensorSuite()
+    with pytest.raises(TypeError, match="origin"):
+        GpsConfig()
+    no_gps = SensorSuite(seed=SEED)
+    assert no_gps.gps is None and no_gps.imu == ImuConfig()
+    with pytest.raises(ValueError, match=r"SensorSuite\.gps is not set: give it a GpsConfig to sample gps"):
+        GpsModel(no_gps)
+    with pytest.raises(ValueError, match="suite must be a SensorSuite"):
+        ImuModel(ImuConfig())
+
+
+def test_sensor_ports_are_named_after_their_layouts():
+    builder = DiagramBuilder()
+    plant = builder.AddNamedSystem("plant", qt.QuadrotorPlant(RDD2, qt.hover_state(RDD2)))
+    systems = add_sensors(builder, plant, QUIET)
+    for name, s in systems.items():
+        assert s.get_name() == name and s.state_port.get_name() == "state"
+        assert getattr(s, f"{name}_sample_port").get_name() == f"{name}_sample" == s.sample_port.get_name()
+    assert systems["imu"].specific_force_body_port.get_name() == "specific_force_body"
+    assert systems["gps"].extra_input_port is None
+    with pytest.raises(ValueError, match=r"sensors must be names from \['imu', 'gps', 'mocap', 'optical_flow'\]"):
+        add_sensors(DiagramBuilder(), plant, QUIET, sensors=("lidar",))
