@@ -34,7 +34,7 @@ class MissionDiagram:
     initial_state: np.ndarray = field(default=None, repr=False)
     """The plant's initial continuous state."""
     sensor_suite: object = field(default=None, repr=False)
-    """The :class:`systems.sensors.SensorSuite` the sensors were built with (None: no sensors)."""
+    """The :class:`systems.sensor_suite.SensorSuite` the sensors were built with (None: no sensors)."""
     estimator: object = field(default=None, repr=False)
     """The estimator configuration the filter was told (None: no estimator)."""
     settings: MappingProxyType = field(default_factory=lambda: MappingProxyType({}), repr=False)

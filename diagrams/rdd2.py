@@ -31,13 +31,14 @@ from __future__ import annotations
 
 from pydrake.systems.framework import DiagramBuilder
 
-from estimators import strapdown
+from estimators.status import ESTIMATOR_STATUS, NAVIGATION_COVARIANCE_LOCAL
 from estimators.eskf import EskfEstimator
 from estimators.system import StrapdownEstimatorSystem
 from estimators.ukf import UkfEstimator
 from planning.waypoints import WaypointTrajectory
 from systems import avionics, rigid_body
-from systems.sensors import TruthNavigation, add_sensors
+from systems.sensor_systems import add_sensors
+from systems.truth_navigation import TruthNavigation
 from vehicles.missions import MultirotorMission
 from vehicles.templates import quadrotor
 
@@ -76,8 +77,8 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
     config = vehicle.avionics.estimator_config(mission, suite, params.gravity_m_s2, start)
     estimator = builder.AddNamedSystem("estimator", StrapdownEstimatorSystem(ESTIMATORS[mission.estimator](config)))
 
-    builder.Connect(plant.GetOutputPort("state"), truth.truth_port)
-    builder.Connect(plant.GetOutputPort("specific_force_body"), truth.specific_force_port)
+    builder.Connect(plant.GetOutputPort("state"), truth.state_port)
+    builder.Connect(plant.GetOutputPort("specific_force_body"), truth.specific_force_body_port)
     builder.Connect(reference.reference_port, controller.reference_port)
     builder.Connect(reference.armed_port, controller.armed_port)
     builder.Connect(controller.rotor_command_port, plant.GetInputPort("rotor_command"))
@@ -87,7 +88,7 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
         builder.Connect(sensors[aid].GetOutputPort(layout.name), estimator.GetInputPort(layout.name))
         navigation = estimator.GetOutputPort("navigation_estimate")
     else:
-        navigation = truth.estimate_port
+        navigation = truth.navigation_estimate_port
     builder.Connect(navigation, controller.navigation_port)
     diagram = builder.Build()
     diagram.set_name(f"{vehicle.name}_{mission.name}")
@@ -95,11 +96,11 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
     estimate = avionics.NAVIGATION_ESTIMATE
     probes = [
         Probe.of("plant.state", plant.GetOutputPort("state"), rigid_body.STATE),
-        Probe.of("truth", truth.estimate_port, estimate),
+        Probe.of("truth", truth.navigation_estimate_port, estimate),
         Probe.of("estimator", estimator.GetOutputPort("navigation_estimate"), estimate),
-        Probe.of("estimator_status", estimator.GetOutputPort("estimator_status"), strapdown.ESTIMATOR_STATUS),
+        Probe.of("estimator_status", estimator.GetOutputPort("estimator_status"), ESTIMATOR_STATUS),
         Probe.of("estimator_covariance", estimator.GetOutputPort("navigation_covariance_local"),
-                 strapdown.NAVIGATION_COVARIANCE_LOCAL),
+                 NAVIGATION_COVARIANCE_LOCAL),
         Probe.of("reference", reference.reference_port, avionics.FLAT_REFERENCE),
         Probe.of("mission", reference.status_port, WAYPOINT_MISSION_STATUS),
         Probe.of("controller", controller.rotor_command_port, controller.rotor_command_layout),

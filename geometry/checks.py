@@ -146,3 +146,16 @@ def validate_fields(obj, spec, owner: str | None = None) -> None:
     for name, entry in spec.items():
         bound, unit = entry if isinstance(entry, tuple) and not isinstance(entry, Bound) else (entry, "")
         object.__setattr__(obj, name, bounded(prefix + name, getattr(obj, name), bound, unit))
+
+
+def vector(name: str, value, n: int) -> np.ndarray:
+    """``value`` as an owned float array of exactly ``n`` finite entries."""
+    a = finite_array(name, value)
+    if a.shape != (n,):
+        raise ValueError(f"{name} must have {n} entries, got shape {a.shape}: {a.tolist()}")
+    return a
+
+
+def store(obj, name: str, value) -> None:
+    """Set attribute ``name`` of a frozen dataclass instance (its ``__post_init__`` storing a checked value)."""
+    object.__setattr__(obj, name, value)

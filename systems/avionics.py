@@ -11,7 +11,7 @@ stored row-major in 9 entries. SI units throughout.
 guidance and control: algorithm-independent state only; biases, covariance and
 tangent ordering stay private to the estimator.
 
-The sensors that fill these records (:mod:`systems.sensors`) start from ``valid =
+The sensors that fill these records (:mod:`systems.sensor_systems`) start from ``valid =
 0``, ``sequence = 0`` and advance ``sequence`` by one per sample taken; a frozen
 sensor repeats its record with the same ``sequence`` and ``timestamp_s``. The
 records' covariance fields are the covariances the noise was drawn from.

@@ -7,16 +7,17 @@ may override them (``[sensors.<name>]``, ``[estimator]``).
 
 README-era task periods: IMU at the estimator tick, GPS 20 ms, optical flow 10 ms, the
 estimator 10 ms (flow, and the unused one of the truth mission) or 20 ms (GPS). Noise: the
-:mod:`systems.sensors` configuration defaults, which are the reference's generic values
+:mod:`systems.sensor_config` defaults, which are the reference's generic values
 (GPS sigma 0.5 m and 0.1 m/s, flow sigma 0.1 m/s and 0.05 m, IMU densities 1e-5 rad^2/s and
 1e-3 m^2/s^3).
 """
 
 from __future__ import annotations
 
-from estimators.strapdown import InitialVariances
+from estimators.config import InitialVariances
 from geometry.geodesy import GeodeticOrigin
-from systems.sensors import GpsConfig, OpticalFlowConfig, SensorSuite
+from systems.sensor_config import GpsConfig, OpticalFlowConfig
+from systems.sensor_suite import SensorSuite
 from vehicles.templates.avionics import MultirotorAvionics
 
 SEED = 20260818

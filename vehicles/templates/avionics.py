@@ -23,15 +23,17 @@ import math
 from dataclasses import dataclass
 from types import MappingProxyType
 
-from estimators.strapdown import EstimatorConfig, InitialVariances, ProcessNoise, TerrainPlane
+from estimators.config import EstimatorConfig, InitialVariances, ProcessNoise, TerrainPlane
 from geometry.geodesy import GeodeticOrigin
-from systems.sensors import SensorSuite
+from systems.sensor_registry import SENSOR_NAMES
+from systems.sensor_suite import SensorSuite
 
-SENSOR_TABLES = ("imu", "gps", "mocap", "optical_flow")
-"""The ``[sensors.<name>]`` tables a mission may set (the :class:`~systems.sensors.SensorSuite` fields)."""
+SENSOR_TABLES = SENSOR_NAMES
+"""The ``[sensors.<name>]`` tables a mission may set: every registered sensor (:mod:`systems.sensor_registry`)."""
 ESTIMATOR_KEYS = ("period_s", "innovation_gate", "initial_variances")
 """The ``[estimator]`` keys a mission may set."""
-_DERIVED = {"imu": ("period_s",), "gps": ("origin",), "mocap": (), "optical_flow": ()}
+_DERIVED = {"imu": {"period_s": "the IMU samples at the estimator tick: set estimator.period_s"},
+            "gps": {"origin": "the GPS origin is the route's: set route.origin"}}
 """Sensor fields that follow from other settings: the IMU samples at the estimator tick (set
 ``estimator.period_s``), the GPS origin is the route's origin."""
 
@@ -79,7 +81,7 @@ class MultirotorAvionics:
     def _suite(self, settings, imu_period_s, origin, seed, noise) -> SensorSuite:
         s = self.sensors
         parts = {name: dataclasses.replace(getattr(s, name), **dict(settings.get(name, {})))
-                 for name in SENSOR_TABLES}
+                 for name in SENSOR_TABLES if getattr(s, name) is not None}
         parts["imu"] = dataclasses.replace(parts["imu"], period_s=imu_period_s)
         parts["gps"] = dataclasses.replace(parts["gps"], origin=origin)
         return dataclasses.replace(s, **parts, seed=seed, enable_sensor_noise=noise)
@@ -113,11 +115,13 @@ class MultirotorAvionics:
             if name not in SENSOR_TABLES:
                 fail(f"sensors.{name}", f"is not a sensor; sensors: {', '.join(SENSOR_TABLES)}")
             config = getattr(self.sensors, name)
-            known = [f.name for f in dataclasses.fields(config) if f.init and f.name not in _DERIVED[name]]
+            if config is None:
+                fail(f"sensors.{name}", "is not a sensor this vehicle carries")
+            derived = _DERIVED.get(name, {})
+            known = [f.name for f in dataclasses.fields(config) if f.init and f.name not in derived]
             for key in values:
                 if key not in known:
-                    hint = ("the IMU samples at the estimator tick: set estimator.period_s" if key in _DERIVED[name]
-                            else f"valid keys: {', '.join(known)}")
+                    hint = derived.get(key, f"valid keys: {', '.join(known)}")
                     fail(f"sensors.{name}.{key}", f"is not a setting of {type(config).__name__} ({hint})")
             try:
                 dataclasses.replace(config, **dict(values))

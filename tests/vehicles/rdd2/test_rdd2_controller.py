@@ -23,7 +23,7 @@ from controllers.multirotor.log_linear import flat_reference
 from systems.avionics import NAVIGATION_ESTIMATE
 from systems.simulation import make_simulator
 from vehicles.rdd2 import gains
-from systems.sensors import TruthNavigation
+from systems.truth_navigation import TruthNavigation
 from vehicles.rdd2.controller import linearize_hover, rdd2_controller
 from vehicles.rdd2.params import RDD2
 from vehicles.templates import quadrotor as qt
@@ -71,13 +71,13 @@ def offset_loop(seconds: float):
     truth = builder.AddNamedSystem("truth", TruthNavigation(period_s=None, gravity_m_s2=RDD2.gravity_m_s2))
     controller = builder.AddNamedSystem("controller", rdd2_controller())
     reference = builder.AddNamedSystem("reference", ConstantVectorSource(flat_reference(ref_p)))
-    builder.Connect(plant.state_port, truth.truth_port)
-    builder.Connect(plant.specific_force_port, truth.specific_force_port)
-    builder.Connect(truth.estimate_port, controller.navigation_port)
+    builder.Connect(plant.state_port, truth.state_port)
+    builder.Connect(plant.specific_force_port, truth.specific_force_body_port)
+    builder.Connect(truth.navigation_estimate_port, controller.navigation_port)
     builder.Connect(reference.get_output_port(), controller.reference_port)
     builder.Connect(controller.rotor_command_port, plant.command_port)
     log = builder.AddSystem(VectorLogSink(NAVIGATION_ESTIMATE.size, 0.01))
-    builder.Connect(truth.estimate_port, log.get_input_port())
+    builder.Connect(truth.navigation_estimate_port, log.get_input_port())
     motors = builder.AddSystem(VectorLogSink(4, 0.01))
     builder.Connect(controller.rotor_command_port, motors.get_input_port())
     simulator = make_simulator(builder.Build())
