@@ -32,9 +32,8 @@ from __future__ import annotations
 from pydrake.systems.framework import DiagramBuilder
 
 from estimators.status import ESTIMATOR_STATUS, NAVIGATION_COVARIANCE_LOCAL
-from estimators.eskf import EskfEstimator
+from estimators.backends import BACKENDS
 from estimators.system import StrapdownEstimatorSystem
-from estimators.ukf import UkfEstimator
 from planning.waypoints import WaypointTrajectory
 from systems import avionics, rigid_body
 from systems.sensor_systems import add_sensors
@@ -45,9 +44,6 @@ from vehicles.templates import quadrotor
 from .mission_diagram import MissionDiagram
 from .recording import Probe
 from .reference_source import WAYPOINT_MISSION_STATUS, WaypointReferenceSource
-
-ESTIMATORS = {"eskf": EskfEstimator, "ukf": UkfEstimator}
-
 
 def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | None = None) -> MissionDiagram:
     """Assemble ``mission`` for ``vehicle`` (a registered multirotor) as one Drake Diagram (module docstring).
@@ -75,7 +71,7 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
     sensors = add_sensors(builder, plant, suite, ("imu", aid))
     start = [float(a + b) for a, b in zip(x0[:3], mission.initial_position_error_m)]
     config = vehicle.avionics.estimator_config(mission, suite, params.gravity_m_s2, start)
-    estimator = builder.AddNamedSystem("estimator", StrapdownEstimatorSystem(ESTIMATORS[mission.estimator](config)))
+    estimator = builder.AddNamedSystem("estimator", StrapdownEstimatorSystem(BACKENDS[mission.estimator](config)))
 
     builder.Connect(plant.GetOutputPort("state"), truth.state_port)
     builder.Connect(plant.GetOutputPort("specific_force_body"), truth.specific_force_body_port)

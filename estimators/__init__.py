@@ -15,6 +15,7 @@
   the same state (:class:`~estimators.ukf.UkfEstimator`).
 * :mod:`estimators.fixed_lag` — fixed-lag latency compensation by snapshot and
   replay over any backend (:class:`~estimators.fixed_lag.FixedLagEstimator`).
+* :mod:`estimators.backends` — the backends by the name a mission selects.
 * :mod:`estimators.system` — the Drake LeafSystem
   (:class:`~estimators.system.StrapdownEstimatorSystem`).
 """

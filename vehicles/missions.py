@@ -50,13 +50,14 @@ from types import MappingProxyType
 
 import numpy as np
 
+from estimators.backends import BACKENDS
 from geometry.geodesy import GeodeticOrigin
 
 from . import registry
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
 NAVIGATION_SOURCES = ("truth", "optical_flow", "gps")
-ESTIMATORS = ("eskf", "ukf")
+ESTIMATORS = tuple(BACKENDS)
 FIXED_WING_LOGIC = ("none", "pattern", "laps")
 
 
