@@ -30,6 +30,10 @@ defaults come from the vehicle's avionics record, :mod:`vehicles.templates.avion
                  ``[sensors.gps] position_covariance_m2 = 1.0``
     [estimator]  optional: period_s (also the IMU period), innovation_gate,
                  initial_variances = {position_m2, velocity_m2_s2, attitude_rad2, ...}
+    [faults.<name>]  optional, any number: sensor = "imu" | "gps" | "mocap" | "optical_flow",
+                 kind = "dropout" | "freeze" | "bias_step" | "nan", start_s, end_s (<= duration_s),
+                 value (bias_step only: one entry per measurement component, or a scalar;
+                 systems.sensor_faults)
 
 Fixed-wing file layout (CUBS2)::
 
@@ -43,6 +47,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,6 +57,9 @@ import numpy as np
 
 from estimators.backends import BACKENDS
 from geometry.geodesy import GeodeticOrigin
+from systems.sensor_faults import FAULT_KINDS
+from systems.sensor_registry import SENSOR_NAMES
+from systems.sensor_suite import Fault
 
 from . import registry
 
@@ -59,6 +67,7 @@ PACKAGE_ROOT = Path(__file__).resolve().parent
 NAVIGATION_SOURCES = ("truth", "optical_flow", "gps")
 ESTIMATORS = tuple(BACKENDS)
 FIXED_WING_LOGIC = ("none", "pattern", "laps")
+NAME_PATTERN = re.compile(r"[a-z0-9_]+")
 
 
 class MissionError(ValueError):
@@ -94,6 +103,8 @@ class MultirotorMission:
     """``{sensor: {field: value}}`` of the ``[sensors.*]`` tables (validated against the vehicle's suite)."""
     estimator_settings: MappingProxyType = field(default_factory=lambda: MappingProxyType({}), repr=False)
     """The ``[estimator]`` table (validated)."""
+    faults: MappingProxyType = field(default_factory=lambda: MappingProxyType({}), repr=False)
+    """``{name: systems.sensor_suite.Fault}`` of the ``[faults.<name>]`` tables, in file order."""
     source: str = ""
     """The file the mission came from."""
 
@@ -235,6 +246,28 @@ def _origin(route: _Reader, default: GeodeticOrigin) -> GeodeticOrigin:
     return GeodeticOrigin(lat, o.number("lon_deg"), o.number("alt_m"))
 
 
+def _faults(r: _Reader, duration_s: float) -> MappingProxyType:
+    """The ``[faults.<name>]`` tables: ``sensor``, ``kind``, ``start_s``, ``end_s`` and (bias steps) ``value``."""
+    faults = {}
+    table = r.table("faults", optional=True)
+    for name in list(table.data):
+        if not NAME_PATTERN.fullmatch(name):
+            table.fail(name, f"must be an identifier ([a-z0-9_]+) naming the fault, got {name!r}")
+        f = table.table(name)
+        sensor, kind = f.text("sensor", SENSOR_NAMES), f.text("kind", FAULT_KINDS)
+        start = f.number("start_s", minimum=0.0)
+        end = f.number("end_s")
+        if not start < end <= duration_s:
+            f.fail("end_s", f"must be > start_s = {start} s and <= mission.duration_s = {duration_s} s, got {end}")
+        value = f.get("value", None)
+        try:
+            faults[name] = Fault(kind=kind, sensor=sensor, start_s=start, end_s=end,
+                                 value=list(value) if isinstance(value, list) else value)
+        except ValueError as err:
+            f.fail("value", f"is not valid: {err}")
+    return MappingProxyType(faults)
+
+
 def _multirotor(r: _Reader, vehicle: registry.Vehicle) -> MultirotorMission:
     avionics = vehicle.avionics
     name, description, duration, step = _common(r, vehicle, 0.005)
@@ -261,6 +294,7 @@ def _multirotor(r: _Reader, vehicle: registry.Vehicle) -> MultirotorMission:
             r.fail(f"sensors.{sensor}", f"must be a table, got {table!r}")
     estimator = r.raw("estimator")
     avionics.check_overrides(sensors, estimator, r.fail)
+    faults = _faults(r, duration)
     return MultirotorMission(
         vehicle=vehicle.name, name=name, description=description, duration_s=duration, output_step_s=step,
         navigation_source=nav.text("source", NAVIGATION_SOURCES), estimator=nav.text("estimator", ESTIMATORS),
@@ -271,7 +305,7 @@ def _multirotor(r: _Reader, vehicle: registry.Vehicle) -> MultirotorMission:
         minimum_segment_duration_s=route.number("minimum_segment_duration_s", 1.0, positive=True),
         arm_time_s=route.number("arm_time_s", 1.0, minimum=0.0),
         disarm_delay_s=route.number("disarm_delay_s", 3.0, minimum=0.0),
-        sensor_settings=_frozen(sensors), estimator_settings=_frozen(estimator),
+        sensor_settings=_frozen(sensors), estimator_settings=_frozen(estimator), faults=faults,
         source=r.source,
     )
 

@@ -130,3 +130,35 @@ def test_estimator_and_sensor_overrides_reach_what_flies(tmp_path):
     np.testing.assert_array_equal(built.estimator.initial_variances.velocity_m2_s2, [0.01] * 3)  # RDD2's prior kept
     assert built.sensor_suite.optical_flow.ground_distance_variance_m2 == 0.01
     assert built.sensor_suite.gps.origin.lat_deg == 40.0  # the route's origin
+
+
+def test_faults_are_mission_data_and_reach_the_sensors(tmp_path):
+    from diagrams import flight
+    from systems.sensor_suite import Fault
+
+    path = tmp_path / "m.toml"
+    path.write_text(BASE + '\n[faults.gps_outage]\nsensor = "gps"\nkind = "dropout"\nstart_s = 10.0\nend_s = 20.0\n'
+                    '[faults.gps_jump]\nsensor = "gps"\nkind = "bias_step"\nstart_s = 25.0\nend_s = 30.0\n'
+                    'value = [5.0, 0.0, 0.0, 0.0, 0.0, 0.0]\n')
+    m = missions.load(path)
+    assert list(m.faults) == ["gps_outage", "gps_jump"]
+    assert m.faults["gps_jump"] == Fault("bias_step", "gps", 25.0, 30.0, (5.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    built = flight.build(m)
+    assert built.sensor_suite.faults_of("gps") == tuple(m.faults.values())
+
+
+@pytest.mark.parametrize("table, message", [
+    ('[faults.x]\nsensor = "radar"\nkind = "dropout"\nstart_s = 1.0\nend_s = 2.0\n', r"faults.x.sensor must be one of imu"),
+    ('[faults.x]\nsensor = "gps"\nkind = "outage"\nstart_s = 1.0\nend_s = 2.0\n', r"faults.x.kind must be one of dropout"),
+    ('[faults.x]\nsensor = "gps"\nkind = "dropout"\nstart_s = 3.0\nend_s = 2.0\n', r"faults.x.end_s must be > start_s"),
+    ('[faults.x]\nsensor = "gps"\nkind = "dropout"\nstart_s = 3.0\nend_s = 99.0\n', r"faults.x.end_s must be .* <= mission.duration_s = 45.0 s"),
+    ('[faults.x]\nsensor = "gps"\nkind = "bias_step"\nstart_s = 1.0\nend_s = 2.0\nvalue = [1.0, 2.0]\n',
+     r"faults.x.value is not valid: .*must have 6 entries"),
+    ('[faults.x]\nsensor = "gps"\nkind = "dropout"\nstart_s = 1.0\nend_s = 2.0\nmagnitude = 3.0\n',
+     r"faults.x.magnitude is not a known key"),
+])
+def test_bad_faults_name_the_field(tmp_path, table, message):
+    path = tmp_path / "m.toml"
+    path.write_text(BASE + "\n" + table)
+    with pytest.raises(missions.MissionError, match=f"m.toml: {message}"):
+        missions.load(path)

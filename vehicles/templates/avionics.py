@@ -74,17 +74,19 @@ class MultirotorAvionics:
         return float(mission.estimator_settings.get("period_s", self.estimator_period_s[mission.navigation_source]))
 
     def sensor_suite(self, mission, noise: bool = True, seed: int | None = None) -> SensorSuite:
-        """The suite ``mission`` flies (module docstring); ``noise=False`` or ``seed`` override the mission's."""
+        """The suite ``mission`` flies (module docstring) with the mission's faults; ``noise=False`` or
+        ``seed`` override the mission's."""
         return self._suite(mission.sensor_settings, self.estimator_period(mission), mission.origin,
-                           mission.seed if seed is None else seed, mission.noise_enabled and noise)
+                           mission.seed if seed is None else seed, mission.noise_enabled and noise,
+                           tuple(mission.faults.values()))
 
-    def _suite(self, settings, imu_period_s, origin, seed, noise) -> SensorSuite:
+    def _suite(self, settings, imu_period_s, origin, seed, noise, faults) -> SensorSuite:
         s = self.sensors
         parts = {name: dataclasses.replace(getattr(s, name), **dict(settings.get(name, {})))
                  for name in SENSOR_TABLES if getattr(s, name) is not None}
         parts["imu"] = dataclasses.replace(parts["imu"], period_s=imu_period_s)
         parts["gps"] = dataclasses.replace(parts["gps"], origin=origin)
-        return dataclasses.replace(s, **parts, seed=seed, enable_sensor_noise=noise)
+        return dataclasses.replace(s, **parts, seed=seed, enable_sensor_noise=noise, faults=s.faults + faults)
 
     def estimator_config(self, mission, suite: SensorSuite, gravity_m_s2: float,
                          initial_position_world_m) -> EstimatorConfig:
