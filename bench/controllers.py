@@ -26,9 +26,10 @@ from controllers.multirotor.log_linear import LogLinearController, flat_referenc
 from controllers.multirotor.rate_loop import RateControlAllocator  # noqa: E402
 from geometry import quaternion  # noqa: E402
 from systems.avionics import navigation_estimate  # noqa: E402
+from systems.sensors import TruthNavigation  # noqa: E402
 from systems.simulation import make_simulator  # noqa: E402
 from vehicles.rdd2 import gains  # noqa: E402
-from vehicles.rdd2.controller import CascadedController, PlantTruthNavigation  # noqa: E402
+from vehicles.rdd2.controller import rdd2_controller  # noqa: E402
 from vehicles.rdd2.params import RDD2  # noqa: E402
 from vehicles.templates import quadrotor as qt  # noqa: E402
 
@@ -58,22 +59,22 @@ def drake_update(system, fix, time_s=0.0):
 
 
 def fix_guidance(system, context):
-    system.navigation_port.FixValue(context, NAV)
-    system.reference_port.FixValue(context, REFERENCE)
+    system.navigation_estimate_port.FixValue(context, NAV)
+    system.flat_reference_port.FixValue(context, REFERENCE)
 
 
 def fix_rate(system, context):
     system.rate_command_port.FixValue(context, [19.6, 0.1, -0.1, 0.05])
-    system.angular_velocity_port.FixValue(context, W)
+    system.angular_velocity_body_port.FixValue(context, W)
 
 
 def truth_output():
     """A callable evaluating the truth-navigation output once (the cache invalidated by the time)."""
-    system = PlantTruthNavigation(RDD2.gravity_m_s2)
+    system = TruthNavigation(period_s=None, gravity_m_s2=RDD2.gravity_m_s2)
     context = system.CreateDefaultContext()
-    system.state_port.FixValue(context, qt.hover_state(RDD2)[:13])
+    system.truth_port.FixValue(context, qt.hover_state(RDD2)[:13])
     system.specific_force_port.FixValue(context, [0.0, 0.0, 9.8])
-    port = system.navigation_port
+    port = system.estimate_port
 
     def run():
         context.SetTime(0.0)
@@ -88,14 +89,14 @@ def closed_loop_rtf(seconds: float, hold_guidance: bool = False) -> float:
     x0 = qt.initial_state(RDD2, (0.6, -0.48, 2.64), attitude=q0, rotor_speed=RDD2.hover_rotor_speed_rad_s)
     builder = DiagramBuilder()
     plant = builder.AddSystem(qt.QuadrotorPlant(RDD2, x0))
-    truth = builder.AddSystem(PlantTruthNavigation(RDD2.gravity_m_s2))
-    controller = builder.AddSystem(CascadedController(hold_guidance=hold_guidance))
+    truth = builder.AddSystem(TruthNavigation(period_s=None, gravity_m_s2=RDD2.gravity_m_s2))
+    controller = builder.AddSystem(rdd2_controller(RDD2, hold_guidance=hold_guidance))
     reference = builder.AddSystem(ConstantVectorSource(flat_reference([0.0, 0.0, 2.0])))
-    builder.Connect(plant.state_port, truth.state_port)
-    builder.Connect(plant.specific_force_port, truth.specific_force_port)
-    builder.Connect(truth.navigation_port, controller.navigation_port)
-    builder.Connect(reference.get_output_port(), controller.reference_port)
-    builder.Connect(controller.rotor_command_port, plant.command_port)
+    builder.Connect(plant.state_port, truth.truth_port)
+    builder.Connect(plant.specific_force_body_port, truth.specific_force_port)
+    builder.Connect(truth.estimate_port, controller.navigation_estimate_port)
+    builder.Connect(reference.get_output_port(), controller.flat_reference_port)
+    builder.Connect(controller.rotor_command_port, plant.rotor_command_port)
     simulator = make_simulator(builder.Build())
     start = time.perf_counter()
     simulator.AdvanceTo(seconds)
@@ -122,12 +123,12 @@ def main() -> None:
         ("LogLinearController update (Drake)", _harness.per_call_us(
             drake_update(LogLinearController(gains.log_linear(RDD2)), fix_guidance), n)),
         ("CascadedController update, guidance tick (Drake)", _harness.per_call_us(
-            drake_update(CascadedController(), fix_guidance, 0.0), n)),
+            drake_update(rdd2_controller(RDD2), fix_guidance, 0.0), n)),
         ("CascadedController update, rate tick (Drake)", _harness.per_call_us(
-            drake_update(CascadedController(), fix_guidance, 0.001), n)),
+            drake_update(rdd2_controller(RDD2), fix_guidance, 0.001), n)),
         ("CascadedController hold_guidance, rate tick", _harness.per_call_us(
-            drake_update(CascadedController(hold_guidance=True), fix_guidance, 0.001), n)),
-        ("PlantTruthNavigation output (Drake, stand-in)", _harness.per_call_us(truth_output(), n)),
+            drake_update(rdd2_controller(RDD2, hold_guidance=True), fix_guidance, 0.001), n)),
+        ("TruthNavigation output (Drake, continuous)", _harness.per_call_us(truth_output(), n)),
     ]
     _harness.print_table([(name, t, base) for name, t in rows], "RotorAllocation.commands")
     print()

@@ -38,7 +38,7 @@ def run(plant, context, seconds: float):
 def rdd2(x0, command, seconds):
     plant = qt.QuadrotorPlant(RDD2, x0)
     context = plant.CreateDefaultContext()
-    plant.command_port.FixValue(context, np.asarray(command, dtype=float))
+    plant.rotor_command_port.FixValue(context, np.asarray(command, dtype=float))
     return run(plant, context, seconds)
 
 

@@ -61,7 +61,7 @@ def hover_rtf(with_sensors: bool, seconds: float = 2.0) -> float:
     builder = DiagramBuilder()
     plant = builder.AddSystem(qt.QuadrotorPlant(RDD2, qt.hover_state(RDD2)))
     command = builder.AddSystem(ConstantVectorSource(np.full(4, RDD2.hover_command)))
-    builder.Connect(command.get_output_port(), plant.command_port)
+    builder.Connect(command.get_output_port(), plant.rotor_command_port)
     if with_sensors:
         S.add_sensors(builder, plant, S.SensorSuite())
     simulator = make_simulator(builder.Build())

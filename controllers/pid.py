@@ -247,12 +247,13 @@ class SampledPid(LeafSystem):
         - command
 
     One periodic discrete update every ``params.sample_period_s`` (offset 0, so the first
-    sample is at t = 0) runs :func:`step`; the discrete state is
-    ``[I (m), e_prev (n), d_prev (n), command (m)]`` (zeros at start) and ``command`` is read
-    from it, so the output is the command of the latest sample (zero-order hold) and the
-    system has no direct feedthrough. The previously applied command is the ``applied`` input
-    when connected (e.g. the value after a downstream saturation or a mode switch), otherwise
-    the system's own previous command. Units are the caller's.
+    sample is at t = 0) runs :func:`step`; the discrete state is two groups, the memory
+    ``[I (m), e_prev (n), d_prev (n)]`` and the ``command`` (m) (zeros at start), and
+    ``command`` is a state output port of the second, so the output is the command of the
+    latest sample (zero-order hold) and the system has no direct feedthrough. The
+    previously applied command is the ``applied`` input when connected (e.g. the value
+    after a downstream saturation or a mode switch), otherwise the system's own previous
+    command. Units are the caller's.
     """
 
     def __init__(self, params: PidParameters):
@@ -265,28 +266,25 @@ class SampledPid(LeafSystem):
         self.setpoint_port = self.DeclareVectorInputPort("setpoint", n)
         self.measurement_port = self.DeclareVectorInputPort("measurement", n)
         self.applied_port = self.DeclareVectorInputPort("applied", m)
-        self._state_index = self.DeclareDiscreteState(BasicVector(np.zeros(2 * m + 2 * n)))
+        self._memory_index = self.DeclareDiscreteState(BasicVector(np.zeros(m + 2 * n)))
+        self._command_index = self.DeclareDiscreteState(BasicVector(np.zeros(m)))
         self.DeclarePeriodicDiscreteUpdateEvent(params.sample_period_s, 0.0, self._update)
-        self.command_port = self.DeclareVectorOutputPort(
-            "command", m, self._calc_command, prerequisites_of_calc={self.xd_ticket()})
+        self.command_port = self.DeclareStateOutputPort("command", self._command_index)
 
     def _update(self, context, discrete_state):
         m, n = self._m, self._n
-        x = context.get_discrete_state(self._state_index).get_value()
-        last = x[m + 2 * n:]
+        x = context.get_discrete_state(self._memory_index).get_value()
+        last = context.get_discrete_state(self._command_index).get_value()
         applied = self.applied_port.Eval(context) if self.applied_port.HasValue(context) else last
         sp = self.setpoint_port.Eval(context)
         meas = self.measurement_port.Eval(context)
         if self.params.scalar:
             state = PidState(float(x[0]), float(x[1]), float(x[2]))
             r, s = step(self.params, state, sp[0], meas[0], applied[0])
-            new = [s.integral, s.previous_error, s.previous_derivative, r.command]
+            memory, command = [s.integral, s.previous_error, s.previous_derivative], [r.command]
         else:
             state = PidState(x[:m], x[m:m + n], x[m + n:m + 2 * n])
             r, s = step(self.params, state, sp, meas, applied)
-            new = np.concatenate([s.integral, s.previous_error, s.previous_derivative, r.command])
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(np.asarray(new, dtype=float))
-
-    def _calc_command(self, context, output):
-        x = context.get_discrete_state(self._state_index).get_value()
-        output.SetFromVector(x[self._m + 2 * self._n:])
+            memory, command = np.concatenate([s.integral, s.previous_error, s.previous_derivative]), r.command
+        discrete_state.get_mutable_vector(self._memory_index).SetFromVector(np.asarray(memory, dtype=float))
+        discrete_state.get_mutable_vector(self._command_index).SetFromVector(np.asarray(command, dtype=float))

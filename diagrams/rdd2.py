@@ -78,7 +78,7 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
 
     builder.Connect(plant.GetOutputPort("state"), truth.truth_port)
     builder.Connect(plant.GetOutputPort("specific_force_body"), truth.specific_force_port)
-    builder.Connect(reference.reference_port, controller.reference_port)
+    builder.Connect(reference.flat_reference_port, controller.flat_reference_port)
     builder.Connect(reference.armed_port, controller.armed_port)
     builder.Connect(controller.rotor_command_port, plant.GetInputPort("rotor_command"))
     builder.Connect(sensors["imu"].GetOutputPort(avionics.IMU_SAMPLE.name), estimator.GetInputPort("imu_sample"))
@@ -88,7 +88,7 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
         navigation = estimator.GetOutputPort("navigation_estimate")
     else:
         navigation = truth.estimate_port
-    builder.Connect(navigation, controller.navigation_port)
+    builder.Connect(navigation, controller.navigation_estimate_port)
     diagram = builder.Build()
     diagram.set_name(f"{vehicle.name}_{mission.name}")
 
@@ -100,8 +100,8 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
         Probe.of("estimator_status", estimator.GetOutputPort("estimator_status"), strapdown.ESTIMATOR_STATUS),
         Probe.of("estimator_covariance", estimator.GetOutputPort("navigation_covariance_local"),
                  strapdown.NAVIGATION_COVARIANCE_LOCAL),
-        Probe.of("reference", reference.reference_port, avionics.FLAT_REFERENCE),
-        Probe.of("mission", reference.status_port, WAYPOINT_MISSION_STATUS),
+        Probe.of("reference", reference.flat_reference_port, avionics.FLAT_REFERENCE),
+        Probe.of("mission", reference.mission_status_port, WAYPOINT_MISSION_STATUS),
         Probe.of("controller", controller.rotor_command_port, controller.rotor_command_layout),
         Probe.of("imu", sensors["imu"].GetOutputPort(avionics.IMU_SAMPLE.name), avionics.IMU_SAMPLE),
     ]

@@ -42,14 +42,17 @@ class WaypointReferenceSource(LeafSystem):
         - armed
         - mission_status
 
+    Port attributes: ``flat_reference_port``, ``armed_port``, ``mission_status_port``.
+
     At every tick ``k`` (period ``period_s``, first at t = 0) with ``t_k = k P``: the
     plan starts at the first tick with ``t_k >= arm_time_s - 1e-9`` (the tick index
     decides, so a rounding of 0.99999 s cannot delay it by a tick); the trajectory time
     is ``min(t_k - t_arm, total)``; the vehicle is armed from ``t_arm`` until
     ``t_arm + total + disarm_delay_s``. Before the plan starts the reference holds the
-    first waypoint. Outputs come from the discrete state: ``flat_reference``
-    (:data:`FLAT_REFERENCE`: ENU m, m/s, m/s^2 and the yaw quaternion), ``armed``
-    (1 entry, 1.0 or 0.0) and ``mission_status`` (:data:`WAYPOINT_MISSION_STATUS`).
+    first waypoint. Outputs come from the discrete state, one group per record:
+    ``flat_reference`` (:data:`FLAT_REFERENCE`: ENU m, m/s, m/s^2 and the yaw quaternion)
+    and ``mission_status`` (:data:`WAYPOINT_MISSION_STATUS`) are state output ports of
+    their groups, ``armed`` (1 entry, 1.0 or 0.0) is the status's first entry.
     """
 
     def __init__(self, trajectory: WaypointTrajectory, arm_time_s: float = 1.0, disarm_delay_s: float = 3.0,
@@ -64,16 +67,17 @@ class WaypointReferenceSource(LeafSystem):
         self.total_s = float(trajectory.knot_times[-1])
         self.arm_tick = math.ceil(self.arm_time_s / self.period_s - 1e-9)
         self.disarm_time_s = self.arm_tick * self.period_s + self.total_s + self.disarm_delay_s
-        self.DeclareDiscreteState(BasicVector(self._row(0, 0.0).tolist()))
-        self.DeclarePeriodicDiscreteUpdateEvent(self.period_s, 0.0, self._update)
-        state = {self.xd_ticket()}
         n = FLAT_REFERENCE.size
-        self.reference_port = FLAT_REFERENCE.declare_output(
-            self, lambda c, o: o.SetFromVector(c.get_discrete_state_vector().value()[:n]), "flat_reference", state)
+        row = self._row(0, 0.0)
+        self._reference_group = self.DeclareDiscreteState(BasicVector(row[:n].tolist()))
+        self._status_group = self.DeclareDiscreteState(BasicVector(row[n:].tolist()))
+        self.DeclarePeriodicDiscreteUpdateEvent(self.period_s, 0.0, self._update)
+        status = self._status_group
+        self.flat_reference_port = self.DeclareStateOutputPort(FLAT_REFERENCE.name, self._reference_group)
         self.armed_port = self.DeclareVectorOutputPort(
-            "armed", 1, lambda c, o: o.SetAtIndex(0, c.get_discrete_state_vector().GetAtIndex(n)), prerequisites_of_calc=state)
-        self.status_port = WAYPOINT_MISSION_STATUS.declare_output(
-            self, lambda c, o: o.SetFromVector(c.get_discrete_state_vector().value()[n:]), "mission_status", state)
+            "armed", 1, lambda c, o: o.SetAtIndex(0, c.get_discrete_state(status).GetAtIndex(0)),
+            prerequisites_of_calc={self.discrete_state_ticket(status)})
+        self.mission_status_port = self.DeclareStateOutputPort("mission_status", status)
 
     def _row(self, tick: int, time_s: float) -> np.ndarray:
         started = tick >= self.arm_tick
@@ -87,4 +91,7 @@ class WaypointReferenceSource(LeafSystem):
 
     def _update(self, context, discrete_state):
         tick = round(context.get_time() / self.period_s)
-        discrete_state.get_mutable_vector().SetFromVector(self._row(tick, tick * self.period_s))
+        row = self._row(tick, tick * self.period_s)
+        n = FLAT_REFERENCE.size
+        discrete_state.get_mutable_vector(self._reference_group).SetFromVector(row[:n])
+        discrete_state.get_mutable_vector(self._status_group).SetFromVector(row[n:])

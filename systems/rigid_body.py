@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.symbolic import Expression
-from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.framework import BasicVector_, ContinuousStateIndex, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from geometry import checks, quaternion
@@ -280,9 +280,21 @@ def RigidBody6DOF_(T):
             wrench ─▶│ RigidBody6DOF  │
                      └────────────────┘ ──▶ world_velocity
 
+        .. pydrake_system::
+
+            name: RigidBody6DOF
+            input_ports:
+            - wrench
+            output_ports:
+            - state
+            - world_velocity
+
+        Port attributes: ``wrench_port``, ``state_port``, ``world_velocity_port``.
+
         Input ``wrench`` (6): :data:`WRENCH`, force and moment in the FLU body
-        frame, gravity excluded. Continuous state (13) and output ``state``:
-        :data:`STATE` = ``[p_world, v_body, q_wxyz, omega_body]``. Output
+        frame, gravity excluded. Continuous state (13) and output ``state`` (a
+        state output port, the continuous state itself): :data:`STATE` =
+        ``[p_world, v_body, q_wxyz, omega_body]``. Output
         ``world_velocity`` (3): ``R(q) v_body`` in ENU. The vector field is
         :func:`state_derivative` (gravity ``(0, 0, -g)``, quaternion-norm
         stabilisation); scalar types float, AutoDiffXd and Expression.
@@ -297,7 +309,7 @@ def RigidBody6DOF_(T):
             self.DeclareContinuousState(BasicVector_[T](self.x0.tolist()), 3, 3, 7)
             self.wrench_port = WRENCH.declare_input(self)
             state_only = {self.xc_ticket()}
-            self.state_port = STATE.declare_output(self, self._calc_state, "state", state_only)
+            self.state_port = self.DeclareStateOutputPort("state", ContinuousStateIndex(0))
             self.world_velocity_port = WORLD_VELOCITY.declare_output(
                 self, self._calc_world_velocity, "world_velocity", state_only
             )
@@ -309,9 +321,6 @@ def RigidBody6DOF_(T):
             x = context.get_continuous_state_vector().CopyToVector()
             w = self.wrench_port.Eval(context)
             derivatives.get_mutable_vector().SetFromVector(state_derivative(x, w[:3], w[3:], self.params))
-
-        def _calc_state(self, context, output):
-            output.SetFromVector(context.get_continuous_state_vector().CopyToVector())
 
         def _calc_world_velocity(self, context, output):
             x = context.get_continuous_state_vector().CopyToVector()

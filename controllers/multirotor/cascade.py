@@ -64,18 +64,34 @@ class CascadedController(LeafSystem):
         navigation_estimate ─▶ │ CascadedController │ ──▶ log_linear_status
         armed (optional) ────▶ └────────────────────┘ ──▶ body_moment
 
+    .. pydrake_system::
+
+        name: CascadedController
+        input_ports:
+        - flat_reference
+        - navigation_estimate
+        - armed
+        output_ports:
+        - rotor_command
+        - log_linear_status
+        - body_moment
+
+    Port attributes: ``flat_reference_port``, ``navigation_estimate_port``, ``armed_port``,
+    ``rotor_command_port``, ``log_linear_status_port``, ``body_moment_port``.
+
     Inputs: ``flat_reference`` (:data:`~controllers.multirotor.log_linear.FLAT_REFERENCE`,
     world ENU, m, m/s, m/s^2, heading quaternion), ``navigation_estimate``
     (:data:`systems.avionics.NAVIGATION_ESTIMATE`: position, velocity, attitude and the
     body rate are read) and ``armed`` (:data:`~controllers.multirotor.rate_loop.ARMED`;
-    unconnected = armed). Discrete state (zero at start): the
+    unconnected = armed). Discrete state (zero at start), three groups: the
     :data:`~controllers.multirotor.log_linear.LOG_LINEAR_STATUS` record (26), the limited
     body moment (3, N m) and the rotor commands (n). One periodic update at the rate
     period (first at t = 0) runs the tasks in order. Outputs: ``rotor_command`` (n,
     normalised [0, 1], command order) is the held command when armed and 0 otherwise
     (the gate follows ``armed`` continuously, as the reference's rate task; the only
     feedthrough); ``log_linear_status`` (thrust N, body-rate command rad/s, the law's
-    parts, the integral) and ``body_moment`` (N m, FLU) come from the state.
+    parts, the integral) and ``body_moment`` (N m, FLU) are state output ports of
+    their groups.
 
     Disarmed, the integral is reset on every guidance tick (``resetIntegral = not
     armed``); the law and the allocation keep running. Only the mission mode of the
@@ -103,33 +119,34 @@ class CascadedController(LeafSystem):
         self._n = n
         self.rotor_command_layout = rotor_command_layout(n)
 
-        self.reference_port = FLAT_REFERENCE.declare_input(self)
-        self.navigation_port = NAVIGATION_ESTIMATE.declare_input(self)
+        self.flat_reference_port = FLAT_REFERENCE.declare_input(self)
+        self.navigation_estimate_port = NAVIGATION_ESTIMATE.declare_input(self)
         self.armed_port = ARMED.declare_input(self)
-        self.DeclareDiscreteState(BasicVector(np.zeros(LOG_LINEAR_STATUS.size + 3 + n)))
+        self._status_group = self.DeclareDiscreteState(BasicVector(np.zeros(LOG_LINEAR_STATUS.size)))
+        self._moment_group = self.DeclareDiscreteState(BasicVector(np.zeros(3)))
+        self._command_group = self.DeclareDiscreteState(BasicVector(np.zeros(n)))
         self.DeclarePeriodicDiscreteUpdateEvent(self.rate_period_s, 0.0, self._update)
-        state = {self.xd_ticket()}
         self.rotor_command_port = self.rotor_command_layout.declare_output(
-            self, self._calc_rotor_command, "rotor_command", {self.xd_ticket(), self.armed_port.ticket()})
-        self.status_port = LOG_LINEAR_STATUS.declare_output(self, self._calc_status, "log_linear_status", state)
-        self.body_moment_port = BODY_MOMENT.declare_output(self, self._calc_moment, "body_moment", state)
+            self, self._calc_rotor_command, "rotor_command",
+            {self.discrete_state_ticket(self._command_group), self.armed_port.ticket()})
+        self.log_linear_status_port = self.DeclareStateOutputPort(LOG_LINEAR_STATUS.name, self._status_group)
+        self.body_moment_port = self.DeclareStateOutputPort(BODY_MOMENT.name, self._moment_group)
 
         nav = NAVIGATION_ESTIMATE
         self._p, self._v = nav.slice("position_world"), nav.slice("velocity_world")
         self._q, self._w = nav.slice("attitude"), nav.slice("angular_velocity_body")
         self._i = LOG_LINEAR_STATUS.slice("position_integral")
-        self._s = LOG_LINEAR_STATUS.size
 
     def is_guidance_tick(self, time_s: float) -> bool:
         """Whether the base tick at ``time_s`` is also a guidance tick (phase 0: t = 0, N h, 2 N h, ...)."""
         return round(time_s / self.rate_period_s) % self.ratio == 0
 
     def _update(self, context, discrete_state):
-        held = context.get_discrete_state_vector().get_value()
-        nav = self.navigation_port.Eval(context)
+        held = context.get_discrete_state(self._status_group).get_value()
+        nav = self.navigation_estimate_port.Eval(context)
         guidance = self.is_guidance_tick(context.get_time())
         if guidance or not self.hold_guidance:
-            ref = self.reference_port.Eval(context)
+            ref = self.flat_reference_port.Eval(context)
             dt = None
             reset = False
             if guidance:
@@ -140,20 +157,16 @@ class CascadedController(LeafSystem):
             status = status_list(out)
             thrust, rate = out.thrust_n, out.body_rate
         else:
-            status = held[: self._s].tolist()
+            status = held.tolist()
             thrust, rate = status[0], status[1:4]
         moment = self.rate_loop.moment(rate, nav[self._w].tolist())
         u = self.allocation.commands(thrust, moment)
-        discrete_state.get_mutable_vector().SetFromVector(np.array(status + moment + u))
+        discrete_state.get_mutable_value(self._status_group)[:] = status
+        discrete_state.get_mutable_value(self._moment_group)[:] = moment
+        discrete_state.get_mutable_value(self._command_group)[:] = u
 
     def _calc_rotor_command(self, context, output):
         if armed_value(self.armed_port, context):
-            output.SetFromVector(context.get_discrete_state_vector().get_value()[-self._n:])
+            output.SetFromVector(context.get_discrete_state(self._command_group).get_value())
         else:
             output.SetFromVector(np.zeros(self._n))
-
-    def _calc_status(self, context, output):
-        output.SetFromVector(context.get_discrete_state_vector().get_value()[: self._s])
-
-    def _calc_moment(self, context, output):
-        output.SetFromVector(context.get_discrete_state_vector().get_value()[self._s: self._s + 3])

@@ -616,6 +616,20 @@ class LogLinearController(LeafSystem):
         navigation_estimate ───────▶ │ LogLinearController │ ──▶ log_linear_status
         reset_integral (optional) ─▶ └─────────────────────┘
 
+    .. pydrake_system::
+
+        name: LogLinearController
+        input_ports:
+        - flat_reference
+        - navigation_estimate
+        - reset_integral
+        output_ports:
+        - rate_command
+        - log_linear_status
+
+    Port attributes: ``flat_reference_port``, ``navigation_estimate_port``,
+    ``reset_integral_port``, ``rate_command_port``, ``log_linear_status_port``.
+
     Inputs: ``flat_reference`` (:data:`FLAT_REFERENCE`: world position m, velocity
     m/s, acceleration m/s^2, heading quaternion), ``navigation_estimate``
     (:data:`systems.avionics.NAVIGATION_ESTIMATE`: position, velocity and attitude
@@ -627,8 +641,9 @@ class LogLinearController(LeafSystem):
     are held until the next tick. Outputs come from the state only (no
     feedthrough): ``rate_command`` (:data:`~controllers.multirotor.rate_loop.RATE_COMMAND`:
     collective thrust N, body-rate command rad/s FLU, for
-    :class:`~controllers.multirotor.rate_loop.RateControlAllocator`) and
-    ``log_linear_status`` (everything the law computed).
+    :class:`~controllers.multirotor.rate_loop.RateControlAllocator`; the first entries
+    of the state) and ``log_linear_status`` (everything the law computed: a state
+    output port, the discrete state itself).
 
     Sampling note: in the reference the law is algebraic and only the integral is
     sampled; the rate task samples the law at its own tick. Connected to a separate
@@ -642,32 +657,29 @@ class LogLinearController(LeafSystem):
         if not isinstance(params, LogLinearParameters):
             raise ValueError(f"params must be LogLinearParameters, got {type(params).__name__}")
         self.params = params
-        self.reference_port = FLAT_REFERENCE.declare_input(self)
-        self.navigation_port = NAVIGATION_ESTIMATE.declare_input(self)
-        self.reset_port = self.DeclareVectorInputPort("reset_integral", 1)
-        self.DeclareDiscreteState(BasicVector(np.zeros(LOG_LINEAR_STATUS.size)))
+        self.flat_reference_port = FLAT_REFERENCE.declare_input(self)
+        self.navigation_estimate_port = NAVIGATION_ESTIMATE.declare_input(self)
+        self.reset_integral_port = self.DeclareVectorInputPort("reset_integral", 1)
+        self._status_group = self.DeclareDiscreteState(BasicVector(np.zeros(LOG_LINEAR_STATUS.size)))
         self.DeclarePeriodicDiscreteUpdateEvent(params.sample_period_s, 0.0, self._update)
-        state = {self.xd_ticket()}
+        state = {self.discrete_state_ticket(self._status_group)}
         self.rate_command_port = RATE_COMMAND.declare_output(self, self._calc_command, "rate_command", state)
-        self.status_port = LOG_LINEAR_STATUS.declare_output(self, self._calc_status, "log_linear_status", state)
+        self.log_linear_status_port = self.DeclareStateOutputPort(LOG_LINEAR_STATUS.name, self._status_group)
         nav = NAVIGATION_ESTIMATE
         self._p, self._v, self._q = nav.slice("position_world"), nav.slice("velocity_world"), nav.slice("attitude")
         self._i = LOG_LINEAR_STATUS.slice("position_integral")
 
     def _update(self, context, discrete_state):
-        nav = self.navigation_port.Eval(context)
-        ref = self.reference_port.Eval(context)
-        reset = self.reset_port.HasValue(context) and self.reset_port.Eval(context)[0] > 0.5
-        held = context.get_discrete_state_vector().get_value()
+        nav = self.navigation_estimate_port.Eval(context)
+        ref = self.flat_reference_port.Eval(context)
+        reset = self.reset_integral_port.HasValue(context) and self.reset_integral_port.Eval(context)[0] > 0.5
+        held = context.get_discrete_state(self._status_group).get_value()
         out = log_linear_law(nav[self._p], nav[self._v], nav[self._q], ref, held[self._i], self.params,
                              integrate_dt_s=self.params.sample_period_s, reset_integral=reset)
-        discrete_state.get_mutable_vector().SetFromVector(np.array(status_list(out)))
+        discrete_state.get_mutable_vector(self._status_group).SetFromVector(np.array(status_list(out)))
 
     def _calc_command(self, context, output):
-        output.SetFromVector(context.get_discrete_state_vector().get_value()[:RATE_COMMAND.size])
-
-    def _calc_status(self, context, output):
-        output.SetFromVector(context.get_discrete_state_vector().get_value())
+        output.SetFromVector(context.get_discrete_state(self._status_group).get_value()[:RATE_COMMAND.size])
 
 
 def status_list(out: LawOutput) -> list:

@@ -172,19 +172,34 @@ class RateControlAllocator(LeafSystem):
         angular_velocity_body ─▶ │ RateControlAllocator │ ──▶ body_moment
         armed (optional) ──────▶ └──────────────────────┘
 
+    .. pydrake_system::
+
+        name: RateControlAllocator
+        input_ports:
+        - rate_command
+        - angular_velocity_body
+        - armed
+        output_ports:
+        - rotor_command
+        - body_moment
+
+    Port attributes: ``rate_command_port``, ``angular_velocity_body_port``, ``armed_port``,
+    ``rotor_command_port``, ``body_moment_port``.
+
     Inputs: ``rate_command`` (:data:`RATE_COMMAND`: thrust N, body rate rad/s FLU),
     ``angular_velocity_body`` (3, rad/s, FLU: the gyro or the navigation estimate's
     body rate) and the optional ``armed`` (:data:`ARMED`; unconnected = armed).
-    Discrete state: ``[u (n), M (3)]``, zero at start. Every ``sample_period_s``
-    (first tick at t = 0) the update computes the limited moment ``M`` from the
-    inputs (:meth:`RateLoopParameters.moment`) and ``u =
+    Discrete state: two groups, ``u`` (n) and ``M`` (3), zero at start. Every
+    ``sample_period_s`` (first tick at t = 0) the update computes the limited moment
+    ``M`` from the inputs (:meth:`RateLoopParameters.moment`) and ``u =
     allocation.commands(T, M)``, and holds both until the next tick. Outputs:
     ``rotor_command`` (n, normalised, command order) is the held ``u`` when armed
     and 0 otherwise (the gate follows ``armed`` continuously, as in the reference,
     so it is the only direct feedthrough); ``body_moment`` (:data:`BODY_MOMENT`)
-    the held ``M``. Float only: the sampled systems are simulated, and the
-    closed-loop analysis (:mod:`controllers.analysis`) linearises a scalar-templated
-    continuous-time equivalent that calls the same pure functions.
+    the held ``M`` (a state output port of its group). Float only: the sampled
+    systems are simulated, and the closed-loop analysis (:mod:`controllers.analysis`)
+    linearises a scalar-templated continuous-time equivalent that calls the same
+    pure functions.
     """
 
     def __init__(self, rate_loop: RateLoopParameters, allocation: RotorAllocation):
@@ -200,28 +215,26 @@ class RateControlAllocator(LeafSystem):
         self.rotor_command_layout = rotor_command_layout(n)
 
         self.rate_command_port = RATE_COMMAND.declare_input(self)
-        self.angular_velocity_port = self.DeclareVectorInputPort("angular_velocity_body", 3)
+        self.angular_velocity_body_port = self.DeclareVectorInputPort("angular_velocity_body", 3)
         self.armed_port = ARMED.declare_input(self)
-        self._state = self.DeclareDiscreteState(BasicVector(np.zeros(n + 3)))
+        self._command_group = self.DeclareDiscreteState(BasicVector(np.zeros(n)))
+        self._moment_group = self.DeclareDiscreteState(BasicVector(np.zeros(3)))
         self.DeclarePeriodicDiscreteUpdateEvent(rate_loop.sample_period_s, 0.0, self._update)
-        state = {self.xd_ticket()}
         self.rotor_command_port = self.rotor_command_layout.declare_output(
-            self, self._calc_rotor_command, "rotor_command", {self.xd_ticket(), self.armed_port.ticket()})
-        self.body_moment_port = BODY_MOMENT.declare_output(self, self._calc_moment, "body_moment", state)
+            self, self._calc_rotor_command, "rotor_command",
+            {self.discrete_state_ticket(self._command_group), self.armed_port.ticket()})
+        self.body_moment_port = self.DeclareStateOutputPort(BODY_MOMENT.name, self._moment_group)
 
     def _update(self, context, discrete_state):
         thrust, cx, cy, cz = self.rate_command_port.Eval(context).tolist()
-        w = self.angular_velocity_port.Eval(context).tolist()
+        w = self.angular_velocity_body_port.Eval(context).tolist()
         m = self.rate_loop.moment((cx, cy, cz), w)
         u = self.allocation.commands(thrust, m)
-        discrete_state.get_mutable_vector().SetFromVector(np.array(u + m))
+        discrete_state.get_mutable_value(self._command_group)[:] = u
+        discrete_state.get_mutable_value(self._moment_group)[:] = m
 
     def _calc_rotor_command(self, context, output):
-        x = context.get_discrete_state_vector().get_value()
         if armed_value(self.armed_port, context):
-            output.SetFromVector(x[: self._n])
+            output.SetFromVector(context.get_discrete_state(self._command_group).get_value())
         else:
             output.SetFromVector(np.zeros(self._n))
-
-    def _calc_moment(self, context, output):
-        output.SetFromVector(context.get_discrete_state_vector().get_value()[self._n:])

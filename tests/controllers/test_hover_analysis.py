@@ -1,13 +1,13 @@
-"""controllers.analysis: the ContinuousCascade system's ports and the tangent reduction.
+"""controllers.analysis: the tangent reduction and the hover integral.
 
 (The hover linearisations themselves are checked against rdd2.md's eigenvalues in
-tests/vehicles/test_rdd2_controller.py.)
+tests/vehicles/rdd2/test_rdd2_controller.py; the ContinuousCascade system's ``pydrake_system``
+block and port attributes in tests/test_system_docs.py.)
 
-Independent truths: the declared ports against the docstring's ``pydrake_system`` block; the
-tangent reduction against the finite-difference derivative of ``q0 ⊗ Exp(eps theta)``, with
-the Hamilton product and the axis-angle quaternion written out in tests/truths.py; the hover
-integral against rdd2.md's 0.1330 m s for the 0.0133 N the 9.8 m/s^2 design gravity leaves
-short of the weight.
+Independent truths: the tangent reduction against the finite-difference derivative of
+``q0 ⊗ Exp(eps theta)``, with the Hamilton product and the axis-angle quaternion written out
+in tests/truths.py; the hover integral against rdd2.md's 0.1330 m s for the 0.0133 N the
+9.8 m/s^2 design gravity leaves short of the weight.
 """
 
 import numpy as np
@@ -17,41 +17,6 @@ from truths import axis_angle_quaternion, hamilton
 from controllers import analysis
 from vehicles.rdd2 import gains
 from vehicles.rdd2.params import RDD2
-
-
-def _block(doc: str) -> dict:
-    """The ``.. pydrake_system::`` block of a docstring: name, input and output port lists."""
-    lines = doc.split(".. pydrake_system::", 1)[1].splitlines()
-    out, key = {}, None
-    for line in lines[1:]:
-        text = line.strip()
-        if not text:
-            if out.get("output_ports"):
-                break
-            continue
-        if text.startswith("- "):
-            out[key].append(text[2:])
-        elif text.endswith(":"):
-            key = text[:-1]
-            out[key] = []
-        else:
-            name, value = text.split(":", 1)
-            out[name] = value.strip()
-    return out
-
-
-def test_continuous_cascade_ports_match_its_docstring():
-    system = analysis.ContinuousCascade(gains.log_linear(RDD2), gains.rate_loop(RDD2), gains.allocation(RDD2))
-    block = _block(analysis.ContinuousCascade_[float].__doc__)
-    assert block["name"] == "ContinuousCascade"
-    inputs = [system.get_input_port(i).get_name() for i in range(system.num_input_ports())]
-    outputs = [system.get_output_port(i).get_name() for i in range(system.num_output_ports())]
-    assert block["input_ports"] == inputs == ["state", "flat_reference"]
-    assert block["output_ports"] == outputs == ["rotor_command"]
-    # port attributes are named after their ports
-    for port in (system.state_port, system.flat_reference_port, system.rotor_command_port):
-        name = port.get_name()
-        assert getattr(system, f"{name}_port") is port
 
 
 @pytest.mark.parametrize("q0", [(1.0, 0.0, 0.0, 0.0), tuple(axis_angle_quaternion([0.3, -0.2, 1.1]))])

@@ -327,6 +327,12 @@ def test_mission_logic_gate_uses_z_at_the_tick_instant():
     assert rows[wrap:wrap + 6, 0].max() == 0
 
 
+def test_lap_mission_status_layout_keeps_the_mission_status_port_name():
+    logic = ml.MissionLogic(ml.MissionLogicParameters.laps())
+    assert ml.LAP_MISSION_STATUS.name == "lap_mission_status"
+    assert logic.mission_status_port.get_name() == "mission_status"
+
+
 # --- the harness ---------------------------------------------------------------------------------
 
 

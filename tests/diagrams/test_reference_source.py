@@ -15,7 +15,8 @@ def run_to(source, t):
     simulator.AdvanceTo(t)
     simulator.AdvancePendingEvents()
     context = simulator.get_context()
-    return source.reference_port.Eval(context), source.armed_port.Eval(context)[0], source.status_port.Eval(context)
+    return (source.flat_reference_port.Eval(context), source.armed_port.Eval(context)[0],
+            source.mission_status_port.Eval(context))
 
 
 def test_schedule_of_the_box_mission():
@@ -44,12 +45,11 @@ def test_bad_input():
         WaypointReferenceSource(BOX)
 
 
-def test_ports_match_the_docstring_and_keep_the_mission_status_name():
+def test_ports_keep_the_mission_status_name():
+    # (the docstring's pydrake_system block is checked for every system in tests/test_system_docs.py)
     source = WaypointReferenceSource(WaypointTrajectory(BOX, nominal_speed=1.0))
     ports = [source.get_output_port(i).get_name() for i in range(source.num_output_ports())]
     assert ports == ["flat_reference", "armed", "mission_status"] and source.num_input_ports() == 0
-    block = WaypointReferenceSource.__doc__.split(".. pydrake_system::")[1].split("\n\n")[1]
-    assert [line.strip()[2:] for line in block.splitlines() if line.strip().startswith("- ")] == ports
     assert WAYPOINT_MISSION_STATUS.name == "waypoint_mission_status"
-    assert source.status_port.get_name() == "mission_status"
-    assert source.status_port.size() == WAYPOINT_MISSION_STATUS.size
+    assert source.mission_status_port.get_name() == "mission_status"
+    assert source.mission_status_port.size() == WAYPOINT_MISSION_STATUS.size

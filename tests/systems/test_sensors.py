@@ -278,7 +278,7 @@ def hover_diagram(suite, truth_period=0.005):
     plant = builder.AddNamedSystem("plant", qt.QuadrotorPlant(RDD2, qt.hover_state(RDD2)))
     hover_command = RDD2.hover_rotor_speed_rad_s / RDD2.max_rotor_speed_rad_s
     command = builder.AddSystem(ConstantVectorSource(np.full(4, hover_command)))
-    builder.Connect(command.get_output_port(), plant.command_port)
+    builder.Connect(command.get_output_port(), plant.rotor_command_port)
     systems = S.add_sensors(builder, plant, suite)
     nav = builder.AddNamedSystem("truth_navigation", S.TruthNavigation(truth_period))
     builder.Connect(plant.GetOutputPort("state"), nav.truth_port)
@@ -341,7 +341,7 @@ def test_noiseless_hover_sensors_equal_the_plant_truth():
     rows, plant, simulator = run_hover(QUIET, [0.0, 0.05, 0.1])
     context = plant.GetMyContextFromRoot(simulator.get_context())
     imu = avionics.IMU_SAMPLE.unpack(rows[-1]["imu"])
-    np.testing.assert_array_equal(imu.specific_force_body, plant.specific_force_port.Eval(context))
+    np.testing.assert_array_equal(imu.specific_force_body, plant.specific_force_body_port.Eval(context))
     np.testing.assert_array_equal(imu.angular_velocity_body, plant.state_port.Eval(context)[10:13])
 
 
@@ -350,7 +350,7 @@ def test_imu_at_rest_on_level_ground_reads_plus_g_on_body_z():
     x0 = qt.initial_state(RDD2, (0.0, 0.0, RDD2.resting_cg_z_m))
     plant = builder.AddNamedSystem("plant", qt.QuadrotorPlant(RDD2, x0))
     command = builder.AddSystem(ConstantVectorSource(np.zeros(4)))
-    builder.Connect(command.get_output_port(), plant.command_port)
+    builder.Connect(command.get_output_port(), plant.rotor_command_port)
     imu = S.add_sensors(builder, plant, QUIET, sensors=("imu",))["imu"]
     diagram = builder.Build()
     simulator = make_simulator(diagram)
@@ -482,7 +482,7 @@ def test_continuous_truth_navigation_follows_the_plant():
     builder = DiagramBuilder()
     plant = builder.AddNamedSystem("plant", qt.QuadrotorPlant(RDD2, qt.hover_state(RDD2, yaw_rad=0.4)))
     command = builder.AddSystem(ConstantVectorSource(np.full(4, 0.7)))
-    builder.Connect(command.get_output_port(), plant.command_port)
+    builder.Connect(command.get_output_port(), plant.rotor_command_port)
     nav = builder.AddNamedSystem("nav", S.TruthNavigation(None, RDD2.gravity_m_s2))
     builder.Connect(plant.GetOutputPort("state"), nav.truth_port)
     builder.Connect(plant.GetOutputPort("specific_force_body"), nav.specific_force_port)

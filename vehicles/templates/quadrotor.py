@@ -451,6 +451,23 @@ def QuadrotorPlant_(T):
                             │                │ ──▶ contact_force_world
                             └────────────────┘ ──▶ wrench
 
+        .. pydrake_system::
+
+            name: QuadrotorPlant
+            input_ports:
+            - rotor_command
+            output_ports:
+            - state
+            - rotor_speed
+            - specific_force_body
+            - world_velocity
+            - contact_force_world
+            - wrench
+
+        Port attributes: ``rotor_command_port``, ``state_port``, ``rotor_speed_port``,
+        ``specific_force_body_port``, ``world_velocity_port``, ``contact_force_world_port``,
+        ``wrench_port``.
+
         Input ``rotor_command`` (n, :func:`rotor_command_layout`): normalised,
         ``omega_cmd = max(omega_min, omega_max clip(u, 0, 1))``. Continuous state
         (13 + n, :func:`state_layout`): ``[p_world (m, ENU), v_body (m/s, FLU),
@@ -524,7 +541,7 @@ def QuadrotorPlant_(T):
             self.contact_force_layout = contact_force_layout(m)
 
             self.DeclareContinuousState(BasicVector_[T](self.x0.tolist()))
-            self.command_port = self.command_layout.declare_input(self)
+            self.rotor_command_port = self.command_layout.declare_input(self)
             state_only = {self.xc_ticket()}
             self._loads = self.DeclareCacheEntry(
                 "quadrotor loads", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_loads),
@@ -533,11 +550,11 @@ def QuadrotorPlant_(T):
             self.state_port = STATE.declare_output(self, self._calc_state, "state", state_only)
             self.rotor_speed_port = self.rotor_speed_layout.declare_output(
                 self, self._calc_rotor_speed, "rotor_speed", state_only)
-            self.specific_force_port = SPECIFIC_FORCE.declare_output(
+            self.specific_force_body_port = SPECIFIC_FORCE.declare_output(
                 self, self._calc_specific_force, "specific_force_body", state_only)
             self.world_velocity_port = WORLD_VELOCITY.declare_output(
                 self, self._calc_world_velocity, "world_velocity", state_only)
-            self.contact_force_port = self.contact_force_layout.declare_output(
+            self.contact_force_world_port = self.contact_force_layout.declare_output(
                 self, self._calc_contact_force, "contact_force_world", state_only)
             self.wrench_port = WRENCH.declare_output(self, self._calc_wrench, "wrench", state_only)
 
@@ -567,7 +584,7 @@ def QuadrotorPlant_(T):
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             ld = self._loads.Eval(context)
-            u = self.command_port.Eval(context).tolist()
+            u = self.rotor_command_port.Eval(context).tolist()
             derivatives.SetFromVector(np.array(_derivative_list(ld, u, self.params)))
 
         def DoGetWitnessFunctions(self, context):
@@ -640,7 +657,7 @@ def linearize_hover(params: QuadrotorParameters, position_world=(0.0, 0.0, 10.0)
     plant = QuadrotorPlant(params, contact_events=False)
     context = plant.CreateDefaultContext()
     context.SetContinuousState(hover_state(params, position_world, yaw_rad))
-    plant.command_port.FixValue(context, np.full(params.rotor_count, params.hover_command))
-    return Linearize(plant, context, input_port_index=plant.command_port.get_index(),
+    plant.rotor_command_port.FixValue(context, np.full(params.rotor_count, params.hover_command))
+    return Linearize(plant, context, input_port_index=plant.rotor_command_port.get_index(),
                      output_port_index=plant.state_port.get_index(),
                      equilibrium_check_tolerance=equilibrium_check_tolerance)

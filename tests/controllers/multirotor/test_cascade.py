@@ -35,8 +35,8 @@ P, V, Q, W = (np.array([0.3, -0.2, 1.8]), np.array([0.1, 0.05, -0.1]), axis_angl
 def fixed_controller(**kwargs):
     system = rdd2_controller(**kwargs)
     context = system.CreateDefaultContext()
-    system.navigation_port.FixValue(context, navigation_estimate(0.0, P, V, np.zeros(3), Q, W))
-    system.reference_port.FixValue(context, REFERENCE)
+    system.navigation_estimate_port.FixValue(context, navigation_estimate(0.0, P, V, np.zeros(3), Q, W))
+    system.flat_reference_port.FixValue(context, REFERENCE)
     return system, context, Simulator(system, context)
 
 
@@ -53,7 +53,7 @@ def test_tasks_run_in_data_flow_order_on_the_first_tick():
     out, moment, u = by_hand(0.005 * zeta[0:3])
     np.testing.assert_allclose(system.rotor_command_port.Eval(context), u, rtol=1e-13)
     np.testing.assert_allclose(system.body_moment_port.Eval(context), moment, rtol=1e-13)
-    status = LOG_LINEAR_STATUS.unpack(system.status_port.Eval(context))
+    status = LOG_LINEAR_STATUS.unpack(system.log_linear_status_port.Eval(context))
     assert status.thrust_n == pytest.approx(out.thrust_n, rel=1e-14)
     np.testing.assert_allclose(status.body_rate, out.body_rate, rtol=1e-13)
 
@@ -65,11 +65,11 @@ def test_separate_systems_would_skew_by_one_tick():
     rate = builder.AddSystem(RateControlAllocator(gains.rate_loop(RDD2), gains.allocation(RDD2)))
     nav = builder.AddSystem(ConstantVectorSource(navigation_estimate(0.0, P, V, np.zeros(3), Q, W)))
     ref = builder.AddSystem(ConstantVectorSource(REFERENCE))
-    builder.Connect(nav.get_output_port(), guidance.navigation_port)
-    builder.Connect(ref.get_output_port(), guidance.reference_port)
+    builder.Connect(nav.get_output_port(), guidance.navigation_estimate_port)
+    builder.Connect(ref.get_output_port(), guidance.flat_reference_port)
     builder.Connect(guidance.rate_command_port, rate.rate_command_port)
     gyro = builder.AddSystem(ConstantVectorSource(W))
-    builder.Connect(gyro.get_output_port(), rate.angular_velocity_port)
+    builder.Connect(gyro.get_output_port(), rate.angular_velocity_body_port)
     diagram = builder.Build()
     simulator = Simulator(diagram)
     simulator.AdvanceTo(0.0005)
@@ -89,11 +89,11 @@ def test_integral_steps_on_guidance_ticks_and_the_law_runs_every_tick():
     zeta = ll.state_error(P, V, Q, REFERENCE[0:3], REFERENCE[3:6], REFERENCE[9:13])
     for t, guidance_ticks in ((0.0035, 1), (0.0045, 1), (0.0055, 2), (0.0095, 2), (0.0105, 3)):
         simulator.AdvanceTo(t)
-        status = LOG_LINEAR_STATUS.unpack(system.status_port.Eval(context))
+        status = LOG_LINEAR_STATUS.unpack(system.log_linear_status_port.Eval(context))
         np.testing.assert_allclose(status.position_integral, guidance_ticks * 0.005 * zeta[0:3], rtol=1e-12)
     # a new navigation sample between guidance ticks reaches the motors at the next rate tick
     p2 = P + [0.0, 0.0, 0.3]
-    system.navigation_port.FixValue(context, navigation_estimate(0.0, p2, V, np.zeros(3), Q, W))
+    system.navigation_estimate_port.FixValue(context, navigation_estimate(0.0, p2, V, np.zeros(3), Q, W))
     simulator.AdvanceTo(0.0115)  # tick at 11 ms: not a guidance tick
     integral = 3 * 0.005 * zeta[0:3]
     out = ll.log_linear_law(p2, V, Q, REFERENCE, integral, gains.log_linear(RDD2))
@@ -106,25 +106,26 @@ def test_integral_steps_on_guidance_ticks_and_the_law_runs_every_tick():
 def test_hold_guidance_holds_the_law_between_guidance_ticks():
     system, context, simulator = fixed_controller(hold_guidance=True)
     simulator.AdvanceTo(0.0005)
-    held = system.status_port.Eval(context).copy()
-    system.navigation_port.FixValue(context, navigation_estimate(0.0, P + 0.3, V, np.zeros(3), Q, 2 * W))
+    held = system.log_linear_status_port.Eval(context).copy()
+    system.navigation_estimate_port.FixValue(context, navigation_estimate(0.0, P + 0.3, V, np.zeros(3), Q, 2 * W))
     simulator.AdvanceTo(0.0045)
-    np.testing.assert_array_equal(system.status_port.Eval(context), held)
+    np.testing.assert_array_equal(system.log_linear_status_port.Eval(context), held)
     out = LOG_LINEAR_STATUS.unpack(held)
     moment = gains.rate_loop(RDD2).moment(list(out.body_rate), 2 * W)  # the rate loop still runs every tick
     np.testing.assert_allclose(system.body_moment_port.Eval(context), moment, rtol=1e-13)
     simulator.AdvanceTo(0.0055)
-    assert not np.array_equal(system.status_port.Eval(context), held)
+    assert not np.array_equal(system.log_linear_status_port.Eval(context), held)
 
 
 def test_disarmed_gives_zero_commands_and_resets_the_integral():
     system, context, simulator = fixed_controller()
     simulator.AdvanceTo(0.0105)
-    assert np.any(LOG_LINEAR_STATUS.unpack(system.status_port.Eval(context)).position_integral != 0)
+    assert np.any(LOG_LINEAR_STATUS.unpack(system.log_linear_status_port.Eval(context)).position_integral != 0)
     system.armed_port.FixValue(context, [0.0])
     np.testing.assert_array_equal(system.rotor_command_port.Eval(context), np.zeros(4))  # the gate is immediate
     simulator.AdvanceTo(0.0155)
-    np.testing.assert_array_equal(LOG_LINEAR_STATUS.unpack(system.status_port.Eval(context)).position_integral, 0.0)
+    status = LOG_LINEAR_STATUS.unpack(system.log_linear_status_port.Eval(context))
+    np.testing.assert_array_equal(status.position_integral, 0.0)
 
 
 def test_bad_periods_and_parameters_name_the_field():

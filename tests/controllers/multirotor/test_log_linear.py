@@ -260,23 +260,24 @@ def test_sampled_controller_holds_the_law_and_steps_the_integral():
     context = system.CreateDefaultContext()
     p, v, q = np.array([0.2, -0.1, 1.7]), np.array([0.1, 0.0, -0.05]), axis_angle_quaternion([0.05, 0.1, 0.3])
     ref = ll.flat_reference([0.0, 0.0, 2.0], yaw_rad=0.2)
-    system.navigation_port.FixValue(context, navigation_estimate(0.0, p, v, np.zeros(3), q, np.zeros(3)))
-    system.reference_port.FixValue(context, ref)
+    system.navigation_estimate_port.FixValue(context, navigation_estimate(0.0, p, v, np.zeros(3), q, np.zeros(3)))
+    system.flat_reference_port.FixValue(context, ref)
     simulator = Simulator(system, context)
     simulator.AdvanceTo(0.005)  # one tick, at t = 0
     zeta = ll.state_error(p, v, q, ref[0:3], ref[3:6], ref[9:13])
-    status = LOG_LINEAR_STATUS.unpack(system.status_port.Eval(context))
+    status = LOG_LINEAR_STATUS.unpack(system.log_linear_status_port.Eval(context))
     np.testing.assert_allclose(status.position_integral, 0.01 * zeta[0:3], rtol=1e-14)
     want = ll.log_linear_law(p, v, q, ref, 0.01 * zeta[0:3], P)
     np.testing.assert_allclose(system.rate_command_port.Eval(context), [want.thrust_n] + want.body_rate, rtol=1e-13)
     np.testing.assert_allclose(status.state_error, zeta, rtol=1e-14)
     np.testing.assert_allclose(status.body_rate, np.add(status.rate_setpoint, status.rate_correction), rtol=1e-15)
     simulator.AdvanceTo(0.0351)  # ticks at 0.01, 0.02, 0.03: four in all
-    status = LOG_LINEAR_STATUS.unpack(system.status_port.Eval(context))
+    status = LOG_LINEAR_STATUS.unpack(system.log_linear_status_port.Eval(context))
     np.testing.assert_allclose(status.position_integral, 0.04 * zeta[0:3], rtol=1e-13)
-    system.reset_port.FixValue(context, [1.0])
+    system.reset_integral_port.FixValue(context, [1.0])
     simulator.AdvanceTo(0.0451)
-    np.testing.assert_array_equal(LOG_LINEAR_STATUS.unpack(system.status_port.Eval(context)).position_integral, 0.0)
+    status = LOG_LINEAR_STATUS.unpack(system.log_linear_status_port.Eval(context))
+    np.testing.assert_array_equal(status.position_integral, 0.0)
 
 
 @pytest.mark.parametrize("kwargs, field", [

@@ -104,9 +104,9 @@ def rate_step_diagram(rate_command):
     gyro = builder.AddNamedSystem("gyro", MatrixGain(np.eye(13)[10:13]))
     command = builder.AddNamedSystem("command", ConstantVectorSource(np.concatenate([[RDD2.weight_n], rate_command])))
     builder.Connect(plant.state_port, gyro.get_input_port())
-    builder.Connect(gyro.get_output_port(), rate.angular_velocity_port)
+    builder.Connect(gyro.get_output_port(), rate.angular_velocity_body_port)
     builder.Connect(command.get_output_port(), rate.rate_command_port)
-    builder.Connect(rate.rotor_command_port, plant.command_port)
+    builder.Connect(rate.rotor_command_port, plant.rotor_command_port)
     log = builder.AddSystem(VectorLogSink(3, 1e-3))
     builder.Connect(gyro.get_output_port(), log.get_input_port())
     return builder.Build(), log
@@ -150,7 +150,7 @@ def test_allocator_ticks_from_zero_holds_and_gates_on_armed():
     system = RateControlAllocator(gains.rate_loop(RDD2), gains.allocation(RDD2))
     context = system.CreateDefaultContext()
     system.rate_command_port.FixValue(context, [19.6, 0.1, 0.0, 0.0])
-    system.angular_velocity_port.FixValue(context, [0.0, 0.0, 0.0])
+    system.angular_velocity_body_port.FixValue(context, [0.0, 0.0, 0.0])
     np.testing.assert_array_equal(system.rotor_command_port.Eval(context), np.zeros(4))  # nothing before t = 0
     simulator = Simulator(system, context)
     simulator.AdvanceTo(0.0005)  # the tick at t = 0

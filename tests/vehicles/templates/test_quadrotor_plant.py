@@ -62,7 +62,7 @@ def state(p=(0.0, 0.0, 10.0), v=(0.0, 0.0, 0.0), q=(1.0, 0.0, 0.0, 0.0), w=(0.0,
 
 def derivative(plant, context, x, u):
     context.SetContinuousState(x)
-    plant.command_port.FixValue(context, np.asarray(u, dtype=float))
+    plant.rotor_command_port.FixValue(context, np.asarray(u, dtype=float))
     return plant.EvalTimeDerivatives(context).CopyToVector()
 
 
@@ -77,7 +77,7 @@ def simulate(params, x0, command, times, accuracy=1e-6, max_step_s=1e-3):
     plant = QuadrotorPlant(params, x0)
     context = plant.CreateDefaultContext()
     if command is not None:
-        plant.command_port.FixValue(context, np.asarray(command, dtype=float))
+        plant.rotor_command_port.FixValue(context, np.asarray(command, dtype=float))
     sim = make_simulator(plant, context, accuracy=accuracy, max_step_s=max_step_s)
     ctx = sim.get_mutable_context()
     ports = {name: plant.GetOutputPort(name) for name in
@@ -131,7 +131,7 @@ def test_template_takes_any_rotor_count_and_its_hover_is_an_equilibrium():
     plant = QuadrotorPlant(hexa)
     ctx = plant.CreateDefaultContext()
     ctx.SetContinuousState(qt.hover_state(hexa, (0.0, 0.0, 5.0)))
-    plant.command_port.FixValue(ctx, np.full(6, hexa.hover_command))
+    plant.rotor_command_port.FixValue(ctx, np.full(6, hexa.hover_command))
     assert np.max(np.abs(plant.EvalTimeDerivatives(ctx).CopyToVector())) <= 1e-9 * G
     assert plant.GetOutputPort("rotor_speed").size() == 6
 
@@ -218,7 +218,7 @@ def test_motor_lag_is_asymmetric_and_matches_the_motor_ode(u_step, initial_rate)
 def test_rotor_order_and_signs_match_the_effectiveness_matrix():
     plant = QuadrotorPlant(RDD2)
     ctx = plant.CreateDefaultContext()
-    plant.command_port.FixValue(ctx, np.zeros(4))
+    plant.rotor_command_port.FixValue(ctx, np.zeros(4))
     wrench = plant.GetOutputPort("wrench")
     for i in range(4):
         speeds = np.zeros(4)
@@ -297,13 +297,13 @@ def test_power_balance_along_a_powered_trajectory():
     plant = QuadrotorPlant(RDD2, state((0.0, 0.0, 50.0), v=(3.0, -2.0, 1.0), q=q, w=(0.3, -0.2, 0.5),
                                        rotors=W_HOVER))
     context = plant.CreateDefaultContext()
-    plant.command_port.FixValue(context, np.full(4, U_HOVER))
+    plant.rotor_command_port.FixValue(context, np.full(4, U_HOVER))
     sim = make_simulator(plant, context)
     ctx = sim.get_mutable_context()
     wrench = plant.GetOutputPort("wrench")
     worst = 0.0
     for k in range(1, 41):
-        plant.command_port.FixValue(ctx, rng.uniform(0.55, 0.85, 4))
+        plant.rotor_command_port.FixValue(ctx, rng.uniform(0.55, 0.85, 4))
         sim.AdvanceTo(0.02 * k)
         x = plant.GetOutputPort("state").Eval(ctx)
         xd = plant.EvalTimeDerivatives(ctx).CopyToVector()[:13]
@@ -356,7 +356,7 @@ def test_autodiff_instantiation_gives_the_float_derivative():
         ctx, actx = plant.CreateDefaultContext(), ad.CreateDefaultContext()
         expected = derivative(plant, ctx, x, u)
         actx.SetContinuousState(x)
-        ad.command_port.FixValue(actx, u)
+        ad.rotor_command_port.FixValue(actx, u)
         got = np.array([v.value() for v in ad.EvalTimeDerivatives(actx).CopyToVector()])
         np.testing.assert_allclose(got, expected, rtol=1e-14, atol=1e-12)
         np.testing.assert_array_equal(qt.time_derivative(x, u, RDD2), expected)  # the pure function
