@@ -96,7 +96,7 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
         Probe.of("estimator", estimator.GetOutputPort("navigation_estimate"), estimate),
         Probe.of("estimator_status", estimator.GetOutputPort("estimator_status"), ESTIMATOR_STATUS),
         Probe.of("estimator_covariance", estimator.GetOutputPort("navigation_covariance_local"),
-                 strapdown.NAVIGATION_COVARIANCE_LOCAL),
+                 NAVIGATION_COVARIANCE_LOCAL),
         Probe.of("reference", reference.flat_reference_port, avionics.FLAT_REFERENCE),
         Probe.of("mission", reference.mission_status_port, WAYPOINT_MISSION_STATUS),
         Probe.of("controller", controller.rotor_command_port, controller.rotor_command_layout),

@@ -6,7 +6,7 @@
             mocap_sample ──▶ │                          │ ──▶ estimator_status
               gps_sample ──▶ │ StrapdownEstimatorSystem │ ──▶ navigation_covariance_local
      optical_flow_sample ──▶ │                          │ ──▶ imu_bias_estimate
-                   reset ──▶ └──────────────────────────┘ ──▶ fixed_lag_status (wrapped backends only)
+                   reset ──▶ └──────────────────────────┘ ──▶ fixed_lag_status (zeros unless fixed-lag)
 
 Inputs are the :mod:`systems.avionics` sample layouts; ``reset`` (1 entry, > 0.5
 re-initialises). Every input is optional: an unconnected sensor port reads as
@@ -89,7 +89,7 @@ class StrapdownEstimatorSystem(LeafSystem):
                 mocap_sample ──▶ │                          │ ──▶ estimator_status
                   gps_sample ──▶ │ StrapdownEstimatorSystem │ ──▶ navigation_covariance_local
          optical_flow_sample ──▶ │                          │ ──▶ imu_bias_estimate
-                       reset ──▶ └──────────────────────────┘ ──▶ fixed_lag_status (wrapped backends only)
+                       reset ──▶ └──────────────────────────┘ ──▶ fixed_lag_status (zeros unless fixed-lag)
 
     .. pydrake_system::
 
@@ -144,8 +144,7 @@ class StrapdownEstimatorSystem(LeafSystem):
         self.estimator_status_port = output(ESTIMATOR_STATUS, "status")
         self.navigation_covariance_local_port = output(NAVIGATION_COVARIANCE_LOCAL, "covariance")
         self.imu_bias_estimate_port = output(IMU_BIAS_ESTIMATE, "biases")
-        if self._wrapped:
-            self.fixed_lag_status_port = output(FIXED_LAG_STATUS, "fixed_lag")
+        self.fixed_lag_status_port = output(FIXED_LAG_STATUS, "fixed_lag")
         self.DeclarePeriodicUnrestrictedUpdateEvent(self.period_s, 0.0, self._update)
 
     def _output(self, name: str):

@@ -91,13 +91,15 @@ def test_ports_and_declared_period():
     inputs = [est.get_input_port(i).get_name() for i in range(est.num_input_ports())]
     outputs = [est.get_output_port(i).get_name() for i in range(est.num_output_ports())]
     assert inputs == ["imu_sample", "mocap_sample", "gps_sample", "optical_flow_sample", "reset"]
-    assert outputs == ["navigation_estimate", "estimator_status", "navigation_covariance_local", "imu_bias_estimate"]
+    assert outputs == ["navigation_estimate", "estimator_status", "navigation_covariance_local", "imu_bias_estimate",
+                       "fixed_lag_status"]
     assert est.GetOutputPort("navigation_estimate").size() == avionics.NAVIGATION_ESTIMATE.size
     assert est.GetOutputPort("estimator_status").size() == ESTIMATOR_STATUS.size
     assert est.period_s == T_EST  # the tick count of the simulations below checks the event itself
     ctx = est.CreateDefaultContext()
     v = avionics.NAVIGATION_ESTIMATE.unpack(est.GetOutputPort("navigation_estimate").Eval(ctx))
     assert v.valid == 0.0 and np.array_equal(v.attitude, [1, 0, 0, 0]) and np.all(v.position_world == 0)
+    np.testing.assert_array_equal(est.GetOutputPort("fixed_lag_status").Eval(ctx), 0.0)  # not a fixed-lag backend
     with pytest.raises(ValueError, match="backend"):
         StrapdownEstimatorSystem(object())
 
