@@ -249,7 +249,7 @@ class HoverAttitudeLoop:
             raise ValueError(f"x must have 6 entries [theta, omega], got shape {x.shape}")
         s = self.full_state(x[0:3], x[3:6])
         u = self._command(s[6:10], s[10:13])
-        s[13:] = np.array(u) * self.allocation.max_rotor_speed_rad_s
+        s[13:] = np.array(u)  # every rotor at its commanded speed: the state holds speed / omega_max
         d = self.dynamics(s, u)
         h = 1e-7
         theta_dot = (quat.log(s[6:10] + h * d[6:10]) - quat.log(s[6:10] - h * d[6:10])) / (2.0 * h)

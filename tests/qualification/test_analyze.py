@@ -92,8 +92,9 @@ def test_controllability_ranks_against_numpy(rdd2, hover_ab):
     # needed; 3 rotors leave one zero mode and the dead motor (-60) unreachable; a collective command reaches
     # only the vertical chain (p.z, v_b.z, the collective motor mode)
     assert [records[k]["rank"] for k in sets] == [16, 14, 3]
-    lost = {tuple(e[0]): e[1] for e in records["rotors 2-4 (rotor 1 out)"]["uncontrollable_modes"]}
-    assert lost == {(0.0, 0.0): 1, (-60.0, 0.0): 1}
+    lost = sorted((tuple(e[0]), e[1]) for e in records["rotors 2-4 (rotor 1 out)"]["uncontrollable_modes"])
+    assert [count for _, count in lost] == [1, 1]
+    np.testing.assert_allclose([mode for mode, _ in lost], [(-60.0, 0.0), (0.0, 0.0)], rtol=1e-12, atol=1e-12)
     assert all(r["drake_is_controllable"] == (r["rank"] == 16) for r in records.values())
     # observability: the state port sees everything; position alone misses yaw, yaw rate and one motor mode
     obs = {r["outputs"]: r for r in summary["plant"]["observability"]}

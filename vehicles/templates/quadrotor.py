@@ -35,6 +35,8 @@ from systems.avionics import rotor_command_layout
 from systems.layouts import Field, VectorLayout
 from systems.rigid_body import SPECIFIC_FORCE, STATE, STATE_SIZE, WORLD_VELOCITY, WRENCH
 
+from . import quadrotor_kernel
+
 AIRSPEED_REGULARISATION_M2_S2 = 1e-12
 """Added to |v_b|^2 under the drag speed's square root (m^2/s^2), as in the reference."""
 
@@ -318,9 +320,10 @@ def contact_force_layout(m: int) -> VectorLayout:
 
 
 def state_layout(n: int) -> VectorLayout:
-    """The plant's continuous state: the rigid-body :data:`~systems.rigid_body.STATE` then n rotor speeds."""
-    return VectorLayout("quadrotor_state", [*STATE.fields, Field("rotor_speed", n, "rad/s", "motor speed",
-                                                                  _labels(n))])
+    """The plant's continuous state: the rigid-body :data:`~systems.rigid_body.STATE` then the n rotor speeds
+    as fractions of ``omega_max`` (see :class:`QuadrotorPlant`: why the state is scaled)."""
+    return VectorLayout("quadrotor_state", [*STATE.fields, Field(
+        "rotor_speed_fraction", n, "1", "motor speed / omega_max", _labels(n))])
 
 
 def initial_state(params: QuadrotorParameters, position_world=None, velocity_body=(0.0, 0.0, 0.0),
@@ -328,7 +331,8 @@ def initial_state(params: QuadrotorParameters, position_world=None, velocity_bod
                   rotor_speed=0.0) -> np.ndarray:
     """A packed (13 + n,) plant state; default: level, still, rotors stopped, gear ``initial_clearance_m`` up.
 
-    ``rotor_speed`` is one value for all rotors or n values (rad/s).
+    ``rotor_speed`` is one value for all rotors or n values (rad/s); the state holds them as
+    fractions of ``omega_max``.
     """
     n = params.rotor_count
     if position_world is None:
@@ -337,7 +341,8 @@ def initial_state(params: QuadrotorParameters, position_world=None, velocity_bod
     if speeds.ndim == 0:
         speeds = np.full(n, float(speeds))
     return state_layout(n).pack(position_world=position_world, velocity_body=velocity_body, attitude=attitude,
-                                angular_velocity_body=angular_velocity_body, rotor_speed=speeds)
+                                angular_velocity_body=angular_velocity_body,
+                                rotor_speed_fraction=speeds / params.max_rotor_speed_rad_s)
 
 
 def hover_state(params: QuadrotorParameters, position_world=(0.0, 0.0, 10.0), yaw_rad: float = 0.0) -> np.ndarray:
@@ -368,7 +373,9 @@ def loads(state, params: QuadrotorParameters) -> Loads:
 
     # Rotors: f_i = Ct w_i^2 along body +z; moment (y_i, -x_i, k_i) f_i.
     thrust = mx = my = mz = 0.0
-    for wi, (roll, pitch, yaw) in zip(x[STATE_SIZE:], hot.rotor_moment):
+    omega_max = hot.omega_max
+    for fraction, (roll, pitch, yaw) in zip(x[STATE_SIZE:], hot.rotor_moment):
+        wi = fraction * omega_max
         f = ct * wi * wi
         thrust = thrust + f
         mx, my, mz = mx + roll * f, my + pitch * f, mz + yaw * f
@@ -396,12 +403,13 @@ def loads(state, params: QuadrotorParameters) -> Loads:
     return Loads(x, R, heights, forces, [fx, fy, fz], [mx, my, mz])
 
 
-def motor_speed_rates(rotor_speed, rotor_command, params: QuadrotorParameters) -> list:
-    """``omega_m'`` per rotor (rad/s^2): the spin-up/down blend toward ``max(omega_min, omega_max clip(u, 0, 1))``."""
+def motor_speed_rates(rotor_speed_fraction, rotor_command, params: QuadrotorParameters) -> list:
+    """``omega_m' / omega_max`` per rotor (1/s): the spin-up/down blend toward ``max(omega_min, omega_max
+    clip(u, 0, 1))``, for speeds given as fractions of ``omega_max``."""
     hot = params._hot
     a, b, s2, w_max, w_min = hot.motor_a, hot.motor_b, hot.smoothing2, hot.omega_max, hot.omega_min
     out = []
-    for wm, uc in zip(rotor_speed, rotor_command):
+    for fraction, uc in zip(rotor_speed_fraction, rotor_command):
         if uc < 0.0:
             uc = 0.0
         elif uc > 1.0:
@@ -409,10 +417,10 @@ def motor_speed_rates(rotor_speed, rotor_command, params: QuadrotorParameters) -
         wc = w_max * uc
         if wc < w_min:
             wc = w_min
-        e = wc - wm
+        e = wc - fraction * w_max
         e2 = e * e + s2
         root = math.sqrt(e2) if isinstance(e2, float) else np.sqrt(e2)
-        out.append((a + b * e / root) * e)
+        out.append((a + b * e / root) * e / w_max)
     return out
 
 
@@ -432,6 +440,16 @@ def time_derivative(state, rotor_command, params: QuadrotorParameters) -> np.nda
     if u.shape != (n,):
         raise ValueError(f"rotor_command must have shape ({n},), got shape {u.shape}")
     return np.array(_derivative_list(loads(x, params), u.tolist(), params))
+
+
+def _compiled_loads(x: np.ndarray, kernel) -> Loads:
+    """:func:`loads` of a float state by the compiled kernel (the same arithmetic)."""
+    scalars, rotor_moment, gear = kernel
+    force, moment, leg_forces = np.empty(3), np.empty(3), np.empty((gear.shape[0], 3))
+    R = quadrotor_kernel.loads(x, scalars, rotor_moment, gear, force, moment, leg_forces)
+    heights = quadrotor_kernel.gear_heights(x, gear, np.empty(gear.shape[0]))
+    return Loads(x.tolist(), R.tolist(), heights.tolist(), [tuple(f) for f in leg_forces.tolist()], force.tolist(),
+                 moment.tolist())
 
 
 # --- the Drake system ---------------------------------------------------------------------
@@ -471,7 +489,12 @@ def QuadrotorPlant_(T):
         Input ``rotor_command`` (n, :func:`rotor_command_layout`): normalised,
         ``omega_cmd = max(omega_min, omega_max clip(u, 0, 1))``. Continuous state
         (13 + n, :func:`state_layout`): ``[p_world (m, ENU), v_body (m/s, FLU),
-        q_wxyz (body to world), omega_body (rad/s, FLU), rotor speeds (rad/s)]``.
+        q_wxyz (body to world), omega_body (rad/s, FLU), rotor speeds / omega_max]``.
+        The rotor speeds are held as fractions of ``omega_max`` because Drake's error
+        control measures the state change in an absolute (unweighted) norm: in rad/s
+        (hundreds, under 1 kHz commands) they would set every step, where as fractions
+        they weigh like the metres and radians of the rigid body (about 5x fewer steps
+        on a GPS mission; pydrake does not expose the integrator's state weights).
         Outputs, all functions of the state alone (no direct feedthrough, so no
         algebraic loop can form): ``state`` (13, :data:`systems.rigid_body.STATE`),
         ``rotor_speed`` (n, rad/s), ``specific_force_body`` (3, m/s^2, FLU: the
@@ -518,10 +541,13 @@ def QuadrotorPlant_(T):
         slow the float hot path for no gain: AutoDiffXd already gives exact
         Jacobians for ``Linearize`` and LQR.
 
-        Performance: one cache entry (state prerequisite) holds :func:`loads`,
-        shared by the derivative, the witnesses and the outputs, so a state is
-        evaluated once however many of them ask; the math is scalar arithmetic
-        on ``tolist()`` values with parameter constants cached as floats.
+        Performance: the float instantiation evaluates the derivative and the gear
+        heights (witnesses) with the compiled kernels of
+        :mod:`vehicles.templates.quadrotor_kernel` straight from the state (the
+        same arithmetic as :func:`loads` and :func:`time_derivative`, which stay
+        the AutoDiffXd path); one cache entry (state prerequisite) holds the
+        :class:`Loads` that the outputs share, so a state is evaluated once however
+        many outputs ask.
         """
 
         def _construct(self, params: QuadrotorParameters, x0=None, contact_events: bool = True,
@@ -543,6 +569,9 @@ def QuadrotorPlant_(T):
             self.DeclareContinuousState(BasicVector_[T](self.x0.tolist()))
             self.rotor_command_port = self.command_layout.declare_input(self)
             state_only = {self.xc_ticket()}
+            if T is float:
+                self._kernel = quadrotor_kernel.pack(params, AIRSPEED_REGULARISATION_M2_S2)
+                self._derivative = np.empty(STATE_SIZE + n)
             self._loads = self.DeclareCacheEntry(
                 "quadrotor loads", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_loads),
                 state_only)
@@ -572,7 +601,8 @@ def QuadrotorPlant_(T):
         # --- evaluation ---
 
         def _calc_loads(self, context, value):
-            value.set_value(loads(context.get_continuous_state_vector().CopyToVector(), self.params))
+            x = context.get_continuous_state_vector().CopyToVector()
+            value.set_value(_compiled_loads(x, self._kernel) if T is float else loads(x, self.params))
 
         def eval_loads(self, context) -> Loads:
             """The cached :class:`Loads` at the context's state."""
@@ -580,9 +610,19 @@ def QuadrotorPlant_(T):
 
         def leg_heights(self, context) -> list:
             """Gear-point heights (m, world z) at the context's state."""
+            if T is float:
+                x = context.get_continuous_state_vector().CopyToVector()
+                return quadrotor_kernel.gear_heights(x, self._kernel[2]).tolist()
             return self._loads.Eval(context).heights
 
         def DoCalcTimeDerivatives(self, context, derivatives):
+            if T is float:
+                scalars, rotor_moment, gear = self._kernel
+                quadrotor_kernel.derivative(context.get_continuous_state_vector().CopyToVector(),
+                                            self.rotor_command_port.Eval(context), scalars, rotor_moment, gear,
+                                            self._derivative)
+                derivatives.SetFromVector(self._derivative)
+                return
             ld = self._loads.Eval(context)
             u = self.rotor_command_port.Eval(context).tolist()
             derivatives.SetFromVector(np.array(_derivative_list(ld, u, self.params)))
@@ -595,7 +635,7 @@ def QuadrotorPlant_(T):
                 return []
             ground = self.params.ground_z_m
             active = []
-            for i, h in enumerate(self._loads.Eval(context).heights):
+            for i, h in enumerate(self.leg_heights(context)):
                 if h > ground:
                     active.append(self._witnesses[2 * i])
                 elif h < ground:
@@ -614,7 +654,8 @@ def QuadrotorPlant_(T):
             output.SetFromVector(context.get_continuous_state_vector().CopyToVector()[:STATE_SIZE])
 
         def _calc_rotor_speed(self, context, output):
-            output.SetFromVector(context.get_continuous_state_vector().CopyToVector()[STATE_SIZE:])
+            fractions = context.get_continuous_state_vector().CopyToVector()[STATE_SIZE:]
+            output.SetFromVector(fractions * self.params.max_rotor_speed_rad_s)
 
         def _calc_specific_force(self, context, output):
             inv_m = self.params._hot.inv_mass

@@ -57,13 +57,23 @@ NO_DRAG = rdd2.parameters(drag_area_m2=(0.0, 0.0, 0.0), linear_drag_n_s_m=(0.0, 
 
 
 def state(p=(0.0, 0.0, 10.0), v=(0.0, 0.0, 0.0), q=(1.0, 0.0, 0.0, 0.0), w=(0.0, 0.0, 0.0), rotors=0.0):
-    return np.concatenate([p, v, q, w, np.broadcast_to(np.asarray(rotors, float), (4,))]).astype(float)
+    """A plant state; ``rotors`` in rad/s (the state holds them as fractions of omega_max)."""
+    fractions = np.broadcast_to(np.asarray(rotors, float), (4,)) / W_MAX
+    return np.concatenate([p, v, q, w, fractions]).astype(float)
 
 
-def derivative(plant, context, x, u):
+def raw_derivative(plant, context, x, u):
+    """The state derivative in state units (rotor part: fractions of omega_max per s)."""
     context.SetContinuousState(x)
     plant.rotor_command_port.FixValue(context, np.asarray(u, dtype=float))
     return plant.EvalTimeDerivatives(context).CopyToVector()
+
+
+def derivative(plant, context, x, u):
+    """The state derivative with the rotor part in rad/s^2."""
+    xd = raw_derivative(plant, context, x, u)
+    xd[13:] *= W_MAX
+    return xd
 
 
 def leg_heights(x):
@@ -322,17 +332,17 @@ def test_linearisation_at_hover_matches_central_differences():
     lin = qt.linearize_hover(RDD2, (0.0, 0.0, 10.0))
     plant = QuadrotorPlant(RDD2)  # the eventful plant, float
     ctx = plant.CreateDefaultContext()
-    A_fd = central_difference(lambda x: derivative(plant, ctx, x, u_star), x_star)
-    B_fd = central_difference(lambda u: derivative(plant, ctx, x_star, u), u_star)
+    A_fd = central_difference(lambda x: raw_derivative(plant, ctx, x, u_star), x_star)
+    B_fd = central_difference(lambda u: raw_derivative(plant, ctx, x_star, u), u_star)
     A, B = lin.A(), lin.B()
     assert np.max(np.abs(A - A_fd) / (1.0 + np.abs(A))) <= 1e-6
     assert np.max(np.abs(B - B_fd) / (1.0 + np.abs(B))) <= 1e-6
     np.testing.assert_array_equal(lin.C(), np.eye(17)[:13])
     np.testing.assert_array_equal(lin.D(), np.zeros((13, 4)))
-    # Spot values from the model: d(omega_i')/du_i = omega_max / tau(0) with 1/tau(0) = 60 1/s,
-    # d(v_z')/d(omega_i) = 2 Ct omega_h / m, d(omega_i')/d(omega_i) = -60.
-    np.testing.assert_allclose(np.diag(B[13:]), 60.0 * W_MAX, rtol=1e-12)
-    np.testing.assert_allclose(A[5, 13:], 2 * CT * W_HOVER / M, rtol=1e-12)
+    # Spot values from the model (rotor states are s_i = omega_i / omega_max): d(s_i')/du_i = 1 / tau(0)
+    # with 1/tau(0) = 60 1/s, d(v_z')/d(s_i) = 2 Ct omega_h omega_max / m, d(s_i')/d(s_i) = -60.
+    np.testing.assert_allclose(np.diag(B[13:]), 60.0, rtol=1e-12)
+    np.testing.assert_allclose(A[5, 13:], 2 * CT * W_HOVER * W_MAX / M, rtol=1e-12)
     np.testing.assert_allclose(np.diag(A[13:, 13:]), -60.0, rtol=1e-12)
     # The modes: four motors at -1/tau(0) = -60, the quaternion-norm mode -2 k_q = -2,
     # rate damping D/J (-0.02/Ixx twice, -0.01/Izz), linear drag -c/m (-0.12/2 twice,
@@ -354,12 +364,12 @@ def test_autodiff_instantiation_gives_the_float_derivative():
     for x in (state((0.2, 0.1, 0.095), v=(0.4, -0.3, -0.6), q=q, w=(0.5, 0.2, -0.4), rotors=[300, 500, 700, 900]),
               state((0.0, 0.0, 3.0), v=(1.0, 2.0, -1.0), q=q, w=(0.1, 0.2, 0.3), rotors=W_HOVER)):
         ctx, actx = plant.CreateDefaultContext(), ad.CreateDefaultContext()
-        expected = derivative(plant, ctx, x, u)
+        expected = raw_derivative(plant, ctx, x, u)
         actx.SetContinuousState(x)
         ad.rotor_command_port.FixValue(actx, u)
         got = np.array([v.value() for v in ad.EvalTimeDerivatives(actx).CopyToVector()])
         np.testing.assert_allclose(got, expected, rtol=1e-14, atol=1e-12)
-        np.testing.assert_array_equal(qt.time_derivative(x, u, RDD2), expected)  # the pure function
+        np.testing.assert_allclose(qt.time_derivative(x, u, RDD2), expected, rtol=1e-13, atol=1e-12)  # the pure one
     assert np.any(leg_heights(state((0.2, 0.1, 0.095), q=q)) < 0)
 
 
