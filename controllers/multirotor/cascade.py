@@ -37,7 +37,8 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from systems.avionics import ARMED, FLAT_REFERENCE, NAVIGATION_ESTIMATE, rotor_command_layout
 
 from .allocation import RotorAllocation
-from .log_linear import LOG_LINEAR_STATUS, LogLinearParameters, log_linear_law, status_list
+from . import cascade_kernel
+from .log_linear import LOG_LINEAR_STATUS, LogLinearParameters
 from .rate_loop import BODY_MOMENT, RateLoopParameters, armed_value
 
 __all__ = ["CascadedController", "guidance_ratio"]
@@ -96,8 +97,10 @@ class CascadedController(LeafSystem):
     Disarmed, the integral is reset on every guidance tick (``resetIntegral = not
     armed``); the law and the allocation keep running. Only the mission mode of the
     reference's GuidanceController is implemented (no pilot modes or stick mapping).
-    Float only (the closed-loop analysis linearises
-    :class:`controllers.analysis.ContinuousCascade`, which calls the same functions).
+    Float only: the tick runs the compiled kernel of :mod:`controllers.multirotor.cascade_kernel`
+    (the same law as :func:`~controllers.multirotor.log_linear.log_linear_law`, the rate loop and
+    the allocation); the closed-loop analysis linearises
+    :class:`controllers.analysis.ContinuousCascade`, which calls the generic functions.
     """
 
     def __init__(self, log_linear: LogLinearParameters, rate_loop: RateLoopParameters,
@@ -136,6 +139,11 @@ class CascadedController(LeafSystem):
         self._p, self._v = nav.slice("position_world"), nav.slice("velocity_world")
         self._q, self._w = nav.slice("attitude"), nav.slice("angular_velocity_body")
         self._i = LOG_LINEAR_STATUS.slice("position_integral")
+        (self._gain, self._law, self._rate, self._rows, self._inverse, self._range,
+         *self._tables) = cascade_kernel.pack(log_linear, rate_loop, allocation)
+        self._status = np.zeros(LOG_LINEAR_STATUS.size)
+        self._moment = np.zeros(3)
+        self._command = np.zeros(n)
 
     def is_guidance_tick(self, time_s: float) -> bool:
         """Whether the base tick at ``time_s`` is also a guidance tick (phase 0: t = 0, N h, 2 N h, ...)."""
@@ -145,25 +153,19 @@ class CascadedController(LeafSystem):
         held = context.get_discrete_state(self._status_group).get_value()
         nav = self.navigation_estimate_port.Eval(context)
         guidance = self.is_guidance_tick(context.get_time())
+        status = self._status
         if guidance or not self.hold_guidance:
-            ref = self.flat_reference_port.Eval(context)
-            dt = None
-            reset = False
-            if guidance:
-                dt = self.guidance_period_s
-                reset = not armed_value(self.armed_port, context)
-            out = log_linear_law(nav[self._p], nav[self._v], nav[self._q], ref, held[self._i], self.log_linear,
-                                 integrate_dt_s=dt, reset_integral=reset)
-            status = status_list(out)
-            thrust, rate = out.thrust_n, out.body_rate
+            dt = self.guidance_period_s if guidance else 0.0
+            reset = guidance and not armed_value(self.armed_port, context)
+            cascade_kernel.law(nav[self._p], nav[self._v], nav[self._q], self.flat_reference_port.Eval(context),
+                               held[self._i], dt, reset, self._gain, self._law, *self._tables, status)
         else:
-            status = held.tolist()
-            thrust, rate = status[0], status[1:4]
-        moment = self.rate_loop.moment(rate, nav[self._w].tolist())
-        u = self.allocation.commands(thrust, moment)
+            status[:] = held
+        cascade_kernel.rate_and_allocation(status[0], status[1:4], nav[self._w], self._rate, self._rows,
+                                           self._inverse, self._range, self._moment, self._command)
         discrete_state.get_mutable_value(self._status_group)[:] = status
-        discrete_state.get_mutable_value(self._moment_group)[:] = moment
-        discrete_state.get_mutable_value(self._command_group)[:] = u
+        discrete_state.get_mutable_value(self._moment_group)[:] = self._moment
+        discrete_state.get_mutable_value(self._command_group)[:] = self._command
 
     def _calc_rotor_command(self, context, output):
         if armed_value(self.armed_port, context):

@@ -572,6 +572,9 @@ def QuadrotorPlant_(T):
             if T is float:
                 self._kernel = quadrotor_kernel.pack(params, AIRSPEED_REGULARISATION_M2_S2)
                 self._derivative = np.empty(STATE_SIZE + n)
+                self._heights = self.DeclareCacheEntry(
+                    "gear heights", ValueProducer(allocate=lambda: AbstractValue.Make(None),
+                                                  calc=self._calc_heights), {self.xc_ticket()})
             self._loads = self.DeclareCacheEntry(
                 "quadrotor loads", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_loads),
                 state_only)
@@ -608,11 +611,14 @@ def QuadrotorPlant_(T):
             """The cached :class:`Loads` at the context's state."""
             return self._loads.Eval(context)
 
+        def _calc_heights(self, context, value):
+            x = context.get_continuous_state_vector().CopyToVector()
+            value.set_value(quadrotor_kernel.gear_heights(x, self._kernel[2]).tolist())
+
         def leg_heights(self, context) -> list:
-            """Gear-point heights (m, world z) at the context's state."""
+            """Gear-point heights (m, world z) at the context's state (cached: the witnesses share them)."""
             if T is float:
-                x = context.get_continuous_state_vector().CopyToVector()
-                return quadrotor_kernel.gear_heights(x, self._kernel[2]).tolist()
+                return self._heights.Eval(context)
             return self._loads.Eval(context).heights
 
         def DoCalcTimeDerivatives(self, context, derivatives):
