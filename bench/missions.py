@@ -1,45 +1,140 @@
-"""Mission benchmarks: wall seconds and simulated seconds per wall second for each mission.
+"""Mission benchmarks: CPU seconds, real-time factor and speed-up against an earlier commit, per mission.
 
-Flies every shipped mission of every registered vehicle (``--quick``: the first 5 s of each) and
-prints the real-time factor with its ratio to the RDD2 truth mission measured in the
-same process. Nothing here asserts a time. Profile one mission with, e.g.,
-``pyinstrument bench/missions.py --quick --only truth``.
+Flies every shipped mission of every registered vehicle in a fresh process per run (so each
+run pays its own imports and kernel loading, as a user's does), ``--rounds`` times (default 3)
+interleaved with the same missions of the ``--baseline`` commit (default: the commit before the
+mission speed-up), checked out into a temporary git worktree. Prints, per mission, the median
+CPU seconds of the simulation (one core: ``time.process_time`` around the recording), the
+real-time factor (simulated s per CPU s) and the speed-up against the baseline measured in the
+same run. When RotorPy is importable it also prints its 3 m box (SE(3) control, minimum snap,
+5 ms step) for scale; it is not a dependency. Nothing here asserts a time.
+
+    python bench/missions.py [--quick] [--only NAME] [--rounds N] [--baseline REV | --no-baseline]
+
+Profile one mission with, e.g., ``pyinstrument bench/missions.py --worker . rdd2 eskf_gps 5``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import _harness
 
 _harness.drop_script_dir()
 
-from diagrams import flight  # noqa: E402
-from vehicles import missions, registry  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
+BASELINE = "8b671e0"
+"""The commit before the mission speed-up (issue: missions ten to twenty times faster than real time)."""
+
+
+def worker(tree: str, vehicle: str, name: str, duration_s: float) -> dict:
+    """Fly one mission of the code in ``tree`` (this process's imports) and return its timings."""
+    sys.path.insert(0, str(Path(tree).resolve()))
+    from diagrams import flight
+    from vehicles import missions
+
+    mission = missions.mission(vehicle, name)
+    duration = min(duration_s, mission.duration_s)
+    start_cpu, start_wall = time.process_time(), time.perf_counter()
+    flight.fly(mission, duration_s=duration)
+    return {"cpu_s": time.process_time() - start_cpu, "wall_s": time.perf_counter() - start_wall,
+            "simulated_s": duration}
+
+
+def run(tree: Path, vehicle: str, name: str, duration_s: float) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    out = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--worker", str(tree), vehicle, name,
+                          str(duration_s)], capture_output=True, text=True, env=env, cwd=tree, check=False)
+    if out.returncode != 0:
+        raise SystemExit(f"{tree.name} {vehicle}/{name} failed:\n{out.stderr[-2000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def rotorpy_box() -> str:
+    """RotorPy's 3 m box for scale, or why it was not flown."""
+    try:
+        import rotorpy  # noqa: F401
+    except ImportError:
+        return "RotorPy: not importable, skipped (it is not a dependency)"
+    try:
+        from rotorpy.controllers.quadrotor_control import SE3Control
+        from rotorpy.environments import Environment
+        from rotorpy.trajectories.minsnap import MinSnap
+        from rotorpy.vehicles.crazyflie_params import quad_params
+        from rotorpy.vehicles.multirotor import Multirotor
+        import numpy as np
+
+        box = np.array([[0, 0, 0], [0, 0, 2], [3, 0, 2], [3, 3, 2], [0, 3, 2], [0, 0, 2], [0, 0, 0.1]], dtype=float)
+        env = Environment(vehicle=Multirotor(quad_params), controller=SE3Control(quad_params),
+                          trajectory=MinSnap(points=box, v_avg=1.0), sim_rate=200)
+        start = time.process_time()
+        result = env.run(t_final=20.0, use_mocap=False, terminate=False, plot=False, animate_bool=False,
+                         verbose=False)
+        cpu = time.process_time() - start
+        simulated = float(result["time"][-1])
+        return f"RotorPy box: {simulated:.1f} s simulated in {cpu:.2f} CPU s, RTF {simulated / cpu:.2f}"
+    except Exception as err:  # noqa: BLE001 - a scale reference only
+        return f"RotorPy: importable but its box could not run ({type(err).__name__}: {err})"
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="fly only the first 5 s of each mission")
     parser.add_argument("--only", help="fly only the missions of this name")
+    parser.add_argument("--rounds", type=int, default=3, help="runs per mission and tree (median; default 3)")
+    parser.add_argument("--baseline", default=BASELINE, help="the commit to compare with (default %(default)s)")
+    parser.add_argument("--no-baseline", action="store_true", help="measure this tree only")
+    parser.add_argument("--worker", nargs=4, metavar=("TREE", "VEHICLE", "MISSION", "DURATION"), help=argparse.SUPPRESS)
     args = parser.parse_args()
-    rows = []
-    for vehicle in registry.vehicles():
-        for name, mission in missions.missions(vehicle).items():
-            if args.only and name != args.only:
-                continue
-            duration = min(5.0, mission.duration_s) if args.quick else mission.duration_s
-            start = time.perf_counter()
-            flight.fly(mission, duration_s=duration)
-            wall = time.perf_counter() - start
-            rows.append((f"{vehicle}/{name}", duration, wall))
-    if not rows:
+    if args.worker:
+        tree, vehicle, name, duration = args.worker
+        print(json.dumps(worker(tree, vehicle, name, float(duration))))
+        return
+    sys.path.insert(0, str(ROOT))
+    from vehicles import missions, registry
+
+    duration = 5.0 if args.quick else float("inf")
+    selected = [(v, n) for v in registry.vehicles() for n in missions.missions(v) if not args.only or n == args.only]
+    if not selected:
         raise SystemExit("no mission matched")
-    base = rows[0][1] / rows[0][2]
-    print(f"{'mission':<28} {'sim s':>7} {'wall s':>8} {'RTF':>7} {'ratio':>7}")
-    for name, sim, wall in rows:
-        print(f"{name:<28} {sim:7.1f} {wall:8.2f} {sim / wall:7.2f} {sim / wall / base:7.2f}")
+    trees = {"now": ROOT}
+    with tempfile.TemporaryDirectory(prefix="fd-bench-") as tmp:
+        if not args.no_baseline:
+            old = Path(tmp) / "baseline"
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(old), args.baseline],
+                           check=True, capture_output=True)
+            trees["baseline"] = old
+        try:
+            times = {(label, v, n): [] for label in trees for v, n in selected}
+            for _ in range(args.rounds):  # interleaved: load drifts hit both trees alike
+                for v, n in selected:
+                    for label, tree in trees.items():
+                        times[(label, v, n)].append(run(tree, v, n, duration))
+        finally:
+            if "baseline" in trees:
+                subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(trees["baseline"])],
+                               check=False, capture_output=True)
+    print(f"{'mission':<26} {'sim s':>6} {'CPU s':>7} {'wall s':>7} {'RTF':>6}"
+          + ("" if args.no_baseline else f" {'base RTF':>9} {'speed-up':>9}"))
+    for v, n in selected:
+        now = times[("now", v, n)]
+        cpu = statistics.median(r["cpu_s"] for r in now)
+        wall = statistics.median(r["wall_s"] for r in now)
+        sim = now[0]["simulated_s"]
+        line = f"{v + '/' + n:<26} {sim:6.1f} {cpu:7.2f} {wall:7.2f} {sim / cpu:6.2f}"
+        if not args.no_baseline:
+            base = statistics.median(r["cpu_s"] for r in times[("baseline", v, n)])
+            line += f" {sim / base:9.2f} {base / cpu:9.2f}"
+        print(line)
+    print(rotorpy_box())
 
 
 if __name__ == "__main__":

@@ -109,18 +109,30 @@ class GroundContactEvents:
     """Touchdown and lift-off witness functions and counters for the contact points of a LeafSystem.
 
     Construct it inside the system's constructor (float systems only: events
-    with Python callbacks are float-only in Drake); return :attr:`witnesses`
-    from ``DoGetWitnessFunctions``. ``heights(context)`` must return the point
-    heights (m). The counts live in a discrete state group of ``2 n`` entries:
-    touchdowns of each point, then lift-offs (:meth:`counts`). Declare the same
-    group in every scalar type with :meth:`declare_counters` so that scalar
+    with Python callbacks are float-only in Drake); return :meth:`active`
+    (or all of :attr:`witnesses`) from ``DoGetWitnessFunctions``. ``heights(context)``
+    must return the point heights (m). The counts live in a discrete state group of
+    ``2 n`` entries: touchdowns of each point, then lift-offs (:meth:`counts`). Declare
+    the same group in every scalar type with :meth:`declare_counters` so that scalar
     conversion keeps the state layout.
+
+    :meth:`active` offers, of the ``2 n`` per-point witnesses, only those that can
+    trigger (a touchdown witness from a point above ground, a lift-off witness from
+    one below: Drake's own trigger rule), and while every point is above ground one
+    :attr:`first_touchdown` witness instead of ``n``: ``min_i h_i - ground``, continuous,
+    crossing zero exactly when the first point touches. Its event counts a touchdown
+    for the lowest point and for every other point already at or below the ground
+    (two points crossing within one localisation), so the counts are the per-point
+    witnesses' counts at a quarter of the witness evaluations in flight.
     """
 
     def __init__(self, system, names, heights, ground_z_m: float = 0.0, declare_events: bool = True):
         self.names = tuple(names)
         self.group = self.declare_counters(system, len(self.names))
         self.witnesses = []
+        self.first_touchdown = None
+        self._heights = heights
+        self._ground = float(ground_z_m)
         if not declare_events:
             return
         n = len(self.names)
@@ -135,6 +147,33 @@ class GroundContactEvents:
                         f"{name} {kind}", direction, lambda context, i=i: heights(context)[i] - ground_z_m, event
                     )
                 )
+        self.first_touchdown = system.MakeWitnessFunction(
+            "first touchdown", WitnessFunctionDirection.kPositiveThenNonPositive,
+            lambda context: min(heights(context)) - ground_z_m,
+            UnrestrictedUpdateEvent(lambda context, e, state: self._count_first(context, state)))
+
+    def active(self, context) -> list:
+        """The witnesses that can trigger from the context's state (class docstring)."""
+        if not self.witnesses:
+            return []
+        heights = self._heights(context)
+        ground = self._ground
+        if min(heights) > ground:
+            return [self.first_touchdown]
+        out = []
+        for i, h in enumerate(heights):
+            if h > ground:
+                out.append(self.witnesses[2 * i])
+            elif h < ground:
+                out.append(self.witnesses[2 * i + 1])
+        return out
+
+    def _count_first(self, context, state) -> None:
+        heights = self._heights(context)
+        lowest = min(range(len(heights)), key=heights.__getitem__)
+        for i, h in enumerate(heights):
+            if i == lowest or h <= self._ground:
+                self._count(state, i)
 
     @staticmethod
     def declare_counters(system, n: int) -> int:

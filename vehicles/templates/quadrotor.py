@@ -591,12 +591,10 @@ def QuadrotorPlant_(T):
             self.wrench_port = WRENCH.declare_output(self, self._calc_wrench, "wrench", state_only)
 
             self._events = None
-            self._witnesses = []
             if self.contact_events:
                 self._events = gear_contact.GroundContactEvents(
                     self, [f"leg{i + 1}" for i in range(m)], self.leg_heights, params.ground_z_m,
                     declare_events=T is float)
-                self._witnesses = self._events.witnesses
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.params, other.x0, other.contact_events, converter=converter)
@@ -634,19 +632,7 @@ def QuadrotorPlant_(T):
             derivatives.SetFromVector(np.array(_derivative_list(ld, u, self.params)))
 
         def DoGetWitnessFunctions(self, context):
-            # A touchdown witness (positive then non-positive) can trigger only from a
-            # leg above ground, a lift-off witness only from one below: offering just
-            # those is Drake's own trigger rule, at half the witness evaluations.
-            if not self._witnesses:
-                return []
-            ground = self.params.ground_z_m
-            active = []
-            for i, h in enumerate(self.leg_heights(context)):
-                if h > ground:
-                    active.append(self._witnesses[2 * i])
-                elif h < ground:
-                    active.append(self._witnesses[2 * i + 1])
-            return active
+            return self._events.active(context) if self._events is not None else []
 
         def contact_counts(self, context):
             """``(touchdowns, liftoffs)`` per gear point so far (int arrays)."""
