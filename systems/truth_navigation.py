@@ -14,6 +14,7 @@ from pydrake.systems.framework import LeafSystem
 
 from geometry import checks
 
+from . import navigation_kernel
 from .avionics import NAVIGATION_ESTIMATE, SEQUENCE_INDEX, navigation_estimate
 from .rigid_body import SPECIFIC_FORCE, STANDARD_GRAVITY_M_S2, STATE
 from .sensor_models import unit_rotation
@@ -61,13 +62,16 @@ class TruthNavigation(LeafSystem):
     like an estimator's; the output is the discrete state. ``period_s=None``: the
     continuous truth, as the reference's plant output: the output is computed from
     the inputs at the context time (direct feedthrough, ``sequence`` 0). See
-    :func:`truth_navigation` for the fields; ``gravity_m_s2`` must be the plant's.
+    :func:`truth_navigation` for the fields; ``gravity_m_s2`` must be the plant's. The record is
+    computed by the compiled kernel :func:`systems.navigation_kernel.truth_navigation` (the same
+    arithmetic; :func:`truth_navigation` stays the definition).
     """
 
     def __init__(self, period_s: float | None = 0.005, gravity_m_s2: float = STANDARD_GRAVITY_M_S2):
         super().__init__()
         self.gravity_m_s2 = checks.nonnegative("gravity_m_s2", gravity_m_s2, "m/s^2")
         self.period_s = None if period_s is None else checks.positive("period_s", period_s, "s")
+        self._out = np.empty(NAVIGATION_ESTIMATE.size)
         self.state_port = STATE.declare_input(self, "state")
         self.specific_force_body_port = SPECIFIC_FORCE.declare_input(self)
         if self.period_s is None:
@@ -80,13 +84,15 @@ class TruthNavigation(LeafSystem):
             self.DeclarePeriodicDiscreteUpdateEvent(self.period_s, 0.0, self._update)
             self.navigation_estimate_port = self.DeclareStateOutputPort(NAVIGATION_ESTIMATE.name, self._group)
 
-    def _inputs(self, context):
-        return self.state_port.Eval(context).tolist(), self.specific_force_body_port.Eval(context).tolist()
+    def _record(self, context, sequence: float) -> np.ndarray:
+        navigation_kernel.truth_navigation(context.get_time(), self.state_port.Eval(context),
+                                           self.specific_force_body_port.Eval(context), self.gravity_m_s2, sequence,
+                                           self._out)
+        return self._out
 
     def _update(self, context, discrete_state):
         state = discrete_state.get_mutable_vector(0)
-        state.SetFromVector(truth_navigation(context.get_time(), *self._inputs(context), self.gravity_m_s2,
-                                             int(state.GetAtIndex(SEQUENCE_INDEX)) + 1))
+        state.SetFromVector(self._record(context, float(int(state.GetAtIndex(SEQUENCE_INDEX)) + 1)))
 
     def _calc(self, context, output):
-        output.SetFromVector(truth_navigation(context.get_time(), *self._inputs(context), self.gravity_m_s2))
+        output.SetFromVector(self._record(context, 0.0))

@@ -622,3 +622,20 @@ def test_sensor_ports_are_named_after_their_layouts():
     assert systems["gps"].extra_input_port is None
     with pytest.raises(ValueError, match=r"sensors must be names from \['imu', 'gps', 'mocap', 'optical_flow'\]"):
         add_sensors(DiagramBuilder(), plant, QUIET, sensors=("lidar",))
+
+
+def test_compiled_truth_navigation_reproduces_the_generic_record():
+    """systems.navigation_kernel against systems.truth_navigation.truth_navigation on random states,
+    the gimbal-lock branch of the B321 angles included."""
+    from systems import navigation_kernel
+    from systems.truth_navigation import truth_navigation
+
+    rng = np.random.default_rng(5)
+    out = np.empty(34)
+    states = [np.concatenate([rng.normal(size=6), rng.normal(size=4) * rng.uniform(0.5, 2.0), rng.normal(size=3)])
+              for _ in range(300)]
+    states.append(np.concatenate([np.zeros(6), [np.cos(np.pi / 4), 0.0, -np.sin(np.pi / 4), 0.0], np.ones(3)]))
+    for x in states:
+        f = rng.normal(size=3) * 5
+        navigation_kernel.truth_navigation(1.5, x, f, 9.80665, 7.0, out)
+        np.testing.assert_allclose(out, truth_navigation(1.5, x, f, 9.80665, 7), rtol=1e-12, atol=1e-12)

@@ -572,6 +572,7 @@ def QuadrotorPlant_(T):
             if T is float:
                 self._kernel = quadrotor_kernel.pack(params, AIRSPEED_REGULARISATION_M2_S2)
                 self._derivative = np.empty(STATE_SIZE + n)
+                self._wrench_buffers = (np.empty(3), np.empty(3), np.empty((m, 3)))
                 self._heights = self.DeclareCacheEntry(
                     "gear heights", ValueProducer(allocate=lambda: AbstractValue.Make(None),
                                                   calc=self._calc_heights), {self.xc_ticket()})
@@ -651,6 +652,13 @@ def QuadrotorPlant_(T):
 
         def _calc_specific_force(self, context, output):
             inv_m = self.params._hot.inv_mass
+            if T is float:
+                scalars, rotor_moment, gear = self._kernel
+                force, moment, legs = self._wrench_buffers
+                quadrotor_kernel.loads(context.get_continuous_state_vector().CopyToVector(), scalars, rotor_moment,
+                                       gear, force, moment, legs)
+                output.SetFromVector(force * inv_m)
+                return
             output.SetFromVector(np.array([f * inv_m for f in self._loads.Eval(context).force_body]))
 
         def _calc_world_velocity(self, context, output):
