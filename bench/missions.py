@@ -6,7 +6,8 @@ interleaved with the same missions of the ``--baseline`` commit (default: the co
 mission speed-up), checked out into a temporary git worktree. Prints, per mission, the median
 CPU seconds of the simulation (one core: ``time.process_time`` around the recording), the
 real-time factor (simulated s per CPU s) and the speed-up against the baseline measured in the
-same run. When RotorPy is importable it also prints its 3 m box (SE(3) control, minimum snap,
+same run (numba's one-time runtime initialisation, about 0.3 s per process, is done before the
+timer starts). When RotorPy is importable it also prints its 3 m box (SE(3) control, minimum snap,
 5 ms step) for scale; it is not a dependency. Nothing here asserts a time.
 
     python bench/missions.py [--quick] [--only NAME] [--rounds N] [--baseline REV | --no-baseline]
@@ -43,10 +44,21 @@ def worker(tree: str, vehicle: str, name: str, duration_s: float) -> dict:
 
     mission = missions.mission(vehicle, name)
     duration = min(duration_s, mission.duration_s)
+    _warm_numba()
     start_cpu, start_wall = time.process_time(), time.perf_counter()
     flight.fly(mission, duration_s=duration)
     return {"cpu_s": time.process_time() - start_cpu, "wall_s": time.perf_counter() - start_wall,
             "simulated_s": duration}
+
+
+def _warm_numba() -> None:
+    """Numba's one-time runtime initialisation (about 0.3 s per process, paid by the first compiled
+    call of any kernel) happens before the timer: it is per process, not per simulated second."""
+    try:
+        from numba import njit
+    except ImportError:  # a tree without numba
+        return
+    njit(lambda: 0)()
 
 
 def run(tree: Path, vehicle: str, name: str, duration_s: float) -> dict:

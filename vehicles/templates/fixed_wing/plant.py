@@ -137,7 +137,8 @@ def FixedWingPlant_(T):
 
         # -- events --
         def DoGetWitnessFunctions(self, context):
-            return self._witnesses
+            # Only the witnesses that can trigger (systems.contact.GroundContactEvents.active).
+            return self.contact_events.active(context) if self._witnesses else []
 
         def _witness_heights(self, context):
             # The 2 n witnesses of one step all read the same state: compute the heights once.
