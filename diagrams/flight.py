@@ -21,6 +21,13 @@ from .mission_diagram import MissionDiagram
 from .recording import output_times, record
 
 
+MISSION_ACCURACY = 1e-5
+"""Integrator (and witness-localisation) accuracy of a flown mission. Against the stored
+accuracy-1e-10 references (``tests/diagrams/test_references.py``) every shipped mission stays within
+0.4 mm of the reference path and lands within 0.4 mm with the same touchdown counts, while error-
+controlled RK3 needs 28% fewer steps than at 1e-6 (the 1 ms rate ticks are the floor)."""
+
+
 class Flown(NamedTuple):
     """A flown mission: what was built, the trace columns and rows, and the wall time of the simulation (s)."""
 
@@ -47,7 +54,7 @@ def fly(mission, duration_s: float | None = None, noise: bool = True, seed: int 
     if duration_s is not None:
         mission = shortened(mission, duration_s)
     built = build(mission, noise, seed)
-    simulator = make_simulator(built.diagram)
+    simulator = make_simulator(built.diagram, accuracy=MISSION_ACCURACY)
     times = output_times(mission.duration_s, mission.output_step_s)
     start = time.perf_counter()
     columns, data = record(simulator, built.probes, times, progress)

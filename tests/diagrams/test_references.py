@@ -3,7 +3,8 @@
 ``tests/references/*.csv`` (made by ``tests/references/generate.py`` on the commit before the
 mission speed-up, with Drake's RK5 at accuracy 1e-10) hold every 20th output row of the plant
 position and attitude (and the RDD2 estimate); ``touchdowns.json`` each gear point's touchdowns.
-The missions as shipped (error-controlled RK3 at 1e-6, compiled kernels) must agree: in flight
+The missions as shipped (error-controlled RK3 at :data:`diagrams.flight.MISSION_ACCURACY`, compiled
+kernels) must agree: in flight
 (plant above 0.5 m) within 1 mm and 0.05 deg, near and on the ground within 5 mm, the estimate
 within 1 mm in flight and 2 cm on the ground, and the touchdown count of every gear point within
 one. (After touchdown the optical-flow estimate is ill-conditioned, range 0.1 m: a 0.1 mm
@@ -44,7 +45,7 @@ def fly(mission):
     from diagrams.recording import output_times, record
 
     built = flight.build(mission)
-    simulator = make_simulator(built.diagram)
+    simulator = make_simulator(built.diagram, accuracy=flight.MISSION_ACCURACY)
     columns, data = record(simulator, built.probes, output_times(mission.duration_s, mission.output_step_s))
     plant = built["plant"]
     counts = plant.contact_counts if hasattr(plant, "contact_counts") else plant.contact_events.counts
