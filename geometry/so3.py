@@ -6,7 +6,12 @@ convention ``Exp(v + d) ~= Exp(J_l(v) d) Exp(v) ~= Exp(v) Exp(J_r(v) d)``, with
 
 ``log`` goes through the quaternion (Shepperd, then ``2 atan2``), so it is
 accurate over the whole range ``[0, pi]`` including the neighbourhood of pi,
-where the reference's ``acos``-based DCM log was singular.
+where the reference's ``acos``-based DCM log was singular. It takes rotation matrices only:
+``R`` is checked as :func:`geometry.rotations.matrix_to_quaternion` checks it
+(:func:`geometry._scalar.rotation_matrix`: max ``|R^T R - I|`` entry within
+``ROTATION_MATRIX_TOLERANCE`` = 1e-6 and ``det R > 0``, on the values of an
+AutoDiffXd array), so a scaled or non-orthogonal matrix is a ``ValueError``, not a
+silently wrong angle.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ import numpy as np
 
 from . import _series as series
 from . import quaternion
-from ._scalar import matrix, scalar_math, vector
+from ._scalar import matrix, rotation_matrix, scalar_math, vector
 
 DIM = 3
 MATRIX_SIZE = 3
@@ -99,8 +104,9 @@ def exp(omega) -> np.ndarray:
 
 
 def log(R) -> np.ndarray:
-    """The rotation vector (rad) of ``R``, angle in ``[0, pi]``."""
-    return quaternion.log(quaternion.from_matrix(matrix(R, 3, 3, "R")))
+    """The rotation vector (rad) of the rotation matrix ``R``, angle in ``[0, pi]``; ValueError for a
+    matrix that is not a rotation (see the module notes for the tolerance)."""
+    return quaternion.log(quaternion.from_matrix(rotation_matrix(R, "R")))
 
 
 def _jacobian(omega, sign: float) -> np.ndarray:

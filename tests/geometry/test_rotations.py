@@ -141,3 +141,27 @@ def test_bad_input_names_the_argument_and_value():
         rotations.euler_to_matrix([0.0, 0.0, 0.0], "B322")
     with pytest.raises(ValueError, match="representation must be one of.*'euler'"):
         rotations.representation("euler")
+
+
+def test_so3_log_refuses_what_matrix_to_quaternion_refuses():
+    """so3.log validates like the other entry points (max |R^T R - I| <= 1e-6, det > 0): a matrix of ones
+    used to give zeros and 1.5 Rz(90 deg) an angle of 1.75 rad."""
+    Rz = so3.exp([0.0, 0.0, np.pi / 2])
+    for bad in (np.ones((3, 3)), 1.5 * Rz, np.diag([1.0, 1.0, -1.0]), Rz + 1e-4):
+        with pytest.raises(ValueError, match="R must be a rotation matrix"):
+            rotations.matrix_to_quaternion(bad)
+        with pytest.raises(ValueError, match=r"R must be a rotation matrix \(orthonormal, det \+1\); max \|R\^T R - I\|"):
+            so3.log(bad)
+    with pytest.raises(ValueError, match="R must be a rotation matrix"):
+        se3.log(np.block([[1.5 * Rz, np.zeros((3, 1))], [np.zeros((1, 3)), np.ones((1, 1))]]))
+    np.testing.assert_allclose(so3.log(Rz + 1e-8), [0.0, 0.0, np.pi / 2], atol=1e-7)  # within the tolerance
+    np.testing.assert_allclose(so3.log(Rz), [0.0, 0.0, np.pi / 2], atol=1e-15)
+
+
+def test_so3_log_validates_autodiff_arrays_on_their_values():
+    from truths import autodiff
+
+    R = so3.exp(autodiff([0.3, -0.2, 0.5]))
+    assert R.dtype == object and so3.log(R).dtype == object  # a rotation keeps its derivatives
+    with pytest.raises(ValueError, match="R must be a rotation matrix"):
+        so3.log(1.5 * R)
