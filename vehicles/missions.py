@@ -41,6 +41,38 @@ Fixed-wing file layout (CUBS2)::
     [route]      waypoints = [[e, n, u], ...], cruise_speed_m_s, switching_distance_m
     [initial]    position_m, velocity_body_m_s, attitude_wxyz
     [logic]      kind = "none" | "pattern" | "laps", target_altitude_m (optional)
+
+Ranges. Every value has a stated physical range, checked at load (a value outside it is
+an error naming the file, the field and the value); ``(a, b]`` excludes ``a``::
+
+    mission.name                 identifier [a-z0-9_]+, 1 to 64 characters (it names the mission's
+                                 artifact folder, so it can never be a path)
+    mission.description          a string of at most 2000 characters
+    mission.duration_s           (0, 3600] s
+    mission.output_step_s        [1e-4, 10] s, <= duration_s, and at most 1,000,000 output samples
+                                 (duration_s / output_step_s)
+    route.origin                 lat_deg [-90, 90] deg, lon_deg [-180, 180] deg, alt_m [-500, 10000] m
+    route.waypoints              global rows: lat [-90, 90] deg, lon [-180, 180] deg, alt [-500, 10000] m;
+                                 every waypoint (local, or global once projected) within 10 km of the
+                                 route origin (ENU distance: a point on the far side of the Earth is not)
+    route.nominal_speed_m_s      (0, 50] m/s (multirotor)
+    route.cruise_speed_m_s       (0, 100] m/s (fixed wing)
+    route.switching_distance_m   (0, 10000] m
+    route.minimum_segment_duration_s   (0, 3600] s
+    route.arm_time_s, route.disarm_delay_s   [0, 3600] s
+    navigation.initial_position_error_m   each component [-100, 100] m
+    noise.seed                   an integer in [0, 2^64)
+    initial.position_m           within 10 km of the origin
+    initial.velocity_body_m_s    each component [-100, 100] m/s
+    initial.attitude_wxyz        a unit quaternion (| |q|^2 - 1 | <= 1e-9)
+    logic.target_altitude_m      [-500, 10000] m
+    faults.<name>                0 <= start_s < end_s <= mission.duration_s; value entries [-1e6, 1e6]
+    sensors.*, estimator         every number finite and within [-1e6, 1e6] in its field's unit; every
+                                 ``period_s`` [1e-4, 10] s (the configurations check the rest: signs,
+                                 positive definiteness)
+
+Files: a mission file is UTF-8 TOML of at most 1 MiB; a missing file, a folder, an
+unreadable or non-UTF-8 file is an error naming the file.
 """
 
 from __future__ import annotations
@@ -56,6 +88,7 @@ from types import MappingProxyType
 import numpy as np
 
 from estimators.backends import BACKENDS
+from geometry.checks import Bound
 from geometry.geodesy import GeodeticOrigin
 from systems.sensor_faults import FAULT_KINDS
 from systems.sensor_registry import SENSOR_NAMES
@@ -68,6 +101,50 @@ NAVIGATION_SOURCES = ("truth", "optical_flow", "gps")
 ESTIMATORS = tuple(BACKENDS)
 FIXED_WING_LOGIC = ("none", "pattern", "laps")
 NAME_PATTERN = re.compile(r"[a-z0-9_]+")
+MAX_NAME_LENGTH = 64
+MAX_DESCRIPTION_LENGTH = 2000
+MAX_FILE_BYTES = 1 << 20
+DURATION_S = Bound(0.0, 3600.0, lo_open=True)
+OUTPUT_STEP_S = Bound(1e-4, 10.0)
+MAX_OUTPUT_SAMPLES = 1_000_000
+LATITUDE_DEG = Bound(-90.0, 90.0)
+LONGITUDE_DEG = Bound(-180.0, 180.0)
+ALTITUDE_M = Bound(-500.0, 10_000.0)
+ROUTE_RADIUS_M = 10_000.0
+"""Every waypoint (and a fixed wing's initial position) lies within this distance of the route origin."""
+MULTIROTOR_SPEED_M_S = Bound(0.0, 50.0, lo_open=True)
+FIXED_WING_SPEED_M_S = Bound(0.0, 100.0, lo_open=True)
+SWITCHING_DISTANCE_M = Bound(0.0, ROUTE_RADIUS_M, lo_open=True)
+SEGMENT_DURATION_S = Bound(0.0, 3600.0, lo_open=True)
+DELAY_S = Bound(0.0, 3600.0)
+POSITION_ERROR_M = Bound(-100.0, 100.0)
+BODY_VELOCITY_M_S = Bound(-100.0, 100.0)
+SEED_LIMIT = 2 ** 64
+"""Seeds are integers in [0, 2^64)."""
+SETTING_MAGNITUDE = Bound(-1e6, 1e6)
+"""Every number of the ``[sensors.*]``, ``[estimator]`` tables and of a fault ``value``."""
+PERIOD_S = Bound(1e-4, 10.0)
+"""Every ``period_s`` of the ``[sensors.*]`` and ``[estimator]`` tables."""
+
+
+def interval(bound: Bound, unit: str = "") -> str:
+    """``bound`` written as an interval, e.g. ``(0, 3600] s``."""
+    lo = "-inf" if bound.lo is None else f"{bound.lo:g}"
+    hi = "inf" if bound.hi is None else f"{bound.hi:g}"
+    text = f"{'(' if bound.lo_open or bound.lo is None else '['}{lo}, {hi}{']' if bound.hi is not None else ')'}"
+    return f"{text} {unit}" if unit else text
+
+
+def valid_seed(seed) -> bool:
+    """Whether ``seed`` is an integer (not a bool) in [0, 2^64)."""
+    return not isinstance(seed, bool) and isinstance(seed, int) and 0 <= seed < SEED_LIMIT
+
+
+def check_seed(name: str, seed) -> int:
+    """``seed`` when it is an integer in [0, 2^64); ValueError naming ``name`` and the value otherwise."""
+    if not valid_seed(seed):
+        raise ValueError(f"{name} must be an integer in [0, 2^64), got {seed!r}")
+    return seed
 
 
 class MissionError(ValueError):
@@ -192,14 +269,13 @@ class _Reader:
             self.fail(key, f"must be one of {', '.join(choices)}, got {value!r}")
         return value
 
-    def number(self, key: str, default=..., positive: bool = False, minimum=None) -> float:
+    def number(self, key: str, bound: Bound, unit: str, default=...) -> float:
+        """A finite number within ``bound`` (its unit named in the error)."""
         value = self.get(key, default)
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
             self.fail(key, f"must be a finite number, got {value!r}")
-        if positive and not value > 0:
-            self.fail(key, f"must be > 0, got {value!r}")
-        if minimum is not None and value < minimum:
-            self.fail(key, f"must be >= {minimum}, got {value!r}")
+        if not bound.contains(float(value)):
+            self.fail(key, f"must be within {interval(bound, unit)}, got {value!r}")
         return float(value)
 
     def flag(self, key: str, default=...) -> bool:
@@ -208,13 +284,15 @@ class _Reader:
             self.fail(key, f"must be true or false, got {value!r}")
         return value
 
-    def vector(self, key: str, size: int, default=...) -> tuple[float, ...]:
+    def vector(self, key: str, size: int, default=..., bound: Bound | None = None, unit: str = "") -> tuple[float, ...]:
         value = self.get(key, default)
         if not (isinstance(value, list) and len(value) == size):
             self.fail(key, f"must be a list of {size} numbers, got {value!r}")
         for i, v in enumerate(value):
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 self.fail(f"{key}[{i}]", f"must be a finite number, got {v!r}")
+            if bound is not None and not bound.contains(float(v)):
+                self.fail(f"{key}[{i}]", f"must be within {interval(bound, unit)}, got {v!r}")
         return tuple(float(v) for v in value)
 
     def rows(self, key: str, minimum: int = 2) -> tuple[tuple[float, float, float], ...]:
@@ -228,11 +306,22 @@ class _Reader:
 def _common(r: _Reader, vehicle: registry.Vehicle, default_step: float):
     m = r.table("mission")
     m.get("vehicle")
-    duration = m.number("duration_s", positive=True)
-    step = m.number("output_step_s", default_step, positive=True)
+    name = m.text("name")
+    if not (NAME_PATTERN.fullmatch(name) and len(name) <= MAX_NAME_LENGTH):
+        m.fail("name", f"must be an identifier ([a-z0-9_]+, 1 to {MAX_NAME_LENGTH} characters; it names the "
+                       f"mission's artifact folder), got {name!r}")
+    description = m.text("description", default="")
+    if len(description) > MAX_DESCRIPTION_LENGTH:
+        m.fail("description", f"must be at most {MAX_DESCRIPTION_LENGTH} characters, got {len(description)}")
+    duration = m.number("duration_s", DURATION_S, "s")
+    step = m.number("output_step_s", OUTPUT_STEP_S, "s", default_step)
     if step > duration:
         m.fail("output_step_s", f"must not exceed duration_s = {duration}, got {step}")
-    return m.text("name"), m.text("description", default=""), duration, step
+    samples = math.floor(duration / step + 1e-9) + 1
+    if samples > MAX_OUTPUT_SAMPLES:
+        m.fail("output_step_s", f"gives {samples} output samples over duration_s = {duration:g} s (at most "
+                                f"{MAX_OUTPUT_SAMPLES}), got {step!r}")
+    return name, description, duration, step
 
 
 def _origin(route: _Reader, default: GeodeticOrigin) -> GeodeticOrigin:
@@ -240,10 +329,34 @@ def _origin(route: _Reader, default: GeodeticOrigin) -> GeodeticOrigin:
         route.get("origin", None)
         return default
     o = route.table("origin")
-    lat = o.number("lat_deg")
-    if not -90.0 <= lat <= 90.0:
-        o.fail("lat_deg", f"must be within [-90, 90] degrees, got {lat}")
-    return GeodeticOrigin(lat, o.number("lon_deg"), o.number("alt_m"))
+    return GeodeticOrigin(o.number("lat_deg", LATITUDE_DEG, "degrees"), o.number("lon_deg", LONGITUDE_DEG, "degrees"),
+                          o.number("alt_m", ALTITUDE_M, "m"))
+
+
+def _near_origin(r: _Reader, key: str, enu: np.ndarray, authored) -> None:
+    """Every row of ``enu`` within :data:`ROUTE_RADIUS_M` of the origin; ``authored`` are the rows as written."""
+    with np.errstate(over="ignore"):
+        distance = np.linalg.norm(np.atleast_2d(enu), axis=1)
+    for i in np.flatnonzero(~(distance <= ROUTE_RADIUS_M)):
+        field_name = key if np.ndim(enu) == 1 else f"{key}[{i}]"
+        row = authored if np.ndim(enu) == 1 else authored[i]
+        r.fail(field_name, f"must be within {ROUTE_RADIUS_M:g} m of the route origin, got {list(row)} "
+                           f"({float(distance[i]):.6g} m away)")
+
+
+def _settings(r: _Reader, key: str, value) -> None:
+    """Every number of a ``[sensors.*]`` / ``[estimator]`` table within its range (:data:`SETTING_MAGNITUDE`,
+    :data:`PERIOD_S`); types and the rest are the configurations' checks."""
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _settings(r, f"{key}.{k}", v)
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            _settings(r, f"{key}[{i}]", v)
+    elif isinstance(value, (int, float)) and not isinstance(value, bool):
+        bound, unit = (PERIOD_S, "s") if key.rsplit(".", 1)[-1] == "period_s" else (SETTING_MAGNITUDE, "")
+        if not bound.contains(float(value)):
+            r.fail(key, f"must be within {interval(bound, unit)}, got {value!r}")
 
 
 def _faults(r: _Reader, duration_s: float) -> MappingProxyType:
@@ -255,11 +368,12 @@ def _faults(r: _Reader, duration_s: float) -> MappingProxyType:
             table.fail(name, f"must be an identifier ([a-z0-9_]+) naming the fault, got {name!r}")
         f = table.table(name)
         sensor, kind = f.text("sensor", SENSOR_NAMES), f.text("kind", FAULT_KINDS)
-        start = f.number("start_s", minimum=0.0)
-        end = f.number("end_s")
+        start = f.number("start_s", Bound(0.0, duration_s), "s")
+        end = f.number("end_s", Bound(), "s")
         if not start < end <= duration_s:
             f.fail("end_s", f"must be > start_s = {start} s and <= mission.duration_s = {duration_s} s, got {end}")
         value = f.get("value", None)
+        _settings(f, "value", value)
         try:
             faults[name] = Fault(kind=kind, sensor=sensor, start_s=start, end_s=end,
                                  value=list(value) if isinstance(value, list) else value)
@@ -278,33 +392,39 @@ def _multirotor(r: _Reader, vehicle: registry.Vehicle) -> MultirotorMission:
     frame = route.text("frame", ("local", "global"))
     rows = route.rows("waypoints")
     if frame == "global":
-        for i, (la, _, _) in enumerate(rows):
-            if not -90.0 <= la <= 90.0:
-                route.fail(f"waypoints[{i}][0]", f"(latitude) must be within [-90, 90] degrees, got {la}")
+        for i, row in enumerate(rows):
+            for j, (what, bound, unit) in enumerate((("latitude", LATITUDE_DEG, "degrees"),
+                                                    ("longitude", LONGITUDE_DEG, "degrees"),
+                                                    ("altitude", ALTITUDE_M, "m"))):
+                if not bound.contains(row[j]):
+                    route.fail(f"waypoints[{i}][{j}]", f"({what}) must be within {interval(bound, unit)}, got {row[j]}")
         enu = origin.route_to_enu(np.array(rows))
     else:
         enu = np.array(rows, dtype=float)
+    _near_origin(route, "waypoints", enu, rows)
     seed = noise.get("seed", avionics.seed)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        noise.fail("seed", f"must be a non-negative integer, got {seed!r}")
+    if not valid_seed(seed):
+        noise.fail("seed", f"must be an integer in [0, 2^64), got {seed!r}")
     enu.setflags(write=False)
     sensors = r.raw("sensors")
     for sensor, table in sensors.items():
         if not isinstance(table, dict):
             r.fail(f"sensors.{sensor}", f"must be a table, got {table!r}")
     estimator = r.raw("estimator")
+    _settings(r, "sensors", sensors)
+    _settings(r, "estimator", estimator)
     avionics.check_overrides(sensors, estimator, r.fail)
     faults = _faults(r, duration)
     return MultirotorMission(
         vehicle=vehicle.name, name=name, description=description, duration_s=duration, output_step_s=step,
         navigation_source=nav.text("source", NAVIGATION_SOURCES), estimator=nav.text("estimator", ESTIMATORS),
-        initial_position_error_m=nav.vector("initial_position_error_m", 3, [0.0, 0.0, 0.0]),
+        initial_position_error_m=nav.vector("initial_position_error_m", 3, [0.0, 0.0, 0.0], POSITION_ERROR_M, "m"),
         noise_enabled=noise.flag("enabled"), seed=seed, frame=frame, origin=origin,
         waypoints_authored=rows, waypoints_enu_m=enu,
-        nominal_speed_m_s=route.number("nominal_speed_m_s", 1.0, positive=True),
-        minimum_segment_duration_s=route.number("minimum_segment_duration_s", 1.0, positive=True),
-        arm_time_s=route.number("arm_time_s", 1.0, minimum=0.0),
-        disarm_delay_s=route.number("disarm_delay_s", 3.0, minimum=0.0),
+        nominal_speed_m_s=route.number("nominal_speed_m_s", MULTIROTOR_SPEED_M_S, "m/s", 1.0),
+        minimum_segment_duration_s=route.number("minimum_segment_duration_s", SEGMENT_DURATION_S, "s", 1.0),
+        arm_time_s=route.number("arm_time_s", DELAY_S, "s", 1.0),
+        disarm_delay_s=route.number("disarm_delay_s", DELAY_S, "s", 3.0),
         sensor_settings=_frozen(sensors), estimator_settings=_frozen(estimator), faults=faults,
         source=r.source,
     )
@@ -318,24 +438,52 @@ def _fixed_wing(r: _Reader, vehicle: registry.Vehicle) -> FixedWingMission:
     q = initial.vector("attitude_wxyz", 4)
     if abs(math.fsum(c * c for c in q) - 1.0) > 1e-9:
         initial.fail("attitude_wxyz", f"must be a unit quaternion [w, x, y, z], got {list(q)}")
-    wp = np.array(route.rows("waypoints"), dtype=float)
+    rows = route.rows("waypoints")
+    wp = np.array(rows, dtype=float)
+    _near_origin(route, "waypoints", wp, rows)
     wp.setflags(write=False)
+    position = initial.vector("position_m", 3)
+    _near_origin(initial, "position_m", np.array(position), position)
     target = logic.get("target_altitude_m", None)
     return FixedWingMission(
         vehicle=vehicle.name, name=name, description=description, duration_s=duration, output_step_s=step,
         waypoints_enu_m=wp,
-        cruise_speed_m_s=route.number("cruise_speed_m_s", positive=True),
-        switching_distance_m=route.number("switching_distance_m", positive=True),
-        initial_position_m=initial.vector("position_m", 3),
-        initial_velocity_body_m_s=initial.vector("velocity_body_m_s", 3),
+        cruise_speed_m_s=route.number("cruise_speed_m_s", FIXED_WING_SPEED_M_S, "m/s"),
+        switching_distance_m=route.number("switching_distance_m", SWITCHING_DISTANCE_M, "m"),
+        initial_position_m=position,
+        initial_velocity_body_m_s=initial.vector("velocity_body_m_s", 3, bound=BODY_VELOCITY_M_S, unit="m/s"),
         initial_attitude_wxyz=q, logic=logic.text("kind", FIXED_WING_LOGIC),
-        target_altitude_m=None if target is None else logic.number("target_altitude_m"),
+        target_altitude_m=None if target is None else logic.number("target_altitude_m", ALTITUDE_M, "m"),
         source=r.source,
     )
 
 
 SCHEMAS = {"multirotor": _multirotor, "fixed_wing": _fixed_wing}
 """The mission file schema of each :data:`vehicles.registry.MISSION_KINDS` entry."""
+
+
+def _parse(path: Path, shown: str) -> dict:
+    """The TOML table of the file at ``path``; every failure is one MissionError naming ``shown``."""
+    try:
+        if path.is_dir():
+            raise MissionError(f"{shown}: is a folder, not a mission file")
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_FILE_BYTES + 1)
+    except FileNotFoundError:
+        raise MissionError(f"{shown}: no such mission file") from None
+    except OSError as err:
+        raise MissionError(f"{shown}: cannot read the mission file: {err.strerror or err}") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise MissionError(f"{shown}: larger than {MAX_FILE_BYTES} bytes; a mission file is a short TOML text")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise MissionError(f"{shown}: not UTF-8 text (byte {err.start} is {raw[err.start:err.start + 1]!r}); "
+                           f"a mission file is UTF-8 TOML") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise MissionError(f"{shown}: not valid TOML: {err}") from None
 
 
 def load(path) -> MultirotorMission | FixedWingMission:
@@ -345,12 +493,7 @@ def load(path) -> MultirotorMission | FixedWingMission:
         shown = str(path.relative_to(PACKAGE_ROOT))
     except ValueError:
         shown = str(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise MissionError(f"{shown}: no such mission file") from None
-    except tomllib.TOMLDecodeError as err:
-        raise MissionError(f"{shown}: not valid TOML: {err}") from None
+    data = _parse(path, shown)
     r = _Reader(shown, data)
     known = registry.vehicles()
     name = r.table("mission").text("vehicle", tuple(known))
@@ -377,6 +520,8 @@ def missions(vehicle: str) -> dict[str, MultirotorMission | FixedWingMission]:
         if m.vehicle != vehicle:
             raise MissionError(f"{m.source}: mission.vehicle must be {vehicle!r} in {vehicle}'s missions folder, "
                                f"got {m.vehicle!r}")
+        if m.name in out:
+            raise MissionError(f"{m.source}: mission.name {m.name!r} is already the name of {out[m.name].source}")
         out[m.name] = m
     return out
 

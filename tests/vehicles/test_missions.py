@@ -53,15 +53,15 @@ waypoints = [[0, 0, 0], [0, 0, 2]]
     "old,new,message",
     [
         ('source = "gps"', 'source = "radar"', r"navigation.source must be one of truth, optical_flow, gps, got 'radar'"),
-        ("duration_s = 45.0", "duration_s = -1.0", r"mission.duration_s must be > 0, got -1.0"),
+        ("duration_s = 45.0", "duration_s = -1.0", r"mission.duration_s must be within \(0, 3600\] s, got -1.0"),
         ("lat_deg = 40.0", "lat_deg = 91.0", r"route.origin.lat_deg must be within \[-90, 90\] degrees, got 91.0"),
         ("waypoints = [[0, 0, 0], [0, 0, 2]]", "waypoints = [[0, 0, 0]]", r"route.waypoints must be a list of at least 2"),
         ("waypoints = [[0, 0, 0], [0, 0, 2]]", "waypoints = [[0, 0, 0], [0, 0]]", r"route.waypoints\[1\] must be a list of 3 numbers"),
-        ("seed = 1", "seed = -3", r"noise.seed must be a non-negative integer, got -3"),
+        ("seed = 1", "seed = -3", r"noise.seed must be an integer in \[0, 2\^64\), got -3"),
         ("enabled = true", 'enabled = "yes"', r"noise.enabled must be true or false, got 'yes'"),
         ('vehicle = "rdd2"', 'vehicle = "blimp"', r"mission.vehicle must be one of cubs2, rdd2, got 'blimp'"),
         ("[noise]\nenabled = true\nseed = 1\n", "", r"noise is missing"),
-        ("duration_s = 45.0", "duration_s = 45.0\noutput_step_s = 50.0", r"output_step_s must not exceed duration_s"),
+        ("duration_s = 45.0", "duration_s = 5.0\noutput_step_s = 8.0", r"output_step_s must not exceed duration_s"),
     ],
 )
 def test_malformed_files_name_file_field_value(tmp_path, old, new, message):
@@ -90,11 +90,12 @@ def test_unreadable_files_and_unknown_names(tmp_path):
 @pytest.mark.parametrize("extra, message", [
     ("\n[sensors.gps]\nposition_covariance = 1.0\n",
      r"sensors.gps.position_covariance is not a setting of GpsConfig \(valid keys: period_s, position_covariance_m2"),
-    ("\n[sensors.gps]\nperiod_s = -0.02\n", r"sensors.gps is not valid: GpsConfig.period_s must be"),
+    ("\n[sensors.gps]\nperiod_s = -0.02\n", r"sensors.gps.period_s must be within \[0.0001, 10\] s, got -0.02"),
+    ("\n[sensors.gps]\nposition_covariance_m2 = -1.0\n", r"sensors.gps is not valid: GpsConfig.position_covariance_m2"),
     ("\n[sensors.imu]\nperiod_s = 0.005\n", r"the IMU samples at the estimator tick: set estimator.period_s"),
     ("\n[sensors.radar]\nperiod_s = 0.1\n", r"sensors.radar is not a sensor; sensors: imu, gps, mocap, optical_flow"),
     ("\n[estimator]\nperiod = 0.01\n", r"estimator.period is not an estimator setting; valid keys: period_s"),
-    ("\n[estimator]\nperiod_s = 0\n", r"estimator.period_s must be a number > 0 s, got 0"),
+    ("\n[estimator]\nperiod_s = 0\n", r"estimator.period_s must be within \[0.0001, 10\] s, got 0"),
     ("\n[estimator.initial_variances]\nposition = 1.0\n", r"estimator.initial_variances.position is not a variance"),
     ("\n[fault]\nkind = 'gps'\n", r"fault is not a known key \(valid here: .*\); did you mean 'route'\?|fault is not a known key"),
     ("", None),
@@ -162,3 +163,227 @@ def test_bad_faults_name_the_field(tmp_path, table, message):
     path.write_text(BASE + "\n" + table)
     with pytest.raises(missions.MissionError, match=f"m.toml: {message}"):
         missions.load(path)
+
+
+
+# --- names, ranges and unreadable files ------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["/some/folder", "../escape", "", "Truth", "a b", "x" * 65, "gps.toml", "\u00e9t\u00e9"])
+def test_a_mission_name_is_an_identifier_not_a_path(tmp_path, name):
+    path = tmp_path / "m.toml"
+    path.write_text(BASE.replace('name = "m"', f"name = {name!r}".replace("'", '"')))
+    with pytest.raises(missions.MissionError, match=r"m.toml: mission.name must be an identifier \(\[a-z0-9_\]\+, "
+                                                    r"1 to 64 characters; it names the mission's artifact folder\)"):
+        missions.load(path)
+
+
+ANTIPODE = "waypoints = [[40.0, -86.0, 180.0], [-40.0, 94.0, 180.0]]"
+
+
+@pytest.mark.parametrize("old,new,message", [
+    ("lon_deg = -86.0", "lon_deg = 999.0", r"route.origin.lon_deg must be within \[-180, 180\] degrees, got 999.0"),
+    ("alt_m = 180.0", "alt_m = 1e5", r"route.origin.alt_m must be within \[-500, 10000\] m, got 100000.0"),
+    ('frame = "local"\n', 'frame = "global"\n', r"route.waypoints\[0\] must be within 10000 m of the route origin, "
+     r"got \[0.0, 0.0, 0.0\] \(8.7\d+e\+06 m away\)"),  # [0, 0, 0] read as latitude/longitude: far away
+    ("waypoints = [[0, 0, 0], [0, 0, 2]]", "waypoints = [[0, 0, 0], [1e9, 0, 2]]",
+     r"route.waypoints\[1\] must be within 10000 m of the route origin, got \[1000000000.0, 0.0, 2.0\]"),
+    ("waypoints = [[0, 0, 0], [0, 0, 2]]", "waypoints = [[0, 0, 0], [0, 0, 1e300]]",
+     r"route.waypoints\[1\] must be within 10000 m of the route origin, got \[0.0, 0.0, 1e\+300\] \(inf m away\)"),
+    ("waypoints = [[0, 0, 0], [0, 0, 2]]", "waypoints = [[0, 0, 0], [0, 0, 2]]\nnominal_speed_m_s = 1e6",
+     r"route.nominal_speed_m_s must be within \(0, 50\] m/s, got 1000000.0"),
+    ("waypoints = [[0, 0, 0], [0, 0, 2]]", "waypoints = [[0, 0, 0], [0, 0, 2]]\narm_time_s = 1e9",
+     r"route.arm_time_s must be within \[0, 3600\] s, got 1000000000.0"),
+    ("waypoints = [[0, 0, 0], [0, 0, 2]]", "waypoints = [[0, 0, 0], [0, 0, 2]]\nminimum_segment_duration_s = 0",
+     r"route.minimum_segment_duration_s must be within \(0, 3600\] s, got 0"),
+    ("duration_s = 45.0", "duration_s = 1e300", r"mission.duration_s must be within \(0, 3600\] s, got 1e\+300"),
+    ("duration_s = 45.0", "duration_s = 45.0\noutput_step_s = 1e-9",
+     r"mission.output_step_s must be within \[0.0001, 10\] s, got 1e-09"),
+    ("duration_s = 45.0", "duration_s = 3600.0\noutput_step_s = 1e-4",
+     r"mission.output_step_s gives 36000001 output samples over duration_s = 3600 s \(at most 1000000\), got 0.0001"),
+    ('name = "m"', 'name = "m"\ndescription = "' + "x" * 2001 + '"', r"mission.description must be at most 2000 characters"),
+    ("seed = 1", "seed = 18446744073709551615", None),
+    ("seed = 1", "seed = 1.5", r"noise.seed must be an integer in \[0, 2\^64\), got 1.5"),
+    ('estimator = "eskf"', 'estimator = "eskf"\ninitial_position_error_m = [0, 1e3, 0]',
+     r"navigation.initial_position_error_m\[1\] must be within \[-100, 100\] m, got 1000"),
+])
+def test_every_number_has_a_physical_range(tmp_path, old, new, message):
+    """Longitude 999, a waypoint 1e9 m away, cruise at 1e6 m/s, a duration of 1e300 s used to load."""
+    path = tmp_path / "m.toml"
+    assert old in BASE
+    path.write_text(BASE.replace(old, new))
+    if message is None:
+        missions.load(path)
+        return
+    with pytest.raises(missions.MissionError, match=f"m.toml: {message}"):
+        missions.load(path)
+
+
+@pytest.mark.parametrize("rows, message", [
+    ("[[40.0, -86.0, 180.0], [-40.0, 94.0, 180.0]]",  # the antipode of the origin
+     r"route.waypoints\[1\] must be within 10000 m of the route origin, got \[-40.0, 94.0, 180.0\] \(1.27\d+e\+07 m away\)"),
+    ("[[40.0, -86.0, 180.0], [40.0, 999.0, 180.0]]", r"route.waypoints\[1\]\[1\] \(longitude\) must be within \[-180, 180\] degrees, got 999.0"),
+    ("[[40.0, -86.0, 180.0], [40.0, -86.0, 2e4]]", r"route.waypoints\[1\]\[2\] \(altitude\) must be within \[-500, 10000\] m, got 20000.0"),
+    ("[[40.0, -86.0, 180.0], [40.0001, -86.0, 182.0]]", None),
+])
+def test_global_waypoints_are_within_range_and_near_the_origin(tmp_path, rows, message):
+    path = tmp_path / "m.toml"
+    path.write_text(BASE.replace('frame = "local"', 'frame = "global"').replace("[[0, 0, 0], [0, 0, 2]]", rows))
+    if message is None:
+        np.testing.assert_allclose(missions.load(path).waypoints_enu_m[1], [0.0, 11.1, 2.0], atol=0.05)
+        return
+    with pytest.raises(missions.MissionError, match=f"m.toml: {message}"):
+        missions.load(path)
+
+
+def test_the_seed_range_is_two_to_the_64():
+    assert missions.valid_seed(2 ** 64 - 1) and not missions.valid_seed(2 ** 64) and not missions.valid_seed(-1)
+    assert not missions.valid_seed(True) and not missions.valid_seed(3.0)
+    with pytest.raises(ValueError, match=r"--seed must be an integer in \[0, 2\^64\), got 1180591620717411303424"):
+        missions.check_seed("--seed", 2 ** 70)
+
+
+@pytest.mark.parametrize("extra, message", [
+    ("\n[sensors.gps]\nperiod_s = 1e300\n", r"sensors.gps.period_s must be within \[0.0001, 10\] s, got 1e\+300"),
+    ("\n[sensors.gps]\nposition_covariance_m2 = [1.0, 1e300, 1.0]\n",
+     r"sensors.gps.position_covariance_m2\[1\] must be within \[-1e\+06, 1e\+06\], got 1e\+300"),
+    ("\n[estimator]\ninnovation_gate = 1e300\n", r"estimator.innovation_gate must be within \[-1e\+06, 1e\+06\]"),
+    ("\n[estimator]\nperiod_s = 1e-9\n", r"estimator.period_s must be within \[0.0001, 10\] s, got 1e-09"),
+    ("\n[estimator.initial_variances]\nposition_m2 = 1e12\n",
+     r"estimator.initial_variances.position_m2 must be within \[-1e\+06, 1e\+06\], got 1000000000000.0"),
+    ('\n[faults.x]\nsensor = "gps"\nkind = "bias_step"\nstart_s = 1.0\nend_s = 2.0\nvalue = 1e300\n',
+     r"faults.x.value must be within \[-1e\+06, 1e\+06\], got 1e\+300"),
+    ('\n[faults.x]\nsensor = "gps"\nkind = "dropout"\nstart_s = 1e300\nend_s = 2.0\n',
+     r"faults.x.start_s must be within \[0, 45\] s, got 1e\+300"),
+])
+def test_override_and_fault_numbers_have_ranges(tmp_path, extra, message):
+    path = tmp_path / "m.toml"
+    path.write_text(BASE + extra)
+    with pytest.raises(missions.MissionError, match=f"m.toml: {message}"):
+        missions.load(path)
+
+
+def test_binary_latin1_folder_and_huge_files_name_the_file(tmp_path):
+    (tmp_path / "binary.toml").write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00\xff\xfe")
+    with pytest.raises(missions.MissionError, match=r"binary.toml: not UTF-8 text \(byte 0 is b'\\x89'\); "
+                                                    r"a mission file is UTF-8 TOML"):
+        missions.load(tmp_path / "binary.toml")
+    (tmp_path / "latin1.toml").write_bytes(BASE.replace('name = "m"', 'name = "m"\ndescription = "caf\u00e9"')
+                                           .encode("latin-1"))
+    with pytest.raises(missions.MissionError, match=r"latin1.toml: not UTF-8 text \(byte \d+ is b'\\xe9'\)"):
+        missions.load(tmp_path / "latin1.toml")
+    (tmp_path / "folder.toml").mkdir()
+    with pytest.raises(missions.MissionError, match=r"folder.toml: is a folder, not a mission file"):
+        missions.load(tmp_path / "folder.toml")
+    (tmp_path / "huge.toml").write_text(BASE + "#" * (1 << 20))
+    with pytest.raises(missions.MissionError, match=r"huge.toml: larger than 1048576 bytes"):
+        missions.load(tmp_path / "huge.toml")
+
+
+def test_two_files_of_one_vehicle_cannot_share_a_name(tmp_path, monkeypatch):
+    for stem in ("a", "b"):
+        (tmp_path / f"{stem}.toml").write_text(BASE)
+    monkeypatch.setattr(missions, "mission_paths", lambda vehicle: sorted(tmp_path.glob("*.toml")))
+    with pytest.raises(missions.MissionError, match=r"b.toml: mission.name 'm' is already the name of .*a.toml"):
+        missions.missions("rdd2")
+
+
+@pytest.mark.parametrize("table, line", [
+    ("[mission]", "[mission]\nspeed = 1"), ("[navigation]", "[navigation]\nspeed = 1"), ("[noise]", "[noise]\nspeed = 1"),
+    ("[route]", "[route]\nspeed = 1"), ("origin = {", "origin = { speed = 1,"), ("", "[weather]\nwind = 1"),
+])
+def test_unknown_keys_in_every_multirotor_table(tmp_path, table, line):
+    path = tmp_path / "m.toml"
+    path.write_text(BASE.replace(table, line, 1) if table else BASE + line)
+    with pytest.raises(missions.MissionError, match=r"m.toml: [a-z.]*(speed|weather) is not a known key \(valid here: "):
+        missions.load(path)
+
+
+# --- the fixed-wing schema -----------------------------------------------------------------------
+
+FIXED_WING = """[mission]
+name = "fw"
+vehicle = "cubs2"
+description = "a user's fixed-wing scenario"
+duration_s = 4.0
+output_step_s = 0.02
+
+[route]
+waypoints = [[0.0, 0.0, 3.0], [30.0, 0.0, 3.0], [60.0, 0.0, 3.0]]
+cruise_speed_m_s = 4.0
+switching_distance_m = 3.0
+
+[initial]
+position_m = [0.0, 0.0, 3.0]
+velocity_body_m_s = [4.0, 0.0, 0.0]
+attitude_wxyz = [1.0, 0.0, 0.0, 0.0]
+
+[logic]
+kind = "none"
+target_altitude_m = 3.0
+"""
+
+
+def test_a_fixed_wing_file_loads(tmp_path):
+    path = tmp_path / "fw.toml"
+    path.write_text(FIXED_WING)
+    m = missions.load(path)
+    assert isinstance(m, missions.FixedWingMission) and m.name == "fw" and m.cruise_speed_m_s == 4.0
+    assert m.target_altitude_m == 3.0 and m.waypoints_enu_m.shape == (3, 3)
+
+
+@pytest.mark.parametrize("table, key, hint", [
+    ("[mission]", "duraton_s = 4.0", "did you mean 'duration_s'"),
+    ("[route]", "cruise_speed = 4.0", "did you mean 'cruise_speed_m_s'"),
+    ("[initial]", "positon_m = [0.0, 0.0, 3.0]", "did you mean 'position_m'"),
+    ("[logic]", "target_altitude = 3.0", "did you mean 'target_altitude_m'"),
+    ("[logic]", "laps = 2", None),
+])
+def test_unknown_keys_in_every_fixed_wing_table_name_the_valid_ones(tmp_path, table, key, hint):
+    path = tmp_path / "fw.toml"
+    path.write_text(FIXED_WING.replace(table, f"{table}\n{key}"))
+    field = f"{table.strip('[]')}.{key.split(' ')[0]}"
+    pattern = rf"fw.toml: {field} is not a known key \(valid here: [a-z_, ]+\)" + (rf"; {hint}\?" if hint else "$")
+    with pytest.raises(missions.MissionError, match=pattern):
+        missions.load(path)
+
+
+def test_unknown_fixed_wing_tables_are_named(tmp_path):
+    path = tmp_path / "fw.toml"
+    path.write_text(FIXED_WING + "\n[navigation]\nsource = \"gps\"\n")
+    with pytest.raises(missions.MissionError,
+                       match=r"fw.toml: navigation is not a known key \(valid here: initial, logic, mission, route\)"):
+        missions.load(path)
+    path.write_text(FIXED_WING.replace("[logic]", "[logik]"))
+    with pytest.raises(missions.MissionError, match=r"fw.toml: logic is missing"):
+        missions.load(path)
+
+
+@pytest.mark.parametrize("old,new,message", [
+    ("cruise_speed_m_s = 4.0", "cruise_speed_m_s = 1e6", r"route.cruise_speed_m_s must be within \(0, 100\] m/s, got 1000000.0"),
+    ("switching_distance_m = 3.0", "switching_distance_m = 0.0", r"route.switching_distance_m must be within \(0, 10000\] m, got 0.0"),
+    ("[60.0, 0.0, 3.0]]", "[6e4, 0.0, 3.0]]", r"route.waypoints\[2\] must be within 10000 m of the route origin, got \[60000.0, 0.0, 3.0\]"),
+    ("position_m = [0.0, 0.0, 3.0]", "position_m = [0.0, -2e4, 3.0]", r"initial.position_m must be within 10000 m of the route origin"),
+    ("velocity_body_m_s = [4.0, 0.0, 0.0]", "velocity_body_m_s = [1e6, 0.0, 0.0]",
+     r"initial.velocity_body_m_s\[0\] must be within \[-100, 100\] m/s, got 1000000.0"),
+    ("target_altitude_m = 3.0", "target_altitude_m = 1e6", r"logic.target_altitude_m must be within \[-500, 10000\] m, got 1000000.0"),
+    ("duration_s = 4.0", "duration_s = 1e300", r"mission.duration_s must be within \(0, 3600\] s, got 1e\+300"),
+    ('name = "fw"', 'name = "/some/folder"', r"mission.name must be an identifier"),
+    ('name = "fw"', 'name = ""', r"mission.name must be an identifier"),
+    ("output_step_s = 0.02", "output_step_s = 1e-9", r"mission.output_step_s must be within \[0.0001, 10\] s"),
+])
+def test_fixed_wing_ranges(tmp_path, old, new, message):
+    path = tmp_path / "fw.toml"
+    assert old in FIXED_WING
+    path.write_text(FIXED_WING.replace(old, new))
+    with pytest.raises(missions.MissionError, match=f"fw.toml: {message}"):
+        missions.load(path)
+
+
+def test_every_shipped_mission_is_within_the_ranges():
+    from vehicles import registry
+
+    for vehicle in registry.vehicles():
+        for m in missions.missions(vehicle).values():
+            assert missions.NAME_PATTERN.fullmatch(m.name)
+            assert float(np.max(np.linalg.norm(m.waypoints_enu_m, axis=1))) <= missions.ROUTE_RADIUS_M
