@@ -1,7 +1,9 @@
 """The ``flight-diagrams`` command line.
 
-Exit codes: 0 success, 1 a check failed, 2 usage or input errors. Input errors
-print one line naming the problem, never a traceback.
+Exit codes: 0 success, 1 a check failed, 2 usage or input errors, 130 interrupted
+(Ctrl-C). Input errors print one line naming the problem, never a traceback; an
+interrupt prints one line too, and the commands leave nothing half written (every
+artifact is written atomically, and ``qualify`` stages its folders).
 """
 
 from __future__ import annotations
@@ -140,8 +142,11 @@ def main(argv: list[str] | None = None) -> int:
 
             return playback.run(args.mission, args.out, args.duration, args.trace, args.fps, args.vehicle_scale)
     except (ValueError, OSError) as err:
-        print(f"flight-diagrams {args.command}: {err}", file=sys.stderr)
+        print(f"flight-diagrams {args.command}: {' '.join(str(err).split())}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"flight-diagrams {args.command}: interrupted; nothing half-written was left behind", file=sys.stderr)
+        return 130
     return 2
 
 

@@ -25,14 +25,15 @@ layout. The mission stage also writes the canonical 7-column log ``<out>/mission
 do not qualify the proprietary stabilizer. When a check fails, ``open-model scenario assertion
 failed: <details joined by '; '>`` goes to stderr (tooling.md §7.6); the exit code is the caller's.
 
-Stale artifacts: before a mission runs, the regular files of its folder and of its ``plots/``
-are deleted (the reference empties its whole artifact folder; this deletes only what this
-harness writes, so a ``--mission`` run keeps the other missions' evidence), as are the summary
-files and, when the mission stage is selected, ``mission-trajectory.csv``.
+Stale artifacts: nothing is deleted here. ``qualify`` (:mod:`qualification.qualify`) hands
+this harness a fresh staging folder and then replaces each mission folder whole and each
+summary file (:func:`qualification.artifacts.commit`), and marks in the summary what it
+did not rewrite (the other missions of a ``--mission`` run, an earlier ``mission-trajectory.csv``).
 
 Options: :class:`qualification.qualify.Options` ``noise`` and ``seed`` are RDD2 sensor-noise
 settings. The CUBS2 scenarios feed the plant truth to the outer loop, as the reference's
-scenarios do (no sensor, no noise), so both are accepted and ignored (the summary says so).
+scenarios do (no sensor, no noise), so both are accepted and ignored: ``qualify`` says so on
+stderr and the summary says so, naming the options given.
 """
 
 from __future__ import annotations
@@ -561,16 +562,8 @@ def mission_figures(t: StageTable, waypoints) -> dict:
 
 
 SUMMARY_FILES = ("summary.json", "summary.html", "summary.md", "cubs2-qualification-summary.png")
+"""The vehicle-level files of the summary (beside the mission folders)."""
 MISSION_TRAJECTORY = "mission-trajectory.csv"
-
-
-def _clear(folder: Path) -> None:
-    """Delete the regular files of ``folder`` and of ``folder/plots`` (the artifacts this harness writes)."""
-    for sub in (folder, folder / "plots"):
-        if sub.is_dir():
-            for path in sub.iterdir():
-                if path.is_file() or path.is_symlink():
-                    path.unlink()
 
 
 def ordered(missions: dict) -> list:
@@ -602,7 +595,7 @@ def _simulate(mission, label: str, progress):
 def run_stage(mission, out_dir: Path, progress=None) -> StageResult:
     """Fly, check and write one stage; never raises (a failure is a failing check)."""
     name = mission.name
-    folder = Path(out_dir) / name
+    folder = artifacts.under(out_dir, name)
     checks: list[Check] = []
     start = time.perf_counter()
     try:
@@ -673,20 +666,16 @@ def qualify(vehicle, missions: dict, out_dir, options=None, progress=None) -> li
     never raising.
 
     ``options`` (:class:`qualification.qualify.Options`) is accepted and ignored: its noise and
-    seed are RDD2 sensor settings and the CUBS2 scenarios are noiseless truth feedback.
-    ``progress(label, fraction)`` reports the simulation of each mission.
+    seed are RDD2 sensor settings and the CUBS2 scenarios are noiseless truth feedback (the
+    summary names the options given). ``progress(label, fraction)`` reports the simulation of
+    each mission. Files are written into ``out_dir`` as they are produced; ``qualify`` gives a
+    fresh staging folder and replaces the old evidence when this returns.
     """
-    del options  # see the docstring
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     stages = ordered(missions)
-    for name in SUMMARY_FILES:
-        (out / name).unlink(missing_ok=True)
-    if any(m.name == "mission" for m in stages):
-        (out / MISSION_TRAJECTORY).unlink(missing_ok=True)
     results = []
     for mission in stages:
-        _clear(out / mission.name)
         result = run_stage(mission, out, progress)
         if mission.name == "mission" and result.trajectory is not None:
             from .trajectory_log import write_log
@@ -699,7 +688,7 @@ def qualify(vehicle, missions: dict, out_dir, options=None, progress=None) -> li
         results.append(result)
     checks = [c for r in results for c in r.checks]
     try:
-        _summary(vehicle.name, out, results, checks, {m.name: m for m in stages})
+        _summary(vehicle.name, out, results, checks, {m.name: m for m in stages}, options)
     except Exception as err:
         failure = Check("summary", "summary report", False, None, None, "", "",
                         f"could not write the summary: {type(err).__name__}: {err}")
@@ -711,7 +700,20 @@ def qualify(vehicle, missions: dict, out_dir, options=None, progress=None) -> li
     return checks
 
 
-def _summary(vehicle: str, out: Path, results: list, checks: list, missions: dict) -> None:
+def _options_sentence(options) -> str:
+    """What the summary says about the RDD2 noise options (named when they were given)."""
+    given = []
+    if options is not None and getattr(options, "seed", None) is not None:
+        given.append(f"--seed {options.seed}")
+    if options is not None and getattr(options, "noise", True) is False:
+        given.append("--no-noise")
+    if given:
+        return (f"{' and '.join(given)} {'was' if len(given) == 1 else 'were'} given and ignored: CUBS2 has no "
+                f"sensor noise (the scenarios feed the plant truth to the outer loop).")
+    return "The --no-noise and --seed options do not apply: the scenarios feed the plant truth to the outer loop."
+
+
+def _summary(vehicle: str, out: Path, results: list, checks: list, missions: dict, options=None) -> None:
     metrics, pattern_metrics = {}, {}
     figures = {}
     pattern = next((r for r in results if r.name == "pattern" and r.table is not None and len(r.table)), None)
@@ -729,7 +731,6 @@ def _summary(vehicle: str, out: Path, results: list, checks: list, missions: dic
     plots = ", ".join(f"{r.name}/plots/{p.name}" for r in results for p in r.files if p.suffix == ".png")
     shown = ", ".join(f"{k} {v:g}" for k, v in pattern_metrics.items())
     intro = (f"{DISCLAIMER} Stages in order: {', '.join(r.name for r in results)}; each stage is checked (trace "
-             f"integrity, then the criteria of tooling.md §7.4) even when another fails. The --no-noise and --seed "
-             f"options do not apply: the scenarios feed the plant truth to the outer loop."
+             f"integrity, then the criteria of tooling.md §7.4) even when another fails. {_options_sentence(options)}"
              + (f" Pattern metrics: {shown}." if shown else "") + (f" Plots: {plots}." if plots else ""))
     reports.write_summary(out, vehicle, summary, checks, metrics, TITLE, intro, figures)

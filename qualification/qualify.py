@@ -8,6 +8,24 @@ per-mission artifacts under ``out_dir/<mission>/`` and its summary report in
 ``out_dir``. This module selects the missions, prints progress and the summary
 table, and turns the verdict into the exit code: 0 everything passed, 1 a
 criterion failed (2, usage and input errors, is the CLI's).
+
+Everything is checked before anything flies: the vehicle, the mission selection (every
+file loaded and validated), ``--seed`` (an integer in [0, 2^64)) and the destination
+folders (:func:`qualification.artifacts.check_replaceable`: a mission folder is replaced
+only when every file in it was written by a run).
+
+Artifacts: ``<out>/vehicles/<vehicle>/`` (built with :func:`qualification.artifacts.under`,
+so it stays inside ``--out``). The criteria write into a staging folder; when they
+return, each mission folder and summary file is renamed over its old version
+(:func:`qualification.artifacts.commit`): a mission's folder is replaced whole, never
+merged with the files of an earlier run. Entries of the vehicle folder that the run did
+not rewrite (the other missions of a ``--mission`` run) are listed in the summary as
+not rewritten (:func:`qualification.reports.note_not_rewritten`) and on the console. An
+error or Ctrl-C (``KeyboardInterrupt``) removes the staging folder: nothing is half
+written and the earlier evidence stays as it was.
+
+A vehicle flown on truth only (no avionics: CUBS2) has no sensor noise; ``--seed`` and
+``--no-noise`` are accepted for it and ignored, and stderr says so.
 """
 
 from __future__ import annotations
@@ -20,6 +38,7 @@ from pathlib import Path
 from vehicles import missions as mission_files
 from vehicles import registry
 
+from . import artifacts, reports
 from .reports import console_table
 
 
@@ -30,7 +49,13 @@ class Options:
     noise: bool = True
     """False: every mission flies noiseless (``--no-noise``), a diagnostic run."""
     seed: int | None = None
-    """Overrides every mission's noise seed (``--seed``)."""
+    """Overrides every mission's noise seed (``--seed``): an integer in [0, 2^64)."""
+
+    def __post_init__(self):
+        if not isinstance(self.noise, bool):
+            raise ValueError(f"Options.noise must be true or false, got {self.noise!r}")
+        if self.seed is not None:
+            mission_files.check_seed("--seed", self.seed)
 
 
 def select(vehicle: str, mission: str | None):
@@ -63,25 +88,52 @@ class Progress:
             self.stream.flush()
 
 
+def _ignored_options(v: str, options: Options) -> str | None:
+    """The note printed when noise options are given for a vehicle that has no sensor noise."""
+    given = ([f"--seed {options.seed}"] if options.seed is not None else []) + ([] if options.noise else ["--no-noise"])
+    if not given:
+        return None
+    return (f"{v}: {' and '.join(given)} ignored: {v} has no sensor noise (its missions fly on truth feedback, "
+            f"no sensors)")
+
+
 def run(vehicle: str, mission: str | None, out, options: Options, stream=None) -> int:
     known = registry.vehicles()
     if vehicle != "all" and vehicle not in known:
         raise ValueError(f"vehicle must be one of {', '.join(known)} or all, got {vehicle!r}")
     if vehicle == "all" and mission is not None:
         raise ValueError(f"--mission needs a single vehicle ({', '.join(known)}), not all")
+    if not isinstance(options, Options):
+        raise ValueError(f"options must be qualify.Options, got {type(options).__name__}")
     out = Path(out)
     stream = stream or sys.stdout
     vehicles = tuple(known) if vehicle == "all" else (vehicle,)
     selections = {v: select(v, mission) for v in vehicles}  # validate every file before flying anything
+    targets = {v: artifacts.under(out, "vehicles", v) for v in vehicles}
+    for v in vehicles:
+        artifacts.check_replaceable(targets[v], selections[v])
     progress = Progress()
     all_checks = []
     for v in vehicles:
         start = time.perf_counter()
         print(f"qualifying {v}: {', '.join(selections[v])}", file=stream, flush=True)
+        note = _ignored_options(v, options) if known[v].avionics is None else None
+        if note:
+            print(note, file=sys.stderr, flush=True)
         criteria = registry.resolve(known[v].criteria)
-        checks = criteria(known[v], selections[v], out / "vehicles" / v, options, progress)
+        target = targets[v]
+        with artifacts.staged(target) as stage:
+            checks = criteria(known[v], selections[v], stage, options, progress)
+            written = set(artifacts.entries(stage))
+            kept = {name: reports.earlier_entry(target / name) for name in artifacts.entries(target)
+                    if name not in written}
+            reports.note_not_rewritten(stage, kept)
+            artifacts.commit(stage, target)
         print(console_table(checks), file=stream)
+        if kept:
+            print(f"{v}: not rewritten by this run (from earlier runs, not covered by this summary): "
+                  f"{', '.join(kept)}", file=stream)
         print(f"{v}: {'PASS' if all(c.passed for c in checks) else 'FAIL'} in {time.perf_counter() - start:.1f} s, "
-              f"reports in {out / 'vehicles' / v}", file=stream, flush=True)
+              f"reports in {target}", file=stream, flush=True)
         all_checks += checks
     return 0 if all(c.passed for c in all_checks) else 1

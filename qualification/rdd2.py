@@ -1,7 +1,9 @@
 """RDD2 waypoint qualification: fly the missions, evaluate rdd2.md §11.3, write the evidence.
 
 Per mission (``artifacts/vehicles/rdd2/<mission>/``): trace.csv, trajectory.csv,
-plots, report.json/html, provenance.json. Per vehicle: summary.json/html/md with
+plots, report.json/html, provenance.json; a mission that cannot fly still gets its
+folder, with a failing ``flight`` check in report.json (so no earlier passing report
+survives beside a failing run). Per vehicle: summary.json/html/md with
 the cross-mission checks (aided tracks against the truth baseline, ESKF against
 UKF and the recommendation rule).
 
@@ -24,7 +26,7 @@ import numpy as np
 from diagrams import flight
 from estimators.status import ESTIMATOR_STATUS
 
-from . import playback, reports
+from . import artifacts, playback, reports
 from .checks import Check, compare, condition, guarded, within
 from .traces import Trace, trajectory
 
@@ -282,16 +284,20 @@ def qualify(vehicle, missions: dict, out_dir, options, progress) -> list[Check]:
                                progress=lambda f: progress(f"{vehicle.name}/{name}", f))
             return flown.built, Trace(flown.columns, flown.data), flown.wall_s
 
+        folder = artifacts.under(out, name)
         try:
             built, trace, wall = fly()
         except Exception as err:  # a mission that cannot fly fails its stage; the others still run
-            checks.append(Check(name, "flight", False, None, None, "", "", f"{type(err).__name__}: {err}"))
+            failed = [Check(name, "flight", False, None, None, "", "", f"{type(err).__name__}: {err}")]
+            reports.write_mission(folder, vehicle.name, name, failed, {}, description=mission.description)
+            checks += failed
+            results[name] = {"passed": False, "wall_time_s": None}
             continue
         mission_list, mission_metrics = mission_checks(name, built, trace)
         mission_metrics["wall_time_s"] = wall
         mission_metrics["real_time_factor"] = mission.duration_s / wall
         log = trajectory(trace, "plant.state.position_world", "truth.euler_rpy")
-        reports.write_mission(out / name, vehicle.name, name, mission_list, mission_metrics, trace, log,
+        reports.write_mission(folder, vehicle.name, name, mission_list, mission_metrics, trace, log,
                               figures(trace, mission), mission.description,
                               playback_html=playback.for_report(mission, trace))
         checks += mission_list

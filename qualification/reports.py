@@ -127,6 +127,49 @@ def write_summary(out_dir, vehicle: str, results: dict, checks: list[Check], met
     return written
 
 
+def earlier_entry(path) -> dict:
+    """What an entry of a vehicle folder that a run did not rewrite holds: a mission folder's verdict and
+    revision (from its report.json), or just its kind, and when it was last written."""
+    import datetime
+
+    path = Path(path)
+    info = {"kind": "folder" if path.is_dir() else "file",
+            "modified": datetime.datetime.fromtimestamp(path.stat().st_mtime, datetime.timezone.utc)
+            .isoformat(timespec="seconds")}
+    try:
+        report = json.loads((path / "report.json").read_text())
+        info.update(passed=report.get("passed"), revision=(report.get("git") or {}).get("revision"))
+    except (OSError, ValueError, AttributeError):
+        pass
+    return info
+
+
+def note_not_rewritten(out_dir, kept: dict) -> None:
+    """Mark, in the summary files of ``out_dir`` (those present), the ``kept`` entries
+    (``{name: earlier_entry(...)}``) of the vehicle folder: left from earlier runs, not rewritten by this one."""
+    if not kept:
+        return
+    out = Path(out_dir)
+    lines = [f"{name}{'/' if e['kind'] == 'folder' else ''}: from an earlier run ({e['modified']}"
+             + (f", {'PASS' if e['passed'] else 'FAIL'}" if isinstance(e.get("passed"), bool) else "")
+             + (f", revision {e['revision']}" if e.get("revision") else "") + ")" for name, e in kept.items()]
+    heading = "Not rewritten by this run"
+    intro = "These entries of the folder were not rewritten by this run; this summary does not cover them:"
+    if (out / "summary.json").is_file():
+        payload = json.loads((out / "summary.json").read_text())
+        payload["not_rewritten"] = kept
+        _json(out / "summary.json", payload)
+    if (out / "summary.md").is_file():
+        text = (out / "summary.md").read_text().rstrip("\n")
+        artifacts.write_text(out / "summary.md", text + f"\n\n## {heading}\n\n{intro}\n\n"
+                             + "".join(f"- {line}\n" for line in lines))
+    if (out / "summary.html").is_file():
+        page = (out / "summary.html").read_text()
+        section = (f"<h2>{heading}</h2><p>{html.escape(intro)}</p><ul>"
+                   + "".join(f"<li>{html.escape(line)}</li>" for line in lines) + "</ul>")
+        artifacts.write_text(out / "summary.html", page.replace("</body>", section + "\n</body>", 1))
+
+
 def console_table(checks: list[Check]) -> str:
     """A fixed-width table of the checks for the terminal."""
     w_stage = max([5] + [len(c.stage) for c in checks])
