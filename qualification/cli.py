@@ -52,17 +52,20 @@ def _parser() -> argparse.ArgumentParser:
     report = sub.add_parser(
         "mission-report", allow_abbrev=False,
         help="the RDD2 trace report of one mission (live, or replayed from a receipted trace); not acceptance",
-        description="Fly the optical-flow or GPS mission (or replay a receipted trace CSV), validate the trace and "
-        "write the PNG, self-contained HTML, JSON observation report, selected CSV and its receipt. A trace report, "
-        "not flight acceptance or mission qualification.",
+        description="Fly the optical-flow or GPS mission, or a multirotor mission file of your own (or replay a "
+        "receipted trace CSV), validate the trace and write the PNG, self-contained HTML, JSON observation report, "
+        "selected CSV and its receipt. A trace report, not flight acceptance or mission qualification.",
     )
-    report.add_argument("mode", choices=("optical", "gps"))
+    report.add_argument("mode", metavar="MODE|FILE.toml",
+                        help="optical, gps, or the path of a multirotor mission file (its navigation source picks "
+                        "the mode)")
     report.add_argument("--stop-time", type=float, default=None, metavar="S",
-                        help="stop time in s, a multiple of the step (default: 45)")
+                        help="stop time in s, a multiple of the step, at most 3600 (default: the mission's, 45)")
     report.add_argument("--step", type=float, default=None, metavar="S",
-                        help="output step in s, a multiple of 0.005 (default: 0.005)")
+                        help="output step in s, a multiple of 0.005 (default: the mission's, 0.005)")
     report.add_argument("--out", "--output-dir", dest="out", default=None, metavar="DIR",
-                        help="output folder (default: artifacts/vehicles/rdd2/mission-report/<mode>)")
+                        help="output folder (default: artifacts/vehicles/rdd2/mission-report/<mode>; a file: "
+                        "artifacts/vehicles/<vehicle>/mission-report/<mission>)")
     report.add_argument("--drake-csv", "--replay", dest="drake_csv", default=None, metavar="TRACE.csv",
                         help="replay this receipted trace instead of simulating (needs --drake-receipt)")
     report.add_argument("--drake-receipt", "--receipt", dest="drake_receipt", default=None, metavar="RECEIPT.json",

@@ -1,4 +1,4 @@
-"""The RDD2 mission trace report (tooling.md §9 mapped onto Drake): ``flight-diagrams mission-report optical|gps``.
+"""The RDD2 mission trace report (tooling.md §9 mapped onto Drake): ``flight-diagrams mission-report optical|gps|FILE.toml``.
 
 A trace report, not flight acceptance or mission qualification: it flies (or
 replays) one explicit mission, validates the trace, and writes into the output
@@ -15,9 +15,20 @@ position drift is reported with no threshold), ``gps`` flies ``eskf_gps`` (the
 0.5 m navigation-error criterion is shown as a model diagnostic). No pass/fail
 verdict is issued in either mode.
 
-Live run (the default): 45 s at a 5 ms step; ``--stop-time`` and ``--step``
-override (the step must be a multiple of 5 ms, the stop time a multiple of the
-step). The source tree is checked before and after the run with
+A user's own mission: in place of the mode, the path of a mission file (``*.toml``) of a
+multirotor vehicle, loaded and validated exactly as the shipped ones
+(:func:`vehicles.missions.load`); its ``navigation.source`` picks the mode (``optical_flow``
+-> optical, ``gps`` -> gps; a truth mission has no aiding to report and is refused). Its
+report goes to ``artifacts/vehicles/<vehicle>/mission-report/<mission name>/`` by default,
+its files are named ``<vehicle>-<mission name>-mission.*``, and its receipt names the file
+(relative to the project, else absolute; a file outside the package sources makes the
+tree dirty, as below).
+
+Live run (the default): the mission's own duration and output step (45 s at a 5 ms step
+for the shipped ones); ``--stop-time`` and ``--step`` override (the step must be a multiple
+of 5 ms, the stop time a multiple of the step and at most 3600 s, the longest mission
+duration: at most 720,001 samples, checked before anything flies). The source tree is
+checked before and after the run with
 :func:`qualification.provenance.git_state` (package sources, ``pyproject.toml``)
 extended to the mission file (it must be tracked and lie among the package
 sources). A dirty tree is labelled ``<revision>-dirty``, never as the clean
@@ -79,6 +90,10 @@ REPORT_SCHEMA = "rdd2-mission-trace-report-v1"
 ENGINE = "drake"
 DEFAULT_STOP_TIME_S = 45.0
 DEFAULT_STEP_S = 0.005
+MAX_STOP_TIME_S = 3600.0
+"""The longest stop time: the longest mission duration (:data:`vehicles.missions.DURATION_S`)."""
+MAX_SAMPLES = 1_000_000
+"""The most output samples of a report (:data:`vehicles.missions.MAX_OUTPUT_SAMPLES`)."""
 BASE_STEP_S = 0.005
 """Every output step is a multiple of the 5 ms guidance tick (the missions' output step)."""
 GPS_DIAGNOSTIC_CRITERION_M = 0.5
@@ -101,6 +116,14 @@ class Mode:
     mission: str
     aiding: str
     aiding_signals: tuple[str, ...]
+    vehicle: str = "rdd2"
+    """The vehicle that flies ``mission``."""
+    stem: str = ""
+    """The output files' stem (default ``rdd2-<name>``, a user's mission ``<vehicle>-<mission>``)."""
+
+    @property
+    def file_stem(self) -> str:
+        return self.stem or f"{self.vehicle}-{self.name}"
 
 
 MODES = {
@@ -135,14 +158,18 @@ RECEIPT_KEYS = ("schema", "engine", "mode", "model", "mission_file", "mission_sh
 # --- arguments ---------------------------------------------------------------------------------
 
 
-def output_grid(stop_time_s=None, step_s=None) -> tuple[float, float, int]:
-    """``(stop, step, samples)``; refuses a step that is not a multiple of 5 ms or a stop time off the step grid."""
-    stop = DEFAULT_STOP_TIME_S if stop_time_s is None else stop_time_s
-    step = DEFAULT_STEP_S if step_s is None else step_s
+def output_grid(stop_time_s=None, step_s=None, default_stop_s: float = DEFAULT_STOP_TIME_S,
+                default_step_s: float = DEFAULT_STEP_S) -> tuple[float, float, int]:
+    """``(stop, step, samples)``; refuses a step that is not a multiple of 5 ms, a stop time off the step grid
+    or beyond :data:`MAX_STOP_TIME_S`, and more than :data:`MAX_SAMPLES` samples (before anything is allocated)."""
+    stop = default_stop_s if stop_time_s is None else stop_time_s
+    step = default_step_s if step_s is None else step_s
     for flag, value in (("--stop-time", stop), ("--step", step)):
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
             raise ValueError(f"{flag} must be a finite number > 0 s, got {value!r}")
     stop, step = float(stop), float(step)
+    if stop > MAX_STOP_TIME_S:
+        raise ValueError(f"--stop-time must be at most {MAX_STOP_TIME_S:g} s (the longest mission), got {stop!r}")
     ticks = step / BASE_STEP_S
     if abs(ticks - round(ticks)) > 1e-9:
         raise ValueError(f"--step must be a multiple of {BASE_STEP_S} s, got {step!r}")
@@ -151,6 +178,9 @@ def output_grid(stop_time_s=None, step_s=None) -> tuple[float, float, int]:
     intervals = stop / step
     if abs(intervals - round(intervals)) > 1e-9:
         raise ValueError(f"--stop-time must be a multiple of --step {step!r} s, got {stop!r}")
+    if intervals + 1 > MAX_SAMPLES:
+        raise ValueError(f"--stop-time {stop!r} s at --step {step!r} s gives {int(round(intervals)) + 1} samples, "
+                         f"at most {MAX_SAMPLES}")
     return stop, step, int(round(intervals)) + 1
 
 
@@ -176,13 +206,38 @@ def mission_file(mode: Mode):
     """``(mission, path, path relative to the project)`` for ``mode``'s shipped mission."""
     from vehicles import missions
 
-    m = missions.mission("rdd2", mode.mission)
-    path = (missions.PACKAGE_ROOT / m.source).resolve()
+    m = missions.mission(mode.vehicle, mode.mission)
+    return (m, *_project_path((missions.PACKAGE_ROOT / m.source).resolve()))
+
+
+def _project_path(path: Path) -> tuple[Path, str]:
+    """``(path, its name in a receipt)``: relative to the project when inside it, else absolute."""
     try:
-        rel = path.relative_to(provenance.PROJECT_ROOT).as_posix()
+        return path, path.relative_to(provenance.PROJECT_ROOT).as_posix()
     except ValueError:
-        rel = str(path)
-    return m, path, rel
+        return path, str(path)
+
+
+def resolve(spec: str):
+    """``(mode, mission, path, receipt name)`` of ``optical``, ``gps`` or a multirotor mission file ``*.toml``."""
+    from vehicles import missions, registry
+
+    if spec in MODES:
+        return (MODES[spec], *mission_file(MODES[spec]))
+    if not spec.endswith(".toml"):
+        raise ValueError(f"mode must be one of {', '.join(MODES)} or a mission file (*.toml), got {spec!r}")
+    path = Path(spec).expanduser().resolve()
+    m = missions.load(path)
+    kind = registry.vehicle(m.vehicle).mission_kind
+    if kind != "multirotor":
+        raise ValueError(f"{m.source}: a {kind} mission ({m.vehicle}); the mission report is of multirotor missions")
+    sources = {"optical_flow": "optical", "gps": "gps"}
+    if m.navigation_source not in sources:
+        raise ValueError(f"{m.source}: navigation.source must be optical_flow or gps for a mission report (it reports "
+                         f"the aided estimator), got {m.navigation_source!r}")
+    base = MODES[sources[m.navigation_source]]
+    mode = replace(base, mission=m.name, vehicle=m.vehicle, stem=f"{m.vehicle}-{m.name}")
+    return (mode, m, *_project_path(path))
 
 
 def source_tree(mission_path: Path) -> dict:
@@ -447,7 +502,7 @@ def render_png(mode: Mode, data: np.ndarray, label: str) -> bytes:
     err = navigation_error(data)
     fig = Figure(figsize=(16, 9), dpi=DPI, layout="constrained")
     axes = fig.subplots(2, 3)
-    fig.suptitle(f"RDD2 {mode.mission} — {mode.aiding} mission\nTrace report — not flight acceptance "
+    fig.suptitle(f"{mode.vehicle.upper()} {mode.mission} — {mode.aiding} mission\nTrace report — not flight acceptance "
                  f"(engine {ENGINE}, revision {label})")
     ax = axes[0, 0]
     ax.plot(ref[:, 0], ref[:, 1], "k--", linewidth=1.0, label="reference")
@@ -501,7 +556,7 @@ def render_png(mode: Mode, data: np.ndarray, label: str) -> bytes:
 
 def render_html(mode: Mode, png_name: str, png: bytes, report_json: str, label: str) -> str:
     """The self-contained page (tooling.md §9.6, §13): scope sentence, the PNG inlined, the JSON report."""
-    title = f"RDD2 {mode.mission} mission report"
+    title = f"{mode.vehicle.upper()} {mode.mission} mission report"
     heading = Path(png_name).stem.replace("-", " ").title()
     data = base64.b64encode(png).decode("ascii")
     return "\n".join([
@@ -559,18 +614,23 @@ def _csv_bytes(data: np.ndarray) -> bytes:
     return buf.getvalue().encode("utf-8")
 
 
+def default_out(mode: Mode) -> Path:
+    """``artifacts/vehicles/rdd2/mission-report/<mode>`` (a user's mission: ``.../<vehicle>/mission-report/<mission>``)."""
+    if not mode.stem:
+        return artifacts.under(DEFAULT_OUT, mode.name)
+    return artifacts.under(Path("artifacts"), "vehicles", mode.vehicle, "mission-report", mode.mission)
+
+
 def run(mode_name: str, stop_time_s=None, step_s=None, out=None, trace_csv=None, receipt=None) -> int:
-    """Live (no ``trace_csv``) or replayed report of ``mode_name``; returns 0 or raises one-line ValueError."""
-    if mode_name not in MODES:
-        raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode_name!r}")
-    mode = MODES[mode_name]
+    """Live (no ``trace_csv``) or replayed report of ``mode_name`` (a mode, or a mission file path); returns 0
+    or raises one-line ValueError."""
     if (trace_csv is None) != (receipt is None):
         raise ValueError("--drake-csv needs --drake-receipt" if receipt is None else "--drake-receipt needs --drake-csv")
-    stop, step, _ = output_grid(stop_time_s, step_s)
-    out = Path(out) if out is not None else DEFAULT_OUT / mode.name
+    mode, m, mission_path, mission_rel = resolve(mode_name)
+    stop, step, _ = output_grid(stop_time_s, step_s, m.duration_s, m.output_step_s)
+    out = Path(out) if out is not None else default_out(mode)
     python = python_identity()
-    m, mission_path, mission_rel = mission_file(mode)
-    png_name, html_name = f"rdd2-{mode.name}-mission.png", f"rdd2-{mode.name}-mission.html"
+    png_name, html_name = f"{mode.file_stem}-mission.png", f"{mode.file_stem}-mission.html"
 
     if trace_csv is not None:
         csv_path, receipt_path = Path(trace_csv), Path(receipt)

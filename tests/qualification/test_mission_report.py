@@ -136,6 +136,8 @@ def test_default_grid_is_45_s_at_5_ms_with_9001_samples():
     (["--stop-time", "2.0025"], "--stop-time must be a multiple of --step 0.005 s, got 2.0025"),
     (["--stop-time", "1", "--step", "0.015"], "--stop-time must be a multiple of --step 0.015 s"),
     (["--stop-time", "0.005", "--step", "0.01"], "must not exceed --stop-time"),
+    (["--stop-time", "1e12"], "--stop-time must be at most 3600 s (the longest mission), got 1000000000000.0"),
+    (["--stop-time", "3600.005"], "--stop-time must be at most 3600 s"),
     (["--replay", "trace.csv"], "--drake-csv needs --drake-receipt"),
     (["--receipt", "receipt.json"], "--drake-receipt needs --drake-csv"),
 ])
@@ -143,6 +145,23 @@ def test_bad_grid_or_half_a_replay_is_refused_before_anything_runs(tmp_path, arg
     out = tmp_path / "out"
     rc, _, err = _main(["mission-report", "gps", "--out", str(out), *args])
     assert_refused(rc, err, out, fragment)
+
+
+def test_the_longest_grid_is_checked_before_anything_is_allocated(monkeypatch):
+    """``--stop-time 1e12`` used to try to allocate 1.4 PiB and exit 1 with a traceback."""
+    assert mission_report.output_grid(3600.0, 0.005) == (3600.0, 0.005, 720001)
+    monkeypatch.setattr(mission_report, "MAX_SAMPLES", 100)
+    with pytest.raises(ValueError, match=r"--stop-time 1.0 s at --step 0.005 s gives 201 samples, at most 100"):
+        mission_report.output_grid(1.0, 0.005)
+
+
+def test_the_console_refuses_a_huge_stop_time_in_one_line(tmp_path):
+    run = subprocess.run([sys.executable, "-m", "qualification.cli", "mission-report", "gps", "--stop-time", "1e12",
+                          "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 2 and "Traceback" not in run.stderr
+    assert run.stderr.strip().splitlines() == [
+        f"{PREFIX}--stop-time must be at most 3600 s (the longest mission), got 1000000000000.0"]
+    assert not (tmp_path / "out").exists()
 
 
 def test_abbreviated_options_are_usage_errors():
@@ -572,3 +591,98 @@ def test_real_optical_mission_report(tmp_path):
     assert drake["diagnostics"]["absolute_position_observability"]["threshold_m"] is None
     assert report["aiding"] == "optical flow" and report["model"] == "eskf_optical_flow"
     assert "wrote" in stdout
+
+
+# --- a user's own mission file -------------------------------------------------------------------
+
+
+def user_mission(tmp_path, name="my_gps", **changes) -> "Path":
+    """A copy of the shipped eskf_gps mission under another name (and ``changes``: old text -> new text)."""
+    from vehicles import missions
+
+    text = (missions.PACKAGE_ROOT / "rdd2" / "missions" / "eskf_gps.toml").read_text()
+    text = text.replace('name = "eskf_gps"', f'name = "{name}"')
+    for old, new in changes.items():
+        assert old in text, old
+        text = text.replace(old, new)
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    return path
+
+
+def test_a_users_mission_file_is_reported_and_replayed(git, fake_fly, tmp_path):
+    path = user_mission(tmp_path)
+    out = tmp_path / "out"
+    rc, stdout, err = _main(["mission-report", str(path), "--out", str(out), "--stop-time", "1"])
+    assert rc == 0, err
+    (mission, duration), = fake_fly
+    assert mission.name == "my_gps" and duration == 1.0 and mission.output_step_s == 0.005
+    receipt = json.loads((out / "drake-receipt.json").read_text())
+    assert receipt["mode"] == "gps" and receipt["model"] == "my_gps" and receipt["mission_file"] == str(path)
+    assert receipt["mission_sha256"] == provenance.sha256(path)
+    assert receipt["model_dirty"] is True  # a file outside the package sources is not the revision
+    report = json.loads((out / "report.json").read_text())
+    assert report["revision_label"] == f"{REV}-dirty"
+    assert any("(outside the project)" in f for f in report["source_tree"]["before"]["dirty_files"])
+    assert sorted(p.name for p in out.iterdir()) == ["drake-receipt.json", "drake-selected.csv",
+                                                     "rdd2-my_gps-mission.html", "rdd2-my_gps-mission.png", "report.json"]
+    assert "RDD2 my_gps mission report" in (out / "rdd2-my_gps-mission.html").read_text()
+    fake_fly.clear()
+    rc, _, err = _main(["mission-report", str(path), "--replay", str(out / "drake-selected.csv"), "--receipt",
+                        str(out / "drake-receipt.json"), "--stop-time", "1", "--out", str(tmp_path / "again")])
+    assert rc == 0, err
+    assert not fake_fly
+    # the shipped gps mode does not accept the user's receipt
+    rc, _, err = _main(["mission-report", "gps", "--replay", str(out / "drake-selected.csv"), "--receipt",
+                        str(out / "drake-receipt.json"), "--stop-time", "1", "--out", str(tmp_path / "other")])
+    assert_refused(rc, err, tmp_path / "other", "model must be 'eskf_gps', got 'my_gps'")
+
+
+def test_a_users_mission_defaults_to_its_own_duration_and_step(git, fake_fly, tmp_path, monkeypatch):
+    path = user_mission(tmp_path, "short_gps", **{"duration_s = 45.0": "duration_s = 2.0",
+                                                  "output_step_s = 0.005": "output_step_s = 0.01"})
+    monkeypatch.chdir(tmp_path)
+    rc, _, err = _main(["mission-report", str(path)])
+    assert rc == 0, err
+    (mission, duration), = fake_fly
+    assert duration == 2.0 and mission.output_step_s == 0.01
+    out = tmp_path / "artifacts" / "vehicles" / "rdd2" / "mission-report" / "short_gps"
+    assert json.loads((out / "report.json").read_text())["engines"]["drake"]["trace_validation"]["samples"] == 201
+
+
+@pytest.mark.parametrize("changes, fragment", [
+    ({"output_step_s = 0.005": "output_step_s = 1e-9"}, "mission.output_step_s must be within [0.0001, 10] s"),
+    ({'name = "my_gps"': 'name = "/tmp/elsewhere"'}, "mission.name must be an identifier"),
+    ({'source = "gps"': 'source = "truth"'}, "navigation.source must be optical_flow or gps for a mission report"),
+    ({"[noise]": "[noise]\nsed = 1"}, "noise.sed is not a known key"),
+])
+def test_a_users_mission_is_validated_like_the_shipped_ones(git, fake_fly, tmp_path, changes, fragment):
+    path = user_mission(tmp_path, **changes)
+    out = tmp_path / "out"
+    rc, _, err = _main(["mission-report", str(path), "--out", str(out)])
+    assert_refused(rc, err, out, fragment)
+    assert not fake_fly
+
+
+def test_other_missions_and_modes_are_refused(git, fake_fly, tmp_path):
+    from vehicles import missions
+
+    out = tmp_path / "out"
+    rc, _, err = _main(["mission-report", str(missions.PACKAGE_ROOT / "cubs2" / "missions" / "altitude.toml"),
+                        "--out", str(out)])
+    assert_refused(rc, err, out, "a fixed_wing mission (cubs2); the mission report is of multirotor missions")
+    rc, _, err = _main(["mission-report", "radar", "--out", str(out)])
+    assert_refused(rc, err, out, "mode must be one of optical, gps or a mission file (*.toml), got 'radar'")
+    rc, _, err = _main(["mission-report", str(tmp_path / "absent.toml"), "--out", str(out)])
+    assert_refused(rc, err, out, "absent.toml: no such mission file")
+    assert not fake_fly
+
+
+def test_a_real_flight_of_a_users_mission(tmp_path):
+    path = user_mission(tmp_path, "my_flow", **{'source = "gps"': 'source = "optical_flow"'})
+    out = tmp_path / "out"
+    rc, stdout, err = _main(["mission-report", str(path), "--stop-time", "0.5", "--out", str(out)])
+    assert rc == 0, err
+    report = json.loads((out / "report.json").read_text())
+    assert report["model"] == "my_flow" and report["mode"] == "optical" and report["aiding"] == "optical flow"
+    assert report["engines"]["drake"]["trace_validation"]["samples"] == 101
