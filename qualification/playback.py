@@ -6,7 +6,8 @@
                              [--fps N] [--vehicle-scale S]
 
 ``VEHICLE/MISSION`` names a shipped mission (``rdd2/truth``, ``cubs2/pattern``; a bare mission
-name works when exactly one vehicle has it). Without ``--trace`` the mission is flown (its first
+name works when exactly one vehicle has it), or is the path of a mission file of your own
+(``*.toml``, validated as the shipped ones are). Without ``--trace`` the mission is flown (its first
 ``--duration`` seconds when given) through :func:`diagrams.flight.fly`; with ``--trace`` the trace.csv that ``qualify`` wrote is replayed, no
 simulator needed (``--duration`` then cuts the replay). The page goes to ``--out`` (default
 ``artifacts/playback/<vehicle>/<mission>.html``), written atomically; bad input (unknown mission,
@@ -363,7 +364,8 @@ def for_report(mission, trace: Trace | None) -> str | None:
 
 
 def default_out(mission) -> Path:
-    return Path("artifacts") / "playback" / mission.vehicle / f"{mission.name}.html"
+    """``artifacts/playback/<vehicle>/<mission>.html`` (plain names, checked to stay under ``artifacts``)."""
+    return artifacts.under(Path("artifacts"), "playback", mission.vehicle, f"{mission.name}.html")
 
 
 def run(spec: str, out=None, duration_s: float | None = None, trace_path=None, fps: float = DEFAULT_FPS,

@@ -240,3 +240,52 @@ def test_for_report_never_fails_a_mission(capsys):
     data[3, 1] = np.nan
     assert playback.for_report(m, Trace(tuple(columns), data)) is None
     assert "playback rdd2/truth: not written" in capsys.readouterr().err
+
+
+# --- a user's own mission file -------------------------------------------------------------------
+
+
+def user_file(tmp_path, vehicle="cubs2", name="my_hold", **changes):
+    """A copy of a shipped mission (cubs2 altitude, rdd2 truth) under another name, with ``changes``."""
+    from vehicles import missions
+
+    shipped = {"cubs2": "altitude", "rdd2": "truth"}[vehicle]
+    text = (missions.PACKAGE_ROOT / vehicle / "missions" / f"{shipped}.toml").read_text()
+    text = text.replace(f'name = "{shipped}"', f'name = "{name}"')
+    for old, new in changes.items():
+        assert old in text, old
+        text = text.replace(old, new)
+    path = tmp_path / "user" / f"{name}.toml"
+    path.parent.mkdir(exist_ok=True)
+    path.write_text(text)
+    return path
+
+
+def test_a_users_mission_file_is_flown_and_replayed(tmp_path, monkeypatch):
+    path = user_file(tmp_path)
+    out = tmp_path / "flown.html"
+    assert cli.main(["playback", str(path), "--duration", "0.5", "--out", str(out)]) == 0
+    page = out.read_text()
+    assert "my_hold" in page and "simulated 0.5 s" in page
+    trace = write_trace(tmp_path / "trace.csv", "rdd2")
+    rdd2_path = user_file(tmp_path, "rdd2", "my_box")
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["playback", str(rdd2_path), "--trace", str(trace)]) == 0
+    page = (tmp_path / "artifacts" / "playback" / "rdd2" / "my_box.html").read_text()
+    assert "my_box" in page and f"replayed from {trace}" in page
+
+
+@pytest.mark.parametrize("changes, words", [
+    ({'name = "my_hold"': 'name = "../../escape"'}, "mission.name must be an identifier"),
+    ({"duration_s = 16.0": "duration_s = 1e300"}, "mission.duration_s must be within (0, 3600] s, got 1e+300"),
+    ({"output_step_s = 0.02": "output_step_s = 1e-9"}, "mission.output_step_s must be within [0.0001, 10] s"),
+    ({"cruise_speed_m_s = 4.0": "cruise_speed_m_s = 1e6"}, "route.cruise_speed_m_s must be within (0, 100] m/s"),
+    ({"[logic]": "[logic]\nlaps = 2"}, "logic.laps is not a known key"),
+])
+def test_a_users_mission_file_is_validated_like_the_shipped_ones(tmp_path, capsys, changes, words):
+    path = user_file(tmp_path, **changes)
+    out = tmp_path / "page.html"
+    assert cli.main(["playback", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"flight-diagrams playback: {path}: ") and err.count("\n") == 1, err
+    assert words in err and not out.exists()
