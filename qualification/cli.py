@@ -40,6 +40,9 @@ def _parser() -> argparse.ArgumentParser:
     compare.add_argument("gold", metavar="GOLD", help="the gold-standard log, [LABEL=]PATH")
     compare.add_argument("candidates", metavar="CANDIDATE", nargs="+", help="a candidate log, [LABEL=]PATH")
     compare.add_argument("--out", "--output", default="artifacts/compare", help="output folder (default: %(default)s)")
+    compare.add_argument("--no-time-shift", action="store_true",
+                         help="compare the logs on their own timestamps (default: both shifted to start at 0 s, "
+                         "with a warning when their start times differ)")
     for option, dest, default in (
         ("--duration-delta-max-s", "duration_delta_s", "0.25 s"),
         ("--position-rmse-max-m", "position_rmse_m", "1.0 m"),
@@ -134,7 +137,8 @@ def main(argv: list[str] | None = None) -> int:
             from . import trajectory_compare
 
             limits = {k: v for k in trajectory_compare.LIMIT_FIELDS if (v := getattr(args, k)) is not None}
-            return trajectory_compare.run(args.gold, args.candidates, args.out, limits)
+            return trajectory_compare.run(args.gold, args.candidates, args.out, limits,
+                                          time_shift=not args.no_time_shift)
         if args.command == "mission-report":
             from . import mission_report
 

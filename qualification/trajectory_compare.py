@@ -27,6 +27,19 @@ Coverage: a candidate shorter than the gold log is compared over the overlap onl
 duration check, and the report states the compared span. A longer candidate's
 tail is ignored the same way.
 
+Time shift: step 1 re-bases both logs, so logs at 0-20 s and at 1000-1020 s compare as
+if they were simultaneous. When the start times differ by more than
+:data:`TIME_SHIFT_TOLERANCE_S` (1 ms) the comparison carries a warning (stderr, the JSON
+``warnings`` of that candidate and the Markdown report) and ``start_offset_s`` in its
+metrics (candidate start minus gold start, in the logs' own times). ``--no-time-shift``
+(``time_shift=False``) compares the logs on their own timestamps instead: the evaluation
+times are the gold timestamps within both logs' spans, the duration delta is
+``|start difference| + |end difference|`` (the time the two logs do not share), and logs
+that share no time at all are an input error naming both files.
+
+Plots: every plotted line is thinned to about :data:`PLOT_POINTS` points (for time series
+the min and max of each run of samples, so no spike is lost); the metrics use every sample.
+
 Outputs, in the output folder (default ``artifacts/compare/``):
 ``trajectory-comparison.png`` (overview), ``trajectory-position.png``,
 ``trajectory-attitude.png``, ``trajectory-errors.png`` (dpi 180),
@@ -167,7 +180,7 @@ def _max(errors) -> float:
 class Comparison:
     """One candidate against the gold log: metrics, checks, verdict and the per-sample series (not serialised).
 
-    Series are at the gold timestamps (re-based) used for the comparison:
+    Series are at the gold timestamps used for the comparison (re-based unless ``time_shift=False``):
     ``position_delta_m`` and ``attitude_delta_rad`` are candidate minus gold
     (angles wrapped), shape (k, 3).
     """
@@ -182,18 +195,52 @@ class Comparison:
     horizontal_error_m: np.ndarray = field(repr=False)
     altitude_error_m: np.ndarray = field(repr=False)
     attitude_error_deg: np.ndarray = field(repr=False)
+    notes: tuple = ()
+    """Warnings, one sentence each (see :attr:`warnings`)."""
+
+    @property
+    def warnings(self) -> list[str]:
+        """What the comparison could not judge by its checks (a start-time shift)."""
+        return list(self.notes)
 
     @property
     def failed(self) -> list[str]:
         return [name for name, ok in self.checks.items() if not ok]
 
 
-def compare(reference: TrajectoryLog, candidate: TrajectoryLog, limits: Limits = Limits()) -> Comparison:
-    """Compare ``candidate`` with the gold ``reference`` (tooling.md §10 steps 1-6, plus extra metrics)."""
-    ref, cand = reference.rebased(), candidate.rebased()
-    ref_duration, cand_duration = ref.duration_s, cand.duration_s
-    overlap = min(ref_duration, cand_duration)
-    used = ref.time_s <= overlap
+TIME_SHIFT_TOLERANCE_S = 1e-3
+"""Start times further apart than this are reported when the logs are re-based (see the module notes)."""
+
+
+def compare(reference: TrajectoryLog, candidate: TrajectoryLog, limits: Limits = Limits(), *,
+            time_shift: bool = True) -> Comparison:
+    """Compare ``candidate`` with the gold ``reference`` (tooling.md §10 steps 1-6, plus extra metrics);
+    ``time_shift=False`` compares them on their own timestamps (see the module notes)."""
+    start_offset = float(candidate.time_s[0] - reference.time_s[0])
+    end_offset = float(candidate.time_s[-1] - reference.time_s[-1])
+    notes = []
+    if time_shift:
+        ref, cand = reference.rebased(), candidate.rebased()
+        ref_duration, cand_duration = ref.duration_s, cand.duration_s
+        lo, hi = 0.0, min(ref_duration, cand_duration)
+        duration_delta = abs(cand_duration - ref_duration)
+        if abs(start_offset) > TIME_SHIFT_TOLERANCE_S:
+            notes.append(f"starts {_g(abs(start_offset))} s {'after' if start_offset > 0 else 'before'} the gold log "
+                         f"({_g(float(candidate.time_s[0]))} s against "
+                         f"{_g(float(reference.time_s[0]))} s); both were shifted to start at 0 s, so their times "
+                         f"were compared as simultaneous (--no-time-shift compares their own times)")
+    else:
+        ref, cand = reference, candidate
+        ref_duration, cand_duration = ref.duration_s, cand.duration_s
+        lo, hi = max(ref.time_s[0], cand.time_s[0]), min(ref.time_s[-1], cand.time_s[-1])
+        duration_delta = abs(start_offset) + abs(end_offset)
+        if not hi >= lo or not np.any((ref.time_s >= lo) & (ref.time_s <= hi)):
+            raise ValueError(f"{candidate.source} ({_g(float(cand.time_s[0]))} to {_g(float(cand.time_s[-1]))} s) and "
+                             f"the gold log {reference.source} ({_g(float(ref.time_s[0]))} to "
+                             f"{_g(float(ref.time_s[-1]))} s) share no time: without --no-time-shift both are "
+                             f"shifted to start at 0 s")
+    overlap = float(hi - lo)
+    used = (ref.time_s >= lo) & (ref.time_s <= hi)
     t = ref.time_s[used]
     at = interpolate(cand.time_s, np.column_stack([cand.position_m, cand.euler_rad]), t, angle_columns=(3, 4, 5))
     dp = at[:, :3] - ref.position_m[used]
@@ -207,7 +254,8 @@ def compare(reference: TrajectoryLog, candidate: TrajectoryLog, limits: Limits =
         # the reference's metrics (tooling.md §10 step 5)
         "reference_duration_s": ref_duration,
         "candidate_duration_s": cand_duration,
-        "duration_delta_s": abs(cand_duration - ref_duration),
+        "duration_delta_s": duration_delta,
+        "start_offset_s": start_offset,
         "overlap_s": overlap,
         "samples_compared": int(t.shape[0]),
         "position_rmse_m": rmse(position),
@@ -232,7 +280,7 @@ def compare(reference: TrajectoryLog, candidate: TrajectoryLog, limits: Limits =
     return Comparison(
         metrics=metrics, checks=verdicts, passed=all(verdicts.values()), time_s=t,
         position_delta_m=dp, attitude_delta_rad=da, position_error_m=position, horizontal_error_m=horizontal,
-        altitude_error_m=altitude, attitude_error_deg=attitude,
+        altitude_error_m=altitude, attitude_error_deg=attitude, notes=tuple(notes),
     )
 
 
@@ -284,6 +332,36 @@ def load(gold: str, candidates) -> tuple[Entry, list[Entry]]:
 # --- plots -------------------------------------------------------------------------------
 
 
+PLOT_POINTS = 4_000
+"""A plotted line has at most about this many points: two (the min and max) per pixel column of a figure
+about 2000 pixels wide."""
+
+
+def thin(t, y, most: int = PLOT_POINTS):
+    """``(t, y)`` for a line plot of at most about ``most`` points: the first and last sample and, in each of
+    ``most / 2`` equal runs of samples, its smallest and largest value (an envelope: no spike is lost)."""
+    t, y = np.asarray(t), np.asarray(y, dtype=float)
+    n = y.shape[0]
+    if n <= most:
+        return t, y
+    bins = most // 2
+    width = -(-n // bins)
+    padded = np.full(bins * width, np.nan)
+    padded[:n] = y
+    runs = padded.reshape(bins, width)
+    used = ~np.all(np.isnan(runs), axis=1)
+    offsets = np.arange(bins)[used] * width
+    runs = runs[used]
+    keep = np.unique(np.concatenate([[0, n - 1], offsets + np.nanargmin(runs, axis=1),
+                                     offsets + np.nanargmax(runs, axis=1)]))
+    return t[keep], y[keep]
+
+
+def stride(n: int, most: int = PLOT_POINTS) -> np.ndarray:
+    """Evenly spaced sample indices (first and last included) for a path plot of at most ``most`` points."""
+    return np.arange(n) if n <= most else np.unique(np.linspace(0, n - 1, most).round().astype(int))
+
+
 def _colours(n: int) -> list[str]:
     import matplotlib
 
@@ -309,9 +387,11 @@ def _from_zero(ax, *series) -> None:
 class _Plotter:
     """Figures for one comparison run; every log keeps one colour across all panels."""
 
-    def __init__(self, gold: Entry, candidates: list[Entry], comparisons: list[Comparison], limits: Limits):
+    def __init__(self, gold: Entry, candidates: list[Entry], comparisons: list[Comparison], limits: Limits,
+                 time_shift: bool = True):
         self.gold, self.candidates, self.comparisons, self.limits = gold, candidates, comparisons, limits
-        self.logs = [gold.log.rebased()] + [c.log.rebased() for c in candidates]
+        shown = (lambda log: log.rebased()) if time_shift else (lambda log: log)
+        self.logs = [shown(gold.log)] + [shown(c.log) for c in candidates]
         self.colours = [GOLD_COLOUR] + _colours(len(candidates))
         self.labels = [f"gold: {gold.label}"] + [
             f"{c.label} ({'PASS' if r.passed else 'FAIL'})" for c, r in zip(candidates, comparisons)
@@ -324,7 +404,7 @@ class _Plotter:
 
     def _lines(self, ax, ys, style="-", labelled=True):
         for i, (log, y) in enumerate(zip(self.logs, ys)):
-            ax.plot(log.time_s, y, style, color=self.colours[i], linewidth=self.widths[i],
+            ax.plot(*thin(log.time_s, y), style, color=self.colours[i], linewidth=self.widths[i],
                     label=self.labels[i] if labelled else None)
 
     @staticmethod
@@ -347,7 +427,7 @@ class _Plotter:
         axes = [fig.add_subplot(3, 2, k) if k != 2 else fig.add_subplot(3, 2, k, projection="3d") for k in range(1, 7)]
         track, space, alt, horiz, att, err = axes
         for i, log in enumerate(self.logs):
-            x, y, z = log.position_m.T
+            x, y, z = log.position_m[stride(log.rows)].T
             track.plot(x, y, color=self.colours[i], linewidth=self.widths[i], label=self.labels[i])
             track.plot(x[0], y[0], "o", color=self.colours[i], markersize=5)
             space.plot(x, y, z, color=self.colours[i], linewidth=self.widths[i])
@@ -373,7 +453,7 @@ class _Plotter:
         self._time_axis(att, "attitude [deg] (unwrapped)", "Attitude")
         self._style_key(att, (("roll", "-"), ("pitch", "--"), ("yaw", ":")))
         for i, r in enumerate(self.comparisons, 1):
-            err.plot(r.time_s, r.position_error_m, color=self.colours[i], linewidth=1.5, label=self.labels[i])
+            err.plot(*thin(r.time_s, r.position_error_m), color=self.colours[i], linewidth=1.5, label=self.labels[i])
         self._time_axis(err, "position error [m]", "3-D position error at the gold timestamps")
         _from_zero(err, *(r.position_error_m for r in self.comparisons))
         err.legend(loc="best", fontsize=8)
@@ -413,10 +493,10 @@ class _Plotter:
         fig, (pos, alt, att) = plt.subplots(3, 1, sharex=True, figsize=(11.0, 10.0), dpi=DPI, layout="constrained")
         for i, r in enumerate(self.comparisons, 1):
             c = self.colours[i]
-            pos.plot(r.time_s, r.position_error_m, color=c, linewidth=1.5, label=f"{self.labels[i]} 3-D")
-            pos.plot(r.time_s, r.horizontal_error_m, "--", color=c, linewidth=1.2, label=f"{self.labels[i]} horizontal")
-            alt.plot(r.time_s, r.altitude_error_m, color=c, linewidth=1.5, label=self.labels[i])
-            att.plot(r.time_s, r.attitude_error_deg, color=c, linewidth=1.5, label=self.labels[i])
+            pos.plot(*thin(r.time_s, r.position_error_m), color=c, linewidth=1.5, label=f"{self.labels[i]} 3-D")
+            pos.plot(*thin(r.time_s, r.horizontal_error_m), "--", color=c, linewidth=1.2, label=f"{self.labels[i]} horizontal")
+            alt.plot(*thin(r.time_s, r.altitude_error_m), color=c, linewidth=1.5, label=self.labels[i])
+            att.plot(*thin(r.time_s, r.attitude_error_deg), color=c, linewidth=1.5, label=self.labels[i])
         pos.axhline(self.limits.position_p95_m, color="grey", linestyle=":",
                     label=f"position p95 limit {self.limits.position_p95_m:g} m")
         att.axhline(self.limits.attitude_p95_deg, color="grey", linestyle=":",
@@ -435,14 +515,15 @@ class _Plotter:
         return fig
 
 
-def render_plots(gold: Entry, candidates: list[Entry], comparisons: list[Comparison], limits: Limits) -> dict:
+def render_plots(gold: Entry, candidates: list[Entry], comparisons: list[Comparison], limits: Limits,
+                 time_shift: bool = True) -> dict:
     """``{file name: PNG bytes}`` of the four figures (rendered in memory, nothing written)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    plotter = _Plotter(gold, candidates, comparisons, limits)
+    plotter = _Plotter(gold, candidates, comparisons, limits, time_shift)
     out = {}
     for name, make in zip(PLOT_NAMES, (plotter.overview, plotter.position, plotter.attitude, plotter.errors)):
         fig = make()
@@ -462,7 +543,8 @@ def _g(x) -> str:
     return f"{x:.6g}"
 
 
-def report_dict(gold: Entry, candidates: list[Entry], comparisons: list[Comparison], limits: Limits) -> dict:
+def report_dict(gold: Entry, candidates: list[Entry], comparisons: list[Comparison], limits: Limits,
+                time_shift: bool = True) -> dict:
     """The machine-readable report (the per-sample series are not serialised)."""
     try:
         from importlib.metadata import version
@@ -474,15 +556,17 @@ def report_dict(gold: Entry, candidates: list[Entry], comparisons: list[Comparis
     def log_info(entry: Entry) -> dict:
         return {
             "label": entry.label, "path": str(entry.path.resolve()), "sha256": entry.log.sha256,
-            "rows": entry.log.rows, "duration_s": entry.log.duration_s,
+            "rows": entry.log.rows, "duration_s": entry.log.duration_s, "start_time_s": float(entry.log.time_s[0]),
         }
 
     return {
         "passed": all(r.passed for r in comparisons),
+        "time_shift": time_shift,
         "reference": log_info(gold),
         "limits": asdict(limits),
         "comparisons": [
-            {**log_info(c), "passed": r.passed, "checks": dict(r.checks), "failed": r.failed, "metrics": dict(r.metrics)}
+            {**log_info(c), "passed": r.passed, "checks": dict(r.checks), "failed": r.failed, "metrics": dict(r.metrics),
+             "warnings": r.warnings}
             for c, r in zip(candidates, comparisons)
         ],
         "plots": list(PLOT_NAMES),
@@ -491,7 +575,8 @@ def report_dict(gold: Entry, candidates: list[Entry], comparisons: list[Comparis
     }
 
 
-def report_markdown(gold: Entry, candidates: list[Entry], comparisons: list[Comparison], limits: Limits) -> str:
+def report_markdown(gold: Entry, candidates: list[Entry], comparisons: list[Comparison], limits: Limits,
+                    time_shift: bool = True) -> str:
     passed = all(r.passed for r in comparisons)
     lines = [
         "# Trajectory comparison",
@@ -518,6 +603,9 @@ def report_markdown(gold: Entry, candidates: list[Entry], comparisons: list[Comp
         for c, r in zip(candidates, comparisons) if not r.passed]
     if failures:
         lines += ["", "Failed checks:", ""] + [f"- {f}" for f in failures]
+    warnings = [f"`{c.label}` {w}" for c, r in zip(candidates, comparisons) for w in r.warnings]
+    if warnings:
+        lines += ["", "Warnings:", ""] + [f"- {w}" for w in warnings]
     lines += [
         "",
         "## Offsets and spans (candidate minus gold, mean over the compared samples)",
@@ -536,9 +624,13 @@ def report_markdown(gold: Entry, candidates: list[Entry], comparisons: list[Comp
         )
     lines += [
         "",
-        "Each candidate is interpolated at the gold log's timestamps (both re-based to start at 0 s) over the "
-        "overlap of the two durations: linearly for position, along the wrapped difference for roll, pitch and yaw. "
-        "A shorter candidate is compared over the overlap only; the missing time is judged by the duration check. "
+        ("Each candidate is interpolated at the gold log's timestamps (both re-based to start at 0 s) over the "
+         "overlap of the two durations: " if time_shift else
+         "Each candidate is interpolated at the gold log's own timestamps (not re-based: --no-time-shift) over the "
+         "time both logs cover: ")
+        + "linearly for position, along the wrapped difference for roll, pitch and yaw. "
+        "A shorter candidate is compared over the overlap only; the missing time is judged by the duration check"
+        + ("" if time_shift else " (|start difference| + |end difference|)") + ". "
         "Attitude error is the norm of the wrapped Euler-angle differences.",
         "",
         "## Plots",
@@ -568,28 +660,38 @@ def _write_bytes(path: Path, data: bytes) -> Path:
     return path
 
 
-def run(gold: str, candidates, out=DEFAULT_OUT, limits=None, *, stream=None) -> int:
+def run(gold: str, candidates, out=DEFAULT_OUT, limits=None, *, stream=None, time_shift: bool = True,
+        warn_stream=None) -> int:
     """Compare, write the report into ``out``, print what was written; 0 if every candidate passes, else 1.
 
     ``gold`` and each of ``candidates`` are ``LABEL=PATH`` or ``PATH``; ``limits`` a
-    :class:`Limits` or a mapping of some of its fields. Input errors raise
-    ``ValueError`` / ``OSError`` before anything is written.
+    :class:`Limits` or a mapping of some of its fields; ``time_shift=False`` compares the
+    logs' own times (``--no-time-shift``). Warnings go to ``warn_stream`` (default stderr).
+    Input errors raise ``ValueError`` / ``OSError`` before anything is written.
     """
     stream = stream or sys.stdout
+    warn_stream = warn_stream or sys.stderr
     limits = limits if isinstance(limits, Limits) else Limits(**dict(limits or {}))
     out = Path(out).expanduser()
     if out.exists() and not out.is_dir():
         raise ValueError(f"output folder {out} exists and is not a folder")
     gold_entry, entries = load(gold, candidates)
-    comparisons = [compare(gold_entry.log, e.log, limits) for e in entries]
-    files = render_plots(gold_entry, entries, comparisons, limits)
-    report = report_dict(gold_entry, entries, comparisons, limits)
-    markdown = report_markdown(gold_entry, entries, comparisons, limits)
+    comparisons = [compare(gold_entry.log, e.log, limits, time_shift=time_shift) for e in entries]
+    try:
+        files = render_plots(gold_entry, entries, comparisons, limits, time_shift)
+    except (ValueError, ArithmeticError) as err:
+        names = ", ".join(str(e.path) for e in [gold_entry, *entries])
+        raise ValueError(f"cannot plot {names}: {err}") from None
+    report = report_dict(gold_entry, entries, comparisons, limits, time_shift)
+    markdown = report_markdown(gold_entry, entries, comparisons, limits, time_shift)
     files[JSON_NAME] = (json.dumps(report, indent=2, allow_nan=False) + "\n").encode()
     files[MARKDOWN_NAME] = markdown.encode()
     files[HTML_NAME] = report_html(markdown).encode()
     for name, data in files.items():
         print(f"wrote {_write_bytes(out / name, data)}", file=stream)
+    for e, r in zip(entries, comparisons):
+        for w in r.warnings:
+            print(f"flight-diagrams trajectory-compare: warning: {e.label!r} {w}", file=warn_stream, flush=True)
     for e, r in zip(entries, comparisons):
         m = r.metrics
         detail = ", ".join(f"{name} {_g(m[CHECKS[name][0]])}" for name in CHECKS)

@@ -264,6 +264,13 @@ MALFORMED = {
     "ragged row": (HEADER + "\n0,0,0,0,0,0,0\n1,0,0,0,0,0\n", "line 3: 6 fields, but the header has 7"),
     "empty file": ("", "empty file"),
     "binary": (None, "not a UTF-8 text CSV"),
+    "underscore": (HEADER + "\n0,0,0,0,0,0,0\n1_0,0,0,0,0,0,0\n", "line 3: time_s is not a number: '1_0'"),
+    "huge value": (HEADER + "\n0,0,0,0,0,0,0\n1,1e300,0,0,0,0,0\n",
+                   "line 3: x_m must be within [-1e+07, 1e+07] m, got 1e+300"),
+    "huge angle": (HEADER + "\n0,0,0,0,0,0,0\n1,0,0,0,0,0,-2e4\n", "line 3: yaw_rad must be within [-10000, 10000] rad"),
+    "huge time": (HEADER + "\n0,0,0,0,0,0,0\n1e300,0,0,0,0,0,0\n", "line 3: time_s must be within [-1e+10, 1e+10] s"),
+    "hexadecimal": (HEADER + "\n0,0,0,0,0,0,0\n1,0x10,0,0,0,0,0\n", "line 3: x_m is not a number: '0x10'"),
+    "non-ascii digit": (HEADER + "\n0,0,0,0,0,0,0\n1,\u0661,0,0,0,0,0\n", "line 3: x_m is not a number: '\u0661'"),
 }
 
 
@@ -280,6 +287,137 @@ def test_malformed_logs_are_refused_with_the_file_and_line(tmp_path, case):
     assert message in str(err.value)
     assert str(path) in str(err.value)
     assert "\n" not in str(err.value)
+
+
+def test_messages_print_plain_numbers(tmp_path):
+    path = tmp_path / "flat.csv"
+    path.write_text(HEADER + "\n0,0,0,0,0,0,0\n0.4,0,0,0,0,0,0\n0.4,0,0,0,0,0,0\n")
+    with pytest.raises(ValueError) as err:
+        tl.read_log(path)
+    assert str(err.value) == f"{path}: line 4: time must increase strictly; time_s = 0.4 after 0.4"
+    with pytest.raises(ValueError, match=r"sample 2: time must increase strictly; time_s = 0.4 after 0.4$"):
+        TrajectoryLog(np.array([0.0, 0.4, 0.4]), np.zeros((3, 3)), np.zeros((3, 3)))
+    with pytest.raises(ValueError, match=r"sample 1: x_m must be within \[-1e\+07, 1e\+07\] m, got 1e\+300$"):
+        TrajectoryLog(np.array([0.0, 1.0]), np.array([[0.0, 0, 0], [1e300, 0, 0]]), np.zeros((2, 3)))
+
+
+def test_the_streaming_reader_equals_the_whole_text_parser_across_chunks(tmp_path, monkeypatch, gold_table):
+    """Chunks of a few lines: the same table, digest and line numbers as one whole-text parse."""
+    path = tmp_path / "gold.csv"
+    text = HEADER + "\r\n\r\n" + "".join(",".join(repr(float(v)) for v in row) + ("\r\n" if i % 7 else "\n\n")
+                                         for i, row in enumerate(gold_table))
+    path.write_bytes(("\ufeff" + text).encode())
+    monkeypatch.setattr(tl, "CHUNK_BYTES", 300)
+    got = tl.read_log(path)
+    np.testing.assert_array_equal(got.table(), gold_table)
+    np.testing.assert_array_equal(tl.parse_log(text).table(), gold_table)
+    assert got.sha256 == hashlib.sha256(path.read_bytes()).hexdigest()
+    lines = text.replace("\r\n", "\n").split("\n")
+    k = lines.index(",".join(repr(float(v)) for v in gold_table[400]))  # a line far past the first chunk
+    bad = list(lines)
+    fields = bad[k].split(",")
+    bad[k] = ",".join(fields[:2] + ["1_0"] + fields[3:])
+    path.write_text("\n".join(bad))
+    with pytest.raises(ValueError, match=rf"line {k + 1}: y_m is not a number: '1_0'"):
+        tl.read_log(path)
+    late = list(lines)
+    late[k] = ",".join(["0.0"] + late[k].split(",")[1:])  # time goes back, in a later chunk
+    path.write_text("\n".join(late))
+    with pytest.raises(ValueError, match=rf"line {k + 1}: time must increase strictly; time_s = 0.0 after "):
+        tl.read_log(path)
+
+
+def test_a_big_log_is_read_in_chunks_with_bounded_memory(tmp_path):
+    """A 40 MB log: the whole-text reader peaked at about 420 MB (and 22 s); the chunked one at about 65 MB."""
+    import tracemalloc
+
+    n = 300_000
+    t = np.arange(n) * 0.01
+    table = np.column_stack([t, 20 * np.sin(0.2 * t), 8 * np.cos(0.2 * t), 3 + np.sin(t), 0.3 * np.sin(t),
+                             0.1 * np.cos(t), wrap(t)])
+    path = tmp_path / "big.csv"
+    with open(path, "w") as fh:
+        fh.write(HEADER + "\n")
+        np.savetxt(fh, table, delimiter=",", fmt="%.17g")
+    assert path.stat().st_size > 35e6
+    tracemalloc.start()
+    try:
+        got = tl.read_log(path)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    np.testing.assert_array_equal(got.table(), table)
+    assert peak < 150e6, f"peak {peak / 1e6:.0f} MB"
+
+
+def test_plots_thin_every_line_but_keep_its_spikes():
+    t = np.arange(1_000_000) * 0.01
+    y = np.sin(t)
+    y[123_457] = 50.0  # one spike
+    tt, yy = tc.thin(t, y)
+    assert len(tt) <= tc.PLOT_POINTS + 2 and yy.max() == 50.0 and tt[0] == 0.0 and tt[-1] == t[-1]
+    assert np.all(np.diff(tt) > 0) and yy.min() == pytest.approx(-1.0, abs=1e-6)
+    assert tc.thin(t[:10], y[:10])[0].shape == (10,)
+    idx = tc.stride(1_000_000)
+    assert idx[0] == 0 and idx[-1] == 999_999 and len(idx) <= tc.PLOT_POINTS
+
+
+# --- the start-time shift ------------------------------------------------------------------
+
+
+def shifted_files(tmp_path, gold_table, shift=1000.0):
+    gold = write_csv(tmp_path / "gold.csv", gold_table)
+    later = gold_table.copy()
+    later[:, 0] += shift
+    return gold, write_csv(tmp_path / "later.csv", later)
+
+
+def test_a_start_time_shift_is_warned_about(tmp_path, gold_table):
+    """Logs at 0-10 s and 1000-1010 s used to pass silently (both re-based to 0)."""
+    gold, later = shifted_files(tmp_path, gold_table)
+    err = io.StringIO()
+    assert tc.run(str(gold), [str(later)], tmp_path / "out", stream=io.StringIO(), warn_stream=err) == 0
+    assert err.getvalue() == ("flight-diagrams trajectory-compare: warning: 'later' starts 1000 s after the gold log "
+                              "(1000 s against 0 s); both were shifted to start at 0 s, so their times were compared "
+                              "as simultaneous (--no-time-shift compares their own times)\n")
+    report = json.loads((tmp_path / "out" / "trajectory-comparison.json").read_text())
+    assert report["time_shift"] is True and report["comparisons"][0]["metrics"]["start_offset_s"] == 1000.0
+    assert report["comparisons"][0]["warnings"][0].startswith("starts 1000 s after the gold log")
+    assert report["comparisons"][0]["start_time_s"] == 1000.0
+    assert "Warnings:" in (tmp_path / "out" / "trajectory-comparison.md").read_text()
+    err = io.StringIO()  # a shift within the 1 ms tolerance is not worth a warning
+    gold, near = shifted_files(tmp_path, gold_table, shift=5e-4)
+    assert tc.run(str(gold), [str(near)], tmp_path / "out", stream=io.StringIO(), warn_stream=err) == 0
+    assert err.getvalue() == ""
+
+
+def test_without_the_time_shift_logs_compare_on_their_own_times(tmp_path, gold_table):
+    g, c = log(gold_table), log(gold_table[gold_table[:, 0] >= 2.0 - 1e-12])  # starts 2 s late
+    r = tc.compare(g, c, time_shift=False)
+    assert r.metrics["duration_delta_s"] == pytest.approx(2.0) and r.metrics["overlap_s"] == pytest.approx(8.0)
+    assert r.metrics["position_max_m"] == 0.0 and r.failed == ["duration"] and r.warnings == []
+    shifted = tc.compare(g, c)  # re-based: the late start is compared as if it were the start
+    assert shifted.metrics["position_max_m"] > 1.0 and shifted.warnings
+    apart = gold_table.copy()
+    apart[:, 0] += 1000.0
+    with pytest.raises(ValueError, match=r"\(1000 to 1010 s\) and the gold log <test> \(0 to 10 s\) share no time"):
+        tc.compare(g, log(apart), time_shift=False)
+
+
+def test_cli_no_time_shift(tmp_path, gold_table):
+    gold, later = shifted_files(tmp_path, gold_table)
+    result = cli(gold, later, "--no-time-shift", "--out", tmp_path / "out")
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert result.stderr.strip().splitlines() == [
+        f"flight-diagrams trajectory-compare: {later} (1000 to 1010 s) and the gold log {gold} (0 to 10 s) share no "
+        f"time: without --no-time-shift both are shifted to start at 0 s"]
+    assert not (tmp_path / "out").exists()
+    result = cli(gold, later, "--out", tmp_path / "out")
+    assert result.returncode == 0 and "warning: 'later' starts 1000 s after the gold log" in result.stderr
+    assert cli(gold, gold, "--no-time-shift", "--out", tmp_path / "same").returncode == 2  # duplicate labels
+    result = cli(gold, f"again={gold}", "--no-time-shift", "--out", tmp_path / "same")
+    assert result.returncode == 0 and result.stderr == ""
+    assert json.loads((tmp_path / "same" / "trajectory-comparison.json").read_text())["time_shift"] is False
 
 
 # --- the report, in process ---------------------------------------------------------------
