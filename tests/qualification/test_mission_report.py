@@ -18,6 +18,7 @@ import pytest
 
 from qualification import cli, mission_report, provenance
 from qualification.mission_report import MODES, TRACE_COLUMNS
+from user_missions import user_mission
 
 REV = "0123456789abcdef0123456789abcdef01234567"
 PREFIX = "flight-diagrams mission-report: "
@@ -596,22 +597,13 @@ def test_real_optical_mission_report(tmp_path):
 # --- a user's own mission file -------------------------------------------------------------------
 
 
-def user_mission(tmp_path, name="my_gps", **changes) -> "Path":
-    """A copy of the shipped eskf_gps mission under another name (and ``changes``: old text -> new text)."""
-    from vehicles import missions
-
-    text = (missions.PACKAGE_ROOT / "rdd2" / "missions" / "eskf_gps.toml").read_text()
-    text = text.replace('name = "eskf_gps"', f'name = "{name}"')
-    for old, new in changes.items():
-        assert old in text, old
-        text = text.replace(old, new)
-    path = tmp_path / f"{name}.toml"
-    path.write_text(text)
-    return path
+def gps_mission(tmp_path, name="my_gps", **changes):
+    """A user's copy of the shipped eskf_gps mission under another name (and ``changes``: old text -> new text)."""
+    return user_mission(tmp_path, "rdd2", "eskf_gps", name, **changes)
 
 
 def test_a_users_mission_file_is_reported_and_replayed(git, fake_fly, tmp_path):
-    path = user_mission(tmp_path)
+    path = gps_mission(tmp_path)
     out = tmp_path / "out"
     rc, stdout, err = _main(["mission-report", str(path), "--out", str(out), "--stop-time", "1"])
     assert rc == 0, err
@@ -639,7 +631,7 @@ def test_a_users_mission_file_is_reported_and_replayed(git, fake_fly, tmp_path):
 
 
 def test_a_users_mission_defaults_to_its_own_duration_and_step(git, fake_fly, tmp_path, monkeypatch):
-    path = user_mission(tmp_path, "short_gps", **{"duration_s = 45.0": "duration_s = 2.0",
+    path = gps_mission(tmp_path, "short_gps", **{"duration_s = 45.0": "duration_s = 2.0",
                                                   "output_step_s = 0.005": "output_step_s = 0.01"})
     monkeypatch.chdir(tmp_path)
     rc, _, err = _main(["mission-report", str(path)])
@@ -657,7 +649,7 @@ def test_a_users_mission_defaults_to_its_own_duration_and_step(git, fake_fly, tm
     ({"[noise]": "[noise]\nsed = 1"}, "noise.sed is not a known key"),
 ])
 def test_a_users_mission_is_validated_like_the_shipped_ones(git, fake_fly, tmp_path, changes, fragment):
-    path = user_mission(tmp_path, **changes)
+    path = gps_mission(tmp_path, **changes)
     out = tmp_path / "out"
     rc, _, err = _main(["mission-report", str(path), "--out", str(out)])
     assert_refused(rc, err, out, fragment)
@@ -679,7 +671,7 @@ def test_other_missions_and_modes_are_refused(git, fake_fly, tmp_path):
 
 
 def test_a_real_flight_of_a_users_mission(tmp_path):
-    path = user_mission(tmp_path, "my_flow", **{'source = "gps"': 'source = "optical_flow"'})
+    path = gps_mission(tmp_path, "my_flow", **{'source = "gps"': 'source = "optical_flow"'})
     out = tmp_path / "out"
     rc, stdout, err = _main(["mission-report", str(path), "--stop-time", "0.5", "--out", str(out)])
     assert rc == 0, err

@@ -14,6 +14,7 @@ from qualification import cli, playback, reports
 from qualification.checks import Check
 from qualification.traces import Trace
 from vehicles.missions import mission
+from user_missions import user_mission
 
 BLOB = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)')
 SCENE_PATHS = ("/flight/vehicle/model", "/flight/trail/seg000", "/flight/reference", "/flight/waypoints/wp00",
@@ -246,19 +247,9 @@ def test_for_report_never_fails_a_mission(capsys):
 
 
 def user_file(tmp_path, vehicle="cubs2", name="my_hold", **changes):
-    """A copy of a shipped mission (cubs2 altitude, rdd2 truth) under another name, with ``changes``."""
-    from vehicles import missions
-
+    """A user's copy of a shipped mission (cubs2 altitude, rdd2 truth) under another name, with ``changes``."""
     shipped = {"cubs2": "altitude", "rdd2": "truth"}[vehicle]
-    text = (missions.PACKAGE_ROOT / vehicle / "missions" / f"{shipped}.toml").read_text()
-    text = text.replace(f'name = "{shipped}"', f'name = "{name}"')
-    for old, new in changes.items():
-        assert old in text, old
-        text = text.replace(old, new)
-    path = tmp_path / "user" / f"{name}.toml"
-    path.parent.mkdir(exist_ok=True)
-    path.write_text(text)
-    return path
+    return user_mission(tmp_path / "user", vehicle, shipped, name, **changes)
 
 
 def test_a_users_mission_file_is_flown_and_replayed(tmp_path, monkeypatch):

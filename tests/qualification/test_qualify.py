@@ -14,30 +14,17 @@ import pytest
 from qualification import artifacts, cli, reports
 from qualification import rdd2 as rdd2_qualification
 from qualification.checks import Check
+from user_missions import user_mission
 
 EXE = [sys.executable, "-m", "qualification.cli"]
 
-USER_FIXED_WING = """[mission]
-name = "{name}"
-vehicle = "cubs2"
-description = "a user's altitude hold"
-duration_s = {duration}
-output_step_s = 0.02
 
-[route]
-waypoints = [[0.0, 0.0, 3.0], [30.0, 0.0, 3.0], [60.0, 0.0, 3.0]]
-cruise_speed_m_s = 4.0
-switching_distance_m = 3.0
 
-[initial]
-position_m = [0.0, 0.0, 3.0]
-velocity_body_m_s = [4.0, 0.0, 0.0]
-attitude_wxyz = [1.0, 0.0, 0.0, 0.0]
-
-[logic]
-kind = "none"
-target_altitude_m = 3.0
-"""
+def hold(folder, name: str, duration_s: float, **changes):
+    """A user's CUBS2 altitude hold (the shipped altitude scenario, renamed, flown for ``duration_s``)."""
+    return user_mission(folder, "cubs2", "altitude", name, **{"duration_s = 16.0": f"duration_s = {duration_s}",
+                                                             'description = "Altitude hold at 3 m on a straight route"':
+                                                             'description = "a user\'s altitude hold"', **changes})
 
 
 def earlier_run(folder: Path, mission: str, passed: bool = True) -> None:
@@ -87,8 +74,7 @@ def test_a_mission_named_as_a_folder_never_reaches_the_folder(tmp_path, capsys):
     victim = tmp_path / "victim"
     victim.mkdir()
     (victim / "thesis.txt").write_text("years of work")
-    path = tmp_path / "evil.toml"
-    path.write_text(USER_FIXED_WING.format(name=victim, duration=2.0))
+    path = hold(tmp_path, "evil", 2.0, **{'name = "evil"': f'name = "{victim}"'})
     assert cli.main(["qualify", "cubs2", "--mission", str(path), "--out", str(tmp_path / "out")]) == 2
     err = stderr_lines(capsys)
     assert len(err) == 1 and "evil.toml: mission.name must be an identifier" in err[0] and str(victim) in err[0]
@@ -203,8 +189,7 @@ def test_ctrl_c_is_one_line_exit_130_and_leaves_the_earlier_evidence(tmp_path, m
 
 
 def test_sigint_during_a_flight_exits_130_without_a_traceback(tmp_path):
-    path = tmp_path / "hold.toml"
-    path.write_text(USER_FIXED_WING.format(name="hold", duration=600.0))
+    path = hold(tmp_path, "hold", 600.0)
     proc = subprocess.Popen(EXE + ["qualify", "cubs2", "--mission", str(path), "--out", str(tmp_path / "out")],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])})
@@ -229,8 +214,7 @@ def test_sigint_during_a_flight_exits_130_without_a_traceback(tmp_path):
 
 
 def test_qualify_flies_a_users_mission_file(tmp_path, capsys):
-    path = tmp_path / "my_hold.toml"
-    path.write_text(USER_FIXED_WING.format(name="my_hold", duration=2.0))
+    path = hold(tmp_path, "my_hold", 2.0)
     code = cli.main(["qualify", "cubs2", "--mission", str(path), "--out", str(tmp_path / "out")])
     assert code == 1  # a user's mission has no stage criteria of the reference: it fails that one check
     folder = tmp_path / "out" / "vehicles" / "cubs2" / "my_hold"
@@ -239,9 +223,7 @@ def test_qualify_flies_a_users_mission_file(tmp_path, capsys):
     failed = [c["name"] for c in report["checks"] if not c["passed"]]
     assert failed == ["stage criteria"]
     assert (folder / "trace.csv").is_file() and artifacts.foreign_files(folder) == []
-    bad = tmp_path / "bad.toml"
-    bad.write_text(USER_FIXED_WING.format(name="bad", duration=2.0).replace("cruise_speed_m_s = 4.0",
-                                                                              "cruise_speed_m_s = 1e6"))
+    bad = hold(tmp_path, "bad", 2.0, **{"cruise_speed_m_s = 4.0": "cruise_speed_m_s = 1e6"})
     capsys.readouterr()
     assert cli.main(["qualify", "cubs2", "--mission", str(bad), "--out", str(tmp_path / "out")]) == 2
     assert stderr_lines(capsys) == [f"flight-diagrams qualify: {bad}: route.cruise_speed_m_s must be within "

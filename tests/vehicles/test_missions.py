@@ -169,13 +169,23 @@ def test_bad_faults_name_the_field(tmp_path, table, message):
 # --- names, ranges and unreadable files ------------------------------------------------------------
 
 
+def written(tmp_path, text: str, stem: str = "m"):
+    path = tmp_path / f"{stem}.toml"
+    path.write_text(text)
+    return path
+
+
+def refused(tmp_path, text: str, message: str, stem: str = "m") -> None:
+    """Loading ``text`` as ``<stem>.toml`` is one MissionError: the file, then ``message`` (a regex)."""
+    with pytest.raises(missions.MissionError, match=f"{stem}.toml: {message}"):
+        missions.load(written(tmp_path, text, stem))
+
+
 @pytest.mark.parametrize("name", ["/some/folder", "../escape", "", "Truth", "a b", "x" * 65, "gps.toml", "\u00e9t\u00e9"])
 def test_a_mission_name_is_an_identifier_not_a_path(tmp_path, name):
-    path = tmp_path / "m.toml"
-    path.write_text(BASE.replace('name = "m"', f"name = {name!r}".replace("'", '"')))
-    with pytest.raises(missions.MissionError, match=r"m.toml: mission.name must be an identifier \(\[a-z0-9_\]\+, "
-                                                    r"1 to 64 characters; it names the mission's artifact folder\)"):
-        missions.load(path)
+    refused(tmp_path, BASE.replace('name = "m"', f"name = {name!r}".replace("'", '"')),
+            r"mission.name must be an identifier \(\[a-z0-9_\]\+, 1 to 64 characters; it names the mission's "
+            r"artifact folder\)")
 
 
 ANTIPODE = "waypoints = [[40.0, -86.0, 180.0], [-40.0, 94.0, 180.0]]"
@@ -209,14 +219,11 @@ ANTIPODE = "waypoints = [[40.0, -86.0, 180.0], [-40.0, 94.0, 180.0]]"
 ])
 def test_every_number_has_a_physical_range(tmp_path, old, new, message):
     """Longitude 999, a waypoint 1e9 m away, cruise at 1e6 m/s, a duration of 1e300 s used to load."""
-    path = tmp_path / "m.toml"
     assert old in BASE
-    path.write_text(BASE.replace(old, new))
     if message is None:
-        missions.load(path)
+        missions.load(written(tmp_path, BASE.replace(old, new)))
         return
-    with pytest.raises(missions.MissionError, match=f"m.toml: {message}"):
-        missions.load(path)
+    refused(tmp_path, BASE.replace(old, new), message)
 
 
 @pytest.mark.parametrize("rows, message", [
@@ -227,13 +234,11 @@ def test_every_number_has_a_physical_range(tmp_path, old, new, message):
     ("[[40.0, -86.0, 180.0], [40.0001, -86.0, 182.0]]", None),
 ])
 def test_global_waypoints_are_within_range_and_near_the_origin(tmp_path, rows, message):
-    path = tmp_path / "m.toml"
-    path.write_text(BASE.replace('frame = "local"', 'frame = "global"').replace("[[0, 0, 0], [0, 0, 2]]", rows))
+    text = BASE.replace('frame = "local"', 'frame = "global"').replace("[[0, 0, 0], [0, 0, 2]]", rows)
     if message is None:
-        np.testing.assert_allclose(missions.load(path).waypoints_enu_m[1], [0.0, 11.1, 2.0], atol=0.05)
+        np.testing.assert_allclose(missions.load(written(tmp_path, text)).waypoints_enu_m[1], [0.0, 11.1, 2.0], atol=0.05)
         return
-    with pytest.raises(missions.MissionError, match=f"m.toml: {message}"):
-        missions.load(path)
+    refused(tmp_path, text, message)
 
 
 def test_the_seed_range_is_two_to_the_64():
@@ -257,10 +262,7 @@ def test_the_seed_range_is_two_to_the_64():
      r"faults.x.start_s must be within \[0, 45\] s, got 1e\+300"),
 ])
 def test_override_and_fault_numbers_have_ranges(tmp_path, extra, message):
-    path = tmp_path / "m.toml"
-    path.write_text(BASE + extra)
-    with pytest.raises(missions.MissionError, match=f"m.toml: {message}"):
-        missions.load(path)
+    refused(tmp_path, BASE + extra, message)
 
 
 def test_binary_latin1_folder_and_huge_files_name_the_file(tmp_path):
@@ -293,10 +295,8 @@ def test_two_files_of_one_vehicle_cannot_share_a_name(tmp_path, monkeypatch):
     ("[route]", "[route]\nspeed = 1"), ("origin = {", "origin = { speed = 1,"), ("", "[weather]\nwind = 1"),
 ])
 def test_unknown_keys_in_every_multirotor_table(tmp_path, table, line):
-    path = tmp_path / "m.toml"
-    path.write_text(BASE.replace(table, line, 1) if table else BASE + line)
-    with pytest.raises(missions.MissionError, match=r"m.toml: [a-z.]*(speed|weather) is not a known key \(valid here: "):
-        missions.load(path)
+    refused(tmp_path, BASE.replace(table, line, 1) if table else BASE + line,
+            r"[a-z.]*(speed|weather) is not a known key \(valid here: ")
 
 
 # --- the fixed-wing schema -----------------------------------------------------------------------
@@ -325,9 +325,7 @@ target_altitude_m = 3.0
 
 
 def test_a_fixed_wing_file_loads(tmp_path):
-    path = tmp_path / "fw.toml"
-    path.write_text(FIXED_WING)
-    m = missions.load(path)
+    m = missions.load(written(tmp_path, FIXED_WING, "fw"))
     assert isinstance(m, missions.FixedWingMission) and m.name == "fw" and m.cruise_speed_m_s == 4.0
     assert m.target_altitude_m == 3.0 and m.waypoints_enu_m.shape == (3, 3)
 
@@ -340,23 +338,15 @@ def test_a_fixed_wing_file_loads(tmp_path):
     ("[logic]", "laps = 2", None),
 ])
 def test_unknown_keys_in_every_fixed_wing_table_name_the_valid_ones(tmp_path, table, key, hint):
-    path = tmp_path / "fw.toml"
-    path.write_text(FIXED_WING.replace(table, f"{table}\n{key}"))
     field = f"{table.strip('[]')}.{key.split(' ')[0]}"
-    pattern = rf"fw.toml: {field} is not a known key \(valid here: [a-z_, ]+\)" + (rf"; {hint}\?" if hint else "$")
-    with pytest.raises(missions.MissionError, match=pattern):
-        missions.load(path)
+    refused(tmp_path, FIXED_WING.replace(table, f"{table}\n{key}"),
+            rf"{field} is not a known key \(valid here: [a-z_, ]+\)" + (rf"; {hint}\?" if hint else "$"), "fw")
 
 
 def test_unknown_fixed_wing_tables_are_named(tmp_path):
-    path = tmp_path / "fw.toml"
-    path.write_text(FIXED_WING + "\n[navigation]\nsource = \"gps\"\n")
-    with pytest.raises(missions.MissionError,
-                       match=r"fw.toml: navigation is not a known key \(valid here: initial, logic, mission, route\)"):
-        missions.load(path)
-    path.write_text(FIXED_WING.replace("[logic]", "[logik]"))
-    with pytest.raises(missions.MissionError, match=r"fw.toml: logic is missing"):
-        missions.load(path)
+    refused(tmp_path, FIXED_WING + "\n[navigation]\nsource = \"gps\"\n",
+            r"navigation is not a known key \(valid here: initial, logic, mission, route\)", "fw")
+    refused(tmp_path, FIXED_WING.replace("[logic]", "[logik]"), r"logic is missing", "fw")
 
 
 @pytest.mark.parametrize("old,new,message", [
@@ -373,11 +363,8 @@ def test_unknown_fixed_wing_tables_are_named(tmp_path):
     ("output_step_s = 0.02", "output_step_s = 1e-9", r"mission.output_step_s must be within \[0.0001, 10\] s"),
 ])
 def test_fixed_wing_ranges(tmp_path, old, new, message):
-    path = tmp_path / "fw.toml"
     assert old in FIXED_WING
-    path.write_text(FIXED_WING.replace(old, new))
-    with pytest.raises(missions.MissionError, match=f"fw.toml: {message}"):
-        missions.load(path)
+    refused(tmp_path, FIXED_WING.replace(old, new), message, "fw")
 
 
 def test_every_shipped_mission_is_within_the_ranges():
