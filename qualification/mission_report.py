@@ -158,6 +158,16 @@ RECEIPT_KEYS = ("schema", "engine", "mode", "model", "mission_file", "mission_sh
 # --- arguments ---------------------------------------------------------------------------------
 
 
+def _finite(value) -> bool:
+    """A real number (not a bool) that is finite as a float (a JSON integer may be too large for one)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
 def output_grid(stop_time_s=None, step_s=None, default_stop_s: float = DEFAULT_STOP_TIME_S,
                 default_step_s: float = DEFAULT_STEP_S) -> tuple[float, float, int]:
     """``(stop, step, samples)``; refuses a step that is not a multiple of 5 ms, a stop time off the step grid
@@ -165,7 +175,7 @@ def output_grid(stop_time_s=None, step_s=None, default_stop_s: float = DEFAULT_S
     stop = default_stop_s if stop_time_s is None else stop_time_s
     step = default_step_s if step_s is None else step_s
     for flag, value in (("--stop-time", stop), ("--step", step)):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        if not _finite(value) or value <= 0:
             raise ValueError(f"{flag} must be a finite number > 0 s, got {value!r}")
     stop, step = float(stop), float(step)
     if stop > MAX_STOP_TIME_S:
@@ -400,7 +410,7 @@ def check_receipt(label: str, raw: bytes, *, mode: Mode, mission_rel: str, missi
         raise ValueError(f"{label}: model_dirty must be true or false, got {dirty!r}")
     for key, requested, flag in (("stop_time_s", stop_time_s, "--stop-time"), ("step_s", step_s, "--step")):
         value = receipt[key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        if not _finite(value):
             raise ValueError(f"{label}: {key} must be a finite number, got {value!r}")
         if abs(value - requested) > RECEIPT_TOLERANCE:
             raise ValueError(f"{label}: {key} is {value!r} but {requested!r} was requested "

@@ -135,6 +135,18 @@ def interval(bound: Bound, unit: str = "") -> str:
     return f"{text} {unit}" if unit else text
 
 
+def _real(value) -> float | None:
+    """``value`` as a finite float, or None: not a number, a bool, NaN, infinite, or an integer too large for a
+    float (TOML integers are unbounded here)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    try:
+        x = float(value)
+    except OverflowError:
+        return None
+    return x if math.isfinite(x) else None
+
+
 def valid_seed(seed) -> bool:
     """Whether ``seed`` is an integer (not a bool) in [0, 2^64)."""
     return not isinstance(seed, bool) and isinstance(seed, int) and 0 <= seed < SEED_LIMIT
@@ -272,11 +284,12 @@ class _Reader:
     def number(self, key: str, bound: Bound, unit: str, default=...) -> float:
         """A finite number within ``bound`` (its unit named in the error)."""
         value = self.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        x = _real(value)
+        if x is None:
             self.fail(key, f"must be a finite number, got {value!r}")
-        if not bound.contains(float(value)):
+        if not bound.contains(x):
             self.fail(key, f"must be within {interval(bound, unit)}, got {value!r}")
-        return float(value)
+        return x
 
     def flag(self, key: str, default=...) -> bool:
         value = self.get(key, default)
@@ -289,7 +302,7 @@ class _Reader:
         if not (isinstance(value, list) and len(value) == size):
             self.fail(key, f"must be a list of {size} numbers, got {value!r}")
         for i, v in enumerate(value):
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            if _real(v) is None:
                 self.fail(f"{key}[{i}]", f"must be a finite number, got {v!r}")
             if bound is not None and not bound.contains(float(v)):
                 self.fail(f"{key}[{i}]", f"must be within {interval(bound, unit)}, got {v!r}")
@@ -355,7 +368,8 @@ def _settings(r: _Reader, key: str, value) -> None:
             _settings(r, f"{key}[{i}]", v)
     elif isinstance(value, (int, float)) and not isinstance(value, bool):
         bound, unit = (PERIOD_S, "s") if key.rsplit(".", 1)[-1] == "period_s" else (SETTING_MAGNITUDE, "")
-        if not bound.contains(float(value)):
+        x = _real(value)
+        if x is None or not bound.contains(x):
             r.fail(key, f"must be within {interval(bound, unit)}, got {value!r}")
 
 

@@ -344,6 +344,7 @@ RAW = csv_text(GOOD)
     (receipt_for(RAW, stop_time_s=True), "stop_time_s must be a finite number, got True"),
     (receipt_for(RAW, stop_time_s="1.0"), "stop_time_s must be a finite number"),
     (json.dumps(receipt_for(RAW, stop_time_s=math.nan)).encode(), "stop_time_s must be a finite number, got nan"),
+    (receipt_for(RAW, stop_time_s=10 ** 400), "stop_time_s must be a finite number, got 1000"),
     (receipt_for(RAW, stop_time_s=2.0), "stop_time_s is 2.0 but 1.0 was requested (pass --stop-time 2.0"),
     (receipt_for(RAW, step_s=0.01), "step_s is 0.01 but 0.005 was requested"),
     (receipt_for(RAW, step_s=0.005 + 1e-9), "step_s is"),
@@ -354,7 +355,8 @@ RAW = csv_text(GOOD)
     (receipt_for(RAW, columns="time_s"), "columns must be a list of column names"),
 ], ids=["not-json", "array", "not-utf8", "missing-key", "extra-key", "schema", "engine", "mode", "model",
         "mission-file", "mission-digest", "mission-digest-case", "compiler-version", "compiler-extra-key",
-        "revision", "revision-null", "dirty-text", "dirty-null", "stop-bool", "stop-text", "stop-nan", "stop-mismatch",
+        "revision", "revision-null", "dirty-text", "dirty-null", "stop-bool", "stop-text", "stop-nan", "stop-huge",
+        "stop-mismatch",
         "step-mismatch", "step-near-miss", "csv-digest", "csv-digest-case", "csv-digest-type", "columns", "columns-type"])
 def test_mismatched_receipts_are_refused_with_one_line_and_nothing_written(git, tmp_path, receipt, fragment):
     rc, _, err, out = replay(tmp_path, RAW, receipt)

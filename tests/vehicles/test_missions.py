@@ -214,6 +214,10 @@ ANTIPODE = "waypoints = [[40.0, -86.0, 180.0], [-40.0, 94.0, 180.0]]"
     ('name = "m"', 'name = "m"\ndescription = "' + "x" * 2001 + '"', r"mission.description must be at most 2000 characters"),
     ("seed = 1", "seed = 18446744073709551615", None),
     ("seed = 1", "seed = 1.5", r"noise.seed must be an integer in \[0, 2\^64\), got 1.5"),
+    ("duration_s = 45.0", "duration_s = " + "9" * 400, r"mission.duration_s must be a finite number, got 9{400}"),
+    ("waypoints = [[0, 0, 0], [0, 0, 2]]", "waypoints = [[0, 0, 0], [0, 0, " + "9" * 400 + "]]",
+     r"route.waypoints\[1\]\[2\] must be a finite number"),
+    ("seed = 1", "seed = " + "9" * 400, r"noise.seed must be an integer in \[0, 2\^64\)"),
     ('estimator = "eskf"', 'estimator = "eskf"\ninitial_position_error_m = [0, 1e3, 0]',
      r"navigation.initial_position_error_m\[1\] must be within \[-100, 100\] m, got 1000"),
 ])
@@ -253,6 +257,7 @@ def test_the_seed_range_is_two_to_the_64():
     ("\n[sensors.gps]\nposition_covariance_m2 = [1.0, 1e300, 1.0]\n",
      r"sensors.gps.position_covariance_m2\[1\] must be within \[-1e\+06, 1e\+06\], got 1e\+300"),
     ("\n[estimator]\ninnovation_gate = 1e300\n", r"estimator.innovation_gate must be within \[-1e\+06, 1e\+06\]"),
+    ("\n[estimator]\ninnovation_gate = " + "9" * 400 + "\n", r"estimator.innovation_gate must be within \[-1e\+06"),
     ("\n[estimator]\nperiod_s = 1e-9\n", r"estimator.period_s must be within \[0.0001, 10\] s, got 1e-09"),
     ("\n[estimator.initial_variances]\nposition_m2 = 1e12\n",
      r"estimator.initial_variances.position_m2 must be within \[-1e\+06, 1e\+06\], got 1000000000000.0"),
