@@ -1,7 +1,9 @@
 """The ``flight-diagrams`` command line.
 
-Exit codes: 0 success, 1 a check failed, 2 usage or input errors. Input errors
-print one line naming the problem, never a traceback.
+Exit codes: 0 success, 1 a check failed, 2 usage or input errors, 130 interrupted
+(Ctrl-C). Input errors print one line naming the problem, never a traceback; an
+interrupt prints one line too, and the commands leave nothing half written (every
+artifact is written atomically, and ``qualify`` stages its folders).
 """
 
 from __future__ import annotations
@@ -38,6 +40,9 @@ def _parser() -> argparse.ArgumentParser:
     compare.add_argument("gold", metavar="GOLD", help="the gold-standard log, [LABEL=]PATH")
     compare.add_argument("candidates", metavar="CANDIDATE", nargs="+", help="a candidate log, [LABEL=]PATH")
     compare.add_argument("--out", "--output", default="artifacts/compare", help="output folder (default: %(default)s)")
+    compare.add_argument("--no-time-shift", action="store_true",
+                         help="compare the logs on their own timestamps (default: both shifted to start at 0 s, "
+                         "with a warning when their start times differ)")
     for option, dest, default in (
         ("--duration-delta-max-s", "duration_delta_s", "0.25 s"),
         ("--position-rmse-max-m", "position_rmse_m", "1.0 m"),
@@ -50,17 +55,20 @@ def _parser() -> argparse.ArgumentParser:
     report = sub.add_parser(
         "mission-report", allow_abbrev=False,
         help="the RDD2 trace report of one mission (live, or replayed from a receipted trace); not acceptance",
-        description="Fly the optical-flow or GPS mission (or replay a receipted trace CSV), validate the trace and "
-        "write the PNG, self-contained HTML, JSON observation report, selected CSV and its receipt. A trace report, "
-        "not flight acceptance or mission qualification.",
+        description="Fly the optical-flow or GPS mission, or a multirotor mission file of your own (or replay a "
+        "receipted trace CSV), validate the trace and write the PNG, self-contained HTML, JSON observation report, "
+        "selected CSV and its receipt. A trace report, not flight acceptance or mission qualification.",
     )
-    report.add_argument("mode", choices=("optical", "gps"))
+    report.add_argument("mode", metavar="MODE|FILE.toml",
+                        help="optical, gps, or the path of a multirotor mission file (its navigation source picks "
+                        "the mode)")
     report.add_argument("--stop-time", type=float, default=None, metavar="S",
-                        help="stop time in s, a multiple of the step (default: 45)")
+                        help="stop time in s, a multiple of the step, at most 3600 (default: the mission's, 45)")
     report.add_argument("--step", type=float, default=None, metavar="S",
-                        help="output step in s, a multiple of 0.005 (default: 0.005)")
+                        help="output step in s, a multiple of 0.005 (default: the mission's, 0.005)")
     report.add_argument("--out", "--output-dir", dest="out", default=None, metavar="DIR",
-                        help="output folder (default: artifacts/vehicles/rdd2/mission-report/<mode>)")
+                        help="output folder (default: artifacts/vehicles/rdd2/mission-report/<mode>; a file: "
+                        "artifacts/vehicles/<vehicle>/mission-report/<mission>)")
     report.add_argument("--drake-csv", "--replay", dest="drake_csv", default=None, metavar="TRACE.csv",
                         help="replay this receipted trace instead of simulating (needs --drake-receipt)")
     report.add_argument("--drake-receipt", "--receipt", dest="drake_receipt", default=None, metavar="RECEIPT.json",
@@ -129,7 +137,8 @@ def main(argv: list[str] | None = None) -> int:
             from . import trajectory_compare
 
             limits = {k: v for k in trajectory_compare.LIMIT_FIELDS if (v := getattr(args, k)) is not None}
-            return trajectory_compare.run(args.gold, args.candidates, args.out, limits)
+            return trajectory_compare.run(args.gold, args.candidates, args.out, limits,
+                                          time_shift=not args.no_time_shift)
         if args.command == "mission-report":
             from . import mission_report
 
@@ -140,8 +149,11 @@ def main(argv: list[str] | None = None) -> int:
 
             return playback.run(args.mission, args.out, args.duration, args.trace, args.fps, args.vehicle_scale)
     except (ValueError, OSError) as err:
-        print(f"flight-diagrams {args.command}: {err}", file=sys.stderr)
+        print(f"flight-diagrams {args.command}: {' '.join(str(err).split())}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"flight-diagrams {args.command}: interrupted; nothing half-written was left behind", file=sys.stderr)
+        return 130
     return 2
 
 
