@@ -405,3 +405,21 @@ def test_wrong_shapes_name_the_argument():
         rb.power_balance_residual(x, x[:6], f, f, P_UNIT)
     with pytest.raises(ValueError, match="state"):
         rb.kinetic_energy(x.reshape(1, 13), P_UNIT)
+
+
+def test_compiled_vector_field_reproduces_the_generic_one():
+    """systems.rigid_body_kernel against systems.rigid_body.state_derivative on random states and wrenches
+    (non-unit quaternions included): the same arithmetic, to 1e-13 relative."""
+    from systems import rigid_body_kernel
+
+    rng = np.random.default_rng(3)
+    J = np.array([[0.8, 0.01, 0.1], [0.01, 1.2, 0.0], [0.1, 0.0, 1.8]]) * 1e-3
+    params = rb.RigidBodyParameters(0.065, J, 9.81, 1.0)
+    packed = rigid_body_kernel.pack(params)
+    out = np.empty(13)
+    for _ in range(300):
+        x = np.concatenate([rng.normal(size=6), rng.normal(size=4) * rng.uniform(0.5, 1.5), rng.normal(size=3)])
+        force, moment = rng.normal(size=3), rng.normal(size=3) * 0.01
+        rigid_body_kernel.derivative(x, force, moment, packed, rigid_body_kernel.rotation(x), out)
+        want = rb.state_derivative(x, force, moment, params)
+        np.testing.assert_allclose(out, want, rtol=1e-13, atol=1e-13 * np.max(np.abs(want)))

@@ -444,7 +444,7 @@ def time_derivative(state, rotor_command, params: QuadrotorParameters) -> np.nda
 
 def _compiled_loads(x: np.ndarray, kernel) -> Loads:
     """:func:`loads` of a float state by the compiled kernel (the same arithmetic)."""
-    scalars, rotor_moment, gear = kernel
+    scalars, rotor_moment, gear, _ = kernel
     force, moment, leg_forces = np.empty(3), np.empty(3), np.empty((gear.shape[0], 3))
     R = quadrotor_kernel.loads(x, scalars, rotor_moment, gear, force, moment, leg_forces)
     heights = quadrotor_kernel.gear_heights(x, gear, np.empty(gear.shape[0]))
@@ -622,10 +622,8 @@ def QuadrotorPlant_(T):
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             if T is float:
-                scalars, rotor_moment, gear = self._kernel
                 quadrotor_kernel.derivative(context.get_continuous_state_vector().CopyToVector(),
-                                            self.rotor_command_port.Eval(context), scalars, rotor_moment, gear,
-                                            self._derivative)
+                                            self.rotor_command_port.Eval(context), *self._kernel, self._derivative)
                 derivatives.SetFromVector(self._derivative)
                 return
             ld = self._loads.Eval(context)
@@ -653,7 +651,7 @@ def QuadrotorPlant_(T):
         def _calc_specific_force(self, context, output):
             inv_m = self.params._hot.inv_mass
             if T is float:
-                scalars, rotor_moment, gear = self._kernel
+                scalars, rotor_moment, gear, _ = self._kernel
                 force, moment, legs = self._wrench_buffers
                 quadrotor_kernel.loads(context.get_continuous_state_vector().CopyToVector(), scalars, rotor_moment,
                                        gear, force, moment, legs)

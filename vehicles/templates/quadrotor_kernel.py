@@ -20,28 +20,27 @@ import math
 import numpy as np
 from numba import njit
 
+from systems import rigid_body_kernel
+
 # Indices of the packed scalar parameters (:func:`pack`).
 (_CT, _OMEGA_MAX, _OMEGA_MIN, _MOTOR_A, _MOTOR_B, _SMOOTHING2, _AX, _AY, _AZ, _LX, _LY, _LZ, _DP, _DQ, _DR,
- _INV_MASS, _GRAVITY, _NORM_GAIN, _GROUND, _K, _C, _CT_GEAR, _REGULARISATION) = range(23)
-_J = 23
-"""J (row-major, 9 entries) starts here, then J^-1 (9)."""
-SCALARS = 41
+ _GROUND, _K, _C, _CT_GEAR, _REGULARISATION) = range(20)
+SCALARS = 20
 
 
-def pack(params, regularisation_m2_s2: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(scalars, rotor_moment (n, 3), gear_points (m, 3))``: a parameter set as the kernel's arrays."""
+def pack(params, regularisation_m2_s2: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(scalars, rotor_moment (n, 3), gear_points (m, 3), rigid body)``: a parameter set as the kernel's arrays."""
     hot = params._hot
-    _m, inv_m, g, k, J, J_inv = params.rigid_body._hot
     c = params.contact
     s = np.zeros(SCALARS)
     s[_CT], s[_OMEGA_MAX], s[_OMEGA_MIN] = hot.ct, hot.omega_max, hot.omega_min
     s[_MOTOR_A], s[_MOTOR_B], s[_SMOOTHING2] = hot.motor_a, hot.motor_b, hot.smoothing2
     s[_AX:_AZ + 1], s[_LX:_LZ + 1], s[_DP:_DR + 1] = hot.half_rho_cda, hot.linear_drag, hot.rate_damping
-    s[_INV_MASS], s[_GRAVITY], s[_NORM_GAIN], s[_GROUND] = inv_m, g, k, hot.ground_z
+    s[_GROUND] = hot.ground_z
     s[_K], s[_C], s[_CT_GEAR] = c.stiffness_n_m, c.normal_damping_n_s_m, c.tangential_damping_n_s_m
     s[_REGULARISATION] = regularisation_m2_s2
-    s[_J:_J + 9], s[_J + 9:_J + 18] = J, J_inv
-    return s, np.array(hot.rotor_moment, dtype=float), np.array(params.gear_points_m, dtype=float)
+    return (s, np.array(hot.rotor_moment, dtype=float), np.array(params.gear_points_m, dtype=float),
+            rigid_body_kernel.pack(params.rigid_body))
 
 
 @njit(cache=True)
@@ -49,7 +48,7 @@ def loads(x, s, rotor_moment, gear, force, moment, leg_forces):
     """The non-gravity body wrench at state ``x`` into ``force`` and ``moment`` (3 each, FLU) and the
     world gear forces into ``leg_forces`` (m, 3); returns the body-to-world matrix (3, 3)."""
     px, py, pz, u, v, w = x[0], x[1], x[2], x[3], x[4], x[5]
-    qw, qx, qy, qz, p, q, r = x[6], x[7], x[8], x[9], x[10], x[11], x[12]
+    p, q, r = x[10], x[11], x[12]
     ct, omega_max = s[_CT], s[_OMEGA_MAX]
 
     thrust = 0.0
@@ -72,12 +71,7 @@ def loads(x, s, rotor_moment, gear, force, moment, leg_forces):
     my = my + s[_DQ] * q
     mz = mz + s[_DR] * r
 
-    aa, bb, cc, dd = qw * qw, qx * qx, qy * qy, qz * qz
-    bc, ad, bd, ac, cd, ab = qx * qy, qw * qz, qx * qz, qw * qy, qy * qz, qw * qx
-    R = np.empty((3, 3))
-    R[0, 0], R[0, 1], R[0, 2] = aa + bb - cc - dd, 2 * (bc - ad), 2 * (bd + ac)
-    R[1, 0], R[1, 1], R[1, 2] = 2 * (bc + ad), aa - bb + cc - dd, 2 * (cd - ab)
-    R[2, 0], R[2, 1], R[2, 2] = 2 * (bd - ac), 2 * (cd + ab), aa - bb - cc + dd
+    R = rigid_body_kernel.rotation(x)
 
     ground, k, c, ctg = s[_GROUND], s[_K], s[_C], s[_CT_GEAR]
     touching = False
@@ -115,42 +109,13 @@ def loads(x, s, rotor_moment, gear, force, moment, leg_forces):
 
 
 @njit(cache=True)
-def derivative(x, command, s, rotor_moment, gear, out):
+def derivative(x, command, s, rotor_moment, gear, rb, out):
     """The (13 + n) time derivative of the plant state ``x`` under the normalised ``command`` (n) into ``out``."""
     force = np.empty(3)
     moment = np.empty(3)
     leg_forces = np.empty((gear.shape[0], 3))
     R = loads(x, s, rotor_moment, gear, force, moment, leg_forces)
-    u, v, w = x[3], x[4], x[5]
-    qw, qx, qy, qz, wx, wy, wz = x[6], x[7], x[8], x[9], x[10], x[11], x[12]
-    fx, fy, fz = force[0], force[1], force[2]
-    mx, my, mz = moment[0], moment[1], moment[2]
-    inv_m, g, k = s[_INV_MASS], s[_GRAVITY], s[_NORM_GAIN]
-
-    out[0] = R[0, 0] * u + R[0, 1] * v + R[0, 2] * w
-    out[1] = R[1, 0] * u + R[1, 1] * v + R[1, 2] * w
-    out[2] = R[2, 0] * u + R[2, 1] * v + R[2, 2] * w
-    out[3] = fx * inv_m - g * R[2, 0] - (wy * w - wz * v)
-    out[4] = fy * inv_m - g * R[2, 1] - (wz * u - wx * w)
-    out[5] = fz * inv_m - g * R[2, 2] - (wx * v - wy * u)
-
-    c = k * (qw * qw + qx * qx + qy * qy + qz * qz - 1.0)
-    out[6] = -0.5 * (qx * wx + qy * wy + qz * wz) - c * qw
-    out[7] = 0.5 * (qw * wx - qz * wy + qy * wz) - c * qx
-    out[8] = 0.5 * (qz * wx + qw * wy - qx * wz) - c * qy
-    out[9] = 0.5 * (-qy * wx + qx * wy + qw * wz) - c * qz
-
-    j = s[_J:_J + 9]
-    ji = s[_J + 9:_J + 18]
-    hx = j[0] * wx + j[1] * wy + j[2] * wz
-    hy = j[3] * wx + j[4] * wy + j[5] * wz
-    hz = j[6] * wx + j[7] * wy + j[8] * wz
-    tx = mx - (wy * hz - wz * hy)
-    ty = my - (wz * hx - wx * hz)
-    tz = mz - (wx * hy - wy * hx)
-    out[10] = ji[0] * tx + ji[1] * ty + ji[2] * tz
-    out[11] = ji[3] * tx + ji[4] * ty + ji[5] * tz
-    out[12] = ji[6] * tx + ji[7] * ty + ji[8] * tz
+    rigid_body_kernel.derivative(x, force, moment, rb, R, out)
 
     omega_max, omega_min = s[_OMEGA_MAX], s[_OMEGA_MIN]
     a, b, s2 = s[_MOTOR_A], s[_MOTOR_B], s[_SMOOTHING2]

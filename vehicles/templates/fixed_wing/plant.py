@@ -11,6 +11,7 @@ from geometry import quaternion
 from geometry._scalar import unit_quaternion, vector
 from systems import contact
 from systems import rigid_body as rb
+from systems import rigid_body_kernel
 
 from .aerodynamics import _air_data, _deflections
 from .dynamics import _wrench
@@ -99,6 +100,8 @@ def FixedWingPlant_(T):
         def _construct(self, params: FixedWingParameters, x0=None, converter=None):
             LeafSystem_[T].__init__(self, converter)
             self.params = check_parameters(params)
+            self._rigid_body = rigid_body_kernel.pack(self.params.mass.rigid_body)
+            self._derivative = np.empty(rb.STATE_SIZE)
             if x0 is None:
                 x0 = rb.initial_state()
             x = vector(x0, rb.STATE_SIZE, "x0")
@@ -161,6 +164,11 @@ def FixedWingPlant_(T):
             x = context.get_continuous_state_vector().CopyToVector()
             s = x.tolist()
             force, moment, *_ = _wrench(s, self.controls_port.Eval(context).tolist(), self.params)
+            if T is float:  # the compiled rigid body (systems.rigid_body_kernel: the same arithmetic)
+                rigid_body_kernel.derivative(x, np.array(force), np.array(moment), self._rigid_body,
+                                             rigid_body_kernel.rotation(x), self._derivative)
+                derivatives.get_mutable_vector().SetFromVector(self._derivative)
+                return
             derivatives.get_mutable_vector().SetFromVector(
                 rb.state_derivative(x, force, moment, self.params.mass.rigid_body))
 
