@@ -13,6 +13,7 @@ from systems import contact
 from systems import rigid_body as rb
 from systems import rigid_body_kernel
 
+from . import kernel
 from .aerodynamics import _air_data, _deflections
 from .dynamics import _wrench
 from .gear import _ground
@@ -100,8 +101,11 @@ def FixedWingPlant_(T):
         def _construct(self, params: FixedWingParameters, x0=None, converter=None):
             LeafSystem_[T].__init__(self, converter)
             self.params = check_parameters(params)
-            self._rigid_body = rigid_body_kernel.pack(self.params.mass.rigid_body)
-            self._derivative = np.empty(rb.STATE_SIZE)
+            if T is float:
+                self._kernel = kernel.pack(self.params)
+                self._rigid_body = rigid_body_kernel.pack(self.params.mass.rigid_body)
+                self._derivative = np.empty(rb.STATE_SIZE)
+                self._force, self._moment = np.empty(3), np.empty(3)
             if x0 is None:
                 x0 = rb.initial_state()
             x = vector(x0, rb.STATE_SIZE, "x0")
@@ -162,13 +166,13 @@ def FixedWingPlant_(T):
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             x = context.get_continuous_state_vector().CopyToVector()
-            s = x.tolist()
-            force, moment, *_ = _wrench(s, self.controls_port.Eval(context).tolist(), self.params)
-            if T is float:  # the compiled rigid body (systems.rigid_body_kernel: the same arithmetic)
-                rigid_body_kernel.derivative(x, np.array(force), np.array(moment), self._rigid_body,
+            if T is float:  # the compiled wrench and rigid body (the same arithmetic as the generic path)
+                kernel.wrench(x, self.controls_port.Eval(context), *self._kernel, self._force, self._moment)
+                rigid_body_kernel.derivative(x, self._force, self._moment, self._rigid_body,
                                              rigid_body_kernel.rotation(x), self._derivative)
                 derivatives.get_mutable_vector().SetFromVector(self._derivative)
                 return
+            force, moment, *_ = _wrench(x.tolist(), self.controls_port.Eval(context).tolist(), self.params)
             derivatives.get_mutable_vector().SetFromVector(
                 rb.state_derivative(x, force, moment, self.params.mass.rigid_body))
 

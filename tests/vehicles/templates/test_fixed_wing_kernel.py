@@ -1,0 +1,34 @@
+"""The compiled fixed-wing wrench against the generic one (one behaviour): random states and controls,
+airborne, on the gear with the tail wheel down and steering, past the stall, with the gear disabled."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vehicles.cubs2 import params as cubs2
+from vehicles.templates.fixed_wing import dynamics, kernel
+
+
+@pytest.mark.parametrize("params", [cubs2.CUBS2, cubs2.parameters(disable_ground=1.0),
+                                    cubs2.parameters(disable_aero=0.5)], ids=["gear", "no_gear", "half_aero"])
+def test_kernel_reproduces_the_generic_wrench(params):
+    rng = np.random.default_rng(13)
+    packed = kernel.pack(params)
+    force, moment = np.empty(3), np.empty(3)
+    on_ground = 0
+    for k in range(500):
+        q = rng.normal(size=4) * 0.1 + np.array([1.0, 0.0, 0.0, 0.0])
+        q /= np.linalg.norm(q)
+        z = rng.uniform(-0.02, 0.15) if k % 2 else rng.uniform(1.0, 10.0)
+        speed = rng.uniform(0.2, 8.0)
+        x = np.concatenate([rng.normal(size=2), [z], speed * np.array([1.0, 0.2, 0.4]) * rng.normal(size=3), q,
+                            rng.normal(size=3)])
+        u = rng.uniform(-1.3, 1.3, size=4)
+        want_f, want_m, *_ = dynamics._wrench(x.tolist(), u.tolist(), params)
+        kernel.wrench(x, u, *packed, force, moment)
+        scale = max(1e-12, float(np.max(np.abs(want_f))), float(np.max(np.abs(want_m))))
+        np.testing.assert_allclose(force, want_f, rtol=1e-12, atol=1e-12 * scale)
+        np.testing.assert_allclose(moment, want_m, rtol=1e-12, atol=1e-12 * scale)
+        on_ground += z < 0.1
+    assert on_ground > 100

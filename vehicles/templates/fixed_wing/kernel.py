@@ -1,0 +1,142 @@
+"""The fixed-wing plant's float hot path, compiled: deflections, air data, stall-blended aerodynamics,
+thrust and landing gear into the total body wrench, in one nopython kernel (numba, on-disk cache).
+
+:func:`wrench` is :func:`vehicles.templates.fixed_wing.dynamics._wrench` for floats with the same
+arithmetic (a test compares the two on random states and controls, airborne and on the gear, to
+1e-12); the generic functions stay the definition and the AutoDiffXd path. :func:`pack` turns a
+:class:`~vehicles.templates.fixed_wing.parameters.FixedWingParameters` into its arrays once.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+def pack(params) -> tuple:
+    """``(aero (33,), limits (4,), gear (8,), points (m, 3), gains (3,))`` of a parameter set.
+
+    ``gear``: stiffness, damping, lateral damping, friction, max normal force, steer gain, the
+    tail-wheel index (-1: none), and 1.0 when the plant has gear (0.0 otherwise), then the clearance.
+    """
+    k, cv, cxy, mu, nmax, steer, tail = params._gear
+    gear = np.array([k, cv, cxy, mu, nmax, steer, -1.0 if tail is None else float(tail),
+                     1.0 if params.has_gear else 0.0, params._clearance_m])
+    return (np.array(params._aero, dtype=float), np.array(params._limits, dtype=float), gear,
+            np.array(params.gear.points_body, dtype=float), np.array(params._gains, dtype=float))
+
+
+@njit(cache=True)
+def _clip(x, lo, hi):
+    return lo if x < lo else (hi if x > hi else x)
+
+
+@njit(cache=True)
+def wrench(x, controls, aero, limits, gear, points, gains, force, moment):
+    """The total non-gravity body force and moment (FLU, N and N m) at state ``x`` under ``controls``."""
+    ma, me, mr, thrust_max = limits[0], limits[1], limits[2], limits[3]
+    da = _clip(ma * controls[0], -ma, ma)
+    de = _clip(me * controls[1], -me, me)
+    dr = _clip(-mr * controls[2], -mr, mr)
+    thr = _clip(controls[3], 0.0, 1.0)
+
+    u, v, w, p, q, r = x[3], x[4], x[5], x[10], x[11], x[12]
+    rho, S, b, c, iw, eps = aero[0], aero[1], aero[2], aero[3], aero[4], aero[32]
+    U, V, W = u, -v, -w
+    vt = math.sqrt(U * U + V * V + W * W) + eps
+    alpha = math.atan2(W, U) + iw
+    beta = math.atan2(V, math.sqrt(U * U + W * W) + eps)
+    P, Q, Rr = p, -q, -r
+
+    CL0, CLa, CD0, k_ind, CD0_fp, CY_fp, Cm0, Cma, Cmq, Cmde = (aero[5], aero[6], aero[7], aero[8], aero[9],
+                                                                aero[10], aero[11], aero[12], aero[13], aero[14])
+    CYb, CYda, CYdr, CYp, CYr, Clb, Clp, Clr, Clda, Cldr = (aero[15], aero[16], aero[17], aero[18], aero[19],
+                                                            aero[20], aero[21], aero[22], aero[23], aero[24])
+    Cnb, Cnp, Cnr, Cndr, Cnda = aero[25], aero[26], aero[27], aero[28], aero[29]
+    sa, ca, sb = math.sin(alpha), math.cos(alpha), math.sin(beta)
+    sigma = 0.5 * (1.0 + math.tanh((alpha - aero[30]) * aero[31]))
+    lin = 1.0 - sigma
+    cl_lin = CL0 + CLa * alpha
+    hb = b / (2.0 * vt)
+    hc = c / (2.0 * vt)
+    cy_lin = CYb * beta + CYda * da + CYdr * dr + hb * (CYp * P + CYr * Rr)
+    CL = lin * cl_lin + sigma * (2.0 * sa * ca)
+    CD = lin * (CD0 + k_ind * cl_lin * cl_lin) + sigma * (CD0_fp + 2.0 * sa * sa)
+    CY = lin * cy_lin + sigma * (CY_fp * sb * ca)
+    Cl = Clda * da + Cldr * dr + Clb * beta + hb * (Clp * P + Clr * Rr)
+    Cm = Cm0 + Cma * alpha + Cmde * de + Cmq * hc * Q
+    Cn = Cnb * beta + Cndr * dr + Cnda * da + hb * (Cnp * P + Cnr * Rr)
+
+    x1, x2, x3 = U / vt, V / vt, W / vt
+    if x3 * x3 < x1 * x1:
+        d = x3
+        t1, t2, t3 = -d * x1, -d * x2, 1.0 - d * x3
+    else:
+        d = x1
+        t1, t2, t3 = 1.0 - d * x1, -d * x2, -d * x3
+    n = math.sqrt(t1 * t1 + t2 * t2 + t3 * t3) + eps
+    z1, z2, z3 = t1 / n, t2 / n, t3 / n
+    y1, y2, y3 = z2 * x3 - z3 * x2, z3 * x1 - z1 * x3, z1 * x2 - z2 * x1
+    qs = 0.5 * rho * vt * vt * S
+    f1 = qs * (-CD * x1 + CY * y1 - CL * z1)
+    f2 = qs * (-CD * x2 + CY * y2 - CL * z2)
+    f3 = qs * (-CD * x3 + CY * y3 - CL * z3)
+    aero_gain, ground_gain = gains[0], gains[1]
+    force[0] = aero_gain * f1 + thrust_max * thr
+    force[1] = aero_gain * -f2
+    force[2] = aero_gain * -f3
+    moment[0] = aero_gain * (qs * b * Cl)
+    moment[1] = aero_gain * -(qs * c * Cm)
+    moment[2] = aero_gain * -(qs * b * Cn)
+
+    if gear[7] == 0.0 or not x[2] < gear[8]:
+        return
+    qw, qx, qy, qz = x[6], x[7], x[8], x[9]
+    aa, bb, cc, dd = qw * qw, qx * qx, qy * qy, qz * qz
+    bc, ad, bd, ac, cd, ab = qx * qy, qw * qz, qx * qz, qw * qy, qy * qz, qw * qx
+    r00, r01, r02 = aa + bb - cc - dd, 2 * (bc - ad), 2 * (bd + ac)
+    r10, r11, r12 = 2 * (bc + ad), aa - bb + cc - dd, 2 * (cd - ab)
+    r20, r21, r22 = 2 * (bd - ac), 2 * (cd + ab), aa - bb - cc + dd
+    k, cv, cxy, mu, nmax, steer, tail = gear[0], gear[1], gear[2], gear[3], gear[4], gear[5], int(gear[6])
+    touching = False
+    gx = gy = gz = gmx = gmy = gmz = 0.0
+    tail_vx = 0.0
+    tail_down = False
+    for i in range(points.shape[0]):
+        ex, ey, ez = points[i, 0], points[i, 1], points[i, 2]
+        h = x[2] + r20 * ex + r21 * ey + r22 * ez
+        bx, by, bz = u + (q * ez - r * ey), v + (r * ex - p * ez), w + (p * ey - q * ex)
+        vx = r00 * bx + r01 * by + r02 * bz
+        vy = r10 * bx + r11 * by + r12 * bz
+        vz = r20 * bx + r21 * by + r22 * bz
+        if i == tail:
+            tail_vx = vx
+            tail_down = h < 0.0
+        if h < 0.0:
+            touching = True
+            normal = _clip(k * (-h) - cv * vz, 0.0, nmax)
+            fx, fy = -cxy * vx, -cxy * vy
+            scale = mu * normal / (math.sqrt(fx * fx + fy * fy) + 1e-9)
+            if scale > 1.0:
+                scale = 1.0
+            lx, ly, lz = scale * fx, scale * fy, normal
+        else:
+            lx, ly, lz = 0.0, 0.0, 0.0
+        fbx = r00 * lx + r10 * ly + r20 * lz
+        fby = r01 * lx + r11 * ly + r21 * lz
+        fbz = r02 * lx + r12 * ly + r22 * lz
+        gx, gy, gz = gx + fbx, gy + fby, gz + fbz
+        gmx, gmy, gmz = gmx + (ey * fbz - ez * fby), gmy + (ez * fbx - ex * fbz), gmz + (ex * fby - ey * fbx)
+    if not touching:
+        return
+    if tail_down:
+        steer_angle = mr * _clip(controls[2], -1.0, 1.0)
+        gmz = gmz + steer * steer_angle * (math.sqrt(tail_vx * tail_vx + 1.0) - 1.0)
+    force[0] = force[0] + ground_gain * gx
+    force[1] = force[1] + ground_gain * gy
+    force[2] = force[2] + ground_gain * gz
+    moment[0] = moment[0] + ground_gain * gmx
+    moment[1] = moment[1] + ground_gain * gmy
+    moment[2] = moment[2] + ground_gain * gmz
