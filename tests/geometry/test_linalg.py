@@ -50,3 +50,9 @@ def test_bad_shapes():
         linalg.solve_spd(np.zeros((2, 3)), np.zeros(2))
     with pytest.raises(ValueError, match="B must have 2 rows"):
         linalg.solve_spd(np.eye(2), np.zeros(3))
+
+
+def test_solve_spd_rejects_non_finite_input():
+    for A, B in (([[np.nan, 0.0], [0.0, 1.0]], np.ones(2)), (np.eye(2), [1.0, np.inf])):
+        X, ok = linalg.solve_spd(A, B)
+        assert ok is False and np.all(X == 0.0)
