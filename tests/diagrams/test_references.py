@@ -26,7 +26,8 @@ from systems.simulation import make_simulator
 from vehicles import missions, registry
 
 REFERENCES = Path(__file__).resolve().parents[1] / "references"
-CASES = [(v, n) for v in ("rdd2", "cubs2") for n in missions.missions(v)]
+CASES = [(v, n) for v in ("rdd2", "cubs2") for n, m in missions.missions(v).items() if not getattr(m, "faults", None)]
+"""Every shipped mission without faults (the fault missions are judged by their own fault criteria)."""
 
 
 def read(path):
