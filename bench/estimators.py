@@ -28,11 +28,11 @@ def _config() -> EstimatorConfig:
                            initial_variances=InitialVariances(0.04, 0.01, 0.0076, 1e-5, 1e-3))
 
 
-IMU = ImuRecord(0.0, True, True, [0.02, -0.01, 0.05], [0.1, -0.2, 9.8])
-GPS = GpsRecord(0.0, True, True, True, True, [0.05, -0.02, 2.01], [1.0, 0.01, 0.0], 0.25 * np.eye(3),
-                0.01 * np.eye(3))
-MOCAP = MocapRecord(0.0, True, True, [0.01, 0.0, 2.0], [1.0, 0.0, 0.0, 0.01], 1e-4 * np.eye(3), 1e-4 * np.eye(3))
-FLOW = OpticalFlowRecord(0.0, True, True, [0.98, 0.01], 0.01 * np.eye(2), 2.0, 0.0025, 0.01, 1.0)
+IMU = ImuRecord(0.0, True, True, angular_velocity_body=[0.02, -0.01, 0.05], specific_force_body=[0.1, -0.2, 9.8])
+GPS = GpsRecord(0.0, True, True, True, True, position_world=[0.05, -0.02, 2.01], velocity_world=[1.0, 0.01, 0.0], position_covariance_world=0.25 * np.eye(3),
+                velocity_covariance_world=0.01 * np.eye(3))
+MOCAP = MocapRecord(0.0, True, True, position_world=[0.01, 0.0, 2.0], attitude=[1.0, 0.0, 0.0, 0.01], position_covariance_world=1e-4 * np.eye(3), attitude_covariance_body=1e-4 * np.eye(3))
+FLOW = OpticalFlowRecord(0.0, True, True, velocity_body=[0.98, 0.01], velocity_covariance_body=0.01 * np.eye(2), ground_distance_m=2.0, ground_distance_variance_m2=0.0025, integration_time_s=0.01, quality=1.0)
 
 
 def _warm(f) -> EstimatorState:
@@ -86,8 +86,8 @@ def _fixed_lag_rows(cls, base_us: float, number: int):
     for n in range(30):
         w.tick(False, IMU)
     s = w.snapshot()
-    late = GpsRecord(20 * 0.01, True, True, True, True, GPS.position_world, GPS.velocity_world,
-                     GPS.position_covariance_world, GPS.velocity_covariance_world)
+    late = GpsRecord(20 * 0.01, True, True, True, True, position_world=GPS.position_world, velocity_world=GPS.velocity_world,
+                     position_covariance_world=GPS.position_covariance_world, velocity_covariance_world=GPS.velocity_covariance_world)
 
     def replay():
         w.restore(s)

@@ -4,8 +4,9 @@
 the process noise (:class:`ProcessNoise`), optional measurement-noise overrides
 (:class:`MeasurementNoise`), the terrain-plane assumption of the optical-flow
 range (:class:`TerrainPlane`), the innovation gate, the variance limits
-(:class:`VarianceLimits`) and the recovery ladder (:class:`RecoveryLadder`)
-(estimation.md §1-§4). Every record checks its values on construction
+(:class:`VarianceLimits`), the recovery ladder (:class:`RecoveryLadder`), the
+persistent-rejection reset (:class:`ResetPolicy`) and the stationary (landed) mode
+(:class:`StationaryDetection`) (estimation.md §1-§4). Every record checks its values on construction
 (ValueError naming the field); process-noise spectral densities must be positive
 definite, like every covariance of the configuration.
 """
@@ -17,6 +18,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from geometry import checks, quaternion
+from systems.rigid_body import STANDARD_GRAVITY_M_S2
 
 from .error_state import MINIMUM_SEED_QUATERNION_NORM, PROCESS_NOISE_LENGTH, nominal_vector
 
@@ -174,6 +176,69 @@ class RecoveryLadder:
 
 
 @dataclass(frozen=True, eq=False)
+class ResetPolicy:
+    """When a filter stops believing its aiding sensor and starts over from it (both filters).
+
+    A *gate rejection* is a correction of a finite, valid sample with a usable covariance that the
+    innovation gate refused (NaN samples and unusable covariances are bad data, not evidence that the
+    estimate diverged, and never count). After ``rejections`` consecutive gate rejections of one aiding
+    source (0: no count limit), or when its gate rejections have run for ``rejection_time_s`` of IMU time
+    without one acceptance, the filter *resets* to that sensor: the components the sensor measures
+    (GPS: position and velocity; mocap: position; optical flow: velocity) lose their correlations and get a
+    variance of ``1e6``, the sample is fused without a gate, and the reset components' covariance is then
+    multiplied by ``variance_scale`` (>= 1). A reset is counted per source and reported on its tick.
+    For GPS the position part counts: a fix whose joint correction the gate refuses but whose velocity part
+    alone passes still counts as a position rejection.
+    """
+
+    rejections: int = 0
+    rejection_time_s: float = 5.0
+    variance_scale: float = 1.0
+
+    def __post_init__(self):
+        r = self.rejections
+        if isinstance(r, bool) or not isinstance(r, (int, np.integer)) or r < 0:
+            raise ValueError(f"reset.rejections must be an integer >= 0 (0: no count limit), got {r!r}")
+        _set(self, "rejections", int(r))
+        _set(self, "rejection_time_s", checks.positive("reset.rejection_time_s", self.rejection_time_s, "s"))
+        scale = checks.real("reset.variance_scale", self.variance_scale)
+        if scale < 1.0:
+            raise ValueError(f"reset.variance_scale must be >= 1, got {scale}")
+        _set(self, "variance_scale", scale)
+
+
+@dataclass(frozen=True, eq=False)
+class StationaryDetection:
+    """The stationary (landed) mode: a zero-velocity update while the vehicle rests on the terrain (both filters).
+
+    *Stationary*: over the last ``window_s`` of IMU samples, every gyroscope axis has a mean rate (bias
+    removed) within ``gyroscope_limit_rad_s`` and every accelerometer axis a sample standard deviation of
+    at most ``accelerometer_std_factor`` times its white-noise sigma ``sqrt(Q_a / dt)`` (the process noise
+    the filter is told): no motion beyond the sensor's noise. *Landed*: stationary with the estimated body
+    origin at most ``maximum_height_m`` above the terrain plane (or below it). While landed, each tick fuses
+    ``v_world = 0`` with the variance ``velocity_sigma_m_s^2`` per axis (gated like an aiding sample),
+    which holds the vertical (and horizontal) estimate on the ground however the aiding sensor behaves.
+    An IMU cannot tell rest from uniform motion, hence the height condition.
+    """
+
+    enabled: bool = True
+    window_s: float = 0.5
+    maximum_height_m: float = 0.3
+    accelerometer_std_factor: float = 2.0
+    gyroscope_limit_rad_s: float = 0.05
+    velocity_sigma_m_s: float = 0.02
+
+    def __post_init__(self):
+        if not isinstance(self.enabled, (bool, np.bool_)):
+            raise ValueError(f"stationary.enabled must be a bool, got {self.enabled!r}")
+        _set(self, "enabled", bool(self.enabled))
+        for name, unit in (("window_s", "s"), ("accelerometer_std_factor", ""), ("gyroscope_limit_rad_s", "rad/s"),
+                           ("velocity_sigma_m_s", "m/s")):
+            _set(self, name, checks.positive(f"stationary.{name}", getattr(self, name), unit))
+        _set(self, "maximum_height_m", checks.real("stationary.maximum_height_m", self.maximum_height_m, "m"))
+
+
+@dataclass(frozen=True, eq=False)
 class MeasurementNoise:
     """Optional measurement-noise overrides; ``None`` (the default) uses the covariance each sample carries.
 
@@ -206,16 +271,22 @@ class MeasurementNoise:
 class EstimatorConfig:
     """Everything an aided strapdown navigator is told: identical for the ESKF and the UKF.
 
-    ``sample_period_s`` is the estimator tick (the prediction step ``dt``; sensor
-    timestamps never set ``dt``). The initial state seeds an initialisation; the
-    ESKF may take its position and attitude seed from a valid mocap or GPS sample
-    instead (estimation.md §5.13 step 5), the UKF always uses these values.
-    ``innovation_gate`` is per degree of freedom (a correction of ``m`` rows is
-    gated at ``NIS <= gate m``; ``<= 0`` disables the gate).
+    ``sample_period_s`` is the nominal IMU period: the prediction step of the first
+    sample after an initialisation; afterwards each prediction spans the interval
+    between the IMU samples' timestamps (an interval within 1 ppm of the period is
+    the period; a longer one is integrated in steps of at most the period). The
+    initial state seeds an initialisation; both filters take the position (and
+    GPS velocity, mocap attitude) seed from a usable aiding sample presented on the
+    initialisation tick instead (estimation.md §5.13 step 5); with
+    ``initialize_on_first_fix`` a filter stays uninitialised until the first usable
+    position fix arrives and starts from it. ``innovation_gate`` is per degree of
+    freedom (a correction of ``m`` rows is gated at ``NIS <= gate m``; ``<= 0``
+    disables the gate). Gravity defaults to the project's standard
+    (:data:`systems.rigid_body.STANDARD_GRAVITY_M_S2`).
     """
 
     sample_period_s: float = 0.001
-    gravity_world_m_s2: object = (0.0, 0.0, -9.81)
+    gravity_world_m_s2: object = (0.0, 0.0, -STANDARD_GRAVITY_M_S2)
     initial_position_world_m: object = (0.0, 0.0, 0.0)
     initial_velocity_world_m_s: object = (0.0, 0.0, 0.0)
     initial_attitude: object = (1.0, 0.0, 0.0, 0.0)
@@ -228,6 +299,9 @@ class EstimatorConfig:
     innovation_gate: float = 6.0
     variance_limits: VarianceLimits = field(default_factory=VarianceLimits)
     recovery: RecoveryLadder = field(default_factory=RecoveryLadder)
+    reset: ResetPolicy = field(default_factory=ResetPolicy)
+    stationary: StationaryDetection = field(default_factory=StationaryDetection)
+    initialize_on_first_fix: bool = False
 
     def __post_init__(self):
         _set(self, "sample_period_s", checks.positive("sample_period_s", self.sample_period_s, "s"))
@@ -241,9 +315,13 @@ class EstimatorConfig:
         _set(self, "innovation_gate", checks.real("innovation_gate", self.innovation_gate))
         for name, kind in (("initial_variances", InitialVariances), ("process_noise", ProcessNoise),
                            ("measurement_noise", MeasurementNoise), ("terrain_plane", TerrainPlane),
-                           ("variance_limits", VarianceLimits), ("recovery", RecoveryLadder)):
+                           ("variance_limits", VarianceLimits), ("recovery", RecoveryLadder),
+                           ("reset", ResetPolicy), ("stationary", StationaryDetection)):
             if not isinstance(getattr(self, name), kind):
                 raise ValueError(f"{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
+        if not isinstance(self.initialize_on_first_fix, (bool, np.bool_)):
+            raise ValueError(f"initialize_on_first_fix must be a bool, got {self.initialize_on_first_fix!r}")
+        _set(self, "initialize_on_first_fix", bool(self.initialize_on_first_fix))
 
     def initial_nominal(self) -> np.ndarray:
         """The 16-entry nominal state of the parameters."""

@@ -60,21 +60,18 @@ from .error_state import (
     finite,
     gate_passes,
     inject,
-    innovation_test_ratio,
     local_error,
-    nominal_vector,
     range_to_plane,
     residual_finite,
 )
 from .records import AIDING, AIDING_SENSORS, Source
 from .status import (
     NOT_ATTEMPTED,
-    CorrectionReport,
     EstimatorStatus,
     Outcome,
     Recovery,
     consecutive_rejections,
-    correction_flags,
+    correction_report,
     tally_correction,
 )
 from .strapdown import EstimatorState, StrapdownEstimator, admit_imu, count_samples
@@ -83,7 +80,7 @@ __all__ = [
     "predict_nominal", "continuous_transition", "noise_input_matrix", "process_noise_matrix",
     "input_noise_covariance", "discrete_transition", "discrete_process_covariance", "predict",
     "hold_covariance", "limit_covariance", "inflate_covariance", "reset_jacobian", "conjugate_reset",
-    "correct_linear", "LinearCorrection", "Measurement",
+    "correct_linear", "LinearCorrection", "Measurement", "largest_normalized_residual",
     "gps_prediction", "gps_position_residual", "gps_velocity_residual", "gps_position_jacobian",
     "gps_velocity_jacobian", "gps_jacobian", "gps_position_covariance", "gps_velocity_covariance",
     "gps_measurement", "mocap_prediction", "mocap_residual", "mocap_jacobian", "mocap_covariance",
@@ -257,8 +254,20 @@ def inflate_covariance(covariance, bounds, dt: float, time_constant_s: float) ->
 
 # --- correction ----------------------------------------------------------------------------------
 
-LinearCorrection = namedtuple("LinearCorrection", "nominal covariance outcome nis")
-"""Result of :func:`correct_linear`: corrected (or unchanged) nominal and covariance, outcome code, NIS."""
+LinearCorrection = namedtuple("LinearCorrection", "nominal covariance outcome nis largest_residual largest_residual_row",
+                              defaults=(0.0, 0))
+"""Result of :func:`correct_linear`: corrected (or unchanged) nominal and covariance, outcome code, NIS, and the
+largest normalised innovation ``|r_i| / sqrt(S_ii)`` with its row (0 when the innovation was not formed)."""
+
+
+def largest_normalized_residual(residual, innovation_covariance):
+    """``(max_i |r_i| / sqrt(S_ii), argmax)`` of an innovation and its covariance (``(0, 0)`` if ``S_ii <= 0``)."""
+    d = np.diagonal(innovation_covariance)
+    if not np.all(d > 0.0):
+        return 0.0, 0
+    z = np.abs(np.asarray(residual, dtype=float)) / np.sqrt(d)
+    i = int(np.argmax(z))
+    return float(z[i]), i
 Measurement = namedtuple("Measurement", "residual jacobian covariance")
 """``(r, H, R)`` of one measurement in the residual's axes."""
 
@@ -310,8 +319,9 @@ def correct_linear(nominal, covariance, residual, jacobian, measurement_covarian
         return LinearCorrection(x, P, Outcome.REJECTED_FACTORIZATION, 0.0)
     w = sol[:, -1]
     nis = float(r @ w)
+    worst = largest_normalized_residual(r, S)
     if not gate_passes(nis, m, innovation_gate):
-        return LinearCorrection(x, P, Outcome.REJECTED_GATE, nis)
+        return LinearCorrection(x, P, Outcome.REJECTED_GATE, nis, *worst)
     K = sol[:, :-1].T
     delta = K @ r
     alpha = float(np.linalg.norm(delta[ERR_ATTITUDE]))
@@ -321,7 +331,7 @@ def correct_linear(nominal, covariance, residual, jacobian, measurement_covarian
     x1 = inject(x, delta)
     F = _I15 - K @ H
     P_post = linalg.symmetrize(linalg.joseph_update(F, P, K, Rm))
-    return LinearCorrection(x1, conjugate_reset(reset_jacobian(delta), P_post), Outcome.ACCEPTED, nis)
+    return LinearCorrection(x1, conjugate_reset(reset_jacobian(delta), P_post), Outcome.ACCEPTED, nis, *worst)
 
 
 # --- measurement models (residuals in the body axes of the local error) ------------------------
@@ -535,10 +545,6 @@ def optical_flow_measurement(nominal, velocity_body, velocity_covariance_body, g
 # --- the estimator ------------------------------------------------------------------------------
 
 
-def _report(source: int, outcome: int, dim: int, nis: float, gate: float) -> CorrectionReport:
-    return CorrectionReport(int(source), int(outcome), dim, nis, innovation_test_ratio(nis, dim, gate))
-
-
 class EskfEstimator(StrapdownEstimator):
     """The ESKF behind the :class:`~estimators.strapdown.StrapdownEstimator` interface (estimation.md §5.13).
 
@@ -558,7 +564,7 @@ class EskfEstimator(StrapdownEstimator):
         T = self.sample_period_s
         A0 = continuous_transition(np.zeros(3), np.zeros(3))
         Phi0, Phi0_half = _transitions(A0, T)
-        self._hold = (checks.readonly(Phi0), checks.readonly(_simpson(Phi0, Phi0_half, self._gqg, T)))
+        self._hold_transitions = (checks.readonly(Phi0), checks.readonly(_simpson(Phi0, Phi0_half, self._gqg, T)))
         self._limits = checks.readonly(c.variance_limits.diagonal())
         lad = c.recovery
         self._ladder = lad
@@ -574,18 +580,22 @@ class EskfEstimator(StrapdownEstimator):
         x, P = predict(nominal, covariance, angular_velocity, specific_force, self._gravity, dt, self._gqg)
         return x, P, True
 
+    def _hold(self, covariance, dt):
+        cached = self._hold_transitions if dt == self.sample_period_s else None
+        return hold_covariance(covariance, self._gqg, dt, cached)
+
     def _apply(self, nominal, covariance, meas: Measurement, source: int, gate: float):
         res = correct_linear(nominal, covariance, meas.residual, meas.jacobian, meas.covariance, gate)
         dim = meas.residual.shape[0]
-        return res.nominal, res.covariance, _report(source, res.outcome, dim, res.nis, gate)
+        return res.nominal, res.covariance, correction_report(source, res.outcome, dim, res.nis, gate,
+                                                              res.largest_residual, res.largest_residual_row)
 
     def _correct_mocap(self, nominal, covariance, record, gate, mode="pose"):
         Sp, Sa = self._measurement_covariances_mocap(record)
         meas = mocap_measurement(nominal, record.position_world, record.attitude, Sp, Sa)
         return self._apply(nominal, covariance, meas, Source.MOCAP, gate)
 
-    def _correct_gps(self, nominal, covariance, record, gate, mode):
-        Sp, Sv = self._measurement_covariances_gps(record)
+    def _gps_correction(self, nominal, covariance, record, Sp, Sv, gate, mode):
         meas = gps_measurement(nominal, record.position_world, record.velocity_world, Sp, Sv, mode)
         return self._apply(nominal, covariance, meas, Source.GPS, gate)
 
@@ -600,19 +610,21 @@ class EskfEstimator(StrapdownEstimator):
         s: EstimatorState = self._state
         T = self.sample_period_s
         lad = self._ladder
-        # 1. admission: the correction mode of each new aiding record (None: nothing to fuse)
-        imu_finite, imu_usable, held_w, held_f, held_t = admit_imu(s, imu)
+        # 1. admission: the IMU interval, the correction mode of each new aiding record (None: nothing to fuse)
+        adm = admit_imu(s, imu, T)
         modes = [self._step_mode(i, rec) if rec.valid and rec.fresh else None for i, rec in enumerate(aiding)]
-        invalid, rejected = count_samples(s, imu, aiding, imu_finite)
+        delivered = [mode is not None and not rec.non_finite_fields() for rec, mode in zip(aiding, modes)]
+        invalid, rejected = count_samples(s, imu, aiding, adm.finite)
         accepted = list(s.accepted_counts)
         ratios = list(s.test_ratios)
-        # 2. stale timers
-        stale = tuple(0.0 if mode is not None else st + T for st, mode in zip(s.stale_s, modes))
+        # 2. stale timers (a non-finite sample is no delivery)
+        stale = tuple(0.0 if d else st + T for st, d in zip(s.stale_s, delivered))
         # 3. anchor present this tick (the first source in priority order that is not stale), latched anchor
         timeout = lad.aiding_stale_timeout_s
         present = next((sensor.source for sensor, st in zip(AIDING_SENSORS, stale) if st <= timeout), Source.NONE)
         anchor = int(present) if present != Source.NONE else s.anchor_source
         anchor_changed = anchor != s.anchor_source
+        returned = present != Source.NONE and s.stale_s[present - 1] > timeout  # back from an outage
         # 4. ladder (previous tick's elapsed time)
         live = self._configured and s.initialized and not reset
         inflate_now = live and s.elapsed_s >= lad.covariance_inflate_window_s
@@ -624,55 +636,73 @@ class EskfEstimator(StrapdownEstimator):
         x, P = s.nominal, s.covariance
         consecutive, elapsed = s.consecutive, s.elapsed_s
         src_c = list(s.source_consecutive)
-        predicted = False
+        runs, starts, resets = list(s.gate_runs), list(s.gate_run_start_s), list(s.reset_counts)
+        reports = list(s.last_reports)
+        predicted = integrated = zero_velocity = False
         report = NOT_ATTEMPTED
         flags = {}
+        reset_source = Source.NONE
+        window, stationary, zv_count = s.imu_window, s.stationary, s.zero_velocity_updates
+        time_s = adm.time_s
         if not s.initialized or reset:
             # 5. initialisation with seeding from the first aiding record that can seed (no correction on this tick)
-            c = self.config
-            seed = next((found for found in (rec.seed() for rec in aiding) if found is not None), None)
-            p_seed, q_seed = (c.initial_position_world_m, None) if seed is None else seed
-            x = checks.readonly(nominal_vector(p_seed, c.initial_velocity_world_m_s,
-                                               c.initial_attitude if q_seed is None else q_seed,
-                                               c.initial_gyroscope_bias_body_rad_s,
-                                               c.initial_accelerometer_bias_body_m_s2))
-            P = self._initial_covariance
+            init = self._initial_state(aiding, first_fix=True)
+            initialized = init is not None
+            if initialized:
+                x, P = init[0], self._initial_covariance
             consecutive, elapsed = 0, 0.0
             src_c = [0] * len(AIDING)
-            initialized = True
+            runs, starts = [0] * len(AIDING), [math.nan] * len(AIDING)
+            time_s = imu.timestamp_s if adm.finite and adm.usable else math.nan
+            window, stationary = (), False
         else:
             initialized = True
-            # 6. prediction, hold, limits
+            # 6. prediction over the IMU interval, coasting on the held payload, or hold; limits
             if inflate_now:
                 P = inflate_covariance(P, self._limits, T, lad.covariance_inflate_time_constant_s)
-            if imu_usable:
-                x, P = predict(x, P, imu.angular_velocity_body, imu.specific_force_body, self._gravity, T, self._gqg)
-                predicted = True
+            if adm.usable:
+                x, P, predicted = self._propagate(x, P, adm.interval_s, imu.angular_velocity_body,
+                                                  imu.specific_force_body)
+                integrated = predicted
                 accepted[0] += 1
-            elif not imu_finite:
-                P = hold_covariance(P, self._gqg, T, self._hold)
+            elif adm.coast:
+                x, P = self._coast(s, x, P, adm)
+                integrated = True
+            elif not adm.finite:
+                P = hold_covariance(P, self._gqg, T, self._hold_transitions)
             P = limit_covariance(P, self._limits)
             # 7. at most one correction: the first new record in priority order (only the anchor's when exclusive)
+            evidence = 0
             for i, (sensor, rec, mode) in enumerate(zip(AIDING_SENSORS, aiding, modes)):
                 if mode is not None and (not exclusive or present == sensor.source):
-                    x, P, report = self._correct_with(i, x, P, rec, self._gate, mode)
-                    flags = correction_flags(report, mode)
+                    x, P, report, flags, evidence = self._fuse(i, x, P, rec, mode)
+                    x, P, was_reset = self._reset_policy(i, x, P, rec, mode, evidence, runs, starts, resets, time_s)
+                    if was_reset:
+                        reset_source = sensor.source
+                        flags.update(dict.fromkeys(sensor.modes[mode], True))
+                    reports[i] = report
                     break
             attempted = report.source != Source.NONE
-            # 8. rejection clock
+            fused = report.accepted or bool(flags)
+            # 8. rejection clock (bad data is no rejection; an anchor back from an outage starts a new clock)
             if present == Source.NONE:
                 pass
-            elif anchor_changed:
+            elif anchor_changed or returned or reset_source != Source.NONE:
                 consecutive, elapsed = 0, 0.0
-            elif attempted and report.source == present:
-                if report.accepted:
+            elif attempted and report.source == present and evidence != 0:
+                if fused:
                     consecutive, elapsed = 0, 0.0
                 else:
                     consecutive, elapsed = consecutive + 1, elapsed + T
+            elif attempted and report.source == present and fused:
+                consecutive, elapsed = 0, 0.0
             else:
                 elapsed = elapsed + T
             if attempted:
                 tally_correction(report, src_c, ratios, accepted, rejected)
+            # 9. the landed mode
+            x, P, window, stationary, zero_velocity = self._landed_mode(s, x, P, imu, adm)
+            zv_count += int(zero_velocity)
             x = checks.readonly(x) if x.flags.writeable else x
             P = checks.readonly(P) if P.flags.writeable else P
         status = EstimatorStatus(
@@ -681,15 +711,20 @@ class EskfEstimator(StrapdownEstimator):
             **consecutive_rejections(src_c),
             correction_outcome=int(report.outcome), correction_source=int(report.source),
             correction_dimension=report.dimension, normalized_innovation_squared=report.nis,
-            recovery_stage=int(stage), imu_payload_held=not imu_finite, anchor_source=anchor,
+            recovery_stage=int(stage), imu_payload_held=not adm.finite, anchor_source=anchor,
             accepted_counts=tuple(accepted), rejected_counts=tuple(rejected), invalid_counts=tuple(invalid),
             innovation_test_ratios=tuple(ratios),
+            **self._recovery_status(adm, integrated, reset_source, stationary, zero_velocity, zv_count, reports,
+                                    runs, resets),
         )
         state = EstimatorState(
             nominal=x, covariance=P, initialized=initialized, consecutive=consecutive, elapsed_s=elapsed,
             source_consecutive=tuple(src_c), anchor_source=anchor, stale_s=stale,
-            held_angular_velocity=held_w, held_specific_force=held_f, held_timestamp_s=held_t,
+            held_angular_velocity=adm.held_w, held_specific_force=adm.held_f, held_timestamp_s=adm.held_t,
             accepted_counts=tuple(accepted), rejected_counts=tuple(rejected), invalid_counts=tuple(invalid),
             test_ratios=tuple(ratios), tick_count=s.tick_count + 1, status=status,
+            time_s=time_s, imu_window=window, stationary=stationary, zero_velocity_updates=zv_count,
+            gate_runs=tuple(runs), gate_run_start_s=tuple(starts), reset_counts=tuple(resets),
+            last_reports=tuple(reports),
         )
         return self._commit(state)

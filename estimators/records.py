@@ -2,12 +2,18 @@
 
 Records and freshness
 ---------------------
-A record carries ``valid`` and ``fresh``; ``fresh`` is true on the one tick that
-first presents a sample (the LeafSystem derives it from the sample's
-``sequence``), so a sample is fused once. Record sizes are checked (ValueError
-naming the field); record *values* are not: a NaN or an unusable covariance is
-rejected by the filter, counted, and never fused. ``from_sample`` reads the
-packed :mod:`systems.avionics` layout of the sensor.
+A record carries ``timestamp_s`` (the capture time, s, on the IMU's clock),
+``valid`` and ``fresh``; ``fresh`` is true on the one tick that first presents a
+sample (the LeafSystem derives it from the sample's ``sequence``), so a sample is
+fused once. The three header fields may be given by position; every vector and
+covariance only by keyword (``ImuRecord(t, True, True, angular_velocity_body=w,
+specific_force_body=f)``), so a vector can never land in a flag. Every field is
+checked on construction, by name (ValueError): the flags must be booleans (or
+0/1), the timestamp a real number, each array its shape. Non-finite *values*
+are allowed on purpose (a sensor's NaN fault must reach the filter to be counted):
+:meth:`non_finite_fields` names them, and the filters reject such a sample,
+count it and report why, and never fuse it. ``from_sample`` reads the packed
+:mod:`systems.avionics` layout of the sensor.
 
 Aiding sensors
 --------------
@@ -25,7 +31,7 @@ entry, and the correction method in each filter.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import KW_ONLY, dataclass, field, fields
 from enum import IntEnum
 from types import MappingProxyType
 
@@ -77,8 +83,28 @@ def _field_scalar(record, name: str) -> float:
 
 
 def _flags(record, *names):
+    """Each flag as a bool: True/False (numpy's too) or the numbers 0 and 1; anything else names the field."""
     for n in names:
-        checks.store(record, n, bool(getattr(record, n)))
+        v = getattr(record, n)
+        if isinstance(v, (bool, np.bool_)):
+            flag = bool(v)
+        elif isinstance(v, (int, float, np.integer, np.floating)) and float(v) in (0.0, 1.0):
+            flag = float(v) == 1.0
+        else:
+            raise ValueError(f"{type(record).__name__}.{n} must be a bool (True/False or 0/1), got {v!r}")
+        checks.store(record, n, flag)
+
+
+def _non_finite(record) -> tuple:
+    """Names of the numeric fields of ``record`` holding an entry not below 1e30 in magnitude (NaN, Inf)."""
+    out = []
+    for f in fields(record):
+        if f.name in ("valid", "fresh", "position_valid", "velocity_valid"):
+            continue
+        v = getattr(record, f.name)
+        if not bool(np.all(np.abs(v) < FINITE_LIMIT)):
+            out.append(f.name)
+    return tuple(out)
 
 
 def _zeros(n):
@@ -95,6 +121,7 @@ class ImuRecord:
     timestamp_s: float = 0.0
     valid: bool = False
     fresh: bool = False
+    _: KW_ONLY
     angular_velocity_body: np.ndarray = field(default_factory=_zeros(3))
     specific_force_body: np.ndarray = field(default_factory=_zeros(3))
 
@@ -108,10 +135,15 @@ class ImuRecord:
     def from_sample(cls, vector, fresh: bool) -> ImuRecord:
         """From a packed :data:`systems.avionics.IMU_SAMPLE`."""
         u = avionics.IMU_SAMPLE.unpack(np.asarray(vector, dtype=float))
-        return cls(u.timestamp_s, u.valid > 0.5, fresh, u.angular_velocity_body, u.specific_force_body)
+        return cls(u.timestamp_s, u.valid > 0.5, bool(fresh), angular_velocity_body=u.angular_velocity_body,
+                   specific_force_body=u.specific_force_body)
 
     def is_finite(self) -> bool:
         return abs(self.timestamp_s) < FINITE_LIMIT and finite(self.angular_velocity_body, self.specific_force_body)
+
+    def non_finite_fields(self) -> tuple:
+        """The names of the fields holding NaN or Inf (empty for a usable sample)."""
+        return _non_finite(self)
 
 
 @dataclass(frozen=True, slots=True)
@@ -121,6 +153,7 @@ class MocapRecord:
     timestamp_s: float = 0.0
     valid: bool = False
     fresh: bool = False
+    _: KW_ONLY
     position_world: np.ndarray = field(default_factory=_zeros(3))
     attitude: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
     position_covariance_world: np.ndarray = field(default_factory=lambda: np.eye(3))
@@ -138,8 +171,13 @@ class MocapRecord:
     def from_sample(cls, vector, fresh: bool) -> MocapRecord:
         """From a packed :data:`systems.avionics.MOCAP_SAMPLE`."""
         u = avionics.MOCAP_SAMPLE.unpack(np.asarray(vector, dtype=float))
-        return cls(u.timestamp_s, u.valid > 0.5, fresh, u.position_world, u.attitude,
-                   u.position_covariance_world, u.attitude_covariance_body)
+        return cls(u.timestamp_s, u.valid > 0.5, bool(fresh), position_world=u.position_world, attitude=u.attitude,
+                   position_covariance_world=u.position_covariance_world,
+                   attitude_covariance_body=u.attitude_covariance_body)
+
+    def non_finite_fields(self) -> tuple:
+        """The names of the fields holding NaN or Inf (empty for a usable sample)."""
+        return _non_finite(self)
 
     def seed_usable(self) -> bool:
         """Valid, finite, and with a quaternion long enough to seed an initialisation."""
@@ -157,13 +195,18 @@ class MocapRecord:
 
 @dataclass(frozen=True, slots=True)
 class GpsRecord:
-    """One GPS fix: ENU position (m) and velocity (m/s) with their world covariances and validity flags."""
+    """One GPS fix: ENU position (m) and velocity (m/s) with their world covariances and validity flags.
+
+    The five header fields (``timestamp_s, valid, fresh, position_valid, velocity_valid``) may be given by
+    position, the vectors and covariances only by keyword.
+    """
 
     timestamp_s: float = 0.0
     valid: bool = False
     fresh: bool = False
     position_valid: bool = False
     velocity_valid: bool = False
+    _: KW_ONLY
     position_world: np.ndarray = field(default_factory=_zeros(3))
     velocity_world: np.ndarray = field(default_factory=_zeros(3))
     position_covariance_world: np.ndarray = field(default_factory=lambda: np.eye(3))
@@ -181,8 +224,14 @@ class GpsRecord:
     def from_sample(cls, vector, fresh: bool) -> GpsRecord:
         """From a packed :data:`systems.avionics.GPS_SAMPLE` (the geodetic fix is informational and not read)."""
         u = avionics.GPS_SAMPLE.unpack(np.asarray(vector, dtype=float))
-        return cls(u.timestamp_s, u.valid > 0.5, fresh, u.position_valid > 0.5, u.velocity_valid > 0.5,
-                   u.position_world, u.velocity_world, u.position_covariance_world, u.velocity_covariance_world)
+        return cls(u.timestamp_s, u.valid > 0.5, bool(fresh), u.position_valid > 0.5, u.velocity_valid > 0.5,
+                   position_world=u.position_world, velocity_world=u.velocity_world,
+                   position_covariance_world=u.position_covariance_world,
+                   velocity_covariance_world=u.velocity_covariance_world)
+
+    def non_finite_fields(self) -> tuple:
+        """The names of the fields holding NaN or Inf (empty for a usable sample)."""
+        return _non_finite(self)
 
     def correction_mode(self) -> str | None:
         """``joint`` when both parts are valid, else the valid part (``position``, ``velocity``), else None."""
@@ -203,6 +252,7 @@ class OpticalFlowRecord:
     timestamp_s: float = 0.0
     valid: bool = False
     fresh: bool = False
+    _: KW_ONLY
     velocity_body: np.ndarray = field(default_factory=_zeros(2))
     velocity_covariance_body: np.ndarray = field(default_factory=lambda: np.eye(2))
     ground_distance_m: float = 0.0
@@ -222,8 +272,15 @@ class OpticalFlowRecord:
     def from_sample(cls, vector, fresh: bool) -> OpticalFlowRecord:
         """From a packed :data:`systems.avionics.OPTICAL_FLOW_SAMPLE` (the raw flow rate is informational)."""
         u = avionics.OPTICAL_FLOW_SAMPLE.unpack(np.asarray(vector, dtype=float))
-        return cls(u.timestamp_s, u.valid > 0.5, fresh, u.velocity_body, u.velocity_covariance_body,
-                   u.ground_distance_m, u.ground_distance_variance_m2, u.integration_time_s, u.quality)
+        return cls(u.timestamp_s, u.valid > 0.5, bool(fresh), velocity_body=u.velocity_body,
+                   velocity_covariance_body=u.velocity_covariance_body, ground_distance_m=u.ground_distance_m,
+                   ground_distance_variance_m2=u.ground_distance_variance_m2,
+                   integration_time_s=u.integration_time_s, quality=u.quality)
+
+    def non_finite_fields(self) -> tuple:
+        """The names of the fields holding NaN or Inf (empty for a usable sample; the informational
+        integration time and quality are not read)."""
+        return tuple(n for n in _non_finite(self) if n not in ("integration_time_s", "quality"))
 
     def correction_mode(self) -> str:
         """``flow``: the seed-era 3-row correction (planar velocity and range)."""

@@ -21,7 +21,17 @@ from geometry import quaternion
 from systems import avionics
 from systems.layouts import Field, VectorLayout
 
-from .error_state import ACCEL_BIAS, ATTITUDE, FINITE_LIMIT, GYRO_BIAS, POSITION, VELOCITY, finite, nominal_finite
+from .error_state import (
+    ACCEL_BIAS,
+    ATTITUDE,
+    FINITE_LIMIT,
+    GYRO_BIAS,
+    POSITION,
+    VELOCITY,
+    finite,
+    innovation_test_ratio,
+    nominal_finite,
+)
 from .records import AIDING, AIDING_SENSORS, SENSORS, Source
 
 
@@ -81,6 +91,27 @@ def _status_fields() -> list:
               labels=SENSORS),
         entry("innovation_test_ratios", float, "last NIS / (gate m) per aiding source (NIS / m without a gate)",
               size=n_aiding, labels=AIDING),
+        # recovery and innovation statistics (both filters)
+        entry("imu_interval_s", float, "IMU time this tick integrated (s): the interval between sample timestamps",
+              "s"),
+        entry("reset_source", int, "aiding source the filter was reset to on this tick (0 none; " + _sources_doc() + ")"),
+        entry("stationary", bool, "1 while the landed (stationary) mode holds the estimate (zero-velocity updates)"),
+        entry("zero_velocity_update_accepted", bool, "1 when this tick fused the landed mode's zero velocity"),
+        entry("zero_velocity_updates", int, "zero-velocity updates fused, cumulative"),
+        entry("last_outcomes", int, "outcome code of each source's last attempted correction (see correction_outcome)",
+              size=n_aiding, labels=AIDING),
+        entry("last_normalized_innovation_squared", float, "NIS of each source's last attempted correction",
+              size=n_aiding, labels=AIDING),
+        entry("last_gate_limits", float, "gate x rows of each source's last attempt: the NIS it had to stay below "
+              "(0 without a gate)", size=n_aiding, labels=AIDING),
+        entry("largest_normalized_residuals", float, "max |r_i| / sqrt(S_ii) of each source's last attempt (sigmas)",
+              size=n_aiding, labels=AIDING),
+        entry("largest_residual_rows", int, "residual row of that maximum (GPS joint: 0-2 position, 3-5 velocity; "
+              "flow: 0-1 velocity, 2 range)", size=n_aiding, labels=AIDING),
+        entry("gate_rejection_runs", int, "consecutive gate rejections of each source counted towards a reset",
+              size=n_aiding, labels=AIDING),
+        entry("reset_counts", int, "resets to each source (persistent rejection), cumulative", size=n_aiding,
+              labels=AIDING),
     ]
 
 
@@ -155,13 +186,22 @@ def correction_flags(report, mode) -> dict:
 
 @dataclass(frozen=True, slots=True)
 class CorrectionReport:
-    """The result of one correction attempt: source, outcome code, rows, NIS and test ratio."""
+    """The result of one correction attempt: source, outcome code, rows, NIS, test ratio, and why.
+
+    ``gate_limit`` is the NIS the gate allowed (``gate m``; 0 without a gate), ``largest_residual`` the
+    largest ``|r_i| / sqrt(S_ii)`` of the innovation (in sigmas) and ``largest_residual_row`` its row: with
+    the outcome they say why a sample was rejected (a gate rejection of a GPS fix with 40 sigma in row 0
+    is a position jump east in the filter's residual axes).
+    """
 
     source: int
     outcome: int
     dimension: int = 0
     nis: float = 0.0
     test_ratio: float = 0.0
+    gate_limit: float = 0.0
+    largest_residual: float = 0.0
+    largest_residual_row: int = 0
 
     @property
     def accepted(self) -> bool:
@@ -173,6 +213,22 @@ class CorrectionReport:
 
 
 NOT_ATTEMPTED = CorrectionReport(Source.NONE, Outcome.NOT_ATTEMPTED)
+
+
+def correction_report(source, outcome, dimension: int, nis: float, gate: float, largest_residual: float = 0.0,
+                      largest_residual_row: int = 0) -> CorrectionReport:
+    """The :class:`CorrectionReport` of one attempt of ``dimension`` rows at ``gate`` per dof."""
+    return CorrectionReport(int(source), int(outcome), dimension, nis, innovation_test_ratio(nis, dimension, gate),
+                            gate * dimension if gate > 0.0 else 0.0, float(largest_residual), int(largest_residual_row))
+
+
+def report_fields(reports) -> dict:
+    """The per-source innovation statistics of the status from the last report of each source (table order)."""
+    return dict(last_outcomes=tuple(int(r.outcome) for r in reports),
+                last_normalized_innovation_squared=tuple(float(r.nis) for r in reports),
+                last_gate_limits=tuple(float(r.gate_limit) for r in reports),
+                largest_normalized_residuals=tuple(float(r.largest_residual) for r in reports),
+                largest_residual_rows=tuple(int(r.largest_residual_row) for r in reports))
 
 
 def tally_correction(report, consecutive: list, ratios: list, accepted: list, rejected: list) -> None:

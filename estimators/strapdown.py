@@ -44,11 +44,41 @@ Resolved points (where estimation.md leaves a choice open)
   dof); the pure correction functions default to 0 (disabled), as the reference's.
 * Status additions: cumulative per-sensor accepted / rejected / invalid counts
   and the innovation test ratio ``NIS / (gate m)`` of each source's last attempt.
+
+Time, recovery and the landed mode (shared by both filters)
+-----------------------------------------------------------
+* **IMU time.** The state is valid at the timestamp of the last IMU sample it
+  integrated (the published estimate carries it). A fresh valid sample stamped
+  ``t`` is integrated over ``t - t_state`` (within 1 ppm of the configured
+  period: the period, so a regular stream gives the same numbers as a fixed
+  period; longer intervals in equal steps of at most the period); the first
+  sample after an initialisation, and a sample whose stamp does not advance or
+  jumps by more than :data:`MAXIMUM_IMU_GAP_S`, use the configured period
+  (``imu_interval_s`` in the status says what was integrated). A fresh sample
+  that is invalid or not finite is rejected and counted, and the filter *coasts*
+  over its interval on the last finite sample (the held payload) instead of
+  freezing the state; a sample that is not fresh integrates nothing.
+* **GPS parts.** When the gate refuses a joint GPS fix, its velocity and then
+  its position are tried alone (each against the gate), so a position jump does
+  not also throw away the velocity.
+* **Persistent rejection** (:class:`~estimators.config.ResetPolicy`): after a run
+  of gate rejections of one source the filter resets the components that source
+  measures to it, with the sample's covariance; counted (``reset_counts``) and
+  reported (``reset_source``).
+* **Landed mode** (:class:`~estimators.config.StationaryDetection`): while the
+  IMU shows no motion and the estimate is within a few decimetres of the terrain
+  (or below it), every tick fuses a zero velocity, which holds the estimate on
+  the ground.
+* **Innovation statistics.** Per aiding source the status keeps the last
+  attempt's outcome, NIS, gate limit and largest normalised residual with its
+  row, and the current run of gate rejections: why a sample was rejected.
 """
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
+from collections import namedtuple
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -56,7 +86,17 @@ import numpy as np
 from geometry import checks
 
 from .config import EstimatorConfig
-from .error_state import ACCEL_BIAS, FINITE_LIMIT, GYRO_BIAS, TANGENT_LENGTH, nominal_finite, nominal_vector
+from .error_state import (
+    ACCEL_BIAS,
+    ERR_POSITION,
+    ERR_VELOCITY,
+    FINITE_LIMIT,
+    GYRO_BIAS,
+    POSITION,
+    TANGENT_LENGTH,
+    nominal_finite,
+    nominal_vector,
+)
 from .records import (
     AIDING,
     AIDING_BY_RECORD,
@@ -67,7 +107,15 @@ from .records import (
     OpticalFlowRecord,
     aiding_records,
 )
-from .status import NOT_ATTEMPTED, CorrectionReport, EstimatorStatus, navigation_estimate
+from .status import (
+    NOT_ATTEMPTED,
+    CorrectionReport,
+    EstimatorStatus,
+    Outcome,
+    correction_flags,
+    navigation_estimate,
+    report_fields,
+)
 
 _readonly = checks.readonly
 
@@ -100,6 +148,19 @@ class EstimatorState:
     test_ratios: tuple = (0.0,) * len(AIDING)
     tick_count: int = 0
     status: EstimatorStatus = EstimatorStatus()
+    time_s: float = math.nan
+    """The validity time of the state: the timestamp of the last IMU sample integrated (NaN: none yet)."""
+    imu_window: tuple = ()
+    """The last finite IMU samples ``(w_x, w_y, w_z, f_x, f_y, f_z)`` for the stationary detection."""
+    stationary: bool = False
+    zero_velocity_updates: int = 0
+    gate_runs: tuple = (0,) * len(AIDING)
+    """Consecutive gate rejections per aiding source (table order) since its last acceptance or reset."""
+    gate_run_start_s: tuple = (math.nan,) * len(AIDING)
+    """State time of the first rejection of each run (NaN: no run)."""
+    reset_counts: tuple = (0,) * len(AIDING)
+    last_reports: tuple = (NOT_ATTEMPTED,) * len(AIDING)
+    """The last attempted correction of each aiding source."""
 
     def __deepcopy__(self, memo):
         return self
@@ -127,6 +188,9 @@ class StrapdownEstimator(ABC):
     step_modes: dict = {}
     """``{sensor: correction modes a tick may use}``; a sensor not listed may use every mode."""
 
+    partial_modes: dict = {"gps": {"joint": ("velocity", "position")}}
+    """``{sensor: {mode: parts}}``: the parts a tick tries alone, in order, when the gate refuses ``mode``."""
+
     def __init__(self, config: EstimatorConfig | None = None):
         if config is None:
             config = EstimatorConfig()
@@ -134,6 +198,9 @@ class StrapdownEstimator(ABC):
             raise ValueError(f"config must be an EstimatorConfig, got {config!r}")
         self.config = config
         self.sample_period_s = config.sample_period_s
+        st = config.stationary
+        self._window_length = max(3, int(round(st.window_s / config.sample_period_s)))
+        self._accel_sigma = np.sqrt(np.diagonal(config.process_noise.accelerometer_m2_s3) / config.sample_period_s)
         self._gravity = config.gravity_world_m_s2
         self._gate = config.innovation_gate
         self._plane = config.terrain_plane
@@ -183,12 +250,18 @@ class StrapdownEstimator(ABC):
         """``(nominal, covariance, CorrectionReport)``; ``mode`` ``pose``."""
 
     @abstractmethod
-    def _correct_gps(self, nominal, covariance, record, gate: float, mode: str):
-        """``mode`` in ``joint``, ``position``, ``velocity``."""
-
-    @abstractmethod
     def _correct_flow(self, nominal, covariance, record, gate: float, mode: str):
         """The seed-era 3-row optical-flow correction (``mode`` ``flow``)."""
+
+    @abstractmethod
+    def _gps_correction(self, nominal, covariance, record, position_covariance, velocity_covariance, gate: float,
+                        mode: str):
+        """The GPS correction with these world covariances (``_correct_gps`` with the configured overrides)."""
+
+    def _correct_gps(self, nominal, covariance, record, gate: float, mode: str):
+        """``mode`` in ``joint``, ``position``, ``velocity``."""
+        Sp, Sv = self._measurement_covariances_gps(record)
+        return self._gps_correction(nominal, covariance, record, Sp, Sv, gate, mode)
 
     def _correct_with(self, index: int, nominal, covariance, record, gate: float, mode: str):
         """The correction of aiding sensor ``index`` (table order): ``(nominal, covariance, CorrectionReport)``."""
@@ -200,6 +273,155 @@ class StrapdownEstimator(ABC):
         allowed = self.step_modes.get(AIDING_SENSORS[index].name)
         return mode if allowed is None or mode in allowed else None
 
+    # -- shared tick pieces: time, coasting, GPS parts, persistent-rejection reset, landed mode --
+
+    def _hold(self, covariance, dt: float):
+        """The covariance after ``dt`` without any IMU payload (the ESKF's ``holdCovariance``)."""
+        return covariance
+
+    def _propagate(self, nominal, covariance, interval_s: float, angular_velocity, specific_force):
+        """``(nominal, covariance, ok)`` after ``interval_s`` of held input, in equal steps of at most the period."""
+        x, P = nominal, covariance
+        n, h = _steps(interval_s, self.sample_period_s)
+        for _ in range(n):
+            x1, P1, ok = self._predict(x, P, angular_velocity, specific_force, h)
+            if not ok:
+                return nominal, covariance, False
+            x, P = x1, P1
+        return x, P, True
+
+    def _coast(self, state: EstimatorState, nominal, covariance, adm: ImuAdmission):
+        """A fresh sample that cannot be used: coast over its interval on the held payload (hold without one)."""
+        if math.isfinite(state.time_s):
+            x, P, ok = self._propagate(nominal, covariance, adm.interval_s, adm.held_w, adm.held_f)
+            if ok:
+                return x, P
+        return nominal, self._hold(covariance, adm.interval_s)
+
+    def _initial_state(self, aiding, first_fix: bool):
+        """``(nominal, seeded)`` of an initialisation, or None while waiting for the first fix.
+
+        ``first_fix`` (or :attr:`~estimators.config.EstimatorConfig.initialize_on_first_fix`): position from
+        the first usable aiding sample (mocap attitude, GPS velocity too), else the configuration.
+        """
+        c = self.config
+        seed = next(((rec, found) for rec in aiding for found in (rec.seed(),) if found is not None), None)
+        if seed is None and c.initialize_on_first_fix:
+            return None
+        p, q, v = c.initial_position_world_m, c.initial_attitude, c.initial_velocity_world_m_s
+        if seed is not None and (first_fix or c.initialize_on_first_fix):
+            rec, (p, q_seed) = seed
+            q = q if q_seed is None else q_seed
+            if (c.initialize_on_first_fix and isinstance(rec, GpsRecord) and rec.velocity_valid
+                    and bool(np.all(np.abs(rec.velocity_world) < FINITE_LIMIT))):
+                v = rec.velocity_world
+        x = nominal_vector(p, v, q, c.initial_gyroscope_bias_body_rad_s, c.initial_accelerometer_bias_body_m_s2)
+        return checks.readonly(x), seed is not None and (first_fix or c.initialize_on_first_fix)
+
+    def _fuse(self, index: int, nominal, covariance, record, mode: str):
+        """One aiding correction, then its parts alone when the gate refused it.
+
+        Returns ``(nominal, covariance, report, flags, evidence)``: the primary attempt's report, the status
+        flags of what was fused, and the evidence for the reset policy (+1 a gate rejection of what the
+        source measures, -1 an acceptance, 0 neither: bad data).
+        """
+        x, P, rep = self._correct_with(index, nominal, covariance, record, self._gate, mode)
+        flags = correction_flags(rep, mode)
+        evidence = -1 if rep.accepted else (1 if _gate_rejected(rep) else 0)
+        if _gate_rejected(rep):
+            for part in self.partial_modes.get(AIDING_SENSORS[index].name, {}).get(mode, ()):
+                x2, P2, part_rep = self._correct_with(index, x, P, record, self._gate, part)
+                if part_rep.accepted:
+                    x, P = x2, P2
+                    flags.update(correction_flags(part_rep, part))
+                    if part == "position":
+                        evidence = -1
+        return x, P, rep, flags, evidence
+
+    @staticmethod
+    def _reset_blocks(record, mode: str) -> tuple:
+        """The tangent blocks a reset to ``record`` sets: what the sensor measures (position, velocity)."""
+        if isinstance(record, GpsRecord):
+            return {"joint": (ERR_POSITION, ERR_VELOCITY), "position": (ERR_POSITION,),
+                    "velocity": (ERR_VELOCITY,)}[mode]
+        if isinstance(record, MocapRecord):
+            return (ERR_POSITION,)
+        return (ERR_VELOCITY,)
+
+    def _reset_policy(self, index: int, nominal, covariance, record, mode: str, evidence: int, runs: list,
+                      starts: list, resets: list, time_s: float):
+        """Book one attempt into the source's gate-rejection run and reset to the sample when the run is long
+        enough (:class:`~estimators.config.ResetPolicy`). Returns ``(nominal, covariance, reset)``."""
+        if evidence < 0:
+            runs[index], starts[index] = 0, math.nan
+            return nominal, covariance, False
+        if evidence == 0:
+            return nominal, covariance, False
+        runs[index] += 1
+        if runs[index] == 1 or not math.isfinite(starts[index]):
+            starts[index] = time_s
+        policy = self.config.reset
+        long_run = ((policy.rejections > 0 and runs[index] >= policy.rejections)
+                    or (math.isfinite(time_s) and time_s - starts[index] >= policy.rejection_time_s - 1e-9))
+        if not long_run:
+            return nominal, covariance, False
+        P0 = np.array(covariance, dtype=float)
+        blocks = self._reset_blocks(record, mode)
+        for b in blocks:
+            P0[b, :] = 0.0
+            P0[:, b] = 0.0
+            P0[b, b] = RESET_VARIANCE * np.eye(3)
+        x, P, rep = self._correct_with(index, nominal, P0, record, 0.0, mode)
+        if not rep.accepted:
+            return nominal, covariance, False
+        P = np.array(P)
+        if policy.variance_scale != 1.0:
+            for b in blocks:
+                P[b, :] *= math.sqrt(policy.variance_scale)
+                P[:, b] *= math.sqrt(policy.variance_scale)
+        runs[index], starts[index] = 0, math.nan
+        resets[index] += 1
+        return x, checks.readonly(P), True
+
+    def _landed_mode(self, state: EstimatorState, nominal, covariance, imu: ImuRecord, adm: ImuAdmission):
+        """The stationary (landed) mode (:class:`~estimators.config.StationaryDetection`) after a usable IMU
+        sample: ``(nominal, covariance, window, stationary, zero_velocity_accepted)``."""
+        cfg = self.config.stationary
+        if not (cfg.enabled and adm.usable):
+            return nominal, covariance, state.imu_window, state.stationary and not adm.usable and cfg.enabled, False
+        sample = (*imu.angular_velocity_body.tolist(), *imu.specific_force_body.tolist())
+        window = (state.imu_window + (sample,))[-self._window_length:]
+        if len(window) < self._window_length:
+            return nominal, covariance, window, False, False
+        a = np.array(window)
+        x = nominal
+        rate = np.abs(a[:, :3].mean(axis=0) - x[GYRO_BIAS])
+        spread = a[:, 3:].std(axis=0, ddof=1)
+        jump = np.abs(a[-1, 3:] - a[:-1, 3:].mean(axis=0))
+        sigma = self._accel_sigma
+        quiet = (bool(np.all(rate <= cfg.gyroscope_limit_rad_s))
+                 and bool(np.all(spread <= cfg.accelerometer_std_factor * sigma))
+                 and bool(np.all(jump <= 4.0 * sigma * math.sqrt(1.0 + 1.0 / (len(window) - 1)))))
+        plane = self._plane
+        height = float(plane.normal_world @ x[POSITION]) - plane.offset_m
+        if not (quiet and height <= cfg.maximum_height_m):
+            return nominal, covariance, window, False, False
+        v_cov = cfg.velocity_sigma_m_s ** 2 * np.eye(3)
+        rest = GpsRecord(adm.time_s if math.isfinite(adm.time_s) else 0.0, True, True, False, True,
+                         velocity_world=np.zeros(3), velocity_covariance_world=v_cov)
+        x1, P1, rep = self._gps_correction(nominal, covariance, rest, np.eye(3), v_cov, self._gate, "velocity")
+        if rep.accepted:
+            return x1, P1, window, True, True
+        return nominal, covariance, window, True, False
+
+    def _recovery_status(self, adm: ImuAdmission, integrated: bool, reset_source: int, stationary: bool,
+                         zero_velocity: bool, zero_velocity_updates: int, reports, runs, resets) -> dict:
+        """The status fields of the shared recovery (module docstring)."""
+        return dict(imu_interval_s=adm.interval_s if integrated else 0.0, reset_source=int(reset_source),
+                    stationary=stationary, zero_velocity_update_accepted=zero_velocity,
+                    zero_velocity_updates=zero_velocity_updates, **report_fields(reports),
+                    gate_rejection_runs=tuple(runs), reset_counts=tuple(resets))
+
     # -- bare operations on the current state --
 
     def initialize(self, position_world=None, attitude=None) -> None:
@@ -210,7 +432,7 @@ class StrapdownEstimator(ABC):
                            c.initial_attitude if attitude is None else attitude,
                            c.initial_gyroscope_bias_body_rad_s, c.initial_accelerometer_bias_body_m_s2)
         self._state = _replace(self._state, nominal=_readonly(x), covariance=self._initial_covariance,
-                               initialized=True)
+                               initialized=True, time_s=math.nan, imu_window=(), stationary=False)
 
     def predict(self, imu: ImuRecord, dt: float | None = None) -> bool:
         """One held-input prediction over ``dt`` (default: the sample period) with this IMU sample; True on success.
@@ -318,12 +540,60 @@ def _replace(state: EstimatorState, **changes) -> EstimatorState:
     return EstimatorState(**kw)
 
 
-def admit_imu(state: EstimatorState, imu: ImuRecord):
-    """Step 1 of a tick for the IMU: ``(imu_finite, imu_usable, held_w, held_f, held_t)``."""
+MAXIMUM_IMU_GAP_S = 10.0
+"""An IMU interval longer than this is a clock jump, not a gap: the configured period is integrated instead."""
+PERIOD_TOLERANCE = 1e-6
+"""An IMU interval within this fraction of the configured period is the period."""
+RESET_VARIANCE = 1e6
+"""The variance a reset gives the components it sets from the aiding sample before fusing it without a gate."""
+
+ImuAdmission = namedtuple("ImuAdmission", "finite usable coast interval_s held_w held_f held_t time_s")
+"""Step 1 of a tick for the IMU: ``finite`` (valid with finite values), ``usable`` (and fresh: predict with
+it), ``coast`` (fresh but unusable: predict on the held payload), the interval to integrate, the held payload
+after this tick and the state time after it."""
+
+
+def imu_interval(state_time_s: float, timestamp_s: float, period_s: float) -> float:
+    """The IMU interval a sample stamped ``timestamp_s`` closes (module docstring): its stamp minus the state's,
+    or ``period_s`` for the first sample, a stamp that does not advance or one more than 10 s on."""
+    if not (math.isfinite(state_time_s) and abs(timestamp_s) < FINITE_LIMIT):
+        return period_s
+    dt = timestamp_s - state_time_s
+    if not 0.0 < dt <= MAXIMUM_IMU_GAP_S:
+        return period_s
+    return period_s if abs(dt - period_s) <= PERIOD_TOLERANCE * period_s else dt
+
+
+def admit_imu(state: EstimatorState, imu: ImuRecord, period_s: float) -> ImuAdmission:
+    """Step 1 of a tick for the IMU (:class:`ImuAdmission`)."""
     finite = imu.valid and imu.is_finite()
+    if not imu.fresh:
+        if finite:
+            return ImuAdmission(True, False, False, 0.0, imu.angular_velocity_body, imu.specific_force_body,
+                                imu.timestamp_s, state.time_s)
+        return ImuAdmission(False, False, False, 0.0, state.held_angular_velocity, state.held_specific_force,
+                            state.held_timestamp_s, state.time_s)
+    dt = imu_interval(state.time_s, imu.timestamp_s, period_s)
+    stamped = abs(imu.timestamp_s) < FINITE_LIMIT
+    if stamped and (not math.isfinite(state.time_s) or imu.timestamp_s > state.time_s):
+        t = imu.timestamp_s
+    else:
+        t = (state.time_s if math.isfinite(state.time_s) else 0.0) + dt
     if finite:
-        return True, imu.fresh, imu.angular_velocity_body, imu.specific_force_body, imu.timestamp_s
-    return False, False, state.held_angular_velocity, state.held_specific_force, state.held_timestamp_s
+        return ImuAdmission(True, True, False, dt, imu.angular_velocity_body, imu.specific_force_body,
+                            imu.timestamp_s, t)
+    return ImuAdmission(False, False, True, dt, state.held_angular_velocity, state.held_specific_force,
+                        state.held_timestamp_s, t)
+
+
+def _steps(dt: float, period_s: float):
+    """``(n, h)``: ``dt`` as ``n`` equal steps ``h`` of at most the period."""
+    n = max(1, math.ceil(dt / period_s - PERIOD_TOLERANCE))
+    return n, (period_s if n == 1 and dt == period_s else dt / n)
+
+
+def _gate_rejected(report) -> bool:
+    return report.outcome == Outcome.REJECTED_GATE
 
 
 def count_samples(state: EstimatorState, imu: ImuRecord, aiding: tuple, imu_finite: bool):

@@ -55,18 +55,16 @@ from .error_state import (
     finite,
     gate_passes,
     inject,
-    innovation_test_ratio,
     residual_finite,
 )
-from .records import Source
+from .records import AIDING, AIDING_SENSORS, Source
 from .status import (
     NOT_ATTEMPTED,
-    CorrectionReport,
     EstimatorStatus,
     Outcome,
     Recovery,
     consecutive_rejections,
-    correction_flags,
+    correction_report,
     tally_correction,
 )
 from .strapdown import EstimatorState, StrapdownEstimator, admit_imu, count_samples
@@ -223,8 +221,9 @@ def correct_unscented(nominal, covariance, sigma_measurements, measurement, meas
     if not ok:
         return eskf.LinearCorrection(x, P, Outcome.REJECTED_FACTORIZATION, 0.0)
     nis = float(r @ sol[:, -1])
+    worst = eskf.largest_normalized_residual(r, S)
     if not gate_passes(nis, m, innovation_gate):
-        return eskf.LinearCorrection(x, P, Outcome.REJECTED_GATE, nis)
+        return eskf.LinearCorrection(x, P, Outcome.REJECTED_GATE, nis, *worst)
     K = sol[:, :-1].T
     delta = K @ r
     alpha = float(np.linalg.norm(delta[ERR_ATTITUDE]))
@@ -234,11 +233,8 @@ def correct_unscented(nominal, covariance, sigma_measurements, measurement, meas
     x1 = inject(x, delta)
     KPxz = K @ Pxz.T
     P_post = linalg.symmetrize(P - KPxz - KPxz.T + K @ S @ K.T)
-    return eskf.LinearCorrection(x1, eskf.conjugate_reset(eskf.reset_jacobian(delta), P_post), Outcome.ACCEPTED, nis)
-
-
-def _report(source, outcome, dim, nis, gate) -> CorrectionReport:
-    return CorrectionReport(int(source), int(outcome), dim, nis, innovation_test_ratio(nis, dim, gate))
+    return eskf.LinearCorrection(x1, eskf.conjugate_reset(eskf.reset_jacobian(delta), P_post), Outcome.ACCEPTED, nis,
+                                 *worst)
 
 
 class UkfEstimator(StrapdownEstimator):
@@ -264,17 +260,21 @@ class UkfEstimator(StrapdownEstimator):
     def _predict(self, nominal, covariance, angular_velocity, specific_force, dt):
         return predict(nominal, covariance, angular_velocity, specific_force, self._gravity, dt, self._gqg)
 
+    def _hold(self, covariance, dt):
+        return eskf.hold_covariance(covariance, self._gqg, dt)
+
     def _finish(self, nominal, covariance, res, source, dim, gate):
-        return res.nominal, res.covariance, _report(source, res.outcome, dim, res.nis, gate)
+        return res.nominal, res.covariance, correction_report(source, res.outcome, dim, res.nis, gate,
+                                                              res.largest_residual, res.largest_residual_row)
 
     def _correct_mocap(self, nominal, covariance, record, gate, mode="pose"):
         Sp, Sa = self._measurement_covariances_mocap(record)
         q = record.attitude
         if not (finite(record.position_world, q) and float(np.linalg.norm(q)) >= MINIMUM_SEED_QUATERNION_NORM):
-            return nominal, covariance, _report(Source.MOCAP, Outcome.REJECTED_COVARIANCE, 6, 0.0, gate)
+            return nominal, covariance, correction_report(Source.MOCAP, Outcome.REJECTED_COVARIANCE, 6, 0.0, gate)
         chi, _, ok = sigma_points(nominal, covariance)
         if not ok:
-            return nominal, covariance, _report(Source.MOCAP, Outcome.REJECTED_FACTORIZATION, 6, 0.0, gate)
+            return nominal, covariance, correction_report(Source.MOCAP, Outcome.REJECTED_FACTORIZATION, 6, 0.0, gate)
         q_ref = nominal[ATTITUDE]
         Z = mocap_sigma_measurements(chi, q_ref)
         z = np.concatenate([record.position_world,
@@ -283,13 +283,12 @@ class UkfEstimator(StrapdownEstimator):
         res = correct_unscented(nominal, covariance, Z, z, R, gate, chi)
         return self._finish(nominal, covariance, res, Source.MOCAP, 6, gate)
 
-    def _correct_gps(self, nominal, covariance, record, gate, mode):
-        Sp, Sv = self._measurement_covariances_gps(record)
+    def _gps_correction(self, nominal, covariance, record, Sp, Sv, gate, mode):
         chi, _, ok = sigma_points(nominal, covariance)
         rows = {"joint": slice(0, 6), "position": slice(0, 3), "velocity": slice(3, 6)}[mode]
         dim = rows.stop - rows.start
         if not ok:
-            return nominal, covariance, _report(Source.GPS, Outcome.REJECTED_FACTORIZATION, dim, 0.0, gate)
+            return nominal, covariance, correction_report(Source.GPS, Outcome.REJECTED_FACTORIZATION, dim, 0.0, gate)
         Z = gps_sigma_measurements(chi)[:, rows]
         z = np.concatenate([record.position_world, record.velocity_world])[rows]
         R = _block(Sp, Sv)[rows, rows]
@@ -300,10 +299,10 @@ class UkfEstimator(StrapdownEstimator):
         Sv, sr = self._measurement_covariances_flow(record)
         chi, _, ok = sigma_points(nominal, covariance)
         if not ok:
-            return nominal, covariance, _report(Source.OPTICAL_FLOW, Outcome.REJECTED_FACTORIZATION, 3, 0.0, gate)
+            return nominal, covariance, correction_report(Source.OPTICAL_FLOW, Outcome.REJECTED_FACTORIZATION, 3, 0.0, gate)
         Z, usable = optical_flow_sigma_measurements(chi, self._plane)
         if not usable:
-            return nominal, covariance, _report(Source.OPTICAL_FLOW, Outcome.REJECTED_COVARIANCE, 3, 0.0, gate)
+            return nominal, covariance, correction_report(Source.OPTICAL_FLOW, Outcome.REJECTED_COVARIANCE, 3, 0.0, gate)
         z = np.array([record.velocity_body[0], record.velocity_body[1], record.ground_distance_m])
         R = eskf.optical_flow_covariance(Sv, sr)
         res = correct_unscented(nominal, covariance, Z, z, R, gate, chi)
@@ -312,53 +311,84 @@ class UkfEstimator(StrapdownEstimator):
     def _step(self, reset, imu, aiding):
         s: EstimatorState = self._state
         T = self.sample_period_s
-        imu_finite, imu_usable, held_w, held_f, held_t = admit_imu(s, imu)
+        adm = admit_imu(s, imu, T)
         modes = [self._step_mode(i, rec) if rec.valid and rec.fresh else None for i, rec in enumerate(aiding)]
-        invalid, rejected = count_samples(s, imu, aiding, imu_finite)
+        invalid, rejected = count_samples(s, imu, aiding, adm.finite)
         accepted = list(s.accepted_counts)
         ratios = list(s.test_ratios)
         src_c = list(s.source_consecutive)
+        runs, starts, resets = list(s.gate_runs), list(s.gate_run_start_s), list(s.reset_counts)
+        reports = list(s.last_reports)
         x, P = s.nominal, s.covariance
-        predicted = False
+        predicted = integrated = zero_velocity = False
+        initialized = True
+        seeded = False
+        reset_source = Source.NONE
+        window, stationary, zv_count = s.imu_window, s.stationary, s.zero_velocity_updates
+        time_s = adm.time_s
         if reset or not s.initialized:
-            x = checks.readonly(self.config.initial_nominal())
-            P = self._initial_covariance
-        elif imu_usable:
-            x1, P1, ok = self._predict(x, P, imu.angular_velocity_body, imu.specific_force_body, T)
+            init = self._initial_state(aiding, first_fix=False)
+            initialized = init is not None
+            if initialized:
+                x, seeded = init
+                P = self._initial_covariance
+            runs, starts = [0] * len(AIDING), [math.nan] * len(AIDING)
+            time_s = imu.timestamp_s if adm.finite and adm.usable else math.nan
+            window, stationary = (), False
+        elif adm.usable:
+            x1, P1, ok = self._propagate(x, P, adm.interval_s, imu.angular_velocity_body, imu.specific_force_body)
             if ok:
                 x, P = x1, P1
-                predicted = True
+                predicted = integrated = True
                 accepted[0] += 1
             else:
                 rejected[0] += 1
+        elif adm.coast:
+            x, P = self._coast(s, x, P, adm)
+            integrated = True
         report = NOT_ATTEMPTED
         flags = {}
-        for i, (rec, mode) in enumerate(zip(aiding, modes)):  # one correction, by priority
-            if mode is not None:
-                x, P, report = self._correct_with(i, x, P, rec, self._gate, mode)
-                flags = correction_flags(report, mode)
-                break
+        if initialized and not seeded:
+            for i, (sensor, rec, mode) in enumerate(zip(AIDING_SENSORS, aiding, modes)):  # one correction, by priority
+                if mode is not None:
+                    x, P, report, flags, evidence = self._fuse(i, x, P, rec, mode)
+                    if s.initialized and not reset:
+                        x, P, was_reset = self._reset_policy(i, x, P, rec, mode, evidence, runs, starts, resets,
+                                                             time_s)
+                        if was_reset:
+                            reset_source = sensor.source
+                            flags.update(dict.fromkeys(sensor.modes[mode], True))
+                    reports[i] = report
+                    break
         if report.source != Source.NONE:
             tally_correction(report, src_c, ratios, accepted, rejected)
+        if initialized and s.initialized and not reset:
+            x, P, window, stationary, zero_velocity = self._landed_mode(s, x, P, imu, adm)
+            zv_count += int(zero_velocity)
         x = checks.readonly(x) if x.flags.writeable else x
         P = checks.readonly(P) if P.flags.writeable else P
         worst = max(src_c)
         status = EstimatorStatus(
-            initialized=True, prediction_accepted=predicted, **flags,
+            initialized=initialized, prediction_accepted=predicted, **flags,
             consecutive_rejected_corrections=worst, rejection_elapsed_s=T * worst, **consecutive_rejections(src_c),
             correction_outcome=int(report.outcome), correction_source=int(report.source),
             correction_dimension=report.dimension, normalized_innovation_squared=report.nis,
-            recovery_stage=int(Recovery.NOMINAL), imu_payload_held=not imu_finite,
+            recovery_stage=int(Recovery.NOMINAL), imu_payload_held=not adm.finite,
             anchor_source=int(report.source),
             accepted_counts=tuple(accepted), rejected_counts=tuple(rejected), invalid_counts=tuple(invalid),
             innovation_test_ratios=tuple(ratios),
+            **self._recovery_status(adm, integrated, reset_source, stationary, zero_velocity, zv_count, reports,
+                                    runs, resets),
         )
         state = EstimatorState(
-            nominal=x, covariance=P, initialized=True, consecutive=worst, elapsed_s=T * worst,
+            nominal=x, covariance=P, initialized=initialized, consecutive=worst, elapsed_s=T * worst,
             source_consecutive=tuple(src_c), anchor_source=int(report.source),
-            held_angular_velocity=held_w, held_specific_force=held_f, held_timestamp_s=held_t,
+            held_angular_velocity=adm.held_w, held_specific_force=adm.held_f, held_timestamp_s=adm.held_t,
             accepted_counts=tuple(accepted), rejected_counts=tuple(rejected), invalid_counts=tuple(invalid),
             test_ratios=tuple(ratios), tick_count=s.tick_count + 1, status=status,
+            time_s=time_s, imu_window=window, stationary=stationary, zero_velocity_updates=zv_count,
+            gate_runs=tuple(runs), gate_run_start_s=tuple(starts), reset_counts=tuple(resets),
+            last_reports=tuple(reports),
         )
         return self._commit(state)
 

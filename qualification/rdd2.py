@@ -25,6 +25,7 @@ from diagrams import flight
 from estimators.status import ESTIMATOR_STATUS
 
 from . import playback, reports
+from . import consistency as stats
 from .checks import Check, compare, condition, guarded, within
 from .traces import Trace, trajectory
 
@@ -33,11 +34,10 @@ CORNER_TOLERANCE_M = 1.1
 NAVIGATION_LIMIT_M = {"optical_flow": 2.0, "gps": 0.5, "truth": 0.5}
 BASELINE_LIMIT_M = {"optical_flow": 1.5, "gps": 0.75}
 ALGORITHM_LIMIT_M = {"optical_flow": 1.0, "gps": 0.75}
-VARIANCE_BAND = (0.70, 1.30)
-NEES_BAND = (0.65 * 6, 1.35 * 6)
-NIS_BAND = (0.70, 1.30)
-COVERAGE_BAND = (0.80, 0.995)
 CHI2_95 = {2: (0.0506356, 7.37776), 3: (0.215795, 9.34840), 6: (1.23734, 14.4494)}
+"""Two-sided 95 % intervals of chi2(m) (what a coverage counts samples inside)."""
+NEES_DOF = 6
+"""The NEES compares position and velocity (6 dof)."""
 
 
 def _xyz(trace: Trace, prefix: str) -> np.ndarray:
@@ -119,8 +119,9 @@ def mission_checks(name: str, built, trace: Trace) -> tuple[list[Check], dict]:
                 name, "feedback_is_estimate", float(np.max(np.abs(navigation - estimate))), "<=", 1e-9, "m")),
             compare(name, "feedback_is_not_truth", estimator_gap, ">=", 0.02, "m"),
         ]
-        checks += noise_checks(name, built, trace)
-        checks += consistency_checks(name, built, trace, active)
+        alpha = stats.FAMILY_ALPHA / statistical_criteria_count(built, trace, active)
+        checks += noise_checks(name, built, trace, alpha)
+        checks += consistency_checks(name, built, trace, active, alpha)
     metrics = {
         "max_navigation_error_m": float(np.max(nav_error[active])) if np.any(active) else float("nan"),
         "rms_navigation_error_m": float(np.sqrt(np.mean(nav_error[active] ** 2))) if np.any(active) else float("nan"),
@@ -132,17 +133,52 @@ def mission_checks(name: str, built, trace: Trace) -> tuple[list[Check], dict]:
     return checks, metrics
 
 
-def noise_checks(name: str, built, trace: Trace) -> list[Check]:
+def _gps_noise_rows(built, trace: Trace) -> np.ndarray:
+    """The rows at which the GPS took a fresh, valid, finite sample (its native ticks)."""
+    rows = _native_rows(trace, built.sensor_suite.gps.period_s)
+    rows = rows[trace.column("gps.timestamp_s")[rows] == trace.time_s[rows]]
+    fine = np.all(np.isfinite(_xyz(trace, "gps.position_world")[rows]), axis=1) & (trace.column("gps.valid")[rows] > 0.5)
+    return rows[fine & ~_faulted(built, trace.time_s[rows], "gps")]
+
+
+def _faulted(built, times, sensor: str) -> np.ndarray:
+    """True at the capture times inside a fault window of ``sensor`` (the mission's faults)."""
+    out = np.zeros(len(times), dtype=bool)
+    for fault in built.mission.faults.values():
+        if fault.sensor == sensor:
+            out |= (times >= fault.start_s - 1e-9) & (times < fault.end_s - 1e-9)
+    return out
+
+
+def statistical_criteria_count(built, trace: Trace, active: np.ndarray) -> int:
+    """How many statistical criteria :func:`noise_checks` and :func:`consistency_checks` evaluate (>= 1).
+
+    Each gets ``alpha = FAMILY_ALPHA / count`` (:mod:`qualification.consistency`).
+    """
+    count = 2  # nees_mean, nees_coverage
+    if built.mission.navigation_source == "gps" and built.sensor_suite.enable_sensor_noise:
+        count += 6 + 2  # variance ratios, lag-1 and cross correlation
+    rows = _estimator_rows(built, trace, active)
+    source, dims = _correction_rows(built, trace, rows)
+    for m in sorted(set(dims[dims > 0].astype(int))):
+        count += 2 if m in CHI2_95 else 1
+    return count
+
+
+def noise_checks(name: str, built, trace: Trace, alpha: float = stats.FAMILY_ALPHA / 12) -> list[Check]:
     """Variance ratios (against the covariances the sensors were built with) and whiteness of the aid's
-    generated noise at its native ticks."""
+    generated noise at its native ticks (outside its fault windows).
+
+    Bands for ``N`` independent samples at two-sided ``alpha``: the ratio ``chi2(N - 1) / (N - 1)``; the
+    largest of ``c`` sample correlations ``z_(1 - alpha / 2c) / sqrt(N)``.
+    """
     out = []
     mission = built.mission
     if mission.navigation_source == "gps":
         gps = built.sensor_suite.gps
-        period, prefix = gps.period_s, "gps"
+        prefix = "gps"
         declared = {"position": np.diag(gps.position_covariance_m2), "velocity": np.diag(gps.velocity_covariance_m2_s2)}
-        rows = _native_rows(trace, period)
-        rows = rows[trace.column("gps.timestamp_s")[rows] == trace.time_s[rows]]
+        rows = _gps_noise_rows(built, trace)
         series = {"position": _xyz(trace, "gps.position_world")[rows] - _xyz(trace, "plant.state.position_world")[rows],
                   "velocity": _xyz(trace, "gps.velocity_world")[rows] - _xyz(trace, "truth.velocity_world")[rows]}
     else:
@@ -150,29 +186,119 @@ def noise_checks(name: str, built, trace: Trace) -> list[Check]:
                           "optical-flow noise statistics are checked by the sensor tests (tests/systems/test_sensors.py)")]
     if not built.sensor_suite.enable_sensor_noise:
         return [condition(name, "noise_statistics", True, "noise disabled for this mission")]
+    n = len(rows)
+    band = stats.variance_ratio_band(n, alpha)
     for key, values in series.items():
         ratio = values.var(axis=0, ddof=1) / declared[key]
         for axis, r in zip("xyz", ratio):
-            out.append(within(name, f"{prefix}_{key}_{axis}_variance_ratio", float(r), *VARIANCE_BAND))
-    lag, cross = _whiteness(np.column_stack(list(series.values())))
-    bound = max(0.06, 3.0 / math.sqrt(len(rows) - 1))
-    out.append(compare(name, f"{prefix}_noise_lag1", lag, "<=", bound))
-    out.append(compare(name, f"{prefix}_noise_cross_correlation", cross, "<=", bound))
+            out.append(within(name, f"{prefix}_{key}_{axis}_variance_ratio", float(r), *band,
+                              detail=f"{n} samples, two-sided alpha {alpha:.2g}"))
+    columns = np.column_stack(list(series.values()))
+    lag, cross = _whiteness(columns)
+    c = columns.shape[1]
+    out.append(compare(name, f"{prefix}_noise_lag1", lag, "<=", stats.correlation_bound(n - 1, alpha / c),
+                       detail=f"max of {c} lag-1 correlations of {n} samples"))
+    pairs = c * (c - 1) // 2
+    out.append(compare(name, f"{prefix}_noise_cross_correlation", cross, "<=", stats.correlation_bound(n, alpha / pairs),
+                       detail=f"max of {pairs} cross correlations of {n} samples"))
     return out
 
 
-def consistency_checks(name: str, built, trace: Trace, active: np.ndarray) -> list[Check]:
-    """Mean 6-DoF NEES and its 95% coverage at the estimator ticks the filter was told; mean NIS per
-    innovation dimension."""
-    mission = built.mission
-    period = built.estimator.sample_period_s
-    rows = _native_rows(trace, period)
-    rows = rows[active[rows] & (trace.column("estimator.valid")[rows] > 0.5)]
+def _estimator_rows(built, trace: Trace, active: np.ndarray) -> np.ndarray:
+    """The rows at the estimator's ticks while the mission is active and the estimate valid."""
+    rows = _native_rows(trace, built.estimator.sample_period_s)
+    return rows[active[rows] & (trace.column("estimator.valid")[rows] > 0.5)]
+
+
+def _correction_rows(built, trace: Trace, rows: np.ndarray):
+    """``(source, dimension)`` of the selected aid's corrections at ``rows`` (other sources: dimension 0)."""
+    from estimators.records import AIDING_BY_NAME
+
+    expected = int(AIDING_BY_NAME[built.mission.navigation_source].source)
+    source = trace.column("estimator_status.correction_source")[rows]
+    dims = trace.column("estimator_status.correction_dimension")[rows]
+    return source, np.where(source == expected, dims, 0.0)
+
+
+def estimation_errors(built, trace: Trace, rows: np.ndarray):
+    """``(e, P, t)``: the position and velocity error of the estimate in its body-local tangent axes, its
+    covariance and its validity time, at ``rows``.
+
+    The estimate published at a tick is the state at its own ``timestamp_s``: the IMU sample it integrated
+    up to, which is one tick older than the row (simultaneous discrete updates read the pre-event context,
+    so at ``t_k`` the estimator fuses the IMU and aiding samples captured at ``t_(k-1)``). The truth is
+    therefore taken at the estimate's timestamp (interpolated between rows; exact on a row), not at the
+    row's time: comparing with the row's truth adds the motion of one tick (2 cm at 1 m/s and 20 ms, the
+    size of the position sigma) to the error and inflated the mean NEES by a third.
+    """
+    t = trace.column("estimator.timestamp_s")[rows]
     P = trace.columns_with_prefix("estimator_covariance.covariance")[rows].reshape(-1, 6, 6)
     R = trace.columns_with_prefix("estimator.rotation_world_body")[rows].reshape(-1, 3, 3)
-    dp = _xyz(trace, "plant.state.position_world")[rows] - _xyz(trace, "estimator.position_world")[rows]
-    dv = _xyz(trace, "truth.velocity_world")[rows] - _xyz(trace, "estimator.velocity_world")[rows]
+    p_true = stats.truth_at(trace.time_s, _xyz(trace, "plant.state.position_world"), t)
+    v_true = stats.truth_at(trace.time_s, _xyz(trace, "truth.velocity_world"), t)
+    dp = p_true - _xyz(trace, "estimator.position_world")[rows]
+    dv = v_true - _xyz(trace, "estimator.velocity_world")[rows]
     e = np.concatenate([np.einsum("nji,nj->ni", R, dp), np.einsum("nji,nj->ni", R, dv)], axis=1)
+    return e, P, t
+
+
+def hover_filter_model(built, height_m: float):
+    """The filter's linear model at hover ``height_m`` above the terrain: ``(Phi, Qd, H, R, P0, update_every)``.
+
+    From the mission's own estimator configuration (tick, process noise, prior, terrain plane) and sensor
+    suite (the aid's measurement noise and period), with the ESKF's transition and Simpson process noise.
+    """
+    from estimators import eskf
+    from estimators.error_state import nominal_vector
+
+    config = built.estimator
+    T = config.sample_period_s
+    g = -float(config.gravity_world_m_s2[2])
+    A = eskf.continuous_transition(np.zeros(3), np.array([0.0, 0.0, g]))
+    Phi = eskf.discrete_transition(A, T)
+    Qd = eskf.discrete_process_covariance(A, eskf.input_noise_covariance(config.process_noise), T)
+    suite = built.sensor_suite
+    source = built.mission.navigation_source
+    if source == "gps":
+        H = eskf.gps_jacobian()
+        R = np.zeros((6, 6))
+        R[:3, :3], R[3:, 3:] = suite.gps.position_covariance_m2, suite.gps.velocity_covariance_m2_s2
+        period = suite.gps.period_s
+    else:
+        plane = config.terrain_plane
+        x = nominal_vector(np.asarray(plane.normal_world) * (plane.offset_m + height_m), np.zeros(3), [1, 0, 0, 0])
+        H = eskf.optical_flow_jacobian(x, plane)
+        R = eskf.optical_flow_covariance(suite.optical_flow.velocity_covariance_m2_s2,
+                                         suite.optical_flow.ground_distance_variance_m2)
+        period = suite.optical_flow.period_s
+    return Phi, Qd, H, R, config.initial_variances.matrix(), max(1, int(round(period / T)))
+
+
+def nees_effective_ticks(built, first_tick: int, ticks: int, height_m: float = 2.0) -> float:
+    """Effectively independent ticks of the mean NEES over ``ticks`` ticks from tick ``first_tick``.
+
+    :func:`qualification.consistency.nees_effective_samples` on :func:`hover_filter_model`: the filter
+    started from its prior at tick 0, the NEES window its ticks ``first_tick .. first_tick + ticks - 1``.
+    """
+    Phi, Qd, H, R, P0, every = hover_filter_model(built, height_m)
+    F, P = stats.kalman_sequence(Phi, Qd, H, R, P0, first_tick + ticks, every)
+    return stats.nees_effective_samples(F[first_tick:], P[first_tick:], slice(0, NEES_DOF))
+
+
+def consistency_checks(name: str, built, trace: Trace, active: np.ndarray,
+                       alpha: float = stats.FAMILY_ALPHA / 12) -> list[Check]:
+    """Mean 6-DoF NEES and its 95% coverage at the estimator ticks the filter was told; mean NIS per
+    innovation dimension and its coverage.
+
+    The error is taken against the truth at the estimate's validity time (:func:`estimation_errors`).
+    Bands at two-sided ``alpha`` (:mod:`qualification.consistency`): the NEES mean
+    ``chi2(6 N_eff) / N_eff`` with ``N_eff`` the effectively independent ticks of the filter's hover model
+    over the flown window (:func:`nees_effective_ticks`), its coverage ``0.95 +- z sqrt(0.0475 / N_eff)``;
+    the NIS per dof of ``N`` corrections of ``m`` rows ``chi2(m N) / (m N)`` and its coverage with ``N``.
+    """
+    period = built.estimator.sample_period_s
+    rows = _estimator_rows(built, trace, active)
+    e, P, t = estimation_errors(built, trace, rows)
     nees = []
     for ek, Pk in zip(e, P):
         S = 0.5 * (Pk + Pk.T)
@@ -181,20 +307,29 @@ def consistency_checks(name: str, built, trace: Trace, active: np.ndarray) -> li
         except np.linalg.LinAlgError:
             continue
     nees = np.array(nees)
-    lo, hi = CHI2_95[6]
-    out = [within(name, "nees_mean", float(np.mean(nees)), *NEES_BAND, detail=f"{len(nees)} ticks, 6 dof"),
-           within(name, "nees_coverage", float(np.mean((nees >= lo) & (nees <= hi))), *COVERAGE_BAND)]
-    expected = 3.0 if mission.navigation_source == "optical_flow" else 2.0
-    source = trace.column("estimator_status.correction_source")[rows]
-    dims = trace.column("estimator_status.correction_dimension")[rows]
+    first = int(round(t[0] / period)) if len(t) else 0
+    height = float(np.max(np.asarray(built.mission.waypoints_enu_m, dtype=float)[:, 2]))
+    n_eff = nees_effective_ticks(built, max(first, 0), len(nees), height)
+    lo, hi = CHI2_95[NEES_DOF]
+    detail = f"{len(nees)} ticks, {NEES_DOF} dof, {n_eff:.1f} effectively independent, two-sided alpha {alpha:.2g}"
+    out = [within(name, "nees_mean", float(np.mean(nees)), *stats.chi_square_mean_band(NEES_DOF, n_eff, alpha),
+                  detail=detail),
+           within(name, "nees_coverage", float(np.mean((nees >= lo) & (nees <= hi))),
+                  *stats.proportion_band(stats.COVERAGE_PROBABILITY, n_eff, alpha), detail=detail)]
+    _, dims = _correction_rows(built, trace, rows)
     nis = trace.column("estimator_status.normalized_innovation_squared")[rows]
-    for m in sorted(set(dims[(source == expected) & (dims > 0)].astype(int))):
-        take = (source == expected) & (dims == m)
+    for m in sorted(set(dims[dims > 0].astype(int))):
+        take = dims == m
         values = nis[take]
-        out.append(within(name, f"nis_mean_dof{m}", float(np.mean(values)) / m, *NIS_BAND, detail=f"{take.sum()} corrections"))
+        count = int(take.sum())
+        lo, hi = stats.chi_square_mean_band(m, count, alpha)
+        out.append(within(name, f"nis_mean_dof{m}", float(np.mean(values)) / m, lo / m, hi / m,
+                          detail=f"{count} corrections, two-sided alpha {alpha:.2g}"))
         if m in CHI2_95:
             lo, hi = CHI2_95[m]
-            out.append(within(name, f"nis_coverage_dof{m}", float(np.mean((values >= lo) & (values <= hi))), *COVERAGE_BAND))
+            out.append(within(name, f"nis_coverage_dof{m}", float(np.mean((values >= lo) & (values <= hi))),
+                              *stats.proportion_band(stats.COVERAGE_PROBABILITY, count, alpha),
+                              detail=f"{count} corrections"))
     return out
 
 

@@ -101,9 +101,9 @@ def synthetic_flight(rng: np.random.Generator, config: EstimatorConfig, runs: in
                                     rng.standard_normal((runs, ticks + 1, 3)) * np.sqrt(gps_velocity_m2_s2)], axis=2)
     imu, gps = [], []
     for r in range(runs):
-        imu.append([ImuRecord(k * T, True, True, omega_m[r, k], force_m[r, k]) for k in range(ticks + 1)])
+        imu.append([ImuRecord(k * T, True, True, angular_velocity_body=omega_m[r, k], specific_force_body=force_m[r, k]) for k in range(ticks + 1)])
         gps.append([
-            GpsRecord(k * T, True, True, True, True, noisy[r, k, 0:3], noisy[r, k, 3:6], Sp, Sv)
+            GpsRecord(k * T, True, True, True, True, position_world=noisy[r, k, 0:3], velocity_world=noisy[r, k, 3:6], position_covariance_world=Sp, velocity_covariance_world=Sv)
             if (k > 0 and k % gps_every == 0) else NO_GPS
             for k in range(ticks + 1)
         ])
@@ -141,8 +141,8 @@ def flow_records(rng: np.random.Generator, flight: Flight, r: int, every: int = 
         v_b = R.T @ x[3:6]
         rho = range_to_plane(x[0:3], x[6:10], plane.normal_world, plane.offset_m)
         out.append(OpticalFlowRecord(
-            k * T, True, True, v_b[0:2] + rng.standard_normal(2) * np.sqrt(velocity_m2_s2),
-            velocity_m2_s2 * np.eye(2), rho + rng.standard_normal() * np.sqrt(range_m2), range_m2, T, 1.0))
+            k * T, True, True, velocity_body=v_b[0:2] + rng.standard_normal(2) * np.sqrt(velocity_m2_s2),
+            velocity_covariance_body=velocity_m2_s2 * np.eye(2), ground_distance_m=rho + rng.standard_normal() * np.sqrt(range_m2), ground_distance_variance_m2=range_m2, integration_time_s=T, quality=1.0))
     return out
 
 

@@ -39,7 +39,7 @@ def filt():
 
 def hover(f, steps=1):
     for _ in range(steps):
-        assert f.predict(ImuRecord(0.0, True, True, np.zeros(3), HOVER_F))
+        assert f.predict(ImuRecord(0.0, True, True, angular_velocity_body=np.zeros(3), specific_force_body=HOVER_F))
 
 
 FD_NOMINAL = nominal_vector([1.0, -2.0, 0.5], [0.4, -0.2, 0.1], axis_angle_quaternion([0.2, -0.1, 0.3]),
@@ -194,7 +194,7 @@ def test_attitude_trust_region_scales_the_gain_rows(filt):
 
 
 def gps(p=(1.0, 0.0, 0.0), v=(0.5, 0.0, 0.0), Sp=0.01, Sv=0.02, pos=True, vel=True):
-    return GpsRecord(0.0, True, True, pos, vel, p, v, Sp * np.eye(3), Sv * np.eye(3))
+    return GpsRecord(0.0, True, True, pos, vel, position_world=p, velocity_world=v, position_covariance_world=Sp * np.eye(3), velocity_covariance_world=Sv * np.eye(3))
 
 
 def test_gps_position_then_velocity_accepted(filt):
@@ -220,7 +220,7 @@ def test_gps_joint_default_and_nis(filt):
 
 def test_mocap_accepted_and_published_attitude(filt):
     q_m = axis_angle_quaternion([0.0, 0.0, 0.1])
-    rec = MocapRecord(0.0, True, True, np.zeros(3), q_m, 0.001 * np.eye(3), 0.001 * np.eye(3))
+    rec = MocapRecord(0.0, True, True, position_world=np.zeros(3), attitude=q_m, position_covariance_world=0.001 * np.eye(3), attitude_covariance_body=0.001 * np.eye(3))
     assert filt.correct(rec, gate=0.0).outcome == Outcome.ACCEPTED
     est = filt.estimate()
     u = avionics.NAVIGATION_ESTIMATE.unpack(est)
@@ -240,7 +240,7 @@ def test_mocap_sign_flipped_quaternion_gives_the_same_residual():
 
 
 def flow_record(v=(0.5, 0.0), rho=1.0):
-    return OpticalFlowRecord(0.0, True, True, v, 0.01 * np.eye(2), rho, 0.01, 0.01, 1.0)
+    return OpticalFlowRecord(0.0, True, True, velocity_body=v, velocity_covariance_body=0.01 * np.eye(2), ground_distance_m=rho, ground_distance_variance_m2=0.01, integration_time_s=0.01, quality=1.0)
 
 
 def test_optical_flow_seed_correction():
@@ -255,7 +255,7 @@ def test_optical_flow_seed_correction():
 
 def test_disabled_gate_accepts_every_correction(filt):
     hover(filt)
-    rec_m = MocapRecord(0.0, True, True, [30.0, 0, 0], [1, 0, 0, 0], 1e-4 * np.eye(3), 1e-4 * np.eye(3))
+    rec_m = MocapRecord(0.0, True, True, position_world=[30.0, 0, 0], attitude=[1, 0, 0, 0], position_covariance_world=1e-4 * np.eye(3), attitude_covariance_body=1e-4 * np.eye(3))
     for rec in (gps(p=(50.0, 0, 0)), rec_m, flow_record(v=(40.0, 0.0))):
         assert filt.correct(rec, gate=0.0).outcome == Outcome.ACCEPTED
     rep = filt.correct(gps(p=(500.0, 0, 0)), gate=6.0)
@@ -424,10 +424,10 @@ def test_publication_fields_equal_their_sources():
     cfg = unit_config()
     f = eskf.EskfEstimator(cfg)
     q = axis_angle_quaternion([0.3, -0.2, 2.5])
-    imu = ImuRecord(0.0, True, True, [0.1, 0.2, 0.3], [0.5, -0.4, 9.0])
-    mocap = MocapRecord(0.0, True, True, [1.0, 2.0, 3.0], -q, 0.01 * np.eye(3), 0.01 * np.eye(3))
+    imu = ImuRecord(0.0, True, True, angular_velocity_body=[0.1, 0.2, 0.3], specific_force_body=[0.5, -0.4, 9.0])
+    mocap = MocapRecord(0.0, True, True, position_world=[1.0, 2.0, 3.0], attitude=-q, position_covariance_world=0.01 * np.eye(3), attitude_covariance_body=0.01 * np.eye(3))
     f.tick(False, imu, mocap=mocap)  # initialisation tick, seeded from mocap
-    imu2 = ImuRecord(1.25, True, True, [0.1, 0.2, 0.3], [0.5, -0.4, 9.0])
+    imu2 = ImuRecord(1.25, True, True, angular_velocity_body=[0.1, 0.2, 0.3], specific_force_body=[0.5, -0.4, 9.0])
     est, status = f.tick(False, imu2)
     u = avionics.NAVIGATION_ESTIMATE.unpack(est)
     x = f.nominal_state

@@ -18,11 +18,11 @@ NAN3 = np.array([np.nan, 0.0, 0.0])
 
 def stream_tick(k: int, rng: np.random.Generator):
     """Hover with IMU noise; GPS every 5 ticks, flow every 2, mocap every 7; faults on fixed schedules."""
-    imu = ImuRecord(k * T, True, True, rng.normal(0, 0.03, 3), np.array([0.0, 0.0, 9.81]) + rng.normal(0, 0.3, 3))
+    imu = ImuRecord(k * T, True, True, angular_velocity_body=rng.normal(0, 0.03, 3), specific_force_body=np.array([0.0, 0.0, 9.81]) + rng.normal(0, 0.3, 3))
     gps = mocap = flow = None
     expect = dict(imu_rejected=0, invalid=np.zeros(4, int), rejected=np.zeros(4, int))
     if k % 101 == 3:
-        imu = ImuRecord(k * T, True, True, NAN3, imu.specific_force_body)
+        imu = ImuRecord(k * T, True, True, angular_velocity_body=NAN3, specific_force_body=imu.specific_force_body)
         expect["imu_rejected"] = 1
     elif k % 89 == 5:
         imu = ImuRecord(k * T, False, True)
@@ -31,7 +31,7 @@ def stream_tick(k: int, rng: np.random.Generator):
         p = np.array([0.0, 0.0, 1.0]) + rng.normal(0, 0.03, 3)
         if k % 91 == 0:
             p = NAN3
-        mocap = MocapRecord(k * T, True, True, p, [1.0, 0, 0, 0], 1e-3 * np.eye(3), 1e-3 * np.eye(3))
+        mocap = MocapRecord(k * T, True, True, position_world=p, attitude=[1.0, 0, 0, 0], position_covariance_world=1e-3 * np.eye(3), attitude_covariance_body=1e-3 * np.eye(3))
     elif k % 5 == 0:
         Sp = 0.25 * np.eye(3)
         valid = True
@@ -40,12 +40,12 @@ def stream_tick(k: int, rng: np.random.Generator):
         elif k % 85 == 0:
             valid = False
         p = np.array([0.0, 0.0, 1.0]) + rng.normal(0, 0.5, 3)
-        gps = GpsRecord(k * T, valid, True, True, True, p, rng.normal(0, 0.1, 3), Sp, 0.01 * np.eye(3))
+        gps = GpsRecord(k * T, valid, True, True, True, position_world=p, velocity_world=rng.normal(0, 0.1, 3), position_covariance_world=Sp, velocity_covariance_world=0.01 * np.eye(3))
     elif k % 2 == 0:
         v = rng.normal(0, 0.1, 2)
         if k % 62 == 0:
             v = np.array([np.inf, 0.0])
-        flow = OpticalFlowRecord(k * T, True, True, v, 0.01 * np.eye(2), 1.0 + rng.normal(0, 0.05), 0.0025, T, 1.0)
+        flow = OpticalFlowRecord(k * T, True, True, velocity_body=v, velocity_covariance_body=0.01 * np.eye(2), ground_distance_m=1.0 + rng.normal(0, 0.05), ground_distance_variance_m2=0.0025, integration_time_s=T, quality=1.0)
     return imu, mocap or NO_MOCAP, gps or NO_GPS, flow or NO_FLOW
 
 

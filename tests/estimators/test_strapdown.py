@@ -14,6 +14,7 @@ from estimators.config import (
     MeasurementNoise,
     ProcessNoise,
     RecoveryLadder,
+    ResetPolicy,
     TerrainPlane,
     VarianceLimits,
 )
@@ -33,7 +34,7 @@ from estimators.system import StrapdownEstimatorSystem
 from systems import avionics
 
 G = (0.0, 0.0, -9.81)
-HOVER = ImuRecord(0.0, True, True, np.zeros(3), [0.0, 0.0, 9.81])
+HOVER = ImuRecord(0.0, True, True, angular_velocity_body=np.zeros(3), specific_force_body=[0.0, 0.0, 9.81])
 FILTERS = [eskf.EskfEstimator, ukf.UkfEstimator]
 
 
@@ -44,15 +45,15 @@ def cfg(**kw):
 
 
 def gps(p=(0.0, 0.0, 0.0), v=(0.0, 0.0, 0.0), fresh=True, valid=True, pos=True, vel=True, Sp=0.25, Sv=0.01, t=0.0):
-    return GpsRecord(t, valid, fresh, pos, vel, p, v, Sp * np.eye(3), Sv * np.eye(3))
+    return GpsRecord(t, valid, fresh, pos, vel, position_world=p, velocity_world=v, position_covariance_world=Sp * np.eye(3), velocity_covariance_world=Sv * np.eye(3))
 
 
 def mocap(p=(0.0, 0.0, 0.0), q=(1.0, 0, 0, 0), fresh=True, valid=True, S=1e-3):
-    return MocapRecord(0.0, valid, fresh, p, q, S * np.eye(3), S * np.eye(3))
+    return MocapRecord(0.0, valid, fresh, position_world=p, attitude=q, position_covariance_world=S * np.eye(3), attitude_covariance_body=S * np.eye(3))
 
 
 def flow(v=(0.0, 0.0), rho=1.0, fresh=True, valid=True):
-    return OpticalFlowRecord(0.0, valid, fresh, v, 0.01 * np.eye(2), rho, 0.0025, 0.01, 1.0)
+    return OpticalFlowRecord(0.0, valid, fresh, velocity_body=v, velocity_covariance_body=0.01 * np.eye(2), ground_distance_m=rho, ground_distance_variance_m2=0.0025, integration_time_s=0.01, quality=1.0)
 
 
 # --- bad input ------------------------------------------------------------------------------
@@ -96,8 +97,8 @@ def test_covariance_and_period_errors_name_the_field(make, field):
 
 
 @pytest.mark.parametrize("make, field", [
-    (lambda: ImuRecord(0.0, True, True, [1.0, 2.0], [0, 0, 9.8]), "ImuRecord.angular_velocity_body"),
-    (lambda: ImuRecord(0.0, True, True, np.zeros(3), np.zeros(4)), "ImuRecord.specific_force_body"),
+    (lambda: ImuRecord(0.0, True, True, angular_velocity_body=[1.0, 2.0], specific_force_body=[0, 0, 9.8]), "ImuRecord.angular_velocity_body"),
+    (lambda: ImuRecord(0.0, True, True, angular_velocity_body=np.zeros(3), specific_force_body=np.zeros(4)), "ImuRecord.specific_force_body"),
     (lambda: ImuRecord([0.0, 1.0], True, True), "ImuRecord.timestamp_s"),
     (lambda: GpsRecord(position_covariance_world=np.eye(2)), "GpsRecord.position_covariance_world"),
     (lambda: MocapRecord(attitude=[1, 0, 0]), "MocapRecord.attitude"),
@@ -119,7 +120,7 @@ def test_estimator_rejects_a_non_config():
 
 
 def test_record_values_are_not_checked_and_matrices_accept_row_major():
-    r = GpsRecord(0.0, True, True, True, True, [np.nan, 0, 0], [0, 0, 0], np.arange(9.0), np.eye(3).ravel())
+    r = GpsRecord(0.0, True, True, True, True, position_world=[np.nan, 0, 0], velocity_world=[0, 0, 0], position_covariance_world=np.arange(9.0), velocity_covariance_world=np.eye(3).ravel())
     assert r.position_covariance_world.shape == (3, 3) and r.position_covariance_world[0, 1] == 1.0
     with pytest.raises(ValueError):
         r.position_world[0] = 1.0  # read-only
@@ -184,7 +185,7 @@ def test_eskf_fuses_a_sample_only_when_fresh():
     s = f.step(False, HOVER, gps=gps(p=(0.1, 0, 0), fresh=True))
     assert s.correction_source == Source.GPS and s.accepted_counts[2] == 1
     x = f.nominal_state
-    stale = ImuRecord(0.0, True, False, np.zeros(3), [0, 0, 9.81])
+    stale = ImuRecord(0.0, True, False, angular_velocity_body=np.zeros(3), specific_force_body=[0, 0, 9.81])
     s = f.step(False, stale, gps=gps(p=(0.1, 0, 0), fresh=False))
     assert s.correction_source == 0 and not s.prediction_accepted
     assert np.array_equal(f.nominal_state, x)  # valid, finite, not fresh: state and covariance held
@@ -216,18 +217,22 @@ def test_nan_and_invalid_samples_are_rejected_counted_and_never_fused(cls):
     f = cls(cfg())
     f.step(False, HOVER)
     f.step(False, HOVER)
+    before = f.snapshot()
+    f.predict(HOVER)  # what coasting on the held (last finite) sample over one period gives
     x, P = f.nominal_state, f.covariance
-    nan_imu = ImuRecord(0.02, True, True, [np.nan, 0, 0], [0, 0, 9.81])
+    f.restore(before)
+    nan_imu = ImuRecord(0.02, True, True, angular_velocity_body=[np.nan, 0, 0], specific_force_body=[0, 0, 9.81])
     s = f.step(False, nan_imu, gps=gps(p=(np.nan, 0, 0)))
     code = Outcome.REJECTED_NON_FINITE if cls is eskf.EskfEstimator else Outcome.REJECTED_COVARIANCE
     assert s.correction_outcome == code and s.correction_source == Source.GPS
     assert s.imu_payload_held and not s.prediction_accepted
     assert s.rejected_counts == (1, 0, 1, 0)
-    assert np.array_equal(f.nominal_state, x)
-    if cls is eskf.EskfEstimator:  # holdCovariance: the covariance keeps growing
-        assert np.all(np.diag(f.covariance) >= np.diag(P)) and f.covariance[0, 0] > P[0, 0]
-    else:
-        assert np.array_equal(f.covariance, P)
+    # the NaN sample is not fused: the filter coasts over its interval on the held payload, and its
+    # covariance grows by that prediction
+    assert s.imu_interval_s == 0.01
+    np.testing.assert_array_equal(f.nominal_state, x)
+    np.testing.assert_array_equal(f.covariance, P)
+    assert f.covariance[0, 0] > before.covariance[0, 0]
     est = avionics.NAVIGATION_ESTIMATE.unpack(f.estimate())
     assert est.valid == 1.0 and np.all(np.isfinite(f.estimate()))
     assert est.timestamp_s == 0.0  # the held (last finite) IMU payload
@@ -246,9 +251,9 @@ def test_nan_and_invalid_samples_are_rejected_counted_and_never_fused(cls):
 
 def test_eskf_recovery_ladder_inflates_then_declares_divergence():
     T = 0.01
-    f = eskf.EskfEstimator(cfg(sample_period_s=T))
+    f = eskf.EskfEstimator(cfg(sample_period_s=T, reset=ResetPolicy(rejection_time_s=1e9)))  # no reset to GPS
     f.step(False, HOVER)
-    far = gps(p=(1e3, 0, 0), Sp=1e-4, Sv=1e-4)  # always gated out
+    far = gps(p=(1e3, 0, 0), v=(1e3, 0, 0), Sp=1e-4, Sv=1e-4)  # always gated out
     stages, elapsed = [], []
     for _ in range(600):
         s = f.step(False, HOVER, gps=far)
@@ -277,11 +282,11 @@ def test_eskf_recovery_ladder_inflates_then_declares_divergence():
 def test_eskf_stage_one_is_exclusive_to_the_present_anchor():
     f = eskf.EskfEstimator(cfg())
     f.step(False, HOVER)
-    far = gps(p=(1e3, 0, 0), Sp=1e-4, Sv=1e-4)
+    far = gps(p=(1e3, 0, 0), v=(1e3, 0, 0), Sp=1e-4, Sv=1e-4)
     for _ in range(150):
         s = f.step(False, HOVER, gps=far)
     assert s.recovery_stage == 1
-    held = gps(p=(1e3, 0, 0), Sp=1e-4, Sv=1e-4, fresh=False)
+    held = gps(p=(1e3, 0, 0), v=(1e3, 0, 0), Sp=1e-4, Sv=1e-4, fresh=False)
     s = f.step(False, HOVER, gps=held, optical_flow=flow())
     # GPS is the anchor present (seen within 0.5 s, and it outranks flow): the new flow sample is not allowed
     assert s.recovery_stage == 1 and s.correction_source == 0
@@ -297,9 +302,9 @@ def test_eskf_stage_one_is_exclusive_to_the_present_anchor():
 def test_eskf_anchor_latch_and_frozen_clock():
     f = eskf.EskfEstimator(cfg())
     f.step(False, HOVER)
-    s = f.step(False, HOVER, gps=gps(p=(1e3, 0, 0), Sp=1e-4, Sv=1e-4))
+    s = f.step(False, HOVER, gps=gps(p=(1e3, 0, 0), v=(1e3, 0, 0), Sp=1e-4, Sv=1e-4))
     assert s.rejection_elapsed_s == 0.0 and s.anchor_source == Source.GPS  # the anchor changed: cleared
-    s = f.step(False, HOVER, gps=gps(p=(1e3, 0, 0), Sp=1e-4, Sv=1e-4))
+    s = f.step(False, HOVER, gps=gps(p=(1e3, 0, 0), v=(1e3, 0, 0), Sp=1e-4, Sv=1e-4))
     assert s.rejection_elapsed_s == pytest.approx(0.01) and s.consecutive_rejected_corrections == 1
     for _ in range(49):  # stale timer <= 0.5 s: the anchor is still present, the clock runs
         s = f.step(False, HOVER)
@@ -317,7 +322,7 @@ def test_eskf_anchor_latch_and_frozen_clock():
 def test_eskf_reset_reinitialises_and_clears_counters():
     f = eskf.EskfEstimator(cfg())
     f.step(False, HOVER)
-    f.step(False, HOVER, gps=gps(p=(1e3, 0, 0), Sp=1e-4, Sv=1e-4))
+    f.step(False, HOVER, gps=gps(p=(1e3, 0, 0), v=(1e3, 0, 0), Sp=1e-4, Sv=1e-4))
     s = f.step(True, HOVER, gps=gps(p=(5, 5, 5), fresh=False))
     assert not s.prediction_accepted and s.gps_consecutive_rejections == 0
     assert np.array_equal(f.nominal_state[0:3], [5, 5, 5])
@@ -327,7 +332,7 @@ def test_eskf_variance_limits_hold_every_tick():
     f = eskf.EskfEstimator(cfg(variance_limits=VarianceLimits(position_m2=2.0)))
     f.step(False, HOVER)
     for _ in range(3000):
-        f.step(False, ImuRecord(0.0, True, True, [np.nan, 0, 0], [0, 0, 9.81]))
+        f.step(False, ImuRecord(0.0, True, True, angular_velocity_body=[np.nan, 0, 0], specific_force_body=[0, 0, 9.81]))
     assert np.all(np.diag(f.covariance)[0:3] <= 2.0 * (1 + 1e-12))
 
 

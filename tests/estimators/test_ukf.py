@@ -80,7 +80,7 @@ def test_inject_local_error_round_trip(filt):
 
 def test_hover_prediction(filt):
     x0 = filt.nominal_state
-    assert filt.predict(ImuRecord(0.0, True, True, np.zeros(3), HOVER_F))
+    assert filt.predict(ImuRecord(0.0, True, True, angular_velocity_body=np.zeros(3), specific_force_body=HOVER_F))
     x1, P1 = filt.nominal_state, filt.covariance
     assert np.max(np.abs(x1[0:3] - x0[0:3])) < 1e-6
     assert abs(float(x1[6:10] @ x1[6:10]) - 1.0) < 1e-10
@@ -99,8 +99,8 @@ def test_hover_prediction_needs_the_tangent_mean(filt):
 
 def test_gps_correction(filt):
     x0, P0 = filt.nominal_state, filt.covariance
-    rec = GpsRecord(0.0, True, True, True, True, [0.0, 0.0, 1.0], np.zeros(3), 0.01 * np.eye(3),
-                    0.0025 * np.eye(3))
+    rec = GpsRecord(0.0, True, True, True, True, position_world=[0.0, 0.0, 1.0], velocity_world=np.zeros(3), position_covariance_world=0.01 * np.eye(3),
+                    velocity_covariance_world=0.0025 * np.eye(3))
     rep = filt.correct(rec, gate=0.0)
     assert rep.outcome == Outcome.ACCEPTED and rep.dimension == 6
     x1, P1 = filt.nominal_state, filt.covariance
@@ -116,8 +116,8 @@ def test_gps_agrees_with_the_eskf_in_the_linear_regime():
     e, u = eskf.EskfEstimator(cfg), ukf.UkfEstimator(cfg)
     e.initialize()
     u.initialize()
-    rec = GpsRecord(0.0, True, True, True, True, [0.2, -0.3, 1.1], [0.1, 0.05, 0.0], 0.01 * np.eye(3),
-                    0.0025 * np.eye(3))
+    rec = GpsRecord(0.0, True, True, True, True, position_world=[0.2, -0.3, 1.1], velocity_world=[0.1, 0.05, 0.0], position_covariance_world=0.01 * np.eye(3),
+                    velocity_covariance_world=0.0025 * np.eye(3))
     re, ru = e.correct(rec, gate=0.0), u.correct(rec, gate=0.0)
     assert ru.nis == pytest.approx(re.nis, rel=1e-9)
     assert np.allclose(u.nominal_state, e.nominal_state, atol=1e-9)
@@ -128,12 +128,12 @@ def test_mocap_and_flow_corrections_accepted():
     u = ukf.UkfEstimator(ukf_config(initial_velocity_world_m_s=(1.0, 0.0, 0.0)))
     u.initialize()
     q_m = axis_angle_quaternion([0.0, 0.0, 0.05])
-    rep = u.correct(MocapRecord(0.0, True, True, [0.1, -0.1, 1.0], -q_m, 1e-3 * np.eye(3), 1e-3 * np.eye(3)),
+    rep = u.correct(MocapRecord(0.0, True, True, position_world=[0.1, -0.1, 1.0], attitude=-q_m, position_covariance_world=1e-3 * np.eye(3), attitude_covariance_body=1e-3 * np.eye(3)),
                     gate=0.0)
     assert rep.accepted and rep.dimension == 6
     yaw = avionics.NAVIGATION_ESTIMATE.unpack(u.estimate()).euler_rpy[2]
     assert 0.0 < yaw < 0.05
-    rep = u.correct(OpticalFlowRecord(0.0, True, True, [0.5, 0.0], 0.01 * np.eye(2), 1.0, 0.01, 0.01, 1.0),
+    rep = u.correct(OpticalFlowRecord(0.0, True, True, velocity_body=[0.5, 0.0], velocity_covariance_body=0.01 * np.eye(2), ground_distance_m=1.0, ground_distance_variance_m2=0.01, integration_time_s=0.01, quality=1.0),
                     gate=0.0)
     assert rep.accepted and rep.dimension == 3
     assert 0.5 < u.nominal_state[3] < 1.0
@@ -141,9 +141,9 @@ def test_mocap_and_flow_corrections_accepted():
 
 def test_unscented_rejection_codes(filt):
     x, P = filt.nominal_state, filt.covariance
-    bad_values = GpsRecord(0.0, True, True, True, True, [np.nan, 0, 1], np.zeros(3), np.eye(3), np.eye(3))
-    bad_cov = GpsRecord(0.0, True, True, True, True, [0, 0, 1], np.zeros(3), np.zeros((3, 3)), np.eye(3))
-    far = GpsRecord(0.0, True, True, True, True, [100.0, 0, 1], np.zeros(3), 0.01 * np.eye(3), np.eye(3))
+    bad_values = GpsRecord(0.0, True, True, True, True, position_world=[np.nan, 0, 1], velocity_world=np.zeros(3), position_covariance_world=np.eye(3), velocity_covariance_world=np.eye(3))
+    bad_cov = GpsRecord(0.0, True, True, True, True, position_world=[0, 0, 1], velocity_world=np.zeros(3), position_covariance_world=np.zeros((3, 3)), velocity_covariance_world=np.eye(3))
+    far = GpsRecord(0.0, True, True, True, True, position_world=[100.0, 0, 1], velocity_world=np.zeros(3), position_covariance_world=0.01 * np.eye(3), velocity_covariance_world=np.eye(3))
     assert filt.correct(bad_values).outcome == Outcome.REJECTED_COVARIANCE  # the seed UKF has no code 2
     assert filt.correct(bad_cov).outcome == Outcome.REJECTED_COVARIANCE
     rep = filt.correct(far, gate=6.0)
@@ -160,7 +160,7 @@ def test_trust_region_applies_to_the_ukf():
     u = ukf.UkfEstimator(ukf_config(initial_variances=InitialVariances(0.04, 0.01, 0.1, 1e-5, 1e-3)))
     u.initialize()
     q_m = axis_angle_quaternion([0.0, 0.0, 1.0])
-    rec = MocapRecord(0.0, True, True, [0.1, -0.1, 1.0], q_m, 1e-2 * np.eye(3), 1e-2 * np.eye(3))
+    rec = MocapRecord(0.0, True, True, position_world=[0.1, -0.1, 1.0], attitude=q_m, position_covariance_world=1e-2 * np.eye(3), attitude_covariance_body=1e-2 * np.eye(3))
     assert u.correct(rec, gate=0.0).accepted
     angle = np.linalg.norm(quaternion.log(u.nominal_state[6:10]))
     assert angle == pytest.approx(0.15, abs=1e-9)
@@ -201,7 +201,7 @@ def test_sigma_flow_range_guard():
     cfg = ukf_config(terrain_plane=TerrainPlane([1.0, 0.0, 0.0], 3.0))
     u = ukf.UkfEstimator(cfg)
     u.initialize()
-    rep = u.correct(OpticalFlowRecord(0.0, True, True, [0.0, 0.0], np.eye(2), 1.0, 0.01, 0.01, 1.0))
+    rep = u.correct(OpticalFlowRecord(0.0, True, True, velocity_body=[0.0, 0.0], velocity_covariance_body=np.eye(2), ground_distance_m=1.0, ground_distance_variance_m2=0.01, integration_time_s=0.01, quality=1.0))
     assert rep.outcome == Outcome.REJECTED_COVARIANCE
 
 
