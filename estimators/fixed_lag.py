@@ -27,8 +27,18 @@ record if the source never delivered. A ``reset`` clears the ring: no replay
 crosses it. An entry leaving the ring is *final* (a record can be re-fused by
 later replays until then): ``on_final(k, estimate, status)`` receives it.
 
-Wrapper tick ``n`` happens at ``t_n = n T``, ``n = 0, 1, ...`` (the LeafSystem
-ticks at ``t = n T`` from 0); the capture times are on the same clock.
+The clock
+---------
+Capture times are read on the **IMU's clock**: wrapper tick ``n`` is at the
+timestamp of the IMU sample it presents (its predecessor's plus ``T`` when that
+sample is invalid or unstamped), which is the validity time of the backend's
+state after the tick. A record goes to the first tick at or after its capture
+(``t_n >= t_m - 1e-9``); with IMU stamps ``k T`` that is ``k = ceil(t_m / T)``.
+A record stamped later than the present tick by more than
+``horizon_jitter_margin_s`` is on another clock (or broken): it is refused and
+counted (``aiding_refused_clock_count``), never queued. An aiding source on a
+clock offset by a known constant is re-based with ``clock_offset_s``
+(``t_imu = t_aiding + clock_offset_s``) before anything else.
 Cost: at most ``N + 1`` backend ticks per wrapper tick.
 """
 
@@ -75,6 +85,8 @@ FIXED_LAG_STATUS = VectorLayout("fixed_lag_status", [
     Field("worst_aiding_residual_age_s", 1, "s", "max(t_k - t_m) over the records attached this tick, in [0, T)"),
     Field("buffered_tick_count", 1, "1", "ticks held in the ring"),
     Field("pending_count", 1, "1", "records stamped in the future, waiting for their tick"),
+    Field("aiding_refused_clock_count", 1, "1",
+          "records refused as stamped beyond the jitter margin ahead of the IMU clock, cumulative"),
 ])
 
 
@@ -86,6 +98,7 @@ class FixedLagStatus:
     worst_aiding_residual_age_s: float = 0.0
     buffered_tick_count: int = 0
     pending_count: int = 0
+    aiding_refused_clock_count: int = 0
 
     def to_vector(self) -> np.ndarray:
         return np.array([float(getattr(self, f.name)) for f in dataclasses.fields(self)])
@@ -118,6 +131,7 @@ class _Entry:
     status: object = None
     after: object = None  # backend snapshot after tick k
     reset: bool = False
+    time_s: float = 0.0  # the tick's time on the IMU clock
 
 
 @dataclass(frozen=True, slots=True)
@@ -129,6 +143,8 @@ class _WrapperState:
     held_evicted: tuple = _NONE
     floor: int = 0
     refused_late: int = 0
+    refused_clock: int = 0
+    time_s: float = math.nan  # the last tick's time on the IMU clock
     status: FixedLagStatus = FixedLagStatus()
     backend: object = None
 
@@ -142,14 +158,15 @@ class _WrapperState:
 class FixedLagEstimator:
     """A backend wrapped in a fixed-lag replay window (itself a :class:`FixedLagBackend`).
 
-    ``fusion_horizon_s`` ``D`` must cover the largest aiding delay plus a jitter
+    Capture times are on the IMU's clock (module docstring; ``clock_offset_s`` re-bases an aiding clock
+    with a known offset). ``fusion_horizon_s`` ``D`` must cover the largest aiding delay plus a jitter
     margin plus one tick: ``D >= maximum_source_delay_s + horizon_jitter_margin_s + T``
     (defaults 0.2 >= 0.11 + 0.05 + T).
     """
 
     def __init__(self, backend: FixedLagBackend, fusion_horizon_s: float = 0.2, maximum_source_delay_s: float = 0.11,
                  horizon_jitter_margin_s: float = 0.05,
-                 on_final: Callable[[int, np.ndarray, object], None] | None = None):
+                 on_final: Callable[[int, np.ndarray, object], None] | None = None, clock_offset_s: float = 0.0):
         if not isinstance(backend, FixedLagBackend):
             raise ValueError(f"backend must provide sample_period_s, snapshot, restore, step and estimate, got {backend!r}")
         T = checks.positive("backend.sample_period_s", backend.sample_period_s, "s")
@@ -168,6 +185,7 @@ class FixedLagEstimator:
         self.horizon_jitter_margin_s = margin
         self.window_ticks = int(round(D / T))
         self.on_final = on_final
+        self.clock_offset_s = checks.real("clock_offset_s", clock_offset_s, "s")
         self._state = _WrapperState(backend=backend.snapshot())
 
     # -- backend contract --
@@ -236,6 +254,26 @@ class FixedLagEstimator:
         self.on_final(entry.k, self.backend.estimate(), entry.status)
         self.backend.restore(current)
 
+    def _tick_time(self, imu, previous: float) -> float:
+        """The tick's time on the IMU clock: the sample's stamp, or the previous tick's plus ``T``."""
+        t = imu.timestamp_s
+        if imu.valid and abs(t) < FINITE_LIMIT and (not math.isfinite(previous) or t > previous):
+            return t
+        return (previous if math.isfinite(previous) else 0.0) + self.sample_period_s
+
+    def _tick_of(self, ring, t_m: float) -> int:
+        """The first tick at or after capture time ``t_m`` (ticks before the ring spaced by ``T``)."""
+        first = ring[0]
+        d = (first.time_s - t_m) / self.sample_period_s
+        if d > 1e-9:
+            return first.k - math.floor(d + 1e-9)
+        return next(e.k for e in ring if e.time_s >= t_m - 1e-9)
+
+    def _rebased(self, record):
+        if self.clock_offset_s == 0.0:
+            return record
+        return dataclasses.replace(record, timestamp_s=record.timestamp_s + self.clock_offset_s)
+
     def _backend_step(self, reset: bool, imu, records) -> object:
         return self.backend.step(reset, imu, **dict(zip(AIDING, records)))
 
@@ -245,9 +283,10 @@ class FixedLagEstimator:
         T = self.sample_period_s
         N = self.window_ticks
         n = st.n
-        live = aiding_records(aiding)
+        live = tuple(self._rebased(r) for r in aiding_records(aiding))
         last_seen = list(st.last_seen)
         b.restore(st.backend)
+        now = self._tick_time(imu, st.time_s)
 
         if reset:
             for e in st.ring:
@@ -260,18 +299,19 @@ class FixedLagEstimator:
                 if new and abs(rec.timestamp_s) < FINITE_LIMIT:
                     last_seen[i] = max(last_seen[i], rec.timestamp_s)
                 slots.append(_slot(rec) if new else None)
-            entry = _Entry(n, before, imu, tuple(slots), status, b.snapshot(), reset=True)
+            entry = _Entry(n, before, imu, tuple(slots), status, b.snapshot(), reset=True, time_s=now)
             pending = tuple(p for p in st.pending if p[0] > n)
             self._state = _WrapperState(
                 n=n + 1, ring=(entry,), pending=pending, last_seen=tuple(last_seen), held_evicted=_NONE,
-                floor=n + 1, refused_late=st.refused_late,
-                status=FixedLagStatus(0, 0, st.refused_late, 0.0, 1, len(pending)), backend=b.snapshot(),
+                floor=n + 1, refused_late=st.refused_late, refused_clock=st.refused_clock, time_s=now,
+                status=FixedLagStatus(0, 0, st.refused_late, 0.0, 1, len(pending), st.refused_clock),
+                backend=b.snapshot(),
             )
             return status
 
         # 2. append entry n, evict entries older than the window, attach records due now
         ring = list(st.ring)
-        ring.append(_Entry(n, st.backend, imu, _NONE))
+        ring.append(_Entry(n, st.backend, imu, _NONE, time_s=now))
         held_evicted = list(st.held_evicted)
         while ring[0].k < n - N:
             e = ring.pop(0)
@@ -283,6 +323,7 @@ class FixedLagEstimator:
         lowest = max(n - N, st.floor)
         refused = 0
         refused_late = st.refused_late
+        refused_clock = st.refused_clock
         worst_age = 0.0
         k_min = None
         pending = []
@@ -298,7 +339,7 @@ class FixedLagEstimator:
             slots = list(e.slots)
             slots[i] = slot
             ring[k - base] = dataclasses.replace(e, slots=tuple(slots))
-            worst_age = max(worst_age, k * T - slot.timestamp_s)
+            worst_age = max(worst_age, ring[k - base].time_s - slot.timestamp_s)
             return True
 
         for k, i, slot in st.pending:
@@ -314,11 +355,15 @@ class FixedLagEstimator:
             if not abs(t_m) < FINITE_LIMIT:
                 refused += 1
                 continue
-            last_seen[i] = max(last_seen[i], t_m)
-            k = math.ceil(t_m / T - 1e-9)
-            if k > n:
-                pending.append((k, i, _slot(rec)))
+            if t_m > now + self.horizon_jitter_margin_s + 1e-9:
+                refused += 1  # another clock: never queued
+                refused_clock += 1
                 continue
+            last_seen[i] = max(last_seen[i], t_m)
+            if t_m > now + 1e-9:
+                pending.append((n + math.ceil((t_m - now) / T - 1e-9), i, _slot(rec)))
+                continue
+            k = self._tick_of(ring, t_m)
             if k < lowest:
                 refused += 1
                 refused_late += 1
@@ -349,11 +394,12 @@ class FixedLagEstimator:
                 else:
                     presented.append(held[i].held if held[i] is not None else NO_AIDING[i])
             status = self._backend_step(False, e.imu, presented)
-            ring[j] = _Entry(k, before, e.imu, e.slots, status, b.snapshot(), e.reset)
+            ring[j] = _Entry(k, before, e.imu, e.slots, status, b.snapshot(), e.reset, e.time_s)
         self._state = _WrapperState(
             n=n + 1, ring=tuple(ring), pending=tuple(pending), last_seen=tuple(last_seen),
             held_evicted=tuple(held_evicted), floor=st.floor, refused_late=refused_late,
-            status=FixedLagStatus(n - k0, refused, refused_late, worst_age, len(ring), len(pending)),
+            refused_clock=refused_clock, time_s=now,
+            status=FixedLagStatus(n - k0, refused, refused_late, worst_age, len(ring), len(pending), refused_clock),
             backend=b.snapshot(),
         )
         return status

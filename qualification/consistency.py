@@ -18,9 +18,12 @@ independent* samples the statistic averages:
   ``E[e_l e_k^T] = F_l ... F_(k+1) P_k`` with the closed-loop error transition
   ``F = (I - K H) Phi``. :func:`nees_effective_samples` evaluates the double sum
   exactly in linear time (the recursion ``Z_l = F_l (Z_(l-1) + B_(l-1)) F_l^T``,
-  ``B_k = P_k E^T A_k E P_k``) on the filter's own linear model at hover: the
-  mission's prior, tick, process noise, aiding rows and measurement noise. The
-  mean is then taken as ``chi2(n N_eff) / N_eff`` (matched mean and variance);
+  ``B_k = P_k E^T A_k E P_k``) on the filter's own linear model along the flown
+  trajectory (:func:`kalman_sequence`: the mission's prior, tick, process noise,
+  aiding rows and measurement noise, linearised at the published estimate of each
+  tick). The mean is then taken as ``chi2(n N_eff) / N_eff`` (matched mean and
+  variance). A Monte Carlo of the linear error process reproduces ``N_eff``
+  (``tests/qualification/test_rdd2_faults.py``);
 * a **coverage** (the fraction of samples inside their 95 % chi-square interval)
   is a mean of indicators with ``p = 0.95``: normal approximation with
   ``p (1 - p) / N_eff`` (:func:`proportion_band`); the indicator of a NEES is less
@@ -100,31 +103,30 @@ def nees_effective_samples(transitions, covariances, selected=slice(0, 6)) -> fl
     return 2.0 * n / variance_of_mean
 
 
-def kalman_sequence(Phi, Qd, H, R, P0, ticks: int, update_every: int = 1):
-    """``(transitions, posteriors)`` of a linear Kalman filter over ``ticks`` ticks from the prior ``P0``.
+def kalman_sequence(models, P0):
+    """``(transitions, posteriors)`` of a linear Kalman filter from the prior ``P0`` over ``models``.
 
-    Each tick predicts (``P <- Phi P Phi^T + Qd``) and, every ``update_every``
-    ticks, corrects with ``(H, R)`` (Joseph form); the closed-loop error transition
-    is ``(I - K H) Phi`` (``Phi`` on a tick without a correction).
+    ``models`` yields one ``(Phi, Qd, H, R)`` per tick (``H`` None: no correction on that tick); each tick
+    predicts (``P <- Phi P Phi^T + Qd``) and corrects (Joseph form); the closed-loop error transition is
+    ``(I - K H) Phi`` (``Phi`` on a tick without a correction).
     """
     n = P0.shape[0]
     I = np.eye(n)
     P = np.array(P0, dtype=float)
-    transitions = np.empty((ticks, n, n))
-    posteriors = np.empty((ticks, n, n))
-    for k in range(ticks):
+    transitions, posteriors = [], []
+    for Phi, Qd, H, R in models:
         P = Phi @ P @ Phi.T + Qd
         F = Phi
-        if (k + 1) % update_every == 0:
+        if H is not None:
             S = H @ P @ H.T + R
             K = np.linalg.solve(S, H @ P).T
             G = I - K @ H
             P = G @ P @ G.T + K @ R @ K.T
             F = G @ Phi
         P = 0.5 * (P + P.T)
-        transitions[k] = F
-        posteriors[k] = P
-    return transitions, posteriors
+        transitions.append(F)
+        posteriors.append(P)
+    return np.array(transitions), np.array(posteriors)
 
 
 def truth_at(time_s, values, times) -> np.ndarray:

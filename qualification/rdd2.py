@@ -38,6 +38,8 @@ CHI2_95 = {2: (0.0506356, 7.37776), 3: (0.215795, 9.34840), 6: (1.23734, 14.4494
 """Two-sided 95 % intervals of chi2(m) (what a coverage counts samples inside)."""
 NEES_DOF = 6
 """The NEES compares position and velocity (6 dof)."""
+VELOCITY_BLOCK = slice(3, 6)
+"""The velocity part of the error: its NEES decorrelates within a second, so one run tests it sharply."""
 
 
 def _xyz(trace: Trace, prefix: str) -> np.ndarray:
@@ -155,7 +157,7 @@ def statistical_criteria_count(built, trace: Trace, active: np.ndarray) -> int:
 
     Each gets ``alpha = FAMILY_ALPHA / count`` (:mod:`qualification.consistency`).
     """
-    count = 2  # nees_mean, nees_coverage
+    count = 3  # nees_mean, nees_coverage, nees_velocity_mean
     if built.mission.navigation_source == "gps" and built.sensor_suite.enable_sensor_noise:
         count += 6 + 2  # variance ratios, lag-1 and cross correlation
     rows = _estimator_rows(built, trace, active)
@@ -242,80 +244,103 @@ def estimation_errors(built, trace: Trace, rows: np.ndarray):
     return e, P, t
 
 
-def hover_filter_model(built, height_m: float):
-    """The filter's linear model at hover ``height_m`` above the terrain: ``(Phi, Qd, H, R, P0, update_every)``.
+def filter_models(built, trace: Trace, rows: np.ndarray):
+    """The filter's linear model at the estimator ticks ``rows``: one ``(Phi, Qd, H, R)`` per tick.
 
-    From the mission's own estimator configuration (tick, process noise, prior, terrain plane) and sensor
-    suite (the aid's measurement noise and period), with the ESKF's transition and Simpson process noise.
+    From the mission's own estimator configuration (tick, process noise, terrain plane) and sensor suite (the
+    aid's measurement noise and period), linearised at the estimate published at each tick: the ESKF's
+    transition ``A(omega, f)`` with ``f = R^T (a - g)`` and Simpson's process noise, and the aid's
+    Jacobian and covariance in the filter's residual axes (``H`` None on a tick without a sample of the aid).
     """
     from estimators import eskf
     from estimators.error_state import nominal_vector
 
     config = built.estimator
     T = config.sample_period_s
-    g = -float(config.gravity_world_m_s2[2])
-    A = eskf.continuous_transition(np.zeros(3), np.array([0.0, 0.0, g]))
-    Phi = eskf.discrete_transition(A, T)
-    Qd = eskf.discrete_process_covariance(A, eskf.input_noise_covariance(config.process_noise), T)
+    g = np.asarray(config.gravity_world_m_s2, dtype=float)
+    GQG = eskf.input_noise_covariance(config.process_noise)
     suite = built.sensor_suite
-    source = built.mission.navigation_source
-    if source == "gps":
-        H = eskf.gps_jacobian()
-        R = np.zeros((6, 6))
-        R[:3, :3], R[3:, 3:] = suite.gps.position_covariance_m2, suite.gps.velocity_covariance_m2_s2
-        period = suite.gps.period_s
-    else:
-        plane = config.terrain_plane
-        x = nominal_vector(np.asarray(plane.normal_world) * (plane.offset_m + height_m), np.zeros(3), [1, 0, 0, 0])
-        H = eskf.optical_flow_jacobian(x, plane)
-        R = eskf.optical_flow_covariance(suite.optical_flow.velocity_covariance_m2_s2,
-                                         suite.optical_flow.ground_distance_variance_m2)
-        period = suite.optical_flow.period_s
-    return Phi, Qd, H, R, config.initial_variances.matrix(), max(1, int(round(period / T)))
+    gps = built.mission.navigation_source == "gps"
+    aid = suite.gps if gps else suite.optical_flow
+    every = max(1, int(round(aid.period_s / T)))
+    R_est = trace.columns_with_prefix("estimator.rotation_world_body")[rows].reshape(-1, 3, 3)
+    acc = _xyz(trace, "estimator.acceleration_world")[rows]
+    omega = _xyz(trace, "estimator.angular_velocity_body")[rows]
+    pos, vel = _xyz(trace, "estimator.position_world")[rows], _xyz(trace, "estimator.velocity_world")[rows]
+    quat = trace.columns_with_prefix("estimator.attitude")[rows]
+    ticks = np.round(trace.time_s[rows] / T).astype(int)
+    for k in range(len(rows)):
+        Rk = R_est[k]
+        A = eskf.continuous_transition(omega[k], Rk.T @ (acc[k] - g))
+        Phi = eskf.discrete_transition(A, T)
+        Qd = eskf.discrete_process_covariance(A, GQG, T)
+        if ticks[k] % every:
+            yield Phi, Qd, None, None
+        elif gps:
+            R = np.zeros((6, 6))
+            R[:3, :3] = Rk.T @ np.asarray(aid.position_covariance_m2) @ Rk
+            R[3:, 3:] = Rk.T @ np.asarray(aid.velocity_covariance_m2_s2) @ Rk
+            yield Phi, Qd, eskf.gps_jacobian(), R
+        else:
+            x = nominal_vector(pos[k], vel[k], quat[k])
+            R = eskf.optical_flow_covariance(aid.velocity_covariance_m2_s2, aid.ground_distance_variance_m2)
+            yield Phi, Qd, eskf.optical_flow_jacobian(x, config.terrain_plane), R
 
 
-def nees_effective_ticks(built, first_tick: int, ticks: int, height_m: float = 2.0) -> float:
-    """Effectively independent ticks of the mean NEES over ``ticks`` ticks from tick ``first_tick``.
+def nees_effective_ticks(built, trace: Trace, nees_rows: np.ndarray, blocks=(slice(0, NEES_DOF),)) -> tuple:
+    """Effectively independent ticks of the mean NEES of each error block over ``nees_rows`` (consecutive
+    estimator ticks).
 
-    :func:`qualification.consistency.nees_effective_samples` on :func:`hover_filter_model`: the filter
-    started from its prior at tick 0, the NEES window its ticks ``first_tick .. first_tick + ticks - 1``.
+    :func:`qualification.consistency.nees_effective_samples` on :func:`filter_models` run from the prior at
+    the first estimator tick of the trace to the last NEES tick.
     """
-    Phi, Qd, H, R, P0, every = hover_filter_model(built, height_m)
-    F, P = stats.kalman_sequence(Phi, Qd, H, R, P0, first_tick + ticks, every)
-    return stats.nees_effective_samples(F[first_tick:], P[first_tick:], slice(0, NEES_DOF))
+    period = built.estimator.sample_period_s
+    ticks = _native_rows(trace, period)
+    ticks = ticks[ticks <= nees_rows[-1]]
+    F, P = stats.kalman_sequence(filter_models(built, trace, ticks), built.estimator.initial_variances.matrix())
+    take = np.isin(ticks, nees_rows)
+    return tuple(stats.nees_effective_samples(F[take], P[take], b) for b in blocks)
+
+
+def _nees(e, P, block) -> np.ndarray:
+    """``e_b^T P_bb^-1 e_b`` per row for the error block ``b`` (rows whose block cannot be factorised are left out)."""
+    out = []
+    for ek, Pk in zip(e, P):
+        S = 0.5 * (Pk[block, block] + Pk[block, block].T)
+        try:
+            out.append(float(ek[block] @ np.linalg.solve(S, ek[block])))
+        except np.linalg.LinAlgError:
+            continue
+    return np.array(out)
 
 
 def consistency_checks(name: str, built, trace: Trace, active: np.ndarray,
                        alpha: float = stats.FAMILY_ALPHA / 12) -> list[Check]:
-    """Mean 6-DoF NEES and its 95% coverage at the estimator ticks the filter was told; mean NIS per
-    innovation dimension and its coverage.
+    """Mean 6-DoF NEES and its 95% coverage at the estimator ticks the filter was told, the mean velocity
+    NEES (3 dof); mean NIS per innovation dimension and its coverage.
 
     The error is taken against the truth at the estimate's validity time (:func:`estimation_errors`).
     Bands at two-sided ``alpha`` (:mod:`qualification.consistency`): the NEES mean
-    ``chi2(6 N_eff) / N_eff`` with ``N_eff`` the effectively independent ticks of the filter's hover model
-    over the flown window (:func:`nees_effective_ticks`), its coverage ``0.95 +- z sqrt(0.0475 / N_eff)``;
+    ``chi2(6 N_eff) / N_eff`` with ``N_eff`` the effectively independent ticks of the filter's model
+    over the flown window (:func:`nees_effective_ticks`, the filter's linear model along the flight), its coverage ``0.95 +- z sqrt(0.0475 / N_eff)``;
     the NIS per dof of ``N`` corrections of ``m`` rows ``chi2(m N) / (m N)`` and its coverage with ``N``.
     """
     period = built.estimator.sample_period_s
     rows = _estimator_rows(built, trace, active)
     e, P, t = estimation_errors(built, trace, rows)
-    nees = []
-    for ek, Pk in zip(e, P):
-        S = 0.5 * (Pk + Pk.T)
-        try:
-            nees.append(float(ek @ np.linalg.solve(S, ek)))
-        except np.linalg.LinAlgError:
-            continue
-    nees = np.array(nees)
-    first = int(round(t[0] / period)) if len(t) else 0
-    height = float(np.max(np.asarray(built.mission.waypoints_enu_m, dtype=float)[:, 2]))
-    n_eff = nees_effective_ticks(built, max(first, 0), len(nees), height)
+    nees = _nees(e, P, slice(0, NEES_DOF))
+    n_eff, n_eff_velocity = nees_effective_ticks(built, trace, rows, (slice(0, NEES_DOF), VELOCITY_BLOCK))
     lo, hi = CHI2_95[NEES_DOF]
     detail = f"{len(nees)} ticks, {NEES_DOF} dof, {n_eff:.1f} effectively independent, two-sided alpha {alpha:.2g}"
+    velocity = _nees(e, P, VELOCITY_BLOCK)
     out = [within(name, "nees_mean", float(np.mean(nees)), *stats.chi_square_mean_band(NEES_DOF, n_eff, alpha),
                   detail=detail),
            within(name, "nees_coverage", float(np.mean((nees >= lo) & (nees <= hi))),
-                  *stats.proportion_band(stats.COVERAGE_PROBABILITY, n_eff, alpha), detail=detail)]
+                  *stats.proportion_band(stats.COVERAGE_PROBABILITY, n_eff, alpha), detail=detail),
+           within(name, "nees_velocity_mean", float(np.mean(velocity)),
+                  *stats.chi_square_mean_band(3, n_eff_velocity, alpha),
+                  detail=f"{len(velocity)} ticks, 3 dof, {n_eff_velocity:.1f} effectively independent, "
+                         f"two-sided alpha {alpha:.2g}")]
     _, dims = _correction_rows(built, trace, rows)
     nis = trace.column("estimator_status.normalized_innovation_squared")[rows]
     for m in sorted(set(dims[dims > 0].astype(int))):
