@@ -215,10 +215,14 @@ class StationaryDetection:
     removed) within ``gyroscope_limit_rad_s`` and every accelerometer axis a sample standard deviation of
     at most ``accelerometer_std_factor`` times its white-noise sigma ``sqrt(Q_a / dt)`` (the process noise
     the filter is told): no motion beyond the sensor's noise. *Landed*: stationary with the estimated body
-    origin at most ``maximum_height_m`` above the terrain plane (or below it). While landed, each tick fuses
-    ``v_world = 0`` with the variance ``velocity_sigma_m_s^2`` per axis (gated like an aiding sample),
-    which holds the vertical (and horizontal) estimate on the ground however the aiding sensor behaves.
-    An IMU cannot tell rest from uniform motion, hence the height condition.
+    origin at most ``maximum_height_m`` above the terrain plane (or below it). Landed ends on a push off
+    the ground (the world specific force rising above its landed value by 4 sigma), a horizontal shove (4
+    sigma) or a rotation; a *drop* of the specific force cannot be a motion into the ground and does not
+    end it (an accelerometer fault). While landed, each tick fuses ``v_world = 0`` (variance
+    ``velocity_sigma_m_s^2`` per axis) and the height above the terrain it landed at (variance
+    ``height_sigma_m^2``), without a gate: the vehicle rests, so the vertical estimate is held on the ground
+    however the IMU or the aiding sensor behaves. An IMU cannot tell rest from uniform motion, hence the
+    height condition on entry.
     """
 
     enabled: bool = True
@@ -227,13 +231,14 @@ class StationaryDetection:
     accelerometer_std_factor: float = 2.0
     gyroscope_limit_rad_s: float = 0.05
     velocity_sigma_m_s: float = 0.02
+    height_sigma_m: float = 0.02
 
     def __post_init__(self):
         if not isinstance(self.enabled, (bool, np.bool_)):
             raise ValueError(f"stationary.enabled must be a bool, got {self.enabled!r}")
         _set(self, "enabled", bool(self.enabled))
         for name, unit in (("window_s", "s"), ("accelerometer_std_factor", ""), ("gyroscope_limit_rad_s", "rad/s"),
-                           ("velocity_sigma_m_s", "m/s")):
+                           ("velocity_sigma_m_s", "m/s"), ("height_sigma_m", "m")):
             _set(self, name, checks.positive(f"stationary.{name}", getattr(self, name), unit))
         _set(self, "maximum_height_m", checks.real("stationary.maximum_height_m", self.maximum_height_m, "m"))
 

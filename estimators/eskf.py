@@ -595,6 +595,15 @@ class EskfEstimator(StrapdownEstimator):
         meas = mocap_measurement(nominal, record.position_world, record.attitude, Sp, Sa)
         return self._apply(nominal, covariance, meas, Source.MOCAP, gate)
 
+    def _height_correction(self, nominal, covariance, height_m, variance_m2):
+        x = np.asarray(nominal, dtype=float)
+        n = self._plane.normal_world
+        r = np.array([height_m + self._plane.offset_m - float(n @ x[POSITION])])
+        H = np.zeros((1, TANGENT_LENGTH))
+        H[0, 0:3] = n @ _attitude_matrix(x)  # p = p_hat + R rho_p
+        res = correct_linear(x, covariance, r, H, np.array([[variance_m2]]), 0.0)
+        return res.nominal, res.covariance, correction_report(Source.NONE, res.outcome, 1, res.nis, 0.0)
+
     def _gps_correction(self, nominal, covariance, record, Sp, Sv, gate, mode):
         meas = gps_measurement(nominal, record.position_world, record.velocity_world, Sp, Sv, mode)
         return self._apply(nominal, covariance, meas, Source.GPS, gate)
@@ -643,6 +652,7 @@ class EskfEstimator(StrapdownEstimator):
         flags = {}
         reset_source = Source.NONE
         window, stationary, zv_count = s.imu_window, s.stationary, s.zero_velocity_updates
+        reference = s.landed_reference
         time_s = adm.time_s
         if not s.initialized or reset:
             # 5. initialisation with seeding from the first aiding record that can seed (no correction on this tick)
@@ -654,7 +664,7 @@ class EskfEstimator(StrapdownEstimator):
             src_c = [0] * len(AIDING)
             runs, starts = [0] * len(AIDING), [math.nan] * len(AIDING)
             time_s = imu.timestamp_s if adm.finite and adm.usable else math.nan
-            window, stationary = (), False
+            window, stationary, reference = (), False, ()
         else:
             initialized = True
             # 6. prediction over the IMU interval, coasting on the held payload, or hold; limits
@@ -701,7 +711,10 @@ class EskfEstimator(StrapdownEstimator):
             if attempted:
                 tally_correction(report, src_c, ratios, accepted, rejected)
             # 9. the landed mode
-            x, P, window, stationary, zero_velocity = self._landed_mode(s, x, P, imu, adm)
+            landed = self._landed_mode(s, x, P, imu, adm)
+            x, P, window, stationary, reference = landed.nominal, landed.covariance, landed.window, \
+                landed.stationary, landed.reference
+            zero_velocity = landed.accepted
             zv_count += int(zero_velocity)
             x = checks.readonly(x) if x.flags.writeable else x
             P = checks.readonly(P) if P.flags.writeable else P
@@ -723,7 +736,8 @@ class EskfEstimator(StrapdownEstimator):
             held_angular_velocity=adm.held_w, held_specific_force=adm.held_f, held_timestamp_s=adm.held_t,
             accepted_counts=tuple(accepted), rejected_counts=tuple(rejected), invalid_counts=tuple(invalid),
             test_ratios=tuple(ratios), tick_count=s.tick_count + 1, status=status,
-            time_s=time_s, imu_window=window, stationary=stationary, zero_velocity_updates=zv_count,
+            time_s=time_s, imu_window=window, stationary=stationary, landed_reference=reference,
+            zero_velocity_updates=zv_count,
             gate_runs=tuple(runs), gate_run_start_s=tuple(starts), reset_counts=tuple(resets),
             last_reports=tuple(reports),
         )

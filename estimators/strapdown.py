@@ -83,11 +83,12 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from geometry import checks
+from geometry import checks, quaternion
 
 from .config import EstimatorConfig
 from .error_state import (
     ACCEL_BIAS,
+    ATTITUDE,
     ERR_POSITION,
     ERR_VELOCITY,
     FINITE_LIMIT,
@@ -153,6 +154,8 @@ class EstimatorState:
     imu_window: tuple = ()
     """The last finite IMU samples ``(w_x, w_y, w_z, f_x, f_y, f_z)`` for the stationary detection."""
     stationary: bool = False
+    landed_reference: tuple = ()
+    """The world specific force and the height the landed mode started with (empty when not landed)."""
     zero_velocity_updates: int = 0
     gate_runs: tuple = (0,) * len(AIDING)
     """Consecutive gate rejections per aiding source (table order) since its last acceptance or reset."""
@@ -201,6 +204,7 @@ class StrapdownEstimator(ABC):
         st = config.stationary
         self._window_length = max(3, int(round(st.window_s / config.sample_period_s)))
         self._accel_sigma = np.sqrt(np.diagonal(config.process_noise.accelerometer_m2_s3) / config.sample_period_s)
+        self._gyro_sigma = np.sqrt(np.diagonal(config.process_noise.gyroscope_rad2_s) / config.sample_period_s)
         self._gravity = config.gravity_world_m_s2
         self._gate = config.innovation_gate
         self._plane = config.terrain_plane
@@ -257,6 +261,10 @@ class StrapdownEstimator(ABC):
     def _gps_correction(self, nominal, covariance, record, position_covariance, velocity_covariance, gate: float,
                         mode: str):
         """The GPS correction with these world covariances (``_correct_gps`` with the configured overrides)."""
+
+    @abstractmethod
+    def _height_correction(self, nominal, covariance, height_m: float, variance_m2: float):
+        """Fuse the height ``n . p - d`` above the terrain plane (one row, no gate)."""
 
     def _correct_gps(self, nominal, covariance, record, gate: float, mode: str):
         """``mode`` in ``joint``, ``position``, ``velocity``."""
@@ -385,34 +393,55 @@ class StrapdownEstimator(ABC):
 
     def _landed_mode(self, state: EstimatorState, nominal, covariance, imu: ImuRecord, adm: ImuAdmission):
         """The stationary (landed) mode (:class:`~estimators.config.StationaryDetection`) after a usable IMU
-        sample: ``(nominal, covariance, window, stationary, zero_velocity_accepted)``."""
+        sample: a :class:`Landed` (the state after the zero-velocity update, the detector's memory)."""
         cfg = self.config.stationary
-        if not (cfg.enabled and adm.usable):
-            return nominal, covariance, state.imu_window, state.stationary and not adm.usable and cfg.enabled, False
-        sample = (*imu.angular_velocity_body.tolist(), *imu.specific_force_body.tolist())
-        window = (state.imu_window + (sample,))[-self._window_length:]
-        if len(window) < self._window_length:
-            return nominal, covariance, window, False, False
-        a = np.array(window)
+        if not cfg.enabled:
+            return Landed(nominal, covariance, (), False, (), False)
+        if not adm.usable:
+            return Landed(nominal, covariance, state.imu_window, state.stationary, state.landed_reference, False)
+        w, f = imu.angular_velocity_body, imu.specific_force_body
+        window = (state.imu_window + ((*w.tolist(), *f.tolist()),))[-self._window_length:]
         x = nominal
-        rate = np.abs(a[:, :3].mean(axis=0) - x[GYRO_BIAS])
-        spread = a[:, 3:].std(axis=0, ddof=1)
-        jump = np.abs(a[-1, 3:] - a[:-1, 3:].mean(axis=0))
         sigma = self._accel_sigma
-        quiet = (bool(np.all(rate <= cfg.gyroscope_limit_rad_s))
-                 and bool(np.all(spread <= cfg.accelerometer_std_factor * sigma))
-                 and bool(np.all(jump <= 4.0 * sigma * math.sqrt(1.0 + 1.0 / (len(window) - 1)))))
-        plane = self._plane
-        height = float(plane.normal_world @ x[POSITION]) - plane.offset_m
-        if not (quiet and height <= cfg.maximum_height_m):
-            return nominal, covariance, window, False, False
+        R = quaternion.to_matrix(x[ATTITUDE])
+        up = self._plane.normal_world
+        height = float(up @ x[POSITION]) - self._plane.offset_m
+        if state.stationary:
+            # landed: only a push off the ground, a horizontal shove or a rotation ends it (a drop of the
+            # specific force below its landed value cannot be a motion into the ground: an accelerometer fault)
+            change = R @ f - np.asarray(state.landed_reference[:3])
+            vertical = float(up @ change)
+            horizontal = change - vertical * up
+            sigma_w = float(np.max(sigma))
+            landed = (vertical <= 4.0 * sigma_w and float(np.linalg.norm(horizontal)) <= 4.0 * math.sqrt(2.0) * sigma_w
+                      and bool(np.all(np.abs(w - x[GYRO_BIAS]) <= cfg.gyroscope_limit_rad_s + 4.0 * self._gyro_sigma)))
+            reference = state.landed_reference
+        else:
+            if len(window) < self._window_length:
+                return Landed(nominal, covariance, window, False, (), False)
+            a = np.array(window)
+            rate = np.abs(a[:, :3].mean(axis=0) - x[GYRO_BIAS])
+            spread = a[:, 3:].std(axis=0, ddof=1)
+            jump = np.abs(a[-1, 3:] - a[:-1, 3:].mean(axis=0))
+            landed = (bool(np.all(rate <= cfg.gyroscope_limit_rad_s))
+                      and bool(np.all(spread <= cfg.accelerometer_std_factor * sigma))
+                      and bool(np.all(jump <= 4.0 * sigma * math.sqrt(1.0 + 1.0 / (len(window) - 1))))
+                      and height <= cfg.maximum_height_m)
+            reference = tuple((R @ a[:, 3:].mean(axis=0)).tolist()) if landed else ()
+        if not landed:
+            return Landed(nominal, covariance, window, False, (), False)
+        if not state.stationary:
+            reference = (*reference, height)  # the world specific force and the height it landed with
         v_cov = cfg.velocity_sigma_m_s ** 2 * np.eye(3)
         rest = GpsRecord(adm.time_s if math.isfinite(adm.time_s) else 0.0, True, True, False, True,
                          velocity_world=np.zeros(3), velocity_covariance_world=v_cov)
-        x1, P1, rep = self._gps_correction(nominal, covariance, rest, np.eye(3), v_cov, self._gate, "velocity")
-        if rep.accepted:
-            return x1, P1, window, True, True
-        return nominal, covariance, window, True, False
+        x1, P1, rep = self._gps_correction(nominal, covariance, rest, np.eye(3), v_cov, 0.0, "velocity")
+        if not rep.accepted:
+            return Landed(nominal, covariance, window, True, reference, False)
+        x2, P2, held = self._height_correction(x1, P1, reference[3], cfg.height_sigma_m ** 2)
+        if held.accepted:
+            x1, P1 = x2, P2
+        return Landed(x1, P1, window, True, reference, True)
 
     def _recovery_status(self, adm: ImuAdmission, integrated: bool, reset_source: int, stationary: bool,
                          zero_velocity: bool, zero_velocity_updates: int, reports, runs, resets) -> dict:
@@ -432,7 +461,8 @@ class StrapdownEstimator(ABC):
                            c.initial_attitude if attitude is None else attitude,
                            c.initial_gyroscope_bias_body_rad_s, c.initial_accelerometer_bias_body_m_s2)
         self._state = _replace(self._state, nominal=_readonly(x), covariance=self._initial_covariance,
-                               initialized=True, time_s=math.nan, imu_window=(), stationary=False)
+                               initialized=True, time_s=math.nan, imu_window=(), stationary=False,
+                               landed_reference=())
 
     def predict(self, imu: ImuRecord, dt: float | None = None) -> bool:
         """One held-input prediction over ``dt`` (default: the sample period) with this IMU sample; True on success.
@@ -546,6 +576,10 @@ PERIOD_TOLERANCE = 1e-6
 """An IMU interval within this fraction of the configured period is the period."""
 RESET_VARIANCE = 1e6
 """The variance a reset gives the components it sets from the aiding sample before fusing it without a gate."""
+
+Landed = namedtuple("Landed", "nominal covariance window stationary reference accepted")
+"""The landed mode after one tick: the state, the detector's IMU window, whether the vehicle is landed, the
+world specific force it landed with, and whether the zero-velocity update was fused."""
 
 ImuAdmission = namedtuple("ImuAdmission", "finite usable coast interval_s held_w held_f held_t time_s")
 """Step 1 of a tick for the IMU: ``finite`` (valid with finite values), ``usable`` (and fresh: predict with

@@ -283,6 +283,16 @@ class UkfEstimator(StrapdownEstimator):
         res = correct_unscented(nominal, covariance, Z, z, R, gate, chi)
         return self._finish(nominal, covariance, res, Source.MOCAP, 6, gate)
 
+    def _height_correction(self, nominal, covariance, height_m, variance_m2):
+        chi, _, ok = sigma_points(nominal, covariance)
+        if not ok:
+            return nominal, covariance, correction_report(Source.NONE, Outcome.REJECTED_FACTORIZATION, 1, 0.0, 0.0)
+        n = self._plane.normal_world
+        Z = (chi[:, 0:3] @ n)[:, None]
+        z = np.array([height_m + self._plane.offset_m])
+        res = correct_unscented(nominal, covariance, Z, z, np.array([[variance_m2]]), 0.0, chi)
+        return self._finish(nominal, covariance, res, Source.NONE, 1, 0.0)
+
     def _gps_correction(self, nominal, covariance, record, Sp, Sv, gate, mode):
         chi, _, ok = sigma_points(nominal, covariance)
         rows = {"joint": slice(0, 6), "position": slice(0, 3), "velocity": slice(3, 6)}[mode]
@@ -325,6 +335,7 @@ class UkfEstimator(StrapdownEstimator):
         seeded = False
         reset_source = Source.NONE
         window, stationary, zv_count = s.imu_window, s.stationary, s.zero_velocity_updates
+        reference = s.landed_reference
         time_s = adm.time_s
         if reset or not s.initialized:
             init = self._initial_state(aiding, first_fix=False)
@@ -334,7 +345,7 @@ class UkfEstimator(StrapdownEstimator):
                 P = self._initial_covariance
             runs, starts = [0] * len(AIDING), [math.nan] * len(AIDING)
             time_s = imu.timestamp_s if adm.finite and adm.usable else math.nan
-            window, stationary = (), False
+            window, stationary, reference = (), False, ()
         elif adm.usable:
             x1, P1, ok = self._propagate(x, P, adm.interval_s, imu.angular_velocity_body, imu.specific_force_body)
             if ok:
@@ -363,7 +374,10 @@ class UkfEstimator(StrapdownEstimator):
         if report.source != Source.NONE:
             tally_correction(report, src_c, ratios, accepted, rejected)
         if initialized and s.initialized and not reset:
-            x, P, window, stationary, zero_velocity = self._landed_mode(s, x, P, imu, adm)
+            landed = self._landed_mode(s, x, P, imu, adm)
+            x, P, window, stationary, reference = landed.nominal, landed.covariance, landed.window, \
+                landed.stationary, landed.reference
+            zero_velocity = landed.accepted
             zv_count += int(zero_velocity)
         x = checks.readonly(x) if x.flags.writeable else x
         P = checks.readonly(P) if P.flags.writeable else P
@@ -386,7 +400,8 @@ class UkfEstimator(StrapdownEstimator):
             held_angular_velocity=adm.held_w, held_specific_force=adm.held_f, held_timestamp_s=adm.held_t,
             accepted_counts=tuple(accepted), rejected_counts=tuple(rejected), invalid_counts=tuple(invalid),
             test_ratios=tuple(ratios), tick_count=s.tick_count + 1, status=status,
-            time_s=time_s, imu_window=window, stationary=stationary, zero_velocity_updates=zv_count,
+            time_s=time_s, imu_window=window, stationary=stationary, landed_reference=reference,
+            zero_velocity_updates=zv_count,
             gate_runs=tuple(runs), gate_run_start_s=tuple(starts), reset_counts=tuple(resets),
             last_reports=tuple(reports),
         )
