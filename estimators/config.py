@@ -184,9 +184,10 @@ class ResetPolicy:
     estimate diverged, and never count). After ``rejections`` consecutive gate rejections of one aiding
     source (0: no count limit), or when its gate rejections have run for ``rejection_time_s`` of IMU time
     without one acceptance, the filter *resets* to that sensor: the components the sensor measures
-    (GPS: position and velocity; mocap: position; optical flow: velocity) lose their correlations and get a
-    variance of ``1e6``, the sample is fused without a gate, and the reset components' covariance is then
-    multiplied by ``variance_scale`` (>= 1). A reset is counted per source and reported on its tick.
+    (GPS: position and velocity; mocap: position; optical flow: the planar body velocity) are set to the
+    sample, lose their correlations and take the sample's covariance times ``variance_scale`` (>= 1: the
+    measurement's covariance is already far above the converged one). A reset is counted per source and
+    reported on its tick.
     For GPS the position part counts: a fix whose joint correction the gate refuses but whose velocity part
     alone passes still counts as a position rejection.
     """
@@ -218,11 +219,14 @@ class StationaryDetection:
     origin at most ``maximum_height_m`` above the terrain plane (or below it). Landed ends on a push off
     the ground (the world specific force rising above its landed value by 4 sigma), a horizontal shove (4
     sigma) or a rotation; a *drop* of the specific force cannot be a motion into the ground and does not
-    end it (an accelerometer fault). While landed, each tick fuses ``v_world = 0`` (variance
-    ``velocity_sigma_m_s^2`` per axis) and the height above the terrain it landed at (variance
-    ``height_sigma_m^2``), without a gate: the vehicle rests, so the vertical estimate is held on the ground
-    however the IMU or the aiding sensor behaves. An IMU cannot tell rest from uniform motion, hence the
-    height condition on entry.
+    end it (an accelerometer fault). While landed, a prediction keeps the position (the vehicle rests: the
+    IMU moves only the velocity, attitude and biases) and each tick fuses ``v_world = 0`` (variance
+    ``velocity_sigma_m_s^2`` per axis, as uncertain as a GPS velocity: a tighter one teaches the filter
+    more about its tilt and accelerometer bias than a resting airframe on springy gear supports) without a
+    gate, then sets the velocity to zero, so the vertical estimate is held on the ground however the IMU
+    behaves, while the aiding sensor still corrects it. The position covariance is not shrunk by the
+    hold (a held value is no new measurement), only grown by the prediction. An IMU cannot tell rest from
+    uniform motion, hence the height condition on entry.
     """
 
     enabled: bool = True
@@ -230,15 +234,14 @@ class StationaryDetection:
     maximum_height_m: float = 0.3
     accelerometer_std_factor: float = 2.0
     gyroscope_limit_rad_s: float = 0.05
-    velocity_sigma_m_s: float = 0.02
-    height_sigma_m: float = 0.02
+    velocity_sigma_m_s: float = 0.1
 
     def __post_init__(self):
         if not isinstance(self.enabled, (bool, np.bool_)):
             raise ValueError(f"stationary.enabled must be a bool, got {self.enabled!r}")
         _set(self, "enabled", bool(self.enabled))
         for name, unit in (("window_s", "s"), ("accelerometer_std_factor", ""), ("gyroscope_limit_rad_s", "rad/s"),
-                           ("velocity_sigma_m_s", "m/s"), ("height_sigma_m", "m")):
+                           ("velocity_sigma_m_s", "m/s")):
             _set(self, name, checks.positive(f"stationary.{name}", getattr(self, name), unit))
         _set(self, "maximum_height_m", checks.real("stationary.maximum_height_m", self.maximum_height_m, "m"))
 

@@ -595,15 +595,6 @@ class EskfEstimator(StrapdownEstimator):
         meas = mocap_measurement(nominal, record.position_world, record.attitude, Sp, Sa)
         return self._apply(nominal, covariance, meas, Source.MOCAP, gate)
 
-    def _height_correction(self, nominal, covariance, height_m, variance_m2):
-        x = np.asarray(nominal, dtype=float)
-        n = self._plane.normal_world
-        r = np.array([height_m + self._plane.offset_m - float(n @ x[POSITION])])
-        H = np.zeros((1, TANGENT_LENGTH))
-        H[0, 0:3] = n @ _attitude_matrix(x)  # p = p_hat + R rho_p
-        res = correct_linear(x, covariance, r, H, np.array([[variance_m2]]), 0.0)
-        return res.nominal, res.covariance, correction_report(Source.NONE, res.outcome, 1, res.nis, 0.0)
-
     def _gps_correction(self, nominal, covariance, record, Sp, Sv, gate, mode):
         meas = gps_measurement(nominal, record.position_world, record.velocity_world, Sp, Sv, mode)
         return self._apply(nominal, covariance, meas, Source.GPS, gate)
@@ -673,10 +664,12 @@ class EskfEstimator(StrapdownEstimator):
             if adm.usable:
                 x, P, predicted = self._propagate(x, P, adm.interval_s, imu.angular_velocity_body,
                                                   imu.specific_force_body)
+                x = self._held_on_ground(s, x)
                 integrated = predicted
                 accepted[0] += 1
             elif adm.coast:
                 x, P = self._coast(s, x, P, adm)
+                x = self._held_on_ground(s, x)
                 integrated = True
             elif not adm.finite:
                 P = hold_covariance(P, self._gqg, T, self._hold_transitions)

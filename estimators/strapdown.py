@@ -67,8 +67,9 @@ Time, recovery and the landed mode (shared by both filters)
   reported (``reset_source``).
 * **Landed mode** (:class:`~estimators.config.StationaryDetection`): while the
   IMU shows no motion and the estimate is within a few decimetres of the terrain
-  (or below it), every tick fuses a zero velocity, which holds the estimate on
-  the ground.
+  (or below it), a prediction keeps the position and every tick fuses a zero
+  velocity (which lets the IMU's tilt and bias errors show) and then sets it,
+  which holds the estimate on the ground.
 * **Innovation statistics.** Per aiding source the status keeps the last
   attempt's outcome, NIS, gate limit and largest normalised residual with its
   row, and the current run of gate rejections: why a sample was rejected.
@@ -95,6 +96,7 @@ from .error_state import (
     GYRO_BIAS,
     POSITION,
     TANGENT_LENGTH,
+    VELOCITY,
     nominal_finite,
     nominal_vector,
 )
@@ -155,7 +157,7 @@ class EstimatorState:
     """The last finite IMU samples ``(w_x, w_y, w_z, f_x, f_y, f_z)`` for the stationary detection."""
     stationary: bool = False
     landed_reference: tuple = ()
-    """The world specific force and the height the landed mode started with (empty when not landed)."""
+    """The world specific force the landed mode started with (empty when not landed)."""
     zero_velocity_updates: int = 0
     gate_runs: tuple = (0,) * len(AIDING)
     """Consecutive gate rejections per aiding source (table order) since its last acceptance or reset."""
@@ -262,10 +264,6 @@ class StrapdownEstimator(ABC):
                         mode: str):
         """The GPS correction with these world covariances (``_correct_gps`` with the configured overrides)."""
 
-    @abstractmethod
-    def _height_correction(self, nominal, covariance, height_m: float, variance_m2: float):
-        """Fuse the height ``n . p - d`` above the terrain plane (one row, no gate)."""
-
     def _correct_gps(self, nominal, covariance, record, gate: float, mode: str):
         """``mode`` in ``joint``, ``position``, ``velocity``."""
         Sp, Sv = self._measurement_covariances_gps(record)
@@ -346,15 +344,46 @@ class StrapdownEstimator(ABC):
                         evidence = -1
         return x, P, rep, flags, evidence
 
-    @staticmethod
-    def _reset_blocks(record, mode: str) -> tuple:
-        """The tangent blocks a reset to ``record`` sets: what the sensor measures (position, velocity)."""
+    def _reset_to(self, nominal, covariance, record, mode: str):
+        """``(nominal, covariance)`` set to what ``record`` measures, or None when it cannot be used.
+
+        GPS: position and/or velocity (by ``mode``); mocap: position; optical flow: the planar body velocity
+        (the body-vertical velocity kept). The set components take the sample's covariance in the filter's
+        body-local tangent axes times ``reset.variance_scale`` and lose every correlation; the rest is kept.
+        """
+        x = np.array(nominal, dtype=float)
+        P = np.array(covariance, dtype=float)
+        R = quaternion.to_matrix(x[ATTITUDE])
+        scale = self.config.reset.variance_scale
+        blocks = []
         if isinstance(record, GpsRecord):
-            return {"joint": (ERR_POSITION, ERR_VELOCITY), "position": (ERR_POSITION,),
-                    "velocity": (ERR_VELOCITY,)}[mode]
-        if isinstance(record, MocapRecord):
-            return (ERR_POSITION,)
-        return (ERR_VELOCITY,)
+            Sp, Sv = self._measurement_covariances_gps(record)
+            if mode in ("joint", "position"):
+                blocks.append((ERR_POSITION, POSITION, record.position_world, R.T @ Sp @ R))
+            if mode in ("joint", "velocity"):
+                blocks.append((ERR_VELOCITY, VELOCITY, record.velocity_world, R.T @ Sv @ R))
+        elif isinstance(record, MocapRecord):
+            Sp, _ = self._measurement_covariances_mocap(record)
+            blocks.append((ERR_POSITION, POSITION, record.position_world, R.T @ Sp @ R))
+        else:
+            Sv, _ = self._measurement_covariances_flow(record)
+            v_body = R.T @ x[VELOCITY]
+            v_body[0:2] = record.velocity_body
+            cov = np.array(P[ERR_VELOCITY, ERR_VELOCITY])
+            cov[0:2, :] = 0.0
+            cov[:, 0:2] = 0.0
+            cov[0:2, 0:2] = Sv
+            blocks.append((ERR_VELOCITY, VELOCITY, R @ v_body, cov))
+        for err, nom, value, cov in blocks:
+            value = np.asarray(value, dtype=float)
+            cov = np.asarray(cov, dtype=float)
+            if not (np.all(np.abs(value) < FINITE_LIMIT) and np.all(np.abs(cov) < FINITE_LIMIT)):
+                return None
+            x[nom] = value
+            P[err, :] = 0.0
+            P[:, err] = 0.0
+            P[err, err] = scale * 0.5 * (cov + cov.T)
+        return checks.readonly(x), checks.readonly(P)
 
     def _reset_policy(self, index: int, nominal, covariance, record, mode: str, evidence: int, runs: list,
                       starts: list, resets: list, time_s: float):
@@ -373,23 +402,12 @@ class StrapdownEstimator(ABC):
                     or (math.isfinite(time_s) and time_s - starts[index] >= policy.rejection_time_s - 1e-9))
         if not long_run:
             return nominal, covariance, False
-        P0 = np.array(covariance, dtype=float)
-        blocks = self._reset_blocks(record, mode)
-        for b in blocks:
-            P0[b, :] = 0.0
-            P0[:, b] = 0.0
-            P0[b, b] = RESET_VARIANCE * np.eye(3)
-        x, P, rep = self._correct_with(index, nominal, P0, record, 0.0, mode)
-        if not rep.accepted:
+        reset = self._reset_to(nominal, covariance, record, mode)
+        if reset is None:
             return nominal, covariance, False
-        P = np.array(P)
-        if policy.variance_scale != 1.0:
-            for b in blocks:
-                P[b, :] *= math.sqrt(policy.variance_scale)
-                P[:, b] *= math.sqrt(policy.variance_scale)
         runs[index], starts[index] = 0, math.nan
         resets[index] += 1
-        return x, checks.readonly(P), True
+        return reset[0], reset[1], True
 
     def _landed_mode(self, state: EstimatorState, nominal, covariance, imu: ImuRecord, adm: ImuAdmission):
         """The stationary (landed) mode (:class:`~estimators.config.StationaryDetection`) after a usable IMU
@@ -430,18 +448,24 @@ class StrapdownEstimator(ABC):
             reference = tuple((R @ a[:, 3:].mean(axis=0)).tolist()) if landed else ()
         if not landed:
             return Landed(nominal, covariance, window, False, (), False)
-        if not state.stationary:
-            reference = (*reference, height)  # the world specific force and the height it landed with
         v_cov = cfg.velocity_sigma_m_s ** 2 * np.eye(3)
         rest = GpsRecord(adm.time_s if math.isfinite(adm.time_s) else 0.0, True, True, False, True,
                          velocity_world=np.zeros(3), velocity_covariance_world=v_cov)
         x1, P1, rep = self._gps_correction(nominal, covariance, rest, np.eye(3), v_cov, 0.0, "velocity")
         if not rep.accepted:
             return Landed(nominal, covariance, window, True, reference, False)
-        x2, P2, held = self._height_correction(x1, P1, reference[3], cfg.height_sigma_m ** 2)
-        if held.accepted:
-            x1, P1 = x2, P2
-        return Landed(x1, P1, window, True, reference, True)
+        x1 = np.array(x1)
+        x1[VELOCITY] = 0.0  # what the update left of the velocity is the IMU's error: the vehicle rests
+        return Landed(checks.readonly(x1), P1, window, True, reference, True)
+
+    @staticmethod
+    def _held_on_ground(state: EstimatorState, nominal):
+        """While landed, a prediction does not move the position (the vehicle rests): the previous one is kept."""
+        if not state.stationary:
+            return nominal
+        x = np.array(nominal, dtype=float)
+        x[POSITION] = state.nominal[POSITION]
+        return checks.readonly(x)
 
     def _recovery_status(self, adm: ImuAdmission, integrated: bool, reset_source: int, stationary: bool,
                          zero_velocity: bool, zero_velocity_updates: int, reports, runs, resets) -> dict:
@@ -574,8 +598,6 @@ MAXIMUM_IMU_GAP_S = 10.0
 """An IMU interval longer than this is a clock jump, not a gap: the configured period is integrated instead."""
 PERIOD_TOLERANCE = 1e-6
 """An IMU interval within this fraction of the configured period is the period."""
-RESET_VARIANCE = 1e6
-"""The variance a reset gives the components it sets from the aiding sample before fusing it without a gate."""
 
 Landed = namedtuple("Landed", "nominal covariance window stationary reference accepted")
 """The landed mode after one tick: the state, the detector's IMU window, whether the vehicle is landed, the

@@ -283,16 +283,6 @@ class UkfEstimator(StrapdownEstimator):
         res = correct_unscented(nominal, covariance, Z, z, R, gate, chi)
         return self._finish(nominal, covariance, res, Source.MOCAP, 6, gate)
 
-    def _height_correction(self, nominal, covariance, height_m, variance_m2):
-        chi, _, ok = sigma_points(nominal, covariance)
-        if not ok:
-            return nominal, covariance, correction_report(Source.NONE, Outcome.REJECTED_FACTORIZATION, 1, 0.0, 0.0)
-        n = self._plane.normal_world
-        Z = (chi[:, 0:3] @ n)[:, None]
-        z = np.array([height_m + self._plane.offset_m])
-        res = correct_unscented(nominal, covariance, Z, z, np.array([[variance_m2]]), 0.0, chi)
-        return self._finish(nominal, covariance, res, Source.NONE, 1, 0.0)
-
     def _gps_correction(self, nominal, covariance, record, Sp, Sv, gate, mode):
         chi, _, ok = sigma_points(nominal, covariance)
         rows = {"joint": slice(0, 6), "position": slice(0, 3), "velocity": slice(3, 6)}[mode]
@@ -349,13 +339,14 @@ class UkfEstimator(StrapdownEstimator):
         elif adm.usable:
             x1, P1, ok = self._propagate(x, P, adm.interval_s, imu.angular_velocity_body, imu.specific_force_body)
             if ok:
-                x, P = x1, P1
+                x, P = self._held_on_ground(s, x1), P1
                 predicted = integrated = True
                 accepted[0] += 1
             else:
                 rejected[0] += 1
         elif adm.coast:
             x, P = self._coast(s, x, P, adm)
+            x = self._held_on_ground(s, x)
             integrated = True
         report = NOT_ATTEMPTED
         flags = {}
