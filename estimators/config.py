@@ -188,12 +188,17 @@ class ResetPolicy:
     sample, lose their correlations and take the sample's covariance times ``variance_scale`` (>= 1: the
     measurement's covariance is already far above the converged one). A reset is counted per source and
     reported on its tick.
-    For GPS the position part counts: a fix whose joint correction the gate refuses but whose velocity part
-    alone passes still counts as a position rejection.
+    Position and velocity keep separate runs: a fix whose joint correction the gate refuses but whose
+    velocity part alone passes extends the position run and ends the velocity run. A position that stays
+    refused while its velocity is consistent is most likely the sensor's fault (a multipath jump), so the
+    filter waits ``rejection_time_s`` before believing it; a refused *velocity* (GPS velocity, optical flow)
+    means the filter's own velocity went wrong (an IMU glitch, a landing impact between two IMU samples), so
+    after ``velocity_rejection_time_s`` it resets position and velocity to the sample.
     """
 
     rejections: int = 0
     rejection_time_s: float = 5.0
+    velocity_rejection_time_s: float = 0.5
     variance_scale: float = 1.0
 
     def __post_init__(self):
@@ -202,6 +207,8 @@ class ResetPolicy:
             raise ValueError(f"reset.rejections must be an integer >= 0 (0: no count limit), got {r!r}")
         _set(self, "rejections", int(r))
         _set(self, "rejection_time_s", checks.positive("reset.rejection_time_s", self.rejection_time_s, "s"))
+        _set(self, "velocity_rejection_time_s", checks.positive("reset.velocity_rejection_time_s",
+                                                                self.velocity_rejection_time_s, "s"))
         scale = checks.real("reset.variance_scale", self.variance_scale)
         if scale < 1.0:
             raise ValueError(f"reset.variance_scale must be >= 1, got {scale}")
@@ -216,10 +223,12 @@ class StationaryDetection:
     removed) within ``gyroscope_limit_rad_s`` and every accelerometer axis a sample standard deviation of
     at most ``accelerometer_std_factor`` times its white-noise sigma ``sqrt(Q_a / dt)`` (the process noise
     the filter is told): no motion beyond the sensor's noise. *Landed*: stationary with the estimated body
-    origin at most ``maximum_height_m`` above the terrain plane (or below it). Landed ends on a push off
-    the ground (the world specific force rising above its landed value by 4 sigma), a horizontal shove (4
-    sigma) or a rotation; a *drop* of the specific force cannot be a motion into the ground and does not
-    end it (an accelerometer fault). While landed, a prediction keeps the position (the vehicle rests: the
+    origin at most ``maximum_height_m`` above the terrain plane (or below it), an estimated speed of at most
+    ``maximum_speed_m_s``, and no aiding source in a run of gate rejections. Landed ends on a push off the
+    ground (the world specific force rising above its landed value by 4 sigma in the newest sample or 3
+    sigma of the mean of the last five), a horizontal shove (the same), a rotation, or a gate rejection of
+    an aiding sample (the aiding disagrees with a vehicle at rest); a *drop* of the specific force cannot be
+    a motion into the ground and does not end it (an accelerometer fault). While landed, a prediction keeps the position (the vehicle rests: the
     IMU moves only the velocity, attitude and biases) and each tick fuses ``v_world = 0`` (variance
     ``velocity_sigma_m_s^2`` per axis, as uncertain as a GPS velocity: a tighter one teaches the filter
     more about its tilt and accelerometer bias than a resting airframe on springy gear supports) without a
@@ -235,13 +244,14 @@ class StationaryDetection:
     accelerometer_std_factor: float = 2.0
     gyroscope_limit_rad_s: float = 0.05
     velocity_sigma_m_s: float = 0.1
+    maximum_speed_m_s: float = 0.3
 
     def __post_init__(self):
         if not isinstance(self.enabled, (bool, np.bool_)):
             raise ValueError(f"stationary.enabled must be a bool, got {self.enabled!r}")
         _set(self, "enabled", bool(self.enabled))
         for name, unit in (("window_s", "s"), ("accelerometer_std_factor", ""), ("gyroscope_limit_rad_s", "rad/s"),
-                           ("velocity_sigma_m_s", "m/s")):
+                           ("velocity_sigma_m_s", "m/s"), ("maximum_speed_m_s", "m/s")):
             _set(self, name, checks.positive(f"stationary.{name}", getattr(self, name), unit))
         _set(self, "maximum_height_m", checks.real("stationary.maximum_height_m", self.maximum_height_m, "m"))
 

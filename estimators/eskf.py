@@ -74,7 +74,7 @@ from .status import (
     correction_report,
     tally_correction,
 )
-from .strapdown import EstimatorState, StrapdownEstimator, admit_imu, count_samples
+from .strapdown import EstimatorState, RejectionRuns, StrapdownEstimator, admit_imu, count_samples
 
 __all__ = [
     "predict_nominal", "continuous_transition", "noise_input_matrix", "process_noise_matrix",
@@ -636,7 +636,7 @@ class EskfEstimator(StrapdownEstimator):
         x, P = s.nominal, s.covariance
         consecutive, elapsed = s.consecutive, s.elapsed_s
         src_c = list(s.source_consecutive)
-        runs, starts, resets = list(s.gate_runs), list(s.gate_run_start_s), list(s.reset_counts)
+        runs = RejectionRuns(s)
         reports = list(s.last_reports)
         predicted = integrated = zero_velocity = False
         report = NOT_ATTEMPTED
@@ -653,7 +653,7 @@ class EskfEstimator(StrapdownEstimator):
                 x, P = init[0], self._initial_covariance
             consecutive, elapsed = 0, 0.0
             src_c = [0] * len(AIDING)
-            runs, starts = [0] * len(AIDING), [math.nan] * len(AIDING)
+            runs.clear()
             time_s = imu.timestamp_s if adm.finite and adm.usable else math.nan
             window, stationary, reference = (), False, ()
         else:
@@ -679,7 +679,7 @@ class EskfEstimator(StrapdownEstimator):
             for i, (sensor, rec, mode) in enumerate(zip(AIDING_SENSORS, aiding, modes)):
                 if mode is not None and (not exclusive or present == sensor.source):
                     x, P, report, flags, evidence = self._fuse(i, x, P, rec, mode)
-                    x, P, was_reset = self._reset_policy(i, x, P, rec, mode, evidence, runs, starts, resets, time_s)
+                    x, P, was_reset = self._reset_policy(i, x, P, rec, mode, evidence, runs, time_s)
                     if was_reset:
                         reset_source = sensor.source
                         flags.update(dict.fromkeys(sensor.modes[mode], True))
@@ -704,7 +704,7 @@ class EskfEstimator(StrapdownEstimator):
             if attempted:
                 tally_correction(report, src_c, ratios, accepted, rejected)
             # 9. the landed mode
-            landed = self._landed_mode(s, x, P, imu, adm)
+            landed = self._landed_mode(s, x, P, imu, adm, runs.rejecting)
             x, P, window, stationary, reference = landed.nominal, landed.covariance, landed.window, \
                 landed.stationary, landed.reference
             zero_velocity = landed.accepted
@@ -721,7 +721,7 @@ class EskfEstimator(StrapdownEstimator):
             accepted_counts=tuple(accepted), rejected_counts=tuple(rejected), invalid_counts=tuple(invalid),
             innovation_test_ratios=tuple(ratios),
             **self._recovery_status(adm, integrated, reset_source, stationary, zero_velocity, zv_count, reports,
-                                    runs, resets),
+                                    runs),
         )
         state = EstimatorState(
             nominal=x, covariance=P, initialized=initialized, consecutive=consecutive, elapsed_s=elapsed,
@@ -731,7 +731,7 @@ class EskfEstimator(StrapdownEstimator):
             test_ratios=tuple(ratios), tick_count=s.tick_count + 1, status=status,
             time_s=time_s, imu_window=window, stationary=stationary, landed_reference=reference,
             zero_velocity_updates=zv_count,
-            gate_runs=tuple(runs), gate_run_start_s=tuple(starts), reset_counts=tuple(resets),
+            **runs.state_fields(),
             last_reports=tuple(reports),
         )
         return self._commit(state)

@@ -108,8 +108,10 @@ def _status_fields() -> list:
               size=n_aiding, labels=AIDING),
         entry("largest_residual_rows", int, "residual row of that maximum (GPS joint: 0-2 position, 3-5 velocity; "
               "flow: 0-1 velocity, 2 range)", size=n_aiding, labels=AIDING),
-        entry("gate_rejection_runs", int, "consecutive gate rejections of each source counted towards a reset",
-              size=n_aiding, labels=AIDING),
+        entry("gate_rejection_runs", int, "consecutive gate rejections of the position each source measures "
+              "(counted towards a reset)", size=n_aiding, labels=AIDING),
+        entry("velocity_rejection_runs", int, "consecutive gate rejections of the velocity each source measures "
+              "(counted towards a reset)", size=n_aiding, labels=AIDING),
         entry("reset_counts", int, "resets to each source (persistent rejection), cumulative", size=n_aiding,
               labels=AIDING),
     ]

@@ -160,9 +160,13 @@ class EstimatorState:
     """The world specific force the landed mode started with (empty when not landed)."""
     zero_velocity_updates: int = 0
     gate_runs: tuple = (0,) * len(AIDING)
-    """Consecutive gate rejections per aiding source (table order) since its last acceptance or reset."""
+    """Consecutive gate rejections of what each aiding source measures of the position (table order) since
+    its last acceptance or reset."""
     gate_run_start_s: tuple = (math.nan,) * len(AIDING)
     """State time of the first rejection of each run (NaN: no run)."""
+    velocity_runs: tuple = (0,) * len(AIDING)
+    """The same for the velocity (GPS velocity, optical flow)."""
+    velocity_run_start_s: tuple = (math.nan,) * len(AIDING)
     reset_counts: tuple = (0,) * len(AIDING)
     last_reports: tuple = (NOT_ATTEMPTED,) * len(AIDING)
     """The last attempted correction of each aiding source."""
@@ -172,6 +176,67 @@ class EstimatorState:
 
     def __copy__(self):
         return self
+
+class RejectionRuns:
+    """The runs of gate rejections of one tick, per aiding source, of the position and of the velocity a
+    source measures, and the reset counts (a mutable working copy of the state's, for one tick)."""
+
+    def __init__(self, state: EstimatorState):
+        self.position = list(state.gate_runs)
+        self.position_start = list(state.gate_run_start_s)
+        self.velocity = list(state.velocity_runs)
+        self.velocity_start = list(state.velocity_run_start_s)
+        self.resets = list(state.reset_counts)
+
+    def clear(self) -> None:
+        n = len(AIDING)
+        self.position, self.position_start = [0] * n, [math.nan] * n
+        self.velocity, self.velocity_start = [0] * n, [math.nan] * n
+
+    @staticmethod
+    def _book(runs, starts, i, evidence, time_s):
+        if evidence < 0:
+            runs[i], starts[i] = 0, math.nan
+        elif evidence > 0:
+            runs[i] += 1
+            if runs[i] == 1 or not math.isfinite(starts[i]):
+                starts[i] = time_s
+
+    def book(self, i: int, evidence, time_s: float) -> None:
+        """Book ``(position, velocity)`` evidence of source ``i`` (+1 gate rejection, -1 acceptance, 0 neither)."""
+        self._book(self.position, self.position_start, i, evidence[0], time_s)
+        self._book(self.velocity, self.velocity_start, i, evidence[1], time_s)
+
+    def long(self, i: int, policy, time_s: float) -> bool:
+        """Whether a run of source ``i`` calls for a reset (:class:`~estimators.config.ResetPolicy`)."""
+        def lasted(runs, starts, limit_s):
+            if runs[i] == 0:
+                return False
+            if policy.rejections > 0 and runs[i] >= policy.rejections:
+                return True
+            return math.isfinite(time_s) and time_s - starts[i] >= limit_s - 1e-9
+        return (lasted(self.position, self.position_start, policy.rejection_time_s)
+                or lasted(self.velocity, self.velocity_start, policy.velocity_rejection_time_s))
+
+    def reset(self, i: int) -> None:
+        self.position[i], self.position_start[i] = 0, math.nan
+        self.velocity[i], self.velocity_start[i] = 0, math.nan
+        self.resets[i] += 1
+
+    @property
+    def rejecting(self) -> bool:
+        """A run is going on for some source."""
+        return any(self.position) or any(self.velocity)
+
+    def state_fields(self) -> dict:
+        return dict(gate_runs=tuple(self.position), gate_run_start_s=tuple(self.position_start),
+                    velocity_runs=tuple(self.velocity), velocity_run_start_s=tuple(self.velocity_start),
+                    reset_counts=tuple(self.resets))
+
+    def status_fields(self) -> dict:
+        return dict(gate_rejection_runs=tuple(self.position), velocity_rejection_runs=tuple(self.velocity),
+                    reset_counts=tuple(self.resets))
+
 
 # --- the estimator interface -------------------------------------------------------------------
 
@@ -328,21 +393,23 @@ class StrapdownEstimator(ABC):
         """One aiding correction, then its parts alone when the gate refused it.
 
         Returns ``(nominal, covariance, report, flags, evidence)``: the primary attempt's report, the status
-        flags of what was fused, and the evidence for the reset policy (+1 a gate rejection of what the
-        source measures, -1 an acceptance, 0 neither: bad data).
+        flags of what was fused, and the ``(position, velocity)`` evidence for the reset policy (+1 a gate
+        rejection of that part of what the source measures, -1 its acceptance, 0 neither: bad data, or a
+        part the source does not measure).
         """
         x, P, rep = self._correct_with(index, nominal, covariance, record, self._gate, mode)
         flags = correction_flags(rep, mode)
-        evidence = -1 if rep.accepted else (1 if _gate_rejected(rep) else 0)
+        verdict = -1 if rep.accepted else (1 if _gate_rejected(rep) else 0)
+        measures = _MEASURES.get(mode, ("position",))
+        evidence = {part: verdict for part in measures}
         if _gate_rejected(rep):
             for part in self.partial_modes.get(AIDING_SENSORS[index].name, {}).get(mode, ()):
                 x2, P2, part_rep = self._correct_with(index, x, P, record, self._gate, part)
                 if part_rep.accepted:
                     x, P = x2, P2
                     flags.update(correction_flags(part_rep, part))
-                    if part == "position":
-                        evidence = -1
-        return x, P, rep, flags, evidence
+                    evidence[part] = -1
+        return x, P, rep, flags, (evidence.get("position", 0), evidence.get("velocity", 0))
 
     def _reset_to(self, nominal, covariance, record, mode: str):
         """``(nominal, covariance)`` set to what ``record`` measures, or None when it cannot be used.
@@ -385,66 +452,71 @@ class StrapdownEstimator(ABC):
             P[err, err] = scale * 0.5 * (cov + cov.T)
         return checks.readonly(x), checks.readonly(P)
 
-    def _reset_policy(self, index: int, nominal, covariance, record, mode: str, evidence: int, runs: list,
-                      starts: list, resets: list, time_s: float):
-        """Book one attempt into the source's gate-rejection run and reset to the sample when the run is long
+    def _reset_policy(self, index: int, nominal, covariance, record, mode: str, evidence, runs: RejectionRuns,
+                      time_s: float):
+        """Book one attempt into the source's gate-rejection runs and reset to the sample when a run is long
         enough (:class:`~estimators.config.ResetPolicy`). Returns ``(nominal, covariance, reset)``."""
-        if evidence < 0:
-            runs[index], starts[index] = 0, math.nan
-            return nominal, covariance, False
-        if evidence == 0:
-            return nominal, covariance, False
-        runs[index] += 1
-        if runs[index] == 1 or not math.isfinite(starts[index]):
-            starts[index] = time_s
-        policy = self.config.reset
-        long_run = ((policy.rejections > 0 and runs[index] >= policy.rejections)
-                    or (math.isfinite(time_s) and time_s - starts[index] >= policy.rejection_time_s - 1e-9))
-        if not long_run:
+        runs.book(index, evidence, time_s)
+        if not runs.long(index, self.config.reset, time_s):
             return nominal, covariance, False
         reset = self._reset_to(nominal, covariance, record, mode)
         if reset is None:
             return nominal, covariance, False
-        runs[index], starts[index] = 0, math.nan
-        resets[index] += 1
+        runs.reset(index)
         return reset[0], reset[1], True
 
-    def _landed_mode(self, state: EstimatorState, nominal, covariance, imu: ImuRecord, adm: ImuAdmission):
+    def _landed_mode(self, state: EstimatorState, nominal, covariance, imu: ImuRecord, adm: ImuAdmission,
+                     rejecting: bool):
         """The stationary (landed) mode (:class:`~estimators.config.StationaryDetection`) after a usable IMU
-        sample: a :class:`Landed` (the state after the zero-velocity update, the detector's memory)."""
+        sample: a :class:`Landed` (the state after the zero-velocity update, the detector's memory).
+
+        ``rejecting``: an aiding source is in a run of gate rejections: the aiding disagrees with the estimate,
+        so a landing is neither entered nor kept (a slow flight near the ground looks like rest to an IMU).
+        """
         cfg = self.config.stationary
         if not cfg.enabled:
             return Landed(nominal, covariance, (), False, (), False)
         if not adm.usable:
-            return Landed(nominal, covariance, state.imu_window, state.stationary, state.landed_reference, False)
+            return Landed(nominal, covariance, state.imu_window, state.stationary and not rejecting,
+                          state.landed_reference if not rejecting else (), False)
         w, f = imu.angular_velocity_body, imu.specific_force_body
         window = (state.imu_window + ((*w.tolist(), *f.tolist()),))[-self._window_length:]
         x = nominal
         sigma = self._accel_sigma
+        sigma_w = float(np.max(sigma))
         R = quaternion.to_matrix(x[ATTITUDE])
         up = self._plane.normal_world
         height = float(up @ x[POSITION]) - self._plane.offset_m
-        if state.stationary:
-            # landed: only a push off the ground, a horizontal shove or a rotation ends it (a drop of the
-            # specific force below its landed value cannot be a motion into the ground: an accelerometer fault)
-            change = R @ f - np.asarray(state.landed_reference[:3])
-            vertical = float(up @ change)
-            horizontal = change - vertical * up
-            sigma_w = float(np.max(sigma))
-            landed = (vertical <= 4.0 * sigma_w and float(np.linalg.norm(horizontal)) <= 4.0 * math.sqrt(2.0) * sigma_w
+        a = np.array(window)
+        if rejecting:
+            landed = False
+        elif state.stationary:
+            # landed: only a push off the ground, a horizontal shove or a rotation ends it, seen in the newest
+            # sample (4 sigma) or in the mean of the last few (3 sigma of that mean); a drop of the specific
+            # force below its landed value cannot be a motion into the ground (an accelerometer fault)
+            recent = a[-_RECENT:]
+            ref = np.asarray(state.landed_reference)
+            landed = True
+            for fb, k in ((f, 4.0), (recent[:, 3:].mean(axis=0), 3.0 / math.sqrt(len(recent)))):
+                change = R @ fb - ref
+                vertical = float(up @ change)
+                horizontal = float(np.linalg.norm(change - vertical * up))
+                landed = landed and vertical <= k * sigma_w and horizontal <= k * math.sqrt(2.0) * sigma_w
+            rate = np.abs(recent[:, :3].mean(axis=0) - x[GYRO_BIAS])
+            landed = (landed and bool(np.all(rate <= cfg.gyroscope_limit_rad_s))
                       and bool(np.all(np.abs(w - x[GYRO_BIAS]) <= cfg.gyroscope_limit_rad_s + 4.0 * self._gyro_sigma)))
             reference = state.landed_reference
         else:
             if len(window) < self._window_length:
                 return Landed(nominal, covariance, window, False, (), False)
-            a = np.array(window)
             rate = np.abs(a[:, :3].mean(axis=0) - x[GYRO_BIAS])
             spread = a[:, 3:].std(axis=0, ddof=1)
             jump = np.abs(a[-1, 3:] - a[:-1, 3:].mean(axis=0))
             landed = (bool(np.all(rate <= cfg.gyroscope_limit_rad_s))
                       and bool(np.all(spread <= cfg.accelerometer_std_factor * sigma))
                       and bool(np.all(jump <= 4.0 * sigma * math.sqrt(1.0 + 1.0 / (len(window) - 1))))
-                      and height <= cfg.maximum_height_m)
+                      and height <= cfg.maximum_height_m
+                      and float(np.linalg.norm(x[VELOCITY])) <= cfg.maximum_speed_m_s)
             reference = tuple((R @ a[:, 3:].mean(axis=0)).tolist()) if landed else ()
         if not landed:
             return Landed(nominal, covariance, window, False, (), False)
@@ -468,12 +540,11 @@ class StrapdownEstimator(ABC):
         return checks.readonly(x)
 
     def _recovery_status(self, adm: ImuAdmission, integrated: bool, reset_source: int, stationary: bool,
-                         zero_velocity: bool, zero_velocity_updates: int, reports, runs, resets) -> dict:
+                         zero_velocity: bool, zero_velocity_updates: int, reports, runs: RejectionRuns) -> dict:
         """The status fields of the shared recovery (module docstring)."""
         return dict(imu_interval_s=adm.interval_s if integrated else 0.0, reset_source=int(reset_source),
                     stationary=stationary, zero_velocity_update_accepted=zero_velocity,
-                    zero_velocity_updates=zero_velocity_updates, **report_fields(reports),
-                    gate_rejection_runs=tuple(runs), reset_counts=tuple(resets))
+                    zero_velocity_updates=zero_velocity_updates, **report_fields(reports), **runs.status_fields())
 
     # -- bare operations on the current state --
 
@@ -599,6 +670,9 @@ MAXIMUM_IMU_GAP_S = 10.0
 PERIOD_TOLERANCE = 1e-6
 """An IMU interval within this fraction of the configured period is the period."""
 
+_RECENT = 5
+"""The newest IMU samples whose mean the landed mode's exit tests."""
+
 Landed = namedtuple("Landed", "nominal covariance window stationary reference accepted")
 """The landed mode after one tick: the state, the detector's IMU window, whether the vehicle is landed, the
 world specific force it landed with, and whether the zero-velocity update was fused."""
@@ -646,6 +720,11 @@ def _steps(dt: float, period_s: float):
     """``(n, h)``: ``dt`` as ``n`` equal steps ``h`` of at most the period."""
     n = max(1, math.ceil(dt / period_s - PERIOD_TOLERANCE))
     return n, (period_s if n == 1 and dt == period_s else dt / n)
+
+
+_MEASURES = {"joint": ("position", "velocity"), "position": ("position",), "velocity": ("velocity",),
+             "pose": ("position",), "flow": ("velocity",)}
+"""What a correction mode measures, for the reset policy's runs."""
 
 
 def _gate_rejected(report) -> bool:

@@ -57,7 +57,7 @@ from .error_state import (
     inject,
     residual_finite,
 )
-from .records import AIDING, AIDING_SENSORS, Source
+from .records import AIDING_SENSORS, Source
 from .status import (
     NOT_ATTEMPTED,
     EstimatorStatus,
@@ -67,7 +67,7 @@ from .status import (
     correction_report,
     tally_correction,
 )
-from .strapdown import EstimatorState, StrapdownEstimator, admit_imu, count_samples
+from .strapdown import EstimatorState, RejectionRuns, StrapdownEstimator, admit_imu, count_samples
 
 __all__ = [
     "SIGMA_COUNT", "SIGMA_SCALE", "SIGMA_WEIGHT", "CENTRAL_MEAN_WEIGHT", "CENTRAL_COVARIANCE_WEIGHT",
@@ -317,7 +317,7 @@ class UkfEstimator(StrapdownEstimator):
         accepted = list(s.accepted_counts)
         ratios = list(s.test_ratios)
         src_c = list(s.source_consecutive)
-        runs, starts, resets = list(s.gate_runs), list(s.gate_run_start_s), list(s.reset_counts)
+        runs = RejectionRuns(s)
         reports = list(s.last_reports)
         x, P = s.nominal, s.covariance
         predicted = integrated = zero_velocity = False
@@ -333,7 +333,7 @@ class UkfEstimator(StrapdownEstimator):
             if initialized:
                 x, seeded = init
                 P = self._initial_covariance
-            runs, starts = [0] * len(AIDING), [math.nan] * len(AIDING)
+            runs.clear()
             time_s = imu.timestamp_s if adm.finite and adm.usable else math.nan
             window, stationary, reference = (), False, ()
         elif adm.usable:
@@ -355,8 +355,7 @@ class UkfEstimator(StrapdownEstimator):
                 if mode is not None:
                     x, P, report, flags, evidence = self._fuse(i, x, P, rec, mode)
                     if s.initialized and not reset:
-                        x, P, was_reset = self._reset_policy(i, x, P, rec, mode, evidence, runs, starts, resets,
-                                                             time_s)
+                        x, P, was_reset = self._reset_policy(i, x, P, rec, mode, evidence, runs, time_s)
                         if was_reset:
                             reset_source = sensor.source
                             flags.update(dict.fromkeys(sensor.modes[mode], True))
@@ -365,7 +364,7 @@ class UkfEstimator(StrapdownEstimator):
         if report.source != Source.NONE:
             tally_correction(report, src_c, ratios, accepted, rejected)
         if initialized and s.initialized and not reset:
-            landed = self._landed_mode(s, x, P, imu, adm)
+            landed = self._landed_mode(s, x, P, imu, adm, runs.rejecting)
             x, P, window, stationary, reference = landed.nominal, landed.covariance, landed.window, \
                 landed.stationary, landed.reference
             zero_velocity = landed.accepted
@@ -383,7 +382,7 @@ class UkfEstimator(StrapdownEstimator):
             accepted_counts=tuple(accepted), rejected_counts=tuple(rejected), invalid_counts=tuple(invalid),
             innovation_test_ratios=tuple(ratios),
             **self._recovery_status(adm, integrated, reset_source, stationary, zero_velocity, zv_count, reports,
-                                    runs, resets),
+                                    runs),
         )
         state = EstimatorState(
             nominal=x, covariance=P, initialized=initialized, consecutive=worst, elapsed_s=T * worst,
@@ -393,7 +392,7 @@ class UkfEstimator(StrapdownEstimator):
             test_ratios=tuple(ratios), tick_count=s.tick_count + 1, status=status,
             time_s=time_s, imu_window=window, stationary=stationary, landed_reference=reference,
             zero_velocity_updates=zv_count,
-            gate_runs=tuple(runs), gate_run_start_s=tuple(starts), reset_counts=tuple(resets),
+            **runs.state_fields(),
             last_reports=tuple(reports),
         )
         return self._commit(state)

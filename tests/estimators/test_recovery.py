@@ -75,13 +75,19 @@ def at_rest(cls, cfg, seconds, position=(0.0, 0.0, 0.1), accel_bias=lambda t: np
 @pytest.mark.parametrize("cls", FILTERS)
 def test_landed_mode_holds_the_vertical_estimate_through_an_accelerometer_fault(cls):
     """-2 m/s^2 on the accelerometer's z for 2 s while the vehicle rests at z = 0.1 m: without the landed
-    mode the estimate sinks metres below the ground while the gate rejects a hundred valid fixes in a row
-    (the finding); with it the estimate stays within 0.2 m of the truth and no fix is rejected."""
+    mode and the reset policy the estimate sinks metres below the ground while the gate rejects a hundred
+    valid fixes in a row (the finding); the velocity reset alone bounds it to a metre; with the landed mode
+    the estimate stays within 0.2 m of the truth and no fix is rejected."""
     fault = lambda t: np.array([0.0, 0.0, -2.0]) if 5.0 <= t < 7.0 else np.zeros(3)  # noqa: E731
-    off = at_rest(cls, config(stationary=StationaryDetection(enabled=False)), 12.0, accel_bias=fault)
+    no_reset = ResetPolicy(rejection_time_s=1e9, velocity_rejection_time_s=1e9)
+    off = at_rest(cls, config(stationary=StationaryDetection(enabled=False), reset=no_reset), 12.0,
+                  accel_bias=fault)
     z_off = np.array([x[2] for _, x, _ in off])
     assert z_off.min() < -4.0
     assert max(s.gps_consecutive_rejections for _, _, s in off) > 100
+    reset_only = at_rest(cls, config(stationary=StationaryDetection(enabled=False)), 12.0, accel_bias=fault)
+    assert np.max(np.abs(np.array([x[2] for _, x, _ in reset_only]) - 0.1)) < 1.0
+    assert reset_only[-1][2].reset_counts[GPS_INDEX] >= 1
     on = at_rest(cls, config(), 12.0, accel_bias=fault)
     z_on = np.array([x[2] for _, x, _ in on])
     assert np.max(np.abs(z_on - 0.1)) < 0.2

@@ -36,6 +36,8 @@ from systems import avionics
 G = (0.0, 0.0, -9.81)
 HOVER = ImuRecord(0.0, True, True, angular_velocity_body=np.zeros(3), specific_force_body=[0.0, 0.0, 9.81])
 FILTERS = [eskf.EskfEstimator, ukf.UkfEstimator]
+NO_RESET = ResetPolicy(rejection_time_s=1e9, velocity_rejection_time_s=1e9)
+"""The ladder tests: no reset to the aiding sensor (estimators.config.ResetPolicy)."""
 
 
 def cfg(**kw):
@@ -251,7 +253,7 @@ def test_nan_and_invalid_samples_are_rejected_counted_and_never_fused(cls):
 
 def test_eskf_recovery_ladder_inflates_then_declares_divergence():
     T = 0.01
-    f = eskf.EskfEstimator(cfg(sample_period_s=T, reset=ResetPolicy(rejection_time_s=1e9)))  # no reset to GPS
+    f = eskf.EskfEstimator(cfg(sample_period_s=T, reset=NO_RESET))
     f.step(False, HOVER)
     far = gps(p=(1e3, 0, 0), v=(1e3, 0, 0), Sp=1e-4, Sv=1e-4)  # always gated out
     stages, elapsed = [], []
@@ -280,7 +282,7 @@ def test_eskf_recovery_ladder_inflates_then_declares_divergence():
 
 
 def test_eskf_stage_one_is_exclusive_to_the_present_anchor():
-    f = eskf.EskfEstimator(cfg())
+    f = eskf.EskfEstimator(cfg(reset=NO_RESET))
     f.step(False, HOVER)
     far = gps(p=(1e3, 0, 0), v=(1e3, 0, 0), Sp=1e-4, Sv=1e-4)
     for _ in range(150):
