@@ -74,32 +74,37 @@ def variance_ratio_band(samples: int, alpha: float) -> tuple[float, float]:
     return chi_square_mean_band(1, samples - 1, alpha)
 
 
-def nees_effective_samples(transitions, covariances, selected=slice(0, 6)) -> float:
-    """``N_eff`` of the mean NEES over ticks ``0 .. N-1`` (module docstring).
+def nees_effective_samples(transitions, covariances, selected=slice(0, 6), counted=None) -> float:
+    """``N_eff`` of the mean NEES over the counted ticks of ``0 .. N-1`` (module docstring).
 
-    ``covariances[k]`` is the posterior error covariance ``P_k`` (full state) at the
-    NEES tick ``k``, ``transitions[k]`` the closed-loop error transition from tick
+    ``covariances[k]`` is the posterior error covariance ``P_k`` (full state) at
+    tick ``k``, ``transitions[k]`` the closed-loop error transition from tick
     ``k - 1`` to tick ``k`` (``transitions[0]`` is not used); ``selected`` the
-    compared components (position and velocity: ``0:6``).
+    compared components (position and velocity: ``0:6``); ``counted`` (default all)
+    the ticks whose NEES the mean takes (the others only carry the correlation on).
     """
     P = np.asarray(covariances, dtype=float)
     F = np.asarray(transitions, dtype=float)
     N, n_state = P.shape[0], P.shape[1]
+    use = np.ones(N, dtype=bool) if counted is None else np.asarray(counted, dtype=bool)
     idx = np.arange(n_state)[selected]
     n = len(idx)
     Z = np.zeros((n_state, n_state))
-    B_prev = None
+    B_prev = np.zeros((n_state, n_state))
     total = 0.0
     for k in range(N):
+        if k:
+            Z = F[k] @ (Z + B_prev) @ F[k].T
+        if not use[k]:
+            B_prev = np.zeros((n_state, n_state))
+            continue
         Pk = P[k]
         Ak = np.linalg.inv(Pk[np.ix_(idx, idx)])
-        if B_prev is not None:
-            Z = F[k] @ (Z + B_prev) @ F[k].T
-            total += 4.0 * float(np.sum(Ak * Z[np.ix_(idx, idx)]))  # 2 x (l > k and k > l) x 2 tr(A_l Z_l)
-        total += 2.0 * n
+        total += 2.0 * n + 4.0 * float(np.sum(Ak * Z[np.ix_(idx, idx)]))  # var, and 2 cov with every earlier
         Pe = Pk[:, idx]
         B_prev = Pe @ Ak @ Pe.T
-    variance_of_mean = total / (N * N)
+    count = int(use.sum())
+    variance_of_mean = total / (count * count)
     return 2.0 * n / variance_of_mean
 
 

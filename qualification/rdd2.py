@@ -77,6 +77,8 @@ def mission_checks(name: str, built, trace: Trace) -> tuple[list[Check], dict]:
     estimate = _xyz(trace, "estimator.position_world")
     navigation = p if source == "truth" else estimate
     nav_error = np.linalg.norm(navigation - p, axis=1)
+    # the fault criteria judge the fault windows and the recovery after them; the others the rest
+    healthy = active & ~fault_mask(built, trace.time_s, FAULT_RECOVERY_S) if mission.faults else active
     motors = trace.columns_with_prefix("controller.rotor_command")
     checks = [
         guarded(name, "finite_trace", lambda: condition(name, "finite_trace", bool(np.all(np.isfinite(trace.data))),
@@ -96,7 +98,8 @@ def mission_checks(name: str, built, trace: Trace) -> tuple[list[Check], dict]:
         guarded(name, "landing_speed", lambda: compare(name, "landing_speed", abs(float(truth_v[-1, 2])), "<=", 0.50, "m/s")),
         guarded(name, "landing_position", lambda: compare(name, "landing_position", float(np.hypot(*p[-1, :2])), "<=", 1.0, "m")),
         guarded(name, "bounded_navigation_error", lambda: compare(
-            name, "bounded_navigation_error", float(np.max(nav_error[active])), "<=", NAVIGATION_LIMIT_M[source], "m")),
+            name, "bounded_navigation_error", float(np.max(nav_error[healthy])), "<=", NAVIGATION_LIMIT_M[source], "m",
+            detail="" if healthy is active else "outside the fault windows and their recovery time")),
     ]
     estimator_gap = float(np.max(np.linalg.norm(estimate - p, axis=1)))
     status = {f.name: trace.columns_with_prefix(f"estimator_status.{f.name}") for f in ESTIMATOR_STATUS.fields}
@@ -121,9 +124,11 @@ def mission_checks(name: str, built, trace: Trace) -> tuple[list[Check], dict]:
                 name, "feedback_is_estimate", float(np.max(np.abs(navigation - estimate))), "<=", 1e-9, "m")),
             compare(name, "feedback_is_not_truth", estimator_gap, ">=", 0.02, "m"),
         ]
-        alpha = stats.FAMILY_ALPHA / statistical_criteria_count(built, trace, active)
+        alpha = stats.FAMILY_ALPHA / statistical_criteria_count(built, trace, healthy)
         checks += noise_checks(name, built, trace, alpha)
-        checks += consistency_checks(name, built, trace, active, alpha)
+        checks += consistency_checks(name, built, trace, healthy, alpha)
+    fault_list, fault_metrics = fault_checks(name, built, trace, active) if mission.faults else ([], [])
+    checks += fault_list
     metrics = {
         "max_navigation_error_m": float(np.max(nav_error[active])) if np.any(active) else float("nan"),
         "rms_navigation_error_m": float(np.sqrt(np.mean(nav_error[active] ** 2))) if np.any(active) else float("nan"),
@@ -132,6 +137,8 @@ def mission_checks(name: str, built, trace: Trace) -> tuple[list[Check], dict]:
         "final_position_m": p[-1].tolist(),
         "max_estimator_truth_gap_m": estimator_gap,
     }
+    if fault_metrics:
+        metrics["faults"] = fault_metrics
     return checks, metrics
 
 
@@ -269,37 +276,61 @@ def filter_models(built, trace: Trace, rows: np.ndarray):
     pos, vel = _xyz(trace, "estimator.position_world")[rows], _xyz(trace, "estimator.velocity_world")[rows]
     quat = trace.columns_with_prefix("estimator.attitude")[rows]
     ticks = np.round(trace.time_s[rows] / T).astype(int)
+    # what the aid delivers at each tick: its capture time is the estimate's (the previous tick's)
+    delivered = _aid_delivery(built, trace.time_s[rows] - T)
     for k in range(len(rows)):
         Rk = R_est[k]
         A = eskf.continuous_transition(omega[k], Rk.T @ (acc[k] - g))
         Phi = eskf.discrete_transition(A, T)
         Qd = eskf.discrete_process_covariance(A, GQG, T)
-        if ticks[k] % every:
+        if ticks[k] % every or delivered[k] == "none":
             yield Phi, Qd, None, None
         elif gps:
             R = np.zeros((6, 6))
             R[:3, :3] = Rk.T @ np.asarray(aid.position_covariance_m2) @ Rk
             R[3:, 3:] = Rk.T @ np.asarray(aid.velocity_covariance_m2_s2) @ Rk
-            yield Phi, Qd, eskf.gps_jacobian(), R
+            if delivered[k] == "velocity":
+                yield Phi, Qd, eskf.gps_velocity_jacobian(), R[3:, 3:]
+            else:
+                yield Phi, Qd, eskf.gps_jacobian(), R
         else:
             x = nominal_vector(pos[k], vel[k], quat[k])
             R = eskf.optical_flow_covariance(aid.velocity_covariance_m2_s2, aid.ground_distance_variance_m2)
             yield Phi, Qd, eskf.optical_flow_jacobian(x, config.terrain_plane), R
 
 
+def _aid_delivery(built, capture_times) -> np.ndarray:
+    """What the mission's aid gives the filter at each capture time, by its fault windows: ``all``, ``none``
+    (dropout, NaN, freeze) or ``velocity`` (a GPS position bias step: the filter refuses the position and keeps
+    the velocity)."""
+    out = np.full(len(capture_times), "all", dtype=object)
+    for fault in built.mission.faults.values():
+        if fault.sensor != built.mission.navigation_source:
+            continue
+        inside = (capture_times >= fault.start_s - 1e-9) & (capture_times < fault.end_s - 1e-9)
+        if fault.kind == "bias_step":
+            position_bias = fault.sensor == "gps" and np.any(np.asarray(fault.value, dtype=float)[:3] != 0.0)
+            velocity_bias = fault.sensor != "gps" or np.any(np.asarray(fault.value, dtype=float)[3:] != 0.0)
+            out[inside] = "none" if velocity_bias else ("velocity" if position_bias else "all")
+        else:
+            out[inside] = "none"
+    return out
+
+
 def nees_effective_ticks(built, trace: Trace, nees_rows: np.ndarray, blocks=(slice(0, NEES_DOF),)) -> tuple:
-    """Effectively independent ticks of the mean NEES of each error block over ``nees_rows`` (consecutive
-    estimator ticks).
+    """Effectively independent ticks of the mean NEES of each error block over ``nees_rows`` (estimator
+    ticks; the ticks between them carry the correlation on).
 
     :func:`qualification.consistency.nees_effective_samples` on :func:`filter_models` run from the prior at
-    the first estimator tick of the trace to the last NEES tick.
+    the first estimator tick of the trace to the last NEES tick (without the aid inside fault windows).
     """
     period = built.estimator.sample_period_s
     ticks = _native_rows(trace, period)
     ticks = ticks[ticks <= nees_rows[-1]]
     F, P = stats.kalman_sequence(filter_models(built, trace, ticks), built.estimator.initial_variances.matrix())
-    take = np.isin(ticks, nees_rows)
-    return tuple(stats.nees_effective_samples(F[take], P[take], b) for b in blocks)
+    first = int(np.searchsorted(ticks, nees_rows[0]))
+    take = np.isin(ticks, nees_rows)[first:]
+    return tuple(stats.nees_effective_samples(F[first:], P[first:], b, take) for b in blocks)
 
 
 def _nees(e, P, block) -> np.ndarray:
@@ -358,6 +389,122 @@ def consistency_checks(name: str, built, trace: Trace, active: np.ndarray,
     return out
 
 
+# --- faults as mission data ----------------------------------------------------------------------------
+
+FAULT_RECOVERY_S = 2.0
+"""The stated recovery time: after a fault window ends the navigation error is back under the mission's
+navigation limit (0.5 m with GPS, 2.0 m with optical flow) within this time and stays under it."""
+FAULT_ALPHA = 1e-3
+"""Two-sided probability that a consistent filter's error leaves its dead-reckoning bound in one fault window."""
+
+
+def fault_mask(built, times, after_s: float = 0.0) -> np.ndarray:
+    """True at ``times`` inside a fault window of the mission (any sensor) or up to ``after_s`` after it."""
+    out = np.zeros(len(times), dtype=bool)
+    for fault in built.mission.faults.values():
+        out |= (times >= fault.start_s - 1e-9) & (times < fault.end_s + after_s - 1e-9)
+    return out
+
+
+def dead_reckoning_bound(built, trace: Trace, fault, rows: np.ndarray, alpha: float = FAULT_ALPHA) -> np.ndarray:
+    """The bound of the navigation error (m, 3-D) at the estimator ticks ``rows`` of a fault window.
+
+    Without its aid the filter dead-reckons on the IMU. For a level vehicle, per horizontal axis and ``t``
+    after the window opened, the position error variance grows as (the strapdown error equations; ``g``
+    gravity, ``q_a``, ``q_g`` the accelerometer and gyroscope white-noise densities, ``q_ba``, ``q_bg`` their
+    bias random walks, ``sigma_*0`` the errors when the window opened)::
+
+        sigma_p^2(t) = sigma_p0^2 + sigma_v0^2 t^2 + (g^2 sigma_theta0^2 + sigma_ba0^2) t^4 / 4
+                       + q_a t^3 / 3 + (q_ba + g^2 q_g) t^5 / 20 + g^2 sigma_bg0^2 t^6 / 36 + g^2 q_bg t^7 / 252
+
+    (vertically the same without the ``g`` terms). The bound evaluates this exactly, along the flown
+    trajectory (so an acceleration also turns a yaw error into a position error): the filter's linear model
+    (:func:`filter_models`: the mission's IMU densities, its aid's noise and its prior) is run from the prior,
+    with the aid's updates while it delivers and without them inside the window (with only the GPS velocity
+    during a GPS position bias step: the filter refuses the jumped positions). Its position covariance
+    ``P_p(t)`` gives ``bound(t) = sqrt(chi2_3(1 - alpha) lambda_max(P_p(t)))``: a consistent filter's 3-D error
+    exceeds it with probability at most ``alpha`` at each tick. An IMU fault (NaN, dropout, freeze) leaves
+    the aid working but the filter coasting on its last finite sample: the bound then adds the coasting
+    error ``f_max (t - t_0)^2 / 2`` of a specific force that may change by up to ``f_max``, the vehicle's
+    thrust to mass (the largest change a held sample can miss).
+    """
+    from scipy.stats import chi2 as chi2_dist
+
+    period = built.estimator.sample_period_s
+    ticks = _native_rows(trace, period)
+    ticks = ticks[ticks <= rows[-1]]
+    _, P = stats.kalman_sequence(filter_models(built, trace, ticks), built.estimator.initial_variances.matrix())
+    P = P[np.isin(ticks, rows)]
+    lam = np.array([np.max(np.linalg.eigvalsh(Pk[:3, :3])) for Pk in P])
+    bound = np.sqrt(chi2_dist.ppf(1.0 - alpha, 3) * lam)
+    if fault.sensor == "imu" and fault.kind in ("nan", "dropout", "freeze"):
+        params = built.vehicle.parameters
+        f_max = params.max_collective_thrust_n / params.mass_kg
+        t = np.clip(trace.time_s[rows] - period - fault.start_s, 0.0, fault.end_s - fault.start_s)
+        bound = bound + 0.5 * f_max * t * t
+    return bound
+
+
+def fault_checks(name: str, built, trace: Trace, active: np.ndarray) -> tuple[list[Check], list[dict]]:
+    """Per fault window of the mission: the window named, the navigation error in it under its
+    :func:`dead_reckoning_bound`, and the error back under the navigation limit within
+    :data:`FAULT_RECOVERY_S` after it. Returns the checks and, per fault, what the report shows."""
+    mission = built.mission
+    limit = NAVIGATION_LIMIT_M[mission.navigation_source]
+    period = built.estimator.sample_period_s
+    p = _xyz(trace, "plant.state.position_world")
+    error = np.linalg.norm(_xyz(trace, "estimator.position_world") - p, axis=1)
+    t = trace.time_s
+    ticks = _native_rows(trace, period)
+    alpha = FAULT_ALPHA / max(1, len(mission.faults))
+    checks, summary = [], []
+    for fault_name, fault in mission.faults.items():
+        stage = f"fault_{fault_name}"
+        window = f"{fault.sensor} {fault.kind} from {fault.start_s:g} s to {fault.end_s:g} s"
+        if fault.kind == "bias_step":
+            window += f" (value {list(fault.value)})"
+        inside = ticks[(t[ticks] - period >= fault.start_s - 1e-9) & (t[ticks] - period < fault.end_s - 1e-9)]
+        entry = {"name": fault_name, "sensor": fault.sensor, "kind": fault.kind, "start_s": fault.start_s,
+                 "end_s": fault.end_s, "value": None if fault.value is None else list(fault.value)}
+        checks.append(condition(name, f"{stage}_window", len(inside) > 0,
+                                f"{window}: {len(inside)} estimator ticks inside the flight" if len(inside)
+                                else f"{window}: outside the flown {t[-1]:g} s"))
+        if not len(inside):
+            summary.append(entry)
+            continue
+
+        def bound_check(inside=inside, fault=fault, stage=stage, entry=entry):
+            bound = dead_reckoning_bound(built, trace, fault, inside, alpha)
+            ratio = error[inside] / bound
+            worst = int(np.argmax(ratio))
+            entry.update(max_error_m=float(np.max(error[inside])), bound_at_worst_m=float(bound[worst]),
+                         bound_end_m=float(bound[-1]))
+            return compare(name, f"{stage}_error_within_bound", float(ratio[worst]), "<=", 1.0,
+                           detail=f"error {error[inside][worst]:.3g} m at {t[inside][worst]:.3f} s against the "
+                                  f"dead-reckoning bound {bound[worst]:.3g} m (alpha {alpha:.2g}); "
+                                  f"max error {np.max(error[inside]):.3g} m in the window")
+
+        def recovery_check(fault=fault, stage=stage, entry=entry):
+            end = fault.end_s + period  # the first estimate after the window fused a sample from after it
+            nxt = min([f.start_s for f in mission.faults.values() if f.start_s >= fault.end_s - 1e-9], default=np.inf)
+            after = (t >= end - 1e-9) & (t < nxt) & (active | (t < end + FAULT_RECOVERY_S))
+            if not np.any(after):
+                entry["recovery_s"] = 0.0
+                return condition(name, f"{stage}_recovery", True, "the window ends after the flight")
+            bad = np.flatnonzero(after & (error > limit))
+            recovered_at = t[bad[-1]] + (t[1] - t[0]) if len(bad) else end
+            recovery = max(0.0, float(recovered_at - end))
+            entry["recovery_s"] = recovery
+            return compare(name, f"{stage}_recovery", recovery, "<=", FAULT_RECOVERY_S, "s",
+                           detail=f"navigation error back under {limit:g} m for good {recovery:.3g} s after "
+                                  f"the window ({fault.end_s:g} s)")
+
+        checks.append(guarded(name, f"{stage}_error_within_bound", bound_check))
+        checks.append(guarded(name, f"{stage}_recovery", recovery_check))
+        summary.append(entry)
+    return checks, summary
+
+
 def cross_checks(traces: dict, missions: dict) -> list[Check]:
     """Aided tracks against the truth baseline, ESKF against UKF, and the recommendation (reported only)."""
     out = []
@@ -366,7 +513,7 @@ def cross_checks(traces: dict, missions: dict) -> list[Check]:
     base = _xyz(traces["truth"], "plant.state.position_world")
     for name, trace in traces.items():
         source = missions[name].navigation_source
-        if source == "truth":
+        if source == "truth" or missions[name].faults:  # a fault mission flies its fault, not the baseline
             continue
         p = _xyz(trace, "plant.state.position_world")
         n = min(len(p), len(base))
@@ -374,7 +521,7 @@ def cross_checks(traces: dict, missions: dict) -> list[Check]:
                            BASELINE_LIMIT_M[source], "m"))
     for source in ("optical_flow", "gps"):
         e, u = f"eskf_{source}", f"ukf_{source}"
-        if e in traces and u in traces:
+        if e in traces and u in traces and not (missions[e].faults or missions[u].faults):
             a, b = _xyz(traces[e], "plant.state.position_world"), _xyz(traces[u], "plant.state.position_world")
             n = min(len(a), len(b))
             out.append(compare("comparison", f"eskf_vs_ukf_{source}", float(np.max(np.abs(a[:n] - b[:n]))), "<=",
@@ -420,6 +567,9 @@ def figures(trace: Trace, mission) -> dict:
     ax = axes[1, 0]
     ax.plot(t, np.linalg.norm(est - p, axis=1), color="#33a02c")
     ax.axhline(NAVIGATION_LIMIT_M[mission.navigation_source], color="#c0392b", linestyle=":", label="limit (flying)")
+    for fault_name, fault in mission.faults.items():
+        ax.axvspan(fault.start_s, min(fault.end_s, float(t[-1])), color="#fdb863", alpha=0.35,
+                   label=f"fault {fault_name}: {fault.sensor} {fault.kind}")
     ax.set_xlabel("time [s]"), ax.set_ylabel("|estimate - truth| [m]"), ax.set_title("navigation error")
     ax.legend(), ax.grid(alpha=0.3)
     ax = axes[1, 1]
