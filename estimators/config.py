@@ -228,14 +228,14 @@ class StationaryDetection:
     ground (the world specific force rising above its landed value by 4 sigma in the newest sample or 3
     sigma of the mean of the last five), a horizontal shove (the same), a rotation, or a gate rejection of
     an aiding sample (the aiding disagrees with a vehicle at rest); a *drop* of the specific force cannot be
-    a motion into the ground and does not end it (an accelerometer fault). While landed, a prediction keeps the position (the vehicle rests: the
-    IMU moves only the velocity, attitude and biases) and each tick fuses ``v_world = 0`` (variance
-    ``velocity_sigma_m_s^2`` per axis, as uncertain as a GPS velocity: a tighter one teaches the filter
-    more about its tilt and accelerometer bias than a resting airframe on springy gear supports) without a
-    gate, then sets the velocity to zero, so the vertical estimate is held on the ground however the IMU
-    behaves, while the aiding sensor still corrects it. The position covariance is not shrunk by the
-    hold (a held value is no new measurement), only grown by the prediction. An IMU cannot tell rest from
-    uniform motion, hence the height condition on entry.
+    a motion into the ground and does not end it (an accelerometer fault).
+
+    While landed, a prediction keeps the position (the vehicle rests: the IMU moves only the attitude) and
+    the velocity is set to zero, so the vertical estimate is held on the ground however the IMU behaves,
+    while the aiding sensor still corrects it. The hold is no measurement: the covariance is the
+    prediction's (it grows; a zero-velocity *update* would teach the filter a tilt and an accelerometer bias
+    from the first ticks of every lift-off). An IMU cannot tell rest from uniform motion, hence the height
+    and speed conditions on entry.
     """
 
     enabled: bool = True
@@ -243,7 +243,6 @@ class StationaryDetection:
     maximum_height_m: float = 0.3
     accelerometer_std_factor: float = 2.0
     gyroscope_limit_rad_s: float = 0.05
-    velocity_sigma_m_s: float = 0.1
     maximum_speed_m_s: float = 0.3
 
     def __post_init__(self):
@@ -251,7 +250,7 @@ class StationaryDetection:
             raise ValueError(f"stationary.enabled must be a bool, got {self.enabled!r}")
         _set(self, "enabled", bool(self.enabled))
         for name, unit in (("window_s", "s"), ("accelerometer_std_factor", ""), ("gyroscope_limit_rad_s", "rad/s"),
-                           ("velocity_sigma_m_s", "m/s"), ("maximum_speed_m_s", "m/s")):
+                           ("maximum_speed_m_s", "m/s")):
             _set(self, name, checks.positive(f"stationary.{name}", getattr(self, name), unit))
         _set(self, "maximum_height_m", checks.real("stationary.maximum_height_m", self.maximum_height_m, "m"))
 

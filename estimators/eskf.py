@@ -638,11 +638,11 @@ class EskfEstimator(StrapdownEstimator):
         src_c = list(s.source_consecutive)
         runs = RejectionRuns(s)
         reports = list(s.last_reports)
-        predicted = integrated = zero_velocity = False
+        predicted = integrated = held = False
         report = NOT_ATTEMPTED
         flags = {}
         reset_source = Source.NONE
-        window, stationary, zv_count = s.imu_window, s.stationary, s.zero_velocity_updates
+        window, stationary, hold_count = s.imu_window, s.stationary, s.ground_hold_ticks
         reference = s.landed_reference
         time_s = adm.time_s
         if not s.initialized or reset:
@@ -707,8 +707,8 @@ class EskfEstimator(StrapdownEstimator):
             landed = self._landed_mode(s, x, P, imu, adm, runs.rejecting)
             x, P, window, stationary, reference = landed.nominal, landed.covariance, landed.window, \
                 landed.stationary, landed.reference
-            zero_velocity = landed.accepted
-            zv_count += int(zero_velocity)
+            held = landed.held
+            hold_count += int(held)
             x = checks.readonly(x) if x.flags.writeable else x
             P = checks.readonly(P) if P.flags.writeable else P
         status = EstimatorStatus(
@@ -720,7 +720,7 @@ class EskfEstimator(StrapdownEstimator):
             recovery_stage=int(stage), imu_payload_held=not adm.finite, anchor_source=anchor,
             accepted_counts=tuple(accepted), rejected_counts=tuple(rejected), invalid_counts=tuple(invalid),
             innovation_test_ratios=tuple(ratios),
-            **self._recovery_status(adm, integrated, reset_source, stationary, zero_velocity, zv_count, reports,
+            **self._recovery_status(adm, integrated, reset_source, stationary, held, hold_count, reports,
                                     runs),
         )
         state = EstimatorState(
@@ -730,7 +730,7 @@ class EskfEstimator(StrapdownEstimator):
             accepted_counts=tuple(accepted), rejected_counts=tuple(rejected), invalid_counts=tuple(invalid),
             test_ratios=tuple(ratios), tick_count=s.tick_count + 1, status=status,
             time_s=time_s, imu_window=window, stationary=stationary, landed_reference=reference,
-            zero_velocity_updates=zv_count,
+            ground_hold_ticks=hold_count,
             **runs.state_fields(),
             last_reports=tuple(reports),
         )

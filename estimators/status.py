@@ -95,9 +95,9 @@ def _status_fields() -> list:
         entry("imu_interval_s", float, "IMU time this tick integrated (s): the interval between sample timestamps",
               "s"),
         entry("reset_source", int, "aiding source the filter was reset to on this tick (0 none; " + _sources_doc() + ")"),
-        entry("stationary", bool, "1 while the landed (stationary) mode holds the estimate (zero-velocity updates)"),
-        entry("zero_velocity_update_accepted", bool, "1 when this tick fused the landed mode's zero velocity"),
-        entry("zero_velocity_updates", int, "zero-velocity updates fused, cumulative"),
+        entry("stationary", bool, "1 while the landed (stationary) mode holds the estimate on the ground"),
+        entry("ground_hold_ticks", int, "ticks the landed mode held the estimate (position kept, velocity zero), "
+              "cumulative"),
         entry("last_outcomes", int, "outcome code of each source's last attempted correction (see correction_outcome)",
               size=n_aiding, labels=AIDING),
         entry("last_normalized_innovation_squared", float, "NIS of each source's last attempted correction",

@@ -67,9 +67,9 @@ Time, recovery and the landed mode (shared by both filters)
   reported (``reset_source``).
 * **Landed mode** (:class:`~estimators.config.StationaryDetection`): while the
   IMU shows no motion and the estimate is within a few decimetres of the terrain
-  (or below it), a prediction keeps the position and every tick fuses a zero
-  velocity (which lets the IMU's tilt and bias errors show) and then sets it,
-  which holds the estimate on the ground.
+  (or below it), a prediction keeps the position and the velocity is set to zero,
+  which holds the estimate on the ground (the covariance is not shrunk: a held
+  value is no measurement).
 * **Innovation statistics.** Per aiding source the status keeps the last
   attempt's outcome, NIS, gate limit and largest normalised residual with its
   row, and the current run of gate rejections: why a sample was rejected.
@@ -158,7 +158,7 @@ class EstimatorState:
     stationary: bool = False
     landed_reference: tuple = ()
     """The world specific force the landed mode started with (empty when not landed)."""
-    zero_velocity_updates: int = 0
+    ground_hold_ticks: int = 0
     gate_runs: tuple = (0,) * len(AIDING)
     """Consecutive gate rejections of what each aiding source measures of the position (table order) since
     its last acceptance or reset."""
@@ -468,7 +468,7 @@ class StrapdownEstimator(ABC):
     def _landed_mode(self, state: EstimatorState, nominal, covariance, imu: ImuRecord, adm: ImuAdmission,
                      rejecting: bool):
         """The stationary (landed) mode (:class:`~estimators.config.StationaryDetection`) after a usable IMU
-        sample: a :class:`Landed` (the state after the zero-velocity update, the detector's memory).
+        sample: a :class:`Landed` (the state with the velocity held at zero, the detector's memory).
 
         ``rejecting``: an aiding source is in a run of gate rejections: the aiding disagrees with the estimate,
         so a landing is neither entered nor kept (a slow flight near the ground looks like rest to an IMU).
@@ -520,15 +520,9 @@ class StrapdownEstimator(ABC):
             reference = tuple((R @ a[:, 3:].mean(axis=0)).tolist()) if landed else ()
         if not landed:
             return Landed(nominal, covariance, window, False, (), False)
-        v_cov = cfg.velocity_sigma_m_s ** 2 * np.eye(3)
-        rest = GpsRecord(adm.time_s if math.isfinite(adm.time_s) else 0.0, True, True, False, True,
-                         velocity_world=np.zeros(3), velocity_covariance_world=v_cov)
-        x1, P1, rep = self._gps_correction(nominal, covariance, rest, np.eye(3), v_cov, 0.0, "velocity")
-        if not rep.accepted:
-            return Landed(nominal, covariance, window, True, reference, False)
-        x1 = np.array(x1)
-        x1[VELOCITY] = 0.0  # what the update left of the velocity is the IMU's error: the vehicle rests
-        return Landed(checks.readonly(x1), P1, window, True, reference, True)
+        x1 = np.array(nominal)
+        x1[VELOCITY] = 0.0  # the vehicle rests: what the IMU made of the velocity is its error
+        return Landed(checks.readonly(x1), covariance, window, True, reference, True)
 
     @staticmethod
     def _held_on_ground(state: EstimatorState, nominal):
@@ -540,11 +534,11 @@ class StrapdownEstimator(ABC):
         return checks.readonly(x)
 
     def _recovery_status(self, adm: ImuAdmission, integrated: bool, reset_source: int, stationary: bool,
-                         zero_velocity: bool, zero_velocity_updates: int, reports, runs: RejectionRuns) -> dict:
+                         held: bool, ground_hold_ticks: int, reports, runs: RejectionRuns) -> dict:
         """The status fields of the shared recovery (module docstring)."""
         return dict(imu_interval_s=adm.interval_s if integrated else 0.0, reset_source=int(reset_source),
-                    stationary=stationary, zero_velocity_update_accepted=zero_velocity,
-                    zero_velocity_updates=zero_velocity_updates, **report_fields(reports), **runs.status_fields())
+                    stationary=stationary, ground_hold_ticks=ground_hold_ticks, **report_fields(reports),
+                    **runs.status_fields())
 
     # -- bare operations on the current state --
 
@@ -673,9 +667,9 @@ PERIOD_TOLERANCE = 1e-6
 _RECENT = 5
 """The newest IMU samples whose mean the landed mode's exit tests."""
 
-Landed = namedtuple("Landed", "nominal covariance window stationary reference accepted")
+Landed = namedtuple("Landed", "nominal covariance window stationary reference held")
 """The landed mode after one tick: the state, the detector's IMU window, whether the vehicle is landed, the
-world specific force it landed with, and whether the zero-velocity update was fused."""
+world specific force it landed with, and whether this tick held the estimate (velocity set to zero)."""
 
 ImuAdmission = namedtuple("ImuAdmission", "finite usable coast interval_s held_w held_f held_t time_s")
 """Step 1 of a tick for the IMU: ``finite`` (valid with finite values), ``usable`` (and fresh: predict with

@@ -320,11 +320,11 @@ class UkfEstimator(StrapdownEstimator):
         runs = RejectionRuns(s)
         reports = list(s.last_reports)
         x, P = s.nominal, s.covariance
-        predicted = integrated = zero_velocity = False
+        predicted = integrated = held = False
         initialized = True
         seeded = False
         reset_source = Source.NONE
-        window, stationary, zv_count = s.imu_window, s.stationary, s.zero_velocity_updates
+        window, stationary, hold_count = s.imu_window, s.stationary, s.ground_hold_ticks
         reference = s.landed_reference
         time_s = adm.time_s
         if reset or not s.initialized:
@@ -367,8 +367,8 @@ class UkfEstimator(StrapdownEstimator):
             landed = self._landed_mode(s, x, P, imu, adm, runs.rejecting)
             x, P, window, stationary, reference = landed.nominal, landed.covariance, landed.window, \
                 landed.stationary, landed.reference
-            zero_velocity = landed.accepted
-            zv_count += int(zero_velocity)
+            held = landed.held
+            hold_count += int(held)
         x = checks.readonly(x) if x.flags.writeable else x
         P = checks.readonly(P) if P.flags.writeable else P
         worst = max(src_c)
@@ -381,7 +381,7 @@ class UkfEstimator(StrapdownEstimator):
             anchor_source=int(report.source),
             accepted_counts=tuple(accepted), rejected_counts=tuple(rejected), invalid_counts=tuple(invalid),
             innovation_test_ratios=tuple(ratios),
-            **self._recovery_status(adm, integrated, reset_source, stationary, zero_velocity, zv_count, reports,
+            **self._recovery_status(adm, integrated, reset_source, stationary, held, hold_count, reports,
                                     runs),
         )
         state = EstimatorState(
@@ -391,7 +391,7 @@ class UkfEstimator(StrapdownEstimator):
             accepted_counts=tuple(accepted), rejected_counts=tuple(rejected), invalid_counts=tuple(invalid),
             test_ratios=tuple(ratios), tick_count=s.tick_count + 1, status=status,
             time_s=time_s, imu_window=window, stationary=stationary, landed_reference=reference,
-            zero_velocity_updates=zv_count,
+            ground_hold_ticks=hold_count,
             **runs.state_fields(),
             last_reports=tuple(reports),
         )

@@ -80,9 +80,11 @@ def mission_checks(name: str, built, trace: Trace) -> tuple[list[Check], dict]:
     # the fault criteria judge the fault windows and the recovery after them; the others the rest
     healthy = active & ~fault_mask(built, trace.time_s, FAULT_RECOVERY_S) if mission.faults else active
     motors = trace.columns_with_prefix("controller.rotor_command")
+    finite = _finite_outside_nan_faults(built, trace)
     checks = [
-        guarded(name, "finite_trace", lambda: condition(name, "finite_trace", bool(np.all(np.isfinite(trace.data))),
-                                                        f"{trace.data.size} samples")),
+        guarded(name, "finite_trace", lambda: condition(
+            name, "finite_trace", bool(np.all(finite)), f"{trace.data.size} samples" + (
+                "" if finite.size == trace.data.size else " (a NaN fault's sensor columns inside its window excepted)"))),
         guarded(name, "bounded_motors", lambda: condition(
             name, "bounded_motors", bool(np.min(motors) >= -1e-9 and np.max(motors) <= 1 + 1e-9),
             f"commands in [{np.min(motors):.4g}, {np.max(motors):.4g}], allowed [-1e-9, 1 + 1e-9]")),
@@ -396,6 +398,20 @@ FAULT_RECOVERY_S = 2.0
 navigation limit (0.5 m with GPS, 2.0 m with optical flow) within this time and stays under it."""
 FAULT_ALPHA = 1e-3
 """Two-sided probability that a consistent filter's error leaves its dead-reckoning bound in one fault window."""
+
+
+def _finite_outside_nan_faults(built, trace: Trace) -> np.ndarray:
+    """Whether each trace value is finite, leaving out the columns of a sensor with a ``nan`` fault on the
+    rows inside its window (the sensor's output is NaN by design there; everything else must stay finite)."""
+    ok = np.isfinite(trace.data)
+    keep = np.ones(trace.data.shape, dtype=bool)
+    for fault in built.mission.faults.values():
+        if fault.kind != "nan":
+            continue
+        cols = [i for i, c in enumerate(trace.columns) if c.startswith(f"{fault.sensor}.")]
+        rows = np.flatnonzero((trace.time_s >= fault.start_s - 1e-9) & (trace.time_s < fault.end_s + 1e-9))
+        keep[np.ix_(rows, cols)] = False
+    return ok[keep]
 
 
 def fault_mask(built, times, after_s: float = 0.0) -> np.ndarray:

@@ -93,7 +93,7 @@ def test_landed_mode_holds_the_vertical_estimate_through_an_accelerometer_fault(
     assert np.max(np.abs(z_on - 0.1)) < 0.2
     last = on[-1][2]
     assert last.rejected_counts[2] == 0 and last.stationary
-    assert last.zero_velocity_updates > 0.9 * (12.0 - 0.5) / T  # landed from the first full window on
+    assert last.ground_hold_ticks > 0.9 * (12.0 - 0.5) / T  # landed from the first full window on
 
 
 # --- adopts a bias, then rejects the truth ----------------------------------------------------------------
