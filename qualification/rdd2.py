@@ -422,6 +422,24 @@ def fault_mask(built, times, after_s: float = 0.0) -> np.ndarray:
     return out
 
 
+def dead_reckoning_variance(t, gravity_m_s2: float, initial: dict, densities: dict) -> np.ndarray:
+    """The closed form of :func:`dead_reckoning_bound`'s docstring: the horizontal position error variance
+    (m^2) of a level vehicle dead-reckoning for ``t`` seconds.
+
+    ``initial``: the standard deviations at the start (``position``, ``velocity``, ``attitude``,
+    ``gyroscope_bias``, ``accelerometer_bias``; m, m/s, rad, rad/s, m/s^2), uncorrelated; ``densities``: the
+    white-noise and random-walk spectral densities of one axis (``accelerometer`` m^2/s^3, ``gyroscope``
+    rad^2/s, ``accelerometer_bias`` m^2/s^5, ``gyroscope_bias`` rad^2/s^3).
+    """
+    t = np.asarray(t, dtype=float)
+    g2 = gravity_m_s2 ** 2
+    s, q = initial, densities
+    return (s["position"] ** 2 + s["velocity"] ** 2 * t ** 2
+            + (g2 * s["attitude"] ** 2 + s["accelerometer_bias"] ** 2) * t ** 4 / 4
+            + q["accelerometer"] * t ** 3 / 3 + (q["accelerometer_bias"] + g2 * q["gyroscope"]) * t ** 5 / 20
+            + g2 * s["gyroscope_bias"] ** 2 * t ** 6 / 36 + g2 * q["gyroscope_bias"] * t ** 7 / 252)
+
+
 def dead_reckoning_bound(built, trace: Trace, fault, rows: np.ndarray, alpha: float = FAULT_ALPHA) -> np.ndarray:
     """The bound of the navigation error (m, 3-D) at the estimator ticks ``rows`` of a fault window.
 
@@ -433,7 +451,8 @@ def dead_reckoning_bound(built, trace: Trace, fault, rows: np.ndarray, alpha: fl
         sigma_p^2(t) = sigma_p0^2 + sigma_v0^2 t^2 + (g^2 sigma_theta0^2 + sigma_ba0^2) t^4 / 4
                        + q_a t^3 / 3 + (q_ba + g^2 q_g) t^5 / 20 + g^2 sigma_bg0^2 t^6 / 36 + g^2 q_bg t^7 / 252
 
-    (vertically the same without the ``g`` terms). The bound evaluates this exactly, along the flown
+    (vertically the same without the ``g`` terms; :func:`dead_reckoning_variance`). The bound evaluates
+    this exactly, along the flown
     trajectory (so an acceleration also turns a yaw error into a position error): the filter's linear model
     (:func:`filter_models`: the mission's IMU densities, its aid's noise and its prior) is run from the prior,
     with the aid's updates while it delivers and without them inside the window (with only the GPS velocity

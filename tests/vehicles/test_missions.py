@@ -11,10 +11,13 @@ BOX = [(0, 0, 0), (0, 0, 2), (4, 0, 2), (4, 4, 2), (0, 4, 2), (0, 0, 2), (0, 0, 
 
 def test_shipped_rdd2_missions():
     ms = missions.missions("rdd2")
-    assert sorted(ms) == ["eskf_gps", "eskf_optical_flow", "truth", "ukf_gps", "ukf_optical_flow"]
+    assert sorted(ms) == ["eskf_gps", "eskf_gps_bias", "eskf_gps_imu_nan", "eskf_gps_outage", "eskf_optical_flow",
+                          "eskf_optical_flow_dropout", "truth", "ukf_gps", "ukf_optical_flow"]
     for m in ms.values():
         assert m.duration_s == 45.0 and m.output_step_s == 0.005 and m.seed == 20260818
-        np.testing.assert_allclose(m.waypoints_enu_m, BOX, atol=1e-6)  # the global box projects back to the local one
+        w = np.asarray(m.waypoints_enu_m)
+        distinct = w[np.r_[True, np.any(np.abs(np.diff(w, axis=0)) > 1e-6, axis=1)]]  # a repeated waypoint is a hover
+        np.testing.assert_allclose(distinct, BOX, atol=1e-6)  # the global box projects back to the local one
     assert not ms["truth"].noise_enabled and ms["eskf_gps"].noise_enabled
     assert ms["eskf_gps"].frame == "global" and ms["eskf_gps"].waypoints_authored[2][1] != 4.0
     assert ms["ukf_optical_flow"].estimator == "ukf" and ms["ukf_optical_flow"].navigation_source == "optical_flow"
