@@ -223,8 +223,9 @@ class StationaryDetection:
     removed) within ``gyroscope_limit_rad_s`` and every accelerometer axis a sample standard deviation of
     at most ``accelerometer_std_factor`` times its white-noise sigma ``sqrt(Q_a / dt)`` (the process noise
     the filter is told): no motion beyond the sensor's noise. *Landed*: stationary with the estimated body
-    origin at most ``maximum_height_m`` above the terrain plane (or below it), an estimated speed of at most
-    ``maximum_speed_m_s``, and no aiding source in a run of gate rejections. Landed ends on a push off the
+    origin at most ``maximum_height_m`` above the terrain plane (or below it), the estimated velocity
+    averaged over the window at most ``maximum_speed_m_s`` (a slow final descent is uniform motion too), and
+    no aiding source in a run of gate rejections. Landed ends on a push off the
     ground (the world specific force rising above its landed value by 4 sigma in the newest sample or 3
     sigma of the mean of the last five), a horizontal shove (the same), a rotation, or a gate rejection of
     an aiding sample (the aiding disagrees with a vehicle at rest); a *drop* of the specific force cannot be
@@ -243,7 +244,7 @@ class StationaryDetection:
     maximum_height_m: float = 0.3
     accelerometer_std_factor: float = 2.0
     gyroscope_limit_rad_s: float = 0.05
-    maximum_speed_m_s: float = 0.3
+    maximum_speed_m_s: float = 0.05
 
     def __post_init__(self):
         if not isinstance(self.enabled, (bool, np.bool_)):

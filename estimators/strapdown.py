@@ -154,7 +154,8 @@ class EstimatorState:
     time_s: float = math.nan
     """The validity time of the state: the timestamp of the last IMU sample integrated (NaN: none yet)."""
     imu_window: tuple = ()
-    """The last finite IMU samples ``(w_x, w_y, w_z, f_x, f_y, f_z)`` for the stationary detection."""
+    """The last finite IMU samples ``(w_x, w_y, w_z, f_x, f_y, f_z)`` with the estimated velocity after each
+    (``v_x, v_y, v_z``), for the stationary detection."""
     stationary: bool = False
     landed_reference: tuple = ()
     """The world specific force the landed mode started with (empty when not landed)."""
@@ -480,8 +481,8 @@ class StrapdownEstimator(ABC):
             return Landed(nominal, covariance, state.imu_window, state.stationary and not rejecting,
                           state.landed_reference if not rejecting else (), False)
         w, f = imu.angular_velocity_body, imu.specific_force_body
-        window = (state.imu_window + ((*w.tolist(), *f.tolist()),))[-self._window_length:]
         x = nominal
+        window = (state.imu_window + ((*w.tolist(), *f.tolist(), *x[VELOCITY].tolist()),))[-self._window_length:]
         sigma = self._accel_sigma
         sigma_w = float(np.max(sigma))
         R = quaternion.to_matrix(x[ATTITUDE])
@@ -497,27 +498,27 @@ class StrapdownEstimator(ABC):
             recent = a[-_RECENT:]
             ref = np.asarray(state.landed_reference)
             landed = True
-            for fb, k in ((f, 4.0), (recent[:, 3:].mean(axis=0), 3.0 / math.sqrt(len(recent)))):
+            for fb, k in ((f, 4.0), (recent[:, 3:6].mean(axis=0), 3.0 / math.sqrt(len(recent)))):
                 change = R @ fb - ref
                 vertical = float(up @ change)
                 horizontal = float(np.linalg.norm(change - vertical * up))
                 landed = landed and vertical <= k * sigma_w and horizontal <= k * math.sqrt(2.0) * sigma_w
-            rate = np.abs(recent[:, :3].mean(axis=0) - x[GYRO_BIAS])
+            rate = np.abs(recent[:, 0:3].mean(axis=0) - x[GYRO_BIAS])
             landed = (landed and bool(np.all(rate <= cfg.gyroscope_limit_rad_s))
                       and bool(np.all(np.abs(w - x[GYRO_BIAS]) <= cfg.gyroscope_limit_rad_s + 4.0 * self._gyro_sigma)))
             reference = state.landed_reference
         else:
             if len(window) < self._window_length:
                 return Landed(nominal, covariance, window, False, (), False)
-            rate = np.abs(a[:, :3].mean(axis=0) - x[GYRO_BIAS])
-            spread = a[:, 3:].std(axis=0, ddof=1)
-            jump = np.abs(a[-1, 3:] - a[:-1, 3:].mean(axis=0))
+            rate = np.abs(a[:, 0:3].mean(axis=0) - x[GYRO_BIAS])
+            spread = a[:, 3:6].std(axis=0, ddof=1)
+            jump = np.abs(a[-1, 3:6] - a[:-1, 3:6].mean(axis=0))
             landed = (bool(np.all(rate <= cfg.gyroscope_limit_rad_s))
                       and bool(np.all(spread <= cfg.accelerometer_std_factor * sigma))
                       and bool(np.all(jump <= 4.0 * sigma * math.sqrt(1.0 + 1.0 / (len(window) - 1))))
                       and height <= cfg.maximum_height_m
-                      and float(np.linalg.norm(x[VELOCITY])) <= cfg.maximum_speed_m_s)
-            reference = tuple((R @ a[:, 3:].mean(axis=0)).tolist()) if landed else ()
+                      and float(np.linalg.norm(a[:, 6:9].mean(axis=0))) <= cfg.maximum_speed_m_s)
+            reference = tuple((R @ a[:, 3:6].mean(axis=0)).tolist()) if landed else ()
         if not landed:
             return Landed(nominal, covariance, window, False, (), False)
         x1 = np.array(nominal)

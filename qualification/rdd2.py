@@ -126,9 +126,10 @@ def mission_checks(name: str, built, trace: Trace) -> tuple[list[Check], dict]:
                 name, "feedback_is_estimate", float(np.max(np.abs(navigation - estimate))), "<=", 1e-9, "m")),
             compare(name, "feedback_is_not_truth", estimator_gap, ">=", 0.02, "m"),
         ]
-        alpha = stats.FAMILY_ALPHA / statistical_criteria_count(built, trace, healthy)
+        statistical = healthy & airborne(built, trace)
+        alpha = stats.FAMILY_ALPHA / statistical_criteria_count(built, trace, statistical)
         checks += noise_checks(name, built, trace, alpha)
-        checks += consistency_checks(name, built, trace, healthy, alpha)
+        checks += consistency_checks(name, built, trace, statistical, alpha)
     fault_list, fault_metrics = fault_checks(name, built, trace, active) if mission.faults else ([], [])
     checks += fault_list
     metrics = {
@@ -212,6 +213,39 @@ def noise_checks(name: str, built, trace: Trace, alpha: float = stats.FAMILY_ALP
     pairs = c * (c - 1) // 2
     out.append(compare(name, f"{prefix}_noise_cross_correlation", cross, "<=", stats.correlation_bound(n, alpha / pairs),
                        detail=f"max of {pairs} cross correlations of {n} samples"))
+    return out
+
+
+AIRBORNE_CLEARANCE_M = 0.02
+"""The gear clears the ground by more than this: the vehicle flies."""
+AFTER_CONTACT_S = 0.5
+"""How long the statistics wait after a ground contact (the filter's velocity forgets an error in ~0.35 s)."""
+
+
+def airborne(built, trace: Trace) -> np.ndarray:
+    """Rows where the vehicle flies: its lowest gear point (truth) more than :data:`AIRBORNE_CLEARANCE_M` above the
+    ground, and at least :data:`AFTER_CONTACT_S` since it last was not.
+
+    The statistical criteria of the estimate are judged there only. On the ground the vehicle sits on springy
+    gear (at the start, and through the plan's final hold at the gear's resting height with the rotors on), and
+    the contact impulses between two IMU samples are outside the filter's model (white IMU noise about a held
+    sample): a single touchdown moved the mean velocity NEES of a seed from 3.2 to 4.0. The landing criteria
+    judge those phases.
+    """
+    params = built.vehicle.parameters
+    z = trace.column("plant.state.position_world.z")
+    roll, pitch = trace.column("truth.euler_rpy.roll"), trace.column("truth.euler_rpy.pitch")
+    # the third row of R = Rz(yaw) Ry(pitch) Rx(roll)
+    row2 = np.column_stack([-np.sin(pitch), np.sin(roll) * np.cos(pitch), np.cos(roll) * np.cos(pitch)])
+    heights = z[:, None] + row2 @ np.asarray(params.gear_points_m, dtype=float).T  # h_i = p_z + (R r_i)_z
+    flying = np.min(heights, axis=1) - params.ground_z_m > AIRBORNE_CLEARANCE_M
+    t = trace.time_s
+    last_contact = -np.inf
+    out = np.zeros(len(t), dtype=bool)
+    for k in range(len(t)):
+        if not flying[k]:
+            last_contact = t[k]
+        out[k] = flying[k] and t[k] - last_contact >= AFTER_CONTACT_S
     return out
 
 
