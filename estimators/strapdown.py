@@ -483,15 +483,16 @@ class StrapdownEstimator(ABC):
         w, f = imu.angular_velocity_body, imu.specific_force_body
         x = nominal
         window = (state.imu_window + ((*w.tolist(), *f.tolist(), *x[VELOCITY].tolist()),))[-self._window_length:]
+        up = self._plane.normal_world
+        height = float(up @ x[POSITION]) - self._plane.offset_m
+        if rejecting or (not state.stationary and (height > cfg.maximum_height_m
+                                                   or len(window) < self._window_length)):
+            return Landed(nominal, covariance, window, False, (), False)  # flying: the cheap tests first
         sigma = self._accel_sigma
         sigma_w = float(np.max(sigma))
         R = quaternion.to_matrix(x[ATTITUDE])
-        up = self._plane.normal_world
-        height = float(up @ x[POSITION]) - self._plane.offset_m
         a = np.array(window)
-        if rejecting:
-            landed = False
-        elif state.stationary:
+        if state.stationary:
             # landed: only a push off the ground, a horizontal shove or a rotation ends it, seen in the newest
             # sample (4 sigma) or in the mean of the last few (3 sigma of that mean); a drop of the specific
             # force below its landed value cannot be a motion into the ground (an accelerometer fault)
@@ -508,8 +509,6 @@ class StrapdownEstimator(ABC):
                       and bool(np.all(np.abs(w - x[GYRO_BIAS]) <= cfg.gyroscope_limit_rad_s + 4.0 * self._gyro_sigma)))
             reference = state.landed_reference
         else:
-            if len(window) < self._window_length:
-                return Landed(nominal, covariance, window, False, (), False)
             rate = np.abs(a[:, 0:3].mean(axis=0) - x[GYRO_BIAS])
             spread = a[:, 3:6].std(axis=0, ddof=1)
             jump = np.abs(a[-1, 3:6] - a[:-1, 3:6].mean(axis=0))
