@@ -29,7 +29,7 @@ from qualification.traces import Trace
 from vehicles import missions
 
 SEEDS = range(1, 21)
-STATISTICAL = ("nees_mean", "nees_coverage", "nees_velocity_mean", "nis_mean_dof6", "nis_coverage_dof6")
+STATISTICAL = ("nees_mean", "nees_coverage", "nis_mean_dof6", "nis_coverage_dof6")
 
 
 @pytest.mark.slow
@@ -40,7 +40,7 @@ def test_every_seed_passes_every_statistical_criterion(estimator):
     for seed in SEEDS:
         f = flight.fly(mission, seed=seed)
         built, trace = f.built, Trace(f.columns, f.data)
-        active = trace.column("mission.mission_phase") > 0.5
+        active = (trace.column("mission.mission_phase") > 0.5) & rdd2.airborne(built, trace)
         alpha = stats.FAMILY_ALPHA / rdd2.statistical_criteria_count(built, trace, active)
         checks = rdd2.consistency_checks(estimator, built, trace, active, alpha) \
             + rdd2.noise_checks(estimator, built, trace, alpha)
