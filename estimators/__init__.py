@@ -1,7 +1,8 @@
 """Strapdown inertial navigation: aided estimators behind one interface.
 
 * :mod:`estimators.config` — the configuration (prior, initial variances,
-  process and measurement noise, terrain plane, gate, variance limits, recovery ladder).
+  process and measurement noise, terrain plane, gate, variance limits, recovery ladder,
+  persistent-rejection reset, landed mode, initialisation from the first fix).
 * :mod:`estimators.records` — the sensor records and the one table of aiding
   sensors (:data:`~estimators.records.AIDING_SENSORS`).
 * :mod:`estimators.error_state` — the nominal state, the right-local SE_2(3)

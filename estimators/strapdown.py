@@ -251,8 +251,11 @@ class StrapdownEstimator(ABC):
     (``mocap``, ``gps``, ``optical_flow``). ``predict(imu)`` and
     ``correct(record)`` are the bare filter operations on the current state. The
     persistent state is one immutable :class:`EstimatorState` (``snapshot`` /
-    ``restore``). Each filter implements ``_predict``, ``_step`` and one
-    correction method per aiding sensor (the table's ``correct`` name).
+    ``restore``). Each filter implements ``_predict``, ``_step``, one
+    correction method per aiding sensor (the table's ``correct`` name; GPS through
+    ``_gps_correction``, which the landed mode and the reset share), and may
+    override ``_hold``; the IMU intervals, coasting, GPS parts, the reset policy and
+    the landed mode are shared here (module docstring).
     """
 
     name = "strapdown"

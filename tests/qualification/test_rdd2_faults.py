@@ -173,12 +173,13 @@ def test_qualify_writes_the_fault_windows_into_the_report(tmp_path):
     from qualification import cli
 
     code = cli.main(["qualify", "rdd2", "--mission", "eskf_gps_bias", "--out", str(tmp_path)])
-    report = json.loads((tmp_path / "eskf_gps_bias" / "report.json").read_text())
+    folder = tmp_path / "vehicles" / "rdd2"
+    report = json.loads((folder / "eskf_gps_bias" / "report.json").read_text())
     assert code == 0 and report["passed"]
     assert report["metrics"]["faults"][0]["name"] == "gps_bias"
     assert {c["name"] for c in report["checks"]} >= {"fault_gps_bias_window", "fault_gps_bias_error_within_bound",
                                                       "fault_gps_bias_recovery"}
-    summary = json.loads((tmp_path / "summary.json").read_text())
+    summary = json.loads((folder / "summary.json").read_text())
     assert not any("vs_truth_baseline" in c["name"] for c in summary.get("checks", []))
 
 
