@@ -217,23 +217,25 @@ class ResetPolicy:
 
 @dataclass(frozen=True, eq=False)
 class StationaryDetection:
-    """The stationary (landed) mode: a zero-velocity update while the vehicle rests on the terrain (both filters).
+    """The stationary (landed) mode: the estimate held while the vehicle rests on the terrain (both filters).
 
     *Stationary*: over the last ``window_s`` of IMU samples, every gyroscope axis has a mean rate (bias
     removed) within ``gyroscope_limit_rad_s`` and every accelerometer axis a sample standard deviation of
     at most ``accelerometer_std_factor`` times its white-noise sigma ``sqrt(Q_a / dt)`` (the process noise
     the filter is told): no motion beyond the sensor's noise. *Landed*: stationary with the estimated body
     origin at most ``maximum_height_m`` above the terrain plane (or below it), the estimated velocity
-    averaged over the window at most ``maximum_speed_m_s`` (a slow final descent is uniform motion too), and
-    no aiding source in a run of gate rejections. Landed ends on a push off the
-    ground (the world specific force rising above its landed value by 4 sigma in the newest sample or 3
-    sigma of the mean of the last five), a horizontal shove (the same), a rotation, or a gate rejection of
-    an aiding sample (the aiding disagrees with a vehicle at rest); a *drop* of the specific force cannot be
-    a motion into the ground and does not end it (an accelerometer fault).
+    averaged over the window at most ``maximum_speed_m_s`` (a slow final descent is uniform motion too).
+    Landed ends on a push off the ground (the world specific force rising above its landed value by 4 sigma
+    in the newest sample or 3 sigma of the mean of the last five), a horizontal shove (the same) or a
+    rotation; a *drop* of the specific force cannot be a motion into the ground and does not end it (an
+    accelerometer fault).
 
-    While landed, a prediction keeps the position (the vehicle rests: the IMU moves only the attitude) and
-    the velocity is set to zero, so the vertical estimate is held on the ground however the IMU behaves,
-    while the aiding sensor still corrects it. The hold is no measurement: the covariance is the
+    While landed *and* something is wrong (an aiding source in a run of gate rejections, no aiding sample
+    fused for ``recovery.aiding_stale_timeout_s``, or the specific force fallen 4 sigma below its landed value:
+    a resting vehicle cannot accelerate into the ground), a prediction keeps the position (the vehicle rests:
+    the IMU moves only the attitude) and the velocity is set to zero, so the vertical estimate is held on the
+    ground however the IMU behaves, while the aiding sensor still corrects it. While the aiding is accepted
+    the mode only watches: a healthy run is unchanged. The hold is no measurement: the covariance is the
     prediction's (it grows; a zero-velocity *update* would teach the filter a tilt and an accelerometer bias
     from the first ticks of every lift-off). An IMU cannot tell rest from uniform motion, hence the height
     and speed conditions on entry.

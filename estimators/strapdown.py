@@ -67,9 +67,10 @@ Time, recovery and the landed mode (shared by both filters)
   reported (``reset_source``).
 * **Landed mode** (:class:`~estimators.config.StationaryDetection`): while the
   IMU shows no motion and the estimate is within a few decimetres of the terrain
-  (or below it), a prediction keeps the position and the velocity is set to zero,
-  which holds the estimate on the ground (the covariance is not shrunk: a held
-  value is no measurement).
+  (or below it), and the aiding is refused or absent or the accelerometer shows
+  a resting vehicle falling, a prediction keeps the position and the velocity is
+  set to zero: the estimate is held on the ground (the covariance is not shrunk:
+  a held value is no measurement). With the aiding accepted it is left alone.
 * **Innovation statistics.** Per aiding source the status keeps the last
   attempt's outcome, NIS, gate limit and largest normalised residual with its
   row, and the current run of gate rejections: why a sample was rejected.
@@ -157,6 +158,10 @@ class EstimatorState:
     """The last finite IMU samples ``(w_x, w_y, w_z, f_x, f_y, f_z)`` with the estimated velocity after each
     (``v_x, v_y, v_z``), for the stationary detection."""
     stationary: bool = False
+    holding: bool = False
+    """The landed mode held the estimate on the last tick (so the next prediction keeps the position)."""
+    last_aided_s: float = math.nan
+    """State time of the last tick that fused an aiding sample (NaN: none yet)."""
     landed_reference: tuple = ()
     """The world specific force the landed mode started with (empty when not landed)."""
     ground_hold_ticks: int = 0
@@ -470,31 +475,34 @@ class StrapdownEstimator(ABC):
         return reset[0], reset[1], True
 
     def _landed_mode(self, state: EstimatorState, nominal, covariance, imu: ImuRecord, adm: ImuAdmission,
-                     rejecting: bool):
+                     rejecting: bool, aided: bool):
         """The stationary (landed) mode (:class:`~estimators.config.StationaryDetection`) after a usable IMU
-        sample: a :class:`Landed` (the state with the velocity held at zero, the detector's memory).
+        sample: a :class:`Landed` (the state, with the velocity held at zero when the mode holds it, and the
+        detector's memory).
 
-        ``rejecting``: an aiding source is in a run of gate rejections: the aiding disagrees with the estimate,
-        so a landing is neither entered nor kept (a slow flight near the ground looks like rest to an IMU).
+        The detector runs always; the mode *holds* the estimate only when the vehicle is landed and something
+        is wrong: an aiding source is in a run of gate rejections (``rejecting``), no aiding sample was fused
+        for the stale timeout (``aided`` False), or the specific force dropped below its landed value by 4
+        sigma (an accelerometer fault: a resting vehicle cannot accelerate into the ground). While the aiding
+        is accepted the filter is left alone, so a healthy run is unchanged.
         """
         cfg = self.config.stationary
         if not cfg.enabled:
             return Landed(nominal, covariance, (), False, (), False)
         if not adm.usable:
-            return Landed(nominal, covariance, state.imu_window, state.stationary and not rejecting,
-                          state.landed_reference if not rejecting else (), False)
+            return Landed(nominal, covariance, state.imu_window, state.stationary, state.landed_reference, False)
         w, f = imu.angular_velocity_body, imu.specific_force_body
         x = nominal
         window = (state.imu_window + ((*w.tolist(), *f.tolist(), *x[VELOCITY].tolist()),))[-self._window_length:]
         up = self._plane.normal_world
         height = float(up @ x[POSITION]) - self._plane.offset_m
-        if rejecting or (not state.stationary and (height > cfg.maximum_height_m
-                                                   or len(window) < self._window_length)):
+        if not state.stationary and (height > cfg.maximum_height_m or len(window) < self._window_length):
             return Landed(nominal, covariance, window, False, (), False)  # flying: the cheap tests first
         sigma = self._accel_sigma
         sigma_w = float(np.max(sigma))
         R = quaternion.to_matrix(x[ATTITUDE])
         a = np.array(window)
+        drop = False
         if state.stationary:
             # landed: only a push off the ground, a horizontal shove or a rotation ends it, seen in the newest
             # sample (4 sigma) or in the mean of the last few (3 sigma of that mean); a drop of the specific
@@ -507,6 +515,7 @@ class StrapdownEstimator(ABC):
                 vertical = float(up @ change)
                 horizontal = float(np.linalg.norm(change - vertical * up))
                 landed = landed and vertical <= k * sigma_w and horizontal <= k * math.sqrt(2.0) * sigma_w
+                drop = drop or vertical < -k * sigma_w
             rate = np.abs(recent[:, 0:3].mean(axis=0) - x[GYRO_BIAS])
             landed = (landed and bool(np.all(rate <= cfg.gyroscope_limit_rad_s))
                       and bool(np.all(np.abs(w - x[GYRO_BIAS]) <= cfg.gyroscope_limit_rad_s + 4.0 * self._gyro_sigma)))
@@ -523,18 +532,26 @@ class StrapdownEstimator(ABC):
             reference = tuple((R @ a[:, 3:6].mean(axis=0)).tolist()) if landed else ()
         if not landed:
             return Landed(nominal, covariance, window, False, (), False)
+        if not (rejecting or not aided or drop):
+            return Landed(nominal, covariance, window, True, reference, False)
         x1 = np.array(nominal)
         x1[VELOCITY] = 0.0  # the vehicle rests: what the IMU made of the velocity is its error
         return Landed(checks.readonly(x1), covariance, window, True, reference, True)
 
     @staticmethod
     def _held_on_ground(state: EstimatorState, nominal):
-        """While landed, a prediction does not move the position (the vehicle rests): the previous one is kept."""
-        if not state.stationary:
+        """While the landed mode holds, a prediction does not move the position (the vehicle rests)."""
+        if not state.holding:
             return nominal
         x = np.array(nominal, dtype=float)
         x[POSITION] = state.nominal[POSITION]
         return checks.readonly(x)
+
+    def _aided(self, state: EstimatorState, fused: bool, time_s: float):
+        """``(last_aided_s, aided)``: when an aiding sample was last fused, and whether within the stale timeout."""
+        last = time_s if fused else state.last_aided_s
+        return last, math.isfinite(last) and math.isfinite(time_s) and \
+            time_s - last <= self.config.recovery.aiding_stale_timeout_s + 1e-9
 
     def _recovery_status(self, adm: ImuAdmission, integrated: bool, reset_source: int, stationary: bool,
                          held: bool, ground_hold_ticks: int, reports, runs: RejectionRuns) -> dict:

@@ -326,6 +326,7 @@ class UkfEstimator(StrapdownEstimator):
         reset_source = Source.NONE
         window, stationary, hold_count = s.imu_window, s.stationary, s.ground_hold_ticks
         reference = s.landed_reference
+        last_aided = s.last_aided_s
         time_s = adm.time_s
         if reset or not s.initialized:
             init = self._initial_state(aiding, first_fix=False)
@@ -364,7 +365,8 @@ class UkfEstimator(StrapdownEstimator):
         if report.source != Source.NONE:
             tally_correction(report, src_c, ratios, accepted, rejected)
         if initialized and s.initialized and not reset:
-            landed = self._landed_mode(s, x, P, imu, adm, runs.rejecting)
+            last_aided, aided = self._aided(s, bool(flags), time_s)
+            landed = self._landed_mode(s, x, P, imu, adm, runs.rejecting, aided)
             x, P, window, stationary, reference = landed.nominal, landed.covariance, landed.window, \
                 landed.stationary, landed.reference
             held = landed.held
@@ -390,7 +392,8 @@ class UkfEstimator(StrapdownEstimator):
             held_angular_velocity=adm.held_w, held_specific_force=adm.held_f, held_timestamp_s=adm.held_t,
             accepted_counts=tuple(accepted), rejected_counts=tuple(rejected), invalid_counts=tuple(invalid),
             test_ratios=tuple(ratios), tick_count=s.tick_count + 1, status=status,
-            time_s=time_s, imu_window=window, stationary=stationary, landed_reference=reference,
+            time_s=time_s, imu_window=window, stationary=stationary, landed_reference=reference, holding=held,
+            last_aided_s=last_aided,
             ground_hold_ticks=hold_count,
             **runs.state_fields(),
             last_reports=tuple(reports),

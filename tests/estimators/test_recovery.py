@@ -77,7 +77,8 @@ def test_landed_mode_holds_the_vertical_estimate_through_an_accelerometer_fault(
     """-2 m/s^2 on the accelerometer's z for 2 s while the vehicle rests at z = 0.1 m: without the landed
     mode and the reset policy the estimate sinks metres below the ground while the gate rejects a hundred
     valid fixes in a row (the finding); the velocity reset alone bounds it to a metre; with the landed mode
-    the estimate stays within 0.2 m of the truth and no fix is rejected."""
+    the estimate stays within 0.2 m of the truth and no fix is rejected. Without the fault, the landed mode
+    changes nothing."""
     fault = lambda t: np.array([0.0, 0.0, -2.0]) if 5.0 <= t < 7.0 else np.zeros(3)  # noqa: E731
     no_reset = ResetPolicy(rejection_time_s=1e9, velocity_rejection_time_s=1e9)
     off = at_rest(cls, config(stationary=StationaryDetection(enabled=False), reset=no_reset), 12.0,
@@ -93,7 +94,14 @@ def test_landed_mode_holds_the_vertical_estimate_through_an_accelerometer_fault(
     assert np.max(np.abs(z_on - 0.1)) < 0.2
     last = on[-1][2]
     assert last.rejected_counts[2] == 0 and last.stationary
-    assert last.ground_hold_ticks > 0.9 * (12.0 - 0.5) / T  # landed from the first full window on
+    quiet = at_rest(cls, config(), 4.0)
+    unwatched = at_rest(cls, config(stationary=StationaryDetection(enabled=False)), 4.0)
+    assert quiet[-1][2].stationary and quiet[-1][2].ground_hold_ticks == 0
+    np.testing.assert_array_equal([x for _, x, _ in quiet], [x for _, x, _ in unwatched])
+    # landed from the first full window on, but held only while the accelerometer shows the resting vehicle
+    # falling (the 2 s of the fault): with the GPS accepted and the IMU sane the filter is left alone
+    assert sum(s.stationary for _, _, s in on) > 0.9 * (12.0 - 0.5) / T
+    assert 0.9 * 2.0 / T <= last.ground_hold_ticks <= 1.2 * 2.0 / T
 
 
 # --- adopts a bias, then rejects the truth ----------------------------------------------------------------
