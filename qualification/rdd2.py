@@ -378,10 +378,10 @@ def velocity_consistency(built, trace: Trace, mask: np.ndarray) -> dict:
     """The mean velocity NEES (3 dof) over ``mask``'s estimator ticks with its band at 1 % (reported, not judged).
 
     Its errors decorrelate within a second, so one run pins it down sharply (about 50 effectively
-    independent ticks against 9 for the 6-dof NEES). Over 24 seeds it sits about 8 % above 3: a small
-    velocity excess shared by both filters that is neither the estimate's time tag, the held IMU sample
-    (a trapezoidal input changes it by under 1 %) nor a GPS noise mismatch (the NIS is 1.00); until it is
-    explained it is reported rather than judged.
+    independent ticks against 8 for the 6-dof NEES), and it is the statistic that shows a ground contact
+    (an impulse between two IMU samples) most. Over 24 ESKF seeds, airborne, it is 3.12 (sd 0.42 against
+    the 0.35 its effective ticks predict, up to 4.5): consistent on average but with a heavier tail than
+    its band allows, so it is reported rather than judged.
     """
     rows = _estimator_rows(built, trace, mask)
     e, P, _ = estimation_errors(built, trace, rows)
