@@ -10,8 +10,22 @@ four box corners (1.1 m), tilt (45 deg), landing altitude, speed and position,
 and the navigation error while flying (0.5 m; 2.0 m with optical flow). Truth
 runs also check that the feedback is the truth and differs from the unused
 estimator; aided runs that the estimate stays valid, the selected aid is fused,
-the feedback is the estimate, the generated noise has its declared variance
-(ratio in [0.7, 1.3]) and is white, and NEES/NIS lie in their bands.
+the feedback is the estimate, the generated noise has its declared variance and
+is white, and NEES/NIS lie in their bands.
+
+The statistical criteria (noise variance and whiteness, NEES, NIS and their
+coverages) have bands a consistent filter passes on at least 99 % of runs
+(:mod:`qualification.consistency`: chi-square bands from the effectively
+independent samples, Bonferroni over the mission's criteria); the NEES compares
+the estimate with the truth at the estimate's own timestamp and, like the NIS, is
+judged while the vehicle flies (:func:`airborne`).
+
+Fault missions (``[faults.<name>]`` tables) get per fault window
+(:func:`fault_checks`): the window named, the navigation error in it under its
+dead-reckoning bound (:func:`dead_reckoning_bound`) and back under the
+navigation limit within :data:`FAULT_RECOVERY_S`; the navigation-error and
+statistical criteria then judge the rest of the flight, and the cross-mission
+comparisons leave fault missions out.
 """
 
 from __future__ import annotations
