@@ -44,19 +44,63 @@ Resolved points (where estimation.md leaves a choice open)
   dof); the pure correction functions default to 0 (disabled), as the reference's.
 * Status additions: cumulative per-sensor accepted / rejected / invalid counts
   and the innovation test ratio ``NIS / (gate m)`` of each source's last attempt.
+
+Time, recovery and the landed mode (shared by both filters)
+-----------------------------------------------------------
+* **IMU time.** The state is valid at the timestamp of the last IMU sample it
+  integrated (the published estimate carries it). A fresh valid sample stamped
+  ``t`` is integrated over ``t - t_state`` (within 1 ppm of the configured
+  period: the period, so a regular stream gives the same numbers as a fixed
+  period; longer intervals in equal steps of at most the period); the first
+  sample after an initialisation, and a sample whose stamp does not advance or
+  jumps by more than :data:`MAXIMUM_IMU_GAP_S`, use the configured period
+  (``imu_interval_s`` in the status says what was integrated). A fresh sample
+  that is invalid or not finite is rejected and counted, and the filter *coasts*
+  over its interval on the last finite sample (the held payload) instead of
+  freezing the state; a sample that is not fresh integrates nothing.
+* **GPS parts.** When the gate refuses a joint GPS fix, its velocity and then
+  its position are tried alone (each against the gate), so a position jump does
+  not also throw away the velocity.
+* **Persistent rejection** (:class:`~estimators.config.ResetPolicy`): after a run
+  of gate rejections of one source the filter resets the components that source
+  measures to it, with the sample's covariance; counted (``reset_counts``) and
+  reported (``reset_source``).
+* **Landed mode** (:class:`~estimators.config.StationaryDetection`): while the
+  IMU shows no motion and the estimate is within a few decimetres of the terrain
+  (or below it), and the aiding is refused or absent or the accelerometer shows
+  a resting vehicle falling, a prediction keeps the position and the velocity is
+  set to zero: the estimate is held on the ground (the covariance is not shrunk:
+  a held value is no measurement). With the aiding accepted it is left alone.
+* **Innovation statistics.** Per aiding source the status keeps the last
+  attempt's outcome, NIS, gate limit and largest normalised residual with its
+  row, and the current run of gate rejections: why a sample was rejected.
 """
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
+from collections import namedtuple
 from dataclasses import dataclass, fields
 
 import numpy as np
 
-from geometry import checks
+from geometry import checks, quaternion
 
 from .config import EstimatorConfig
-from .error_state import ACCEL_BIAS, FINITE_LIMIT, GYRO_BIAS, TANGENT_LENGTH, nominal_finite, nominal_vector
+from .error_state import (
+    ACCEL_BIAS,
+    ATTITUDE,
+    ERR_POSITION,
+    ERR_VELOCITY,
+    FINITE_LIMIT,
+    GYRO_BIAS,
+    POSITION,
+    TANGENT_LENGTH,
+    VELOCITY,
+    nominal_finite,
+    nominal_vector,
+)
 from .records import (
     AIDING,
     AIDING_BY_RECORD,
@@ -67,7 +111,15 @@ from .records import (
     OpticalFlowRecord,
     aiding_records,
 )
-from .status import NOT_ATTEMPTED, CorrectionReport, EstimatorStatus, navigation_estimate
+from .status import (
+    NOT_ATTEMPTED,
+    CorrectionReport,
+    EstimatorStatus,
+    Outcome,
+    correction_flags,
+    navigation_estimate,
+    report_fields,
+)
 
 _readonly = checks.readonly
 
@@ -100,12 +152,97 @@ class EstimatorState:
     test_ratios: tuple = (0.0,) * len(AIDING)
     tick_count: int = 0
     status: EstimatorStatus = EstimatorStatus()
+    time_s: float = math.nan
+    """The validity time of the state: the timestamp of the last IMU sample integrated (NaN: none yet)."""
+    imu_window: tuple = ()
+    """The last finite IMU samples ``(w_x, w_y, w_z, f_x, f_y, f_z)`` with the estimated velocity after each
+    (``v_x, v_y, v_z``), for the stationary detection."""
+    stationary: bool = False
+    holding: bool = False
+    """The landed mode held the estimate on the last tick (so the next prediction keeps the position)."""
+    last_aided_s: float = math.nan
+    """State time of the last tick that fused an aiding sample (NaN: none yet)."""
+    landed_reference: tuple = ()
+    """The world specific force the landed mode started with (empty when not landed)."""
+    ground_hold_ticks: int = 0
+    gate_runs: tuple = (0,) * len(AIDING)
+    """Consecutive gate rejections of what each aiding source measures of the position (table order) since
+    its last acceptance or reset."""
+    gate_run_start_s: tuple = (math.nan,) * len(AIDING)
+    """State time of the first rejection of each run (NaN: no run)."""
+    velocity_runs: tuple = (0,) * len(AIDING)
+    """The same for the velocity (GPS velocity, optical flow)."""
+    velocity_run_start_s: tuple = (math.nan,) * len(AIDING)
+    reset_counts: tuple = (0,) * len(AIDING)
+    last_reports: tuple = (NOT_ATTEMPTED,) * len(AIDING)
+    """The last attempted correction of each aiding source."""
 
     def __deepcopy__(self, memo):
         return self
 
     def __copy__(self):
         return self
+
+class RejectionRuns:
+    """The runs of gate rejections of one tick, per aiding source, of the position and of the velocity a
+    source measures, and the reset counts (a mutable working copy of the state's, for one tick)."""
+
+    def __init__(self, state: EstimatorState):
+        self.position = list(state.gate_runs)
+        self.position_start = list(state.gate_run_start_s)
+        self.velocity = list(state.velocity_runs)
+        self.velocity_start = list(state.velocity_run_start_s)
+        self.resets = list(state.reset_counts)
+
+    def clear(self) -> None:
+        n = len(AIDING)
+        self.position, self.position_start = [0] * n, [math.nan] * n
+        self.velocity, self.velocity_start = [0] * n, [math.nan] * n
+
+    @staticmethod
+    def _book(runs, starts, i, evidence, time_s):
+        if evidence < 0:
+            runs[i], starts[i] = 0, math.nan
+        elif evidence > 0:
+            runs[i] += 1
+            if runs[i] == 1 or not math.isfinite(starts[i]):
+                starts[i] = time_s
+
+    def book(self, i: int, evidence, time_s: float) -> None:
+        """Book ``(position, velocity)`` evidence of source ``i`` (+1 gate rejection, -1 acceptance, 0 neither)."""
+        self._book(self.position, self.position_start, i, evidence[0], time_s)
+        self._book(self.velocity, self.velocity_start, i, evidence[1], time_s)
+
+    def long(self, i: int, policy, time_s: float) -> bool:
+        """Whether a run of source ``i`` calls for a reset (:class:`~estimators.config.ResetPolicy`)."""
+        def lasted(runs, starts, limit_s):
+            if runs[i] == 0:
+                return False
+            if policy.rejections > 0 and runs[i] >= policy.rejections:
+                return True
+            return math.isfinite(time_s) and time_s - starts[i] >= limit_s - 1e-9
+        return (lasted(self.position, self.position_start, policy.rejection_time_s)
+                or lasted(self.velocity, self.velocity_start, policy.velocity_rejection_time_s))
+
+    def reset(self, i: int) -> None:
+        self.position[i], self.position_start[i] = 0, math.nan
+        self.velocity[i], self.velocity_start[i] = 0, math.nan
+        self.resets[i] += 1
+
+    @property
+    def rejecting(self) -> bool:
+        """A run is going on for some source."""
+        return any(self.position) or any(self.velocity)
+
+    def state_fields(self) -> dict:
+        return dict(gate_runs=tuple(self.position), gate_run_start_s=tuple(self.position_start),
+                    velocity_runs=tuple(self.velocity), velocity_run_start_s=tuple(self.velocity_start),
+                    reset_counts=tuple(self.resets))
+
+    def status_fields(self) -> dict:
+        return dict(gate_rejection_runs=tuple(self.position), velocity_rejection_runs=tuple(self.velocity),
+                    reset_counts=tuple(self.resets))
+
 
 # --- the estimator interface -------------------------------------------------------------------
 
@@ -119,13 +256,19 @@ class StrapdownEstimator(ABC):
     (``mocap``, ``gps``, ``optical_flow``). ``predict(imu)`` and
     ``correct(record)`` are the bare filter operations on the current state. The
     persistent state is one immutable :class:`EstimatorState` (``snapshot`` /
-    ``restore``). Each filter implements ``_predict``, ``_step`` and one
-    correction method per aiding sensor (the table's ``correct`` name).
+    ``restore``). Each filter implements ``_predict``, ``_step``, one
+    correction method per aiding sensor (the table's ``correct`` name; GPS through
+    ``_gps_correction``, which the landed mode and the reset share), and may
+    override ``_hold``; the IMU intervals, coasting, GPS parts, the reset policy and
+    the landed mode are shared here (module docstring).
     """
 
     name = "strapdown"
     step_modes: dict = {}
     """``{sensor: correction modes a tick may use}``; a sensor not listed may use every mode."""
+
+    partial_modes: dict = {"gps": {"joint": ("velocity", "position")}}
+    """``{sensor: {mode: parts}}``: the parts a tick tries alone, in order, when the gate refuses ``mode``."""
 
     def __init__(self, config: EstimatorConfig | None = None):
         if config is None:
@@ -134,6 +277,10 @@ class StrapdownEstimator(ABC):
             raise ValueError(f"config must be an EstimatorConfig, got {config!r}")
         self.config = config
         self.sample_period_s = config.sample_period_s
+        st = config.stationary
+        self._window_length = max(3, int(round(st.window_s / config.sample_period_s)))
+        self._accel_sigma = np.sqrt(np.diagonal(config.process_noise.accelerometer_m2_s3) / config.sample_period_s)
+        self._gyro_sigma = np.sqrt(np.diagonal(config.process_noise.gyroscope_rad2_s) / config.sample_period_s)
         self._gravity = config.gravity_world_m_s2
         self._gate = config.innovation_gate
         self._plane = config.terrain_plane
@@ -183,12 +330,18 @@ class StrapdownEstimator(ABC):
         """``(nominal, covariance, CorrectionReport)``; ``mode`` ``pose``."""
 
     @abstractmethod
-    def _correct_gps(self, nominal, covariance, record, gate: float, mode: str):
-        """``mode`` in ``joint``, ``position``, ``velocity``."""
-
-    @abstractmethod
     def _correct_flow(self, nominal, covariance, record, gate: float, mode: str):
         """The seed-era 3-row optical-flow correction (``mode`` ``flow``)."""
+
+    @abstractmethod
+    def _gps_correction(self, nominal, covariance, record, position_covariance, velocity_covariance, gate: float,
+                        mode: str):
+        """The GPS correction with these world covariances (``_correct_gps`` with the configured overrides)."""
+
+    def _correct_gps(self, nominal, covariance, record, gate: float, mode: str):
+        """``mode`` in ``joint``, ``position``, ``velocity``."""
+        Sp, Sv = self._measurement_covariances_gps(record)
+        return self._gps_correction(nominal, covariance, record, Sp, Sv, gate, mode)
 
     def _correct_with(self, index: int, nominal, covariance, record, gate: float, mode: str):
         """The correction of aiding sensor ``index`` (table order): ``(nominal, covariance, CorrectionReport)``."""
@@ -200,6 +353,213 @@ class StrapdownEstimator(ABC):
         allowed = self.step_modes.get(AIDING_SENSORS[index].name)
         return mode if allowed is None or mode in allowed else None
 
+    # -- shared tick pieces: time, coasting, GPS parts, persistent-rejection reset, landed mode --
+
+    def _hold(self, covariance, dt: float):
+        """The covariance after ``dt`` without any IMU payload (the ESKF's ``holdCovariance``)."""
+        return covariance
+
+    def _propagate(self, nominal, covariance, interval_s: float, angular_velocity, specific_force):
+        """``(nominal, covariance, ok)`` after ``interval_s`` of held input, in equal steps of at most the period."""
+        x, P = nominal, covariance
+        n, h = _steps(interval_s, self.sample_period_s)
+        for _ in range(n):
+            x1, P1, ok = self._predict(x, P, angular_velocity, specific_force, h)
+            if not ok:
+                return nominal, covariance, False
+            x, P = x1, P1
+        return x, P, True
+
+    def _coast(self, state: EstimatorState, nominal, covariance, adm: ImuAdmission):
+        """A fresh sample that cannot be used: coast over its interval on the held payload (hold without one)."""
+        if math.isfinite(state.time_s):
+            x, P, ok = self._propagate(nominal, covariance, adm.interval_s, adm.held_w, adm.held_f)
+            if ok:
+                return x, P
+        return nominal, self._hold(covariance, adm.interval_s)
+
+    def _initial_state(self, aiding, first_fix: bool):
+        """``(nominal, seeded)`` of an initialisation, or None while waiting for the first fix.
+
+        ``first_fix`` (or :attr:`~estimators.config.EstimatorConfig.initialize_on_first_fix`): position from
+        the first usable aiding sample (mocap attitude, GPS velocity too), else the configuration.
+        """
+        c = self.config
+        seed = next(((rec, found) for rec in aiding for found in (rec.seed(),) if found is not None), None)
+        if seed is None and c.initialize_on_first_fix:
+            return None
+        p, q, v = c.initial_position_world_m, c.initial_attitude, c.initial_velocity_world_m_s
+        if seed is not None and (first_fix or c.initialize_on_first_fix):
+            rec, (p, q_seed) = seed
+            q = q if q_seed is None else q_seed
+            if (c.initialize_on_first_fix and isinstance(rec, GpsRecord) and rec.velocity_valid
+                    and bool(np.all(np.abs(rec.velocity_world) < FINITE_LIMIT))):
+                v = rec.velocity_world
+        x = nominal_vector(p, v, q, c.initial_gyroscope_bias_body_rad_s, c.initial_accelerometer_bias_body_m_s2)
+        return checks.readonly(x), seed is not None and (first_fix or c.initialize_on_first_fix)
+
+    def _fuse(self, index: int, nominal, covariance, record, mode: str):
+        """One aiding correction, then its parts alone when the gate refused it.
+
+        Returns ``(nominal, covariance, report, flags, evidence)``: the primary attempt's report, the status
+        flags of what was fused, and the ``(position, velocity)`` evidence for the reset policy (+1 a gate
+        rejection of that part of what the source measures, -1 its acceptance, 0 neither: bad data, or a
+        part the source does not measure).
+        """
+        x, P, rep = self._correct_with(index, nominal, covariance, record, self._gate, mode)
+        flags = correction_flags(rep, mode)
+        verdict = -1 if rep.accepted else (1 if _gate_rejected(rep) else 0)
+        measures = _MEASURES.get(mode, ("position",))
+        evidence = {part: verdict for part in measures}
+        if _gate_rejected(rep):
+            for part in self.partial_modes.get(AIDING_SENSORS[index].name, {}).get(mode, ()):
+                x2, P2, part_rep = self._correct_with(index, x, P, record, self._gate, part)
+                if part_rep.accepted:
+                    x, P = x2, P2
+                    flags.update(correction_flags(part_rep, part))
+                    evidence[part] = -1
+        return x, P, rep, flags, (evidence.get("position", 0), evidence.get("velocity", 0))
+
+    def _reset_to(self, nominal, covariance, record, mode: str):
+        """``(nominal, covariance)`` set to what ``record`` measures, or None when it cannot be used.
+
+        GPS: position and/or velocity (by ``mode``); mocap: position; optical flow: the planar body velocity
+        (the body-vertical velocity kept). The set components take the sample's covariance in the filter's
+        body-local tangent axes times ``reset.variance_scale`` and lose every correlation; the rest is kept.
+        """
+        x = np.array(nominal, dtype=float)
+        P = np.array(covariance, dtype=float)
+        R = quaternion.to_matrix(x[ATTITUDE])
+        scale = self.config.reset.variance_scale
+        blocks = []
+        if isinstance(record, GpsRecord):
+            Sp, Sv = self._measurement_covariances_gps(record)
+            if mode in ("joint", "position"):
+                blocks.append((ERR_POSITION, POSITION, record.position_world, R.T @ Sp @ R))
+            if mode in ("joint", "velocity"):
+                blocks.append((ERR_VELOCITY, VELOCITY, record.velocity_world, R.T @ Sv @ R))
+        elif isinstance(record, MocapRecord):
+            Sp, _ = self._measurement_covariances_mocap(record)
+            blocks.append((ERR_POSITION, POSITION, record.position_world, R.T @ Sp @ R))
+        else:
+            Sv, _ = self._measurement_covariances_flow(record)
+            v_body = R.T @ x[VELOCITY]
+            v_body[0:2] = record.velocity_body
+            cov = np.array(P[ERR_VELOCITY, ERR_VELOCITY])
+            cov[0:2, :] = 0.0
+            cov[:, 0:2] = 0.0
+            cov[0:2, 0:2] = Sv
+            blocks.append((ERR_VELOCITY, VELOCITY, R @ v_body, cov))
+        for err, nom, value, cov in blocks:
+            value = np.asarray(value, dtype=float)
+            cov = np.asarray(cov, dtype=float)
+            if not (np.all(np.abs(value) < FINITE_LIMIT) and np.all(np.abs(cov) < FINITE_LIMIT)):
+                return None
+            x[nom] = value
+            P[err, :] = 0.0
+            P[:, err] = 0.0
+            P[err, err] = scale * 0.5 * (cov + cov.T)
+        return checks.readonly(x), checks.readonly(P)
+
+    def _reset_policy(self, index: int, nominal, covariance, record, mode: str, evidence, runs: RejectionRuns,
+                      time_s: float):
+        """Book one attempt into the source's gate-rejection runs and reset to the sample when a run is long
+        enough (:class:`~estimators.config.ResetPolicy`). Returns ``(nominal, covariance, reset)``."""
+        runs.book(index, evidence, time_s)
+        if not runs.long(index, self.config.reset, time_s):
+            return nominal, covariance, False
+        reset = self._reset_to(nominal, covariance, record, mode)
+        if reset is None:
+            return nominal, covariance, False
+        runs.reset(index)
+        return reset[0], reset[1], True
+
+    def _landed_mode(self, state: EstimatorState, nominal, covariance, imu: ImuRecord, adm: ImuAdmission,
+                     rejecting: bool, aided: bool):
+        """The stationary (landed) mode (:class:`~estimators.config.StationaryDetection`) after a usable IMU
+        sample: a :class:`Landed` (the state, with the velocity held at zero when the mode holds it, and the
+        detector's memory).
+
+        The detector runs always; the mode *holds* the estimate only when the vehicle is landed and something
+        is wrong: an aiding source is in a run of gate rejections (``rejecting``), no aiding sample was fused
+        for the stale timeout (``aided`` False), or the specific force dropped below its landed value by 4
+        sigma (an accelerometer fault: a resting vehicle cannot accelerate into the ground). While the aiding
+        is accepted the filter is left alone, so a healthy run is unchanged.
+        """
+        cfg = self.config.stationary
+        if not cfg.enabled:
+            return Landed(nominal, covariance, (), False, (), False)
+        if not adm.usable:
+            return Landed(nominal, covariance, state.imu_window, state.stationary, state.landed_reference, False)
+        w, f = imu.angular_velocity_body, imu.specific_force_body
+        x = nominal
+        window = (state.imu_window + ((*w.tolist(), *f.tolist(), *x[VELOCITY].tolist()),))[-self._window_length:]
+        up = self._plane.normal_world
+        height = float(up @ x[POSITION]) - self._plane.offset_m
+        if not state.stationary and (height > cfg.maximum_height_m or len(window) < self._window_length):
+            return Landed(nominal, covariance, window, False, (), False)  # flying: the cheap tests first
+        sigma = self._accel_sigma
+        sigma_w = float(np.max(sigma))
+        R = quaternion.to_matrix(x[ATTITUDE])
+        a = np.array(window)
+        drop = False
+        if state.stationary:
+            # landed: only a push off the ground, a horizontal shove or a rotation ends it, seen in the newest
+            # sample (4 sigma) or in the mean of the last few (3 sigma of that mean); a drop of the specific
+            # force below its landed value cannot be a motion into the ground (an accelerometer fault)
+            recent = a[-_RECENT:]
+            ref = np.asarray(state.landed_reference)
+            landed = True
+            for fb, k in ((f, 4.0), (recent[:, 3:6].mean(axis=0), 3.0 / math.sqrt(len(recent)))):
+                change = R @ fb - ref
+                vertical = float(up @ change)
+                horizontal = float(np.linalg.norm(change - vertical * up))
+                landed = landed and vertical <= k * sigma_w and horizontal <= k * math.sqrt(2.0) * sigma_w
+                drop = drop or vertical < -k * sigma_w
+            rate = np.abs(recent[:, 0:3].mean(axis=0) - x[GYRO_BIAS])
+            landed = (landed and bool(np.all(rate <= cfg.gyroscope_limit_rad_s))
+                      and bool(np.all(np.abs(w - x[GYRO_BIAS]) <= cfg.gyroscope_limit_rad_s + 4.0 * self._gyro_sigma)))
+            reference = state.landed_reference
+        else:
+            rate = np.abs(a[:, 0:3].mean(axis=0) - x[GYRO_BIAS])
+            spread = a[:, 3:6].std(axis=0, ddof=1)
+            jump = np.abs(a[-1, 3:6] - a[:-1, 3:6].mean(axis=0))
+            landed = (bool(np.all(rate <= cfg.gyroscope_limit_rad_s))
+                      and bool(np.all(spread <= cfg.accelerometer_std_factor * sigma))
+                      and bool(np.all(jump <= 4.0 * sigma * math.sqrt(1.0 + 1.0 / (len(window) - 1))))
+                      and height <= cfg.maximum_height_m
+                      and float(np.linalg.norm(a[:, 6:9].mean(axis=0))) <= cfg.maximum_speed_m_s)
+            reference = tuple((R @ a[:, 3:6].mean(axis=0)).tolist()) if landed else ()
+        if not landed:
+            return Landed(nominal, covariance, window, False, (), False)
+        if not (rejecting or not aided or drop):
+            return Landed(nominal, covariance, window, True, reference, False)
+        x1 = np.array(nominal)
+        x1[VELOCITY] = 0.0  # the vehicle rests: what the IMU made of the velocity is its error
+        return Landed(checks.readonly(x1), covariance, window, True, reference, True)
+
+    @staticmethod
+    def _held_on_ground(state: EstimatorState, nominal):
+        """While the landed mode holds, a prediction does not move the position (the vehicle rests)."""
+        if not state.holding:
+            return nominal
+        x = np.array(nominal, dtype=float)
+        x[POSITION] = state.nominal[POSITION]
+        return checks.readonly(x)
+
+    def _aided(self, state: EstimatorState, fused: bool, time_s: float):
+        """``(last_aided_s, aided)``: when an aiding sample was last fused, and whether within the stale timeout."""
+        last = time_s if fused else state.last_aided_s
+        return last, math.isfinite(last) and math.isfinite(time_s) and \
+            time_s - last <= self.config.recovery.aiding_stale_timeout_s + 1e-9
+
+    def _recovery_status(self, adm: ImuAdmission, integrated: bool, reset_source: int, stationary: bool,
+                         held: bool, ground_hold_ticks: int, reports, runs: RejectionRuns) -> dict:
+        """The status fields of the shared recovery (module docstring)."""
+        return dict(imu_interval_s=adm.interval_s if integrated else 0.0, reset_source=int(reset_source),
+                    stationary=stationary, ground_hold_ticks=ground_hold_ticks, **report_fields(reports),
+                    **runs.status_fields())
+
     # -- bare operations on the current state --
 
     def initialize(self, position_world=None, attitude=None) -> None:
@@ -210,7 +570,8 @@ class StrapdownEstimator(ABC):
                            c.initial_attitude if attitude is None else attitude,
                            c.initial_gyroscope_bias_body_rad_s, c.initial_accelerometer_bias_body_m_s2)
         self._state = _replace(self._state, nominal=_readonly(x), covariance=self._initial_covariance,
-                               initialized=True)
+                               initialized=True, time_s=math.nan, imu_window=(), stationary=False,
+                               landed_reference=())
 
     def predict(self, imu: ImuRecord, dt: float | None = None) -> bool:
         """One held-input prediction over ``dt`` (default: the sample period) with this IMU sample; True on success.
@@ -318,12 +679,70 @@ def _replace(state: EstimatorState, **changes) -> EstimatorState:
     return EstimatorState(**kw)
 
 
-def admit_imu(state: EstimatorState, imu: ImuRecord):
-    """Step 1 of a tick for the IMU: ``(imu_finite, imu_usable, held_w, held_f, held_t)``."""
+MAXIMUM_IMU_GAP_S = 10.0
+"""An IMU interval longer than this is a clock jump, not a gap: the configured period is integrated instead."""
+PERIOD_TOLERANCE = 1e-6
+"""An IMU interval within this fraction of the configured period is the period."""
+
+_RECENT = 5
+"""The newest IMU samples whose mean the landed mode's exit tests."""
+
+Landed = namedtuple("Landed", "nominal covariance window stationary reference held")
+"""The landed mode after one tick: the state, the detector's IMU window, whether the vehicle is landed, the
+world specific force it landed with, and whether this tick held the estimate (velocity set to zero)."""
+
+ImuAdmission = namedtuple("ImuAdmission", "finite usable coast interval_s held_w held_f held_t time_s")
+"""Step 1 of a tick for the IMU: ``finite`` (valid with finite values), ``usable`` (and fresh: predict with
+it), ``coast`` (fresh but unusable: predict on the held payload), the interval to integrate, the held payload
+after this tick and the state time after it."""
+
+
+def imu_interval(state_time_s: float, timestamp_s: float, period_s: float) -> float:
+    """The IMU interval a sample stamped ``timestamp_s`` closes (module docstring): its stamp minus the state's,
+    or ``period_s`` for the first sample, a stamp that does not advance or one more than 10 s on."""
+    if not (math.isfinite(state_time_s) and abs(timestamp_s) < FINITE_LIMIT):
+        return period_s
+    dt = timestamp_s - state_time_s
+    if not 0.0 < dt <= MAXIMUM_IMU_GAP_S:
+        return period_s
+    return period_s if abs(dt - period_s) <= PERIOD_TOLERANCE * period_s else dt
+
+
+def admit_imu(state: EstimatorState, imu: ImuRecord, period_s: float) -> ImuAdmission:
+    """Step 1 of a tick for the IMU (:class:`ImuAdmission`)."""
     finite = imu.valid and imu.is_finite()
+    if not imu.fresh:
+        if finite:
+            return ImuAdmission(True, False, False, 0.0, imu.angular_velocity_body, imu.specific_force_body,
+                                imu.timestamp_s, state.time_s)
+        return ImuAdmission(False, False, False, 0.0, state.held_angular_velocity, state.held_specific_force,
+                            state.held_timestamp_s, state.time_s)
+    dt = imu_interval(state.time_s, imu.timestamp_s, period_s)
+    stamped = abs(imu.timestamp_s) < FINITE_LIMIT
+    if stamped and (not math.isfinite(state.time_s) or imu.timestamp_s > state.time_s):
+        t = imu.timestamp_s
+    else:
+        t = (state.time_s if math.isfinite(state.time_s) else 0.0) + dt
     if finite:
-        return True, imu.fresh, imu.angular_velocity_body, imu.specific_force_body, imu.timestamp_s
-    return False, False, state.held_angular_velocity, state.held_specific_force, state.held_timestamp_s
+        return ImuAdmission(True, True, False, dt, imu.angular_velocity_body, imu.specific_force_body,
+                            imu.timestamp_s, t)
+    return ImuAdmission(False, False, True, dt, state.held_angular_velocity, state.held_specific_force,
+                        state.held_timestamp_s, t)
+
+
+def _steps(dt: float, period_s: float):
+    """``(n, h)``: ``dt`` as ``n`` equal steps ``h`` of at most the period."""
+    n = max(1, math.ceil(dt / period_s - PERIOD_TOLERANCE))
+    return n, (period_s if n == 1 and dt == period_s else dt / n)
+
+
+_MEASURES = {"joint": ("position", "velocity"), "position": ("position",), "velocity": ("velocity",),
+             "pose": ("position",), "flow": ("velocity",)}
+"""What a correction mode measures, for the reset policy's runs."""
+
+
+def _gate_rejected(report) -> bool:
+    return report.outcome == Outcome.REJECTED_GATE
 
 
 def count_samples(state: EstimatorState, imu: ImuRecord, aiding: tuple, imu_finite: bool):

@@ -12,8 +12,22 @@ four box corners (1.1 m), tilt (45 deg), landing altitude, speed and position,
 and the navigation error while flying (0.5 m; 2.0 m with optical flow). Truth
 runs also check that the feedback is the truth and differs from the unused
 estimator; aided runs that the estimate stays valid, the selected aid is fused,
-the feedback is the estimate, the generated noise has its declared variance
-(ratio in [0.7, 1.3]) and is white, and NEES/NIS lie in their bands.
+the feedback is the estimate, the generated noise has its declared variance and
+is white, and NEES/NIS lie in their bands.
+
+The statistical criteria (noise variance and whiteness, NEES, NIS and their
+coverages) have bands a consistent filter passes on at least 99 % of runs
+(:mod:`qualification.consistency`: chi-square bands from the effectively
+independent samples, Bonferroni over the mission's criteria); the NEES compares
+the estimate with the truth at the estimate's own timestamp and, like the NIS, is
+judged while the vehicle flies (:func:`airborne`).
+
+Fault missions (``[faults.<name>]`` tables) get per fault window
+(:func:`fault_checks`): the window named, the navigation error in it under its
+dead-reckoning bound (:func:`dead_reckoning_bound`) and back under the
+navigation limit within :data:`FAULT_RECOVERY_S`; the navigation-error and
+statistical criteria then judge the rest of the flight, and the cross-mission
+comparisons leave fault missions out.
 """
 
 from __future__ import annotations
@@ -27,6 +41,7 @@ from diagrams import flight
 from estimators.status import ESTIMATOR_STATUS
 
 from . import artifacts, playback, reports
+from . import consistency as stats
 from .checks import Check, compare, condition, guarded, within
 from .traces import Trace, trajectory
 
@@ -35,11 +50,12 @@ CORNER_TOLERANCE_M = 1.1
 NAVIGATION_LIMIT_M = {"optical_flow": 2.0, "gps": 0.5, "truth": 0.5}
 BASELINE_LIMIT_M = {"optical_flow": 1.5, "gps": 0.75}
 ALGORITHM_LIMIT_M = {"optical_flow": 1.0, "gps": 0.75}
-VARIANCE_BAND = (0.70, 1.30)
-NEES_BAND = (0.65 * 6, 1.35 * 6)
-NIS_BAND = (0.70, 1.30)
-COVERAGE_BAND = (0.80, 0.995)
 CHI2_95 = {2: (0.0506356, 7.37776), 3: (0.215795, 9.34840), 6: (1.23734, 14.4494)}
+"""Two-sided 95 % intervals of chi2(m) (what a coverage counts samples inside)."""
+NEES_DOF = 6
+"""The NEES compares position and velocity (6 dof)."""
+VELOCITY_BLOCK = slice(3, 6)
+"""The velocity part of the error: its NEES decorrelates within a second, so one run tests it sharply."""
 
 
 def _xyz(trace: Trace, prefix: str) -> np.ndarray:
@@ -77,10 +93,14 @@ def mission_checks(name: str, built, trace: Trace) -> tuple[list[Check], dict]:
     estimate = _xyz(trace, "estimator.position_world")
     navigation = p if source == "truth" else estimate
     nav_error = np.linalg.norm(navigation - p, axis=1)
+    # the fault criteria judge the fault windows and the recovery after them; the others the rest
+    healthy = active & ~fault_mask(built, trace.time_s, FAULT_RECOVERY_S) if mission.faults else active
     motors = trace.columns_with_prefix("controller.rotor_command")
+    finite = _finite_outside_nan_faults(built, trace)
     checks = [
-        guarded(name, "finite_trace", lambda: condition(name, "finite_trace", bool(np.all(np.isfinite(trace.data))),
-                                                        f"{trace.data.size} samples")),
+        guarded(name, "finite_trace", lambda: condition(
+            name, "finite_trace", bool(np.all(finite)), f"{trace.data.size} samples" + (
+                "" if finite.size == trace.data.size else " (a NaN fault's sensor columns inside its window excepted)"))),
         guarded(name, "bounded_motors", lambda: condition(
             name, "bounded_motors", bool(np.min(motors) >= -1e-9 and np.max(motors) <= 1 + 1e-9),
             f"commands in [{np.min(motors):.4g}, {np.max(motors):.4g}], allowed [-1e-9, 1 + 1e-9]")),
@@ -96,7 +116,8 @@ def mission_checks(name: str, built, trace: Trace) -> tuple[list[Check], dict]:
         guarded(name, "landing_speed", lambda: compare(name, "landing_speed", abs(float(truth_v[-1, 2])), "<=", 0.50, "m/s")),
         guarded(name, "landing_position", lambda: compare(name, "landing_position", float(np.hypot(*p[-1, :2])), "<=", 1.0, "m")),
         guarded(name, "bounded_navigation_error", lambda: compare(
-            name, "bounded_navigation_error", float(np.max(nav_error[active])), "<=", NAVIGATION_LIMIT_M[source], "m")),
+            name, "bounded_navigation_error", float(np.max(nav_error[healthy])), "<=", NAVIGATION_LIMIT_M[source], "m",
+            detail="" if healthy is active else "outside the fault windows and their recovery time")),
     ]
     estimator_gap = float(np.max(np.linalg.norm(estimate - p, axis=1)))
     status = {f.name: trace.columns_with_prefix(f"estimator_status.{f.name}") for f in ESTIMATOR_STATUS.fields}
@@ -121,8 +142,12 @@ def mission_checks(name: str, built, trace: Trace) -> tuple[list[Check], dict]:
                 name, "feedback_is_estimate", float(np.max(np.abs(navigation - estimate))), "<=", 1e-9, "m")),
             compare(name, "feedback_is_not_truth", estimator_gap, ">=", 0.02, "m"),
         ]
-        checks += noise_checks(name, built, trace)
-        checks += consistency_checks(name, built, trace, active)
+        statistical = healthy & airborne(built, trace)
+        alpha = stats.FAMILY_ALPHA / statistical_criteria_count(built, trace, statistical)
+        checks += noise_checks(name, built, trace, alpha)
+        checks += consistency_checks(name, built, trace, statistical, alpha)
+    fault_list, fault_metrics = fault_checks(name, built, trace, active) if mission.faults else ([], [])
+    checks += fault_list
     metrics = {
         "max_navigation_error_m": float(np.max(nav_error[active])) if np.any(active) else float("nan"),
         "rms_navigation_error_m": float(np.sqrt(np.mean(nav_error[active] ** 2))) if np.any(active) else float("nan"),
@@ -131,20 +156,62 @@ def mission_checks(name: str, built, trace: Trace) -> tuple[list[Check], dict]:
         "final_position_m": p[-1].tolist(),
         "max_estimator_truth_gap_m": estimator_gap,
     }
+    if fault_metrics:
+        metrics["faults"] = fault_metrics
+    if source != "truth":
+        try:
+            metrics["velocity_consistency"] = velocity_consistency(built, trace, statistical)
+        except Exception as err:  # a metric never stops the report
+            metrics["velocity_consistency"] = {"error": f"{type(err).__name__}: {err}"}
     return checks, metrics
 
 
-def noise_checks(name: str, built, trace: Trace) -> list[Check]:
+def _gps_noise_rows(built, trace: Trace) -> np.ndarray:
+    """The rows at which the GPS took a fresh, valid, finite sample (its native ticks)."""
+    rows = _native_rows(trace, built.sensor_suite.gps.period_s)
+    rows = rows[trace.column("gps.timestamp_s")[rows] == trace.time_s[rows]]
+    fine = np.all(np.isfinite(_xyz(trace, "gps.position_world")[rows]), axis=1) & (trace.column("gps.valid")[rows] > 0.5)
+    return rows[fine & ~_faulted(built, trace.time_s[rows], "gps")]
+
+
+def _faulted(built, times, sensor: str) -> np.ndarray:
+    """True at the capture times inside a fault window of ``sensor`` (the mission's faults)."""
+    out = np.zeros(len(times), dtype=bool)
+    for fault in built.mission.faults.values():
+        if fault.sensor == sensor:
+            out |= (times >= fault.start_s - 1e-9) & (times < fault.end_s - 1e-9)
+    return out
+
+
+def statistical_criteria_count(built, trace: Trace, active: np.ndarray) -> int:
+    """How many statistical criteria :func:`noise_checks` and :func:`consistency_checks` evaluate (>= 1).
+
+    Each gets ``alpha = FAMILY_ALPHA / count`` (:mod:`qualification.consistency`).
+    """
+    count = 2  # nees_mean, nees_coverage
+    if built.mission.navigation_source == "gps" and built.sensor_suite.enable_sensor_noise:
+        count += 6 + 2  # variance ratios, lag-1 and cross correlation
+    rows = _estimator_rows(built, trace, active)
+    source, dims = _correction_rows(built, trace, rows)
+    for m in sorted(set(dims[dims > 0].astype(int))):
+        count += 2 if m in CHI2_95 else 1
+    return count
+
+
+def noise_checks(name: str, built, trace: Trace, alpha: float = stats.FAMILY_ALPHA / 12) -> list[Check]:
     """Variance ratios (against the covariances the sensors were built with) and whiteness of the aid's
-    generated noise at its native ticks."""
+    generated noise at its native ticks (outside its fault windows).
+
+    Bands for ``N`` independent samples at two-sided ``alpha``: the ratio ``chi2(N - 1) / (N - 1)``; the
+    largest of ``c`` sample correlations ``z_(1 - alpha / 2c) / sqrt(N)``.
+    """
     out = []
     mission = built.mission
     if mission.navigation_source == "gps":
         gps = built.sensor_suite.gps
-        period, prefix = gps.period_s, "gps"
+        prefix = "gps"
         declared = {"position": np.diag(gps.position_covariance_m2), "velocity": np.diag(gps.velocity_covariance_m2_s2)}
-        rows = _native_rows(trace, period)
-        rows = rows[trace.column("gps.timestamp_s")[rows] == trace.time_s[rows]]
+        rows = _gps_noise_rows(built, trace)
         series = {"position": _xyz(trace, "gps.position_world")[rows] - _xyz(trace, "plant.state.position_world")[rows],
                   "velocity": _xyz(trace, "gps.velocity_world")[rows] - _xyz(trace, "truth.velocity_world")[rows]}
     else:
@@ -152,52 +219,393 @@ def noise_checks(name: str, built, trace: Trace) -> list[Check]:
                           "optical-flow noise statistics are checked by the sensor tests (tests/systems/test_sensors.py)")]
     if not built.sensor_suite.enable_sensor_noise:
         return [condition(name, "noise_statistics", True, "noise disabled for this mission")]
+    n = len(rows)
+    band = stats.variance_ratio_band(n, alpha)
     for key, values in series.items():
         ratio = values.var(axis=0, ddof=1) / declared[key]
         for axis, r in zip("xyz", ratio):
-            out.append(within(name, f"{prefix}_{key}_{axis}_variance_ratio", float(r), *VARIANCE_BAND))
-    lag, cross = _whiteness(np.column_stack(list(series.values())))
-    bound = max(0.06, 3.0 / math.sqrt(len(rows) - 1))
-    out.append(compare(name, f"{prefix}_noise_lag1", lag, "<=", bound))
-    out.append(compare(name, f"{prefix}_noise_cross_correlation", cross, "<=", bound))
+            out.append(within(name, f"{prefix}_{key}_{axis}_variance_ratio", float(r), *band,
+                              detail=f"{n} samples, two-sided alpha {alpha:.2g}"))
+    columns = np.column_stack(list(series.values()))
+    lag, cross = _whiteness(columns)
+    c = columns.shape[1]
+    out.append(compare(name, f"{prefix}_noise_lag1", lag, "<=", stats.correlation_bound(n - 1, alpha / c),
+                       detail=f"max of {c} lag-1 correlations of {n} samples"))
+    pairs = c * (c - 1) // 2
+    out.append(compare(name, f"{prefix}_noise_cross_correlation", cross, "<=", stats.correlation_bound(n, alpha / pairs),
+                       detail=f"max of {pairs} cross correlations of {n} samples"))
     return out
 
 
-def consistency_checks(name: str, built, trace: Trace, active: np.ndarray) -> list[Check]:
-    """Mean 6-DoF NEES and its 95% coverage at the estimator ticks the filter was told; mean NIS per
-    innovation dimension."""
-    mission = built.mission
-    period = built.estimator.sample_period_s
-    rows = _native_rows(trace, period)
-    rows = rows[active[rows] & (trace.column("estimator.valid")[rows] > 0.5)]
-    P = trace.columns_with_prefix("estimator_covariance.covariance")[rows].reshape(-1, 6, 6)
-    R = trace.columns_with_prefix("estimator.rotation_world_body")[rows].reshape(-1, 3, 3)
-    dp = _xyz(trace, "plant.state.position_world")[rows] - _xyz(trace, "estimator.position_world")[rows]
-    dv = _xyz(trace, "truth.velocity_world")[rows] - _xyz(trace, "estimator.velocity_world")[rows]
-    e = np.concatenate([np.einsum("nji,nj->ni", R, dp), np.einsum("nji,nj->ni", R, dv)], axis=1)
-    nees = []
-    for ek, Pk in zip(e, P):
-        S = 0.5 * (Pk + Pk.T)
-        try:
-            nees.append(float(ek @ np.linalg.solve(S, ek)))
-        except np.linalg.LinAlgError:
-            continue
-    nees = np.array(nees)
-    lo, hi = CHI2_95[6]
-    out = [within(name, "nees_mean", float(np.mean(nees)), *NEES_BAND, detail=f"{len(nees)} ticks, 6 dof"),
-           within(name, "nees_coverage", float(np.mean((nees >= lo) & (nees <= hi))), *COVERAGE_BAND)]
-    expected = 3.0 if mission.navigation_source == "optical_flow" else 2.0
+AIRBORNE_CLEARANCE_M = 0.02
+"""The gear clears the ground by more than this: the vehicle flies."""
+AFTER_CONTACT_S = 0.5
+"""How long the statistics wait after a ground contact (the filter's velocity forgets an error in ~0.35 s)."""
+
+
+def airborne(built, trace: Trace) -> np.ndarray:
+    """Rows where the vehicle flies: its lowest gear point (truth) more than :data:`AIRBORNE_CLEARANCE_M` above the
+    ground, and at least :data:`AFTER_CONTACT_S` since it last was not.
+
+    The statistical criteria of the estimate are judged there only. On the ground the vehicle sits on springy
+    gear (at the start, and through the plan's final hold at the gear's resting height with the rotors on), and
+    the contact impulses between two IMU samples are outside the filter's model (white IMU noise about a held
+    sample): a single touchdown moved the mean velocity NEES of a seed from 3.2 to 4.0. The landing criteria
+    judge those phases.
+    """
+    params = built.vehicle.parameters
+    z = trace.column("plant.state.position_world.z")
+    roll, pitch = trace.column("truth.euler_rpy.roll"), trace.column("truth.euler_rpy.pitch")
+    # the third row of R = Rz(yaw) Ry(pitch) Rx(roll)
+    row2 = np.column_stack([-np.sin(pitch), np.sin(roll) * np.cos(pitch), np.cos(roll) * np.cos(pitch)])
+    heights = z[:, None] + row2 @ np.asarray(params.gear_points_m, dtype=float).T  # h_i = p_z + (R r_i)_z
+    flying = np.min(heights, axis=1) - params.ground_z_m > AIRBORNE_CLEARANCE_M
+    t = trace.time_s
+    last_contact = -np.inf
+    out = np.zeros(len(t), dtype=bool)
+    for k in range(len(t)):
+        if not flying[k]:
+            last_contact = t[k]
+        out[k] = flying[k] and t[k] - last_contact >= AFTER_CONTACT_S
+    return out
+
+
+def _estimator_rows(built, trace: Trace, active: np.ndarray) -> np.ndarray:
+    """The rows at the estimator's ticks while the mission is active and the estimate valid."""
+    rows = _native_rows(trace, built.estimator.sample_period_s)
+    return rows[active[rows] & (trace.column("estimator.valid")[rows] > 0.5)]
+
+
+def _correction_rows(built, trace: Trace, rows: np.ndarray):
+    """``(source, dimension)`` of the selected aid's corrections at ``rows`` (other sources: dimension 0)."""
+    from estimators.records import AIDING_BY_NAME
+
+    expected = int(AIDING_BY_NAME[built.mission.navigation_source].source)
     source = trace.column("estimator_status.correction_source")[rows]
     dims = trace.column("estimator_status.correction_dimension")[rows]
+    return source, np.where(source == expected, dims, 0.0)
+
+
+def estimation_errors(built, trace: Trace, rows: np.ndarray):
+    """``(e, P, t)``: the position and velocity error of the estimate in its body-local tangent axes, its
+    covariance and its validity time, at ``rows``.
+
+    The estimate published at a tick is the state at its own ``timestamp_s``: the IMU sample it integrated
+    up to, which is one tick older than the row (simultaneous discrete updates read the pre-event context,
+    so at ``t_k`` the estimator fuses the IMU and aiding samples captured at ``t_(k-1)``). The truth is
+    therefore taken at the estimate's timestamp (interpolated between rows; exact on a row), not at the
+    row's time: comparing with the row's truth adds the motion of one tick (2 cm at 1 m/s and 20 ms, the
+    size of the position sigma) to the error and inflated the mean NEES by a third.
+    """
+    t = trace.column("estimator.timestamp_s")[rows]
+    P = trace.columns_with_prefix("estimator_covariance.covariance")[rows].reshape(-1, 6, 6)
+    R = trace.columns_with_prefix("estimator.rotation_world_body")[rows].reshape(-1, 3, 3)
+    p_true = stats.truth_at(trace.time_s, _xyz(trace, "plant.state.position_world"), t)
+    v_true = stats.truth_at(trace.time_s, _xyz(trace, "truth.velocity_world"), t)
+    dp = p_true - _xyz(trace, "estimator.position_world")[rows]
+    dv = v_true - _xyz(trace, "estimator.velocity_world")[rows]
+    e = np.concatenate([np.einsum("nji,nj->ni", R, dp), np.einsum("nji,nj->ni", R, dv)], axis=1)
+    return e, P, t
+
+
+def filter_models(built, trace: Trace, rows: np.ndarray):
+    """The filter's linear model at the estimator ticks ``rows``: one ``(Phi, Qd, H, R)`` per tick.
+
+    From the mission's own estimator configuration (tick, process noise, terrain plane) and sensor suite (the
+    aid's measurement noise and period), linearised at the estimate published at each tick: the ESKF's
+    transition ``A(omega, f)`` with ``f = R^T (a - g)`` and Simpson's process noise, and the aid's
+    Jacobian and covariance in the filter's residual axes (``H`` None on a tick without a sample of the aid).
+    """
+    from estimators import eskf
+    from estimators.error_state import nominal_vector
+
+    config = built.estimator
+    T = config.sample_period_s
+    g = np.asarray(config.gravity_world_m_s2, dtype=float)
+    GQG = eskf.input_noise_covariance(config.process_noise)
+    suite = built.sensor_suite
+    gps = built.mission.navigation_source == "gps"
+    aid = suite.gps if gps else suite.optical_flow
+    every = max(1, int(round(aid.period_s / T)))
+    R_est = trace.columns_with_prefix("estimator.rotation_world_body")[rows].reshape(-1, 3, 3)
+    acc = _xyz(trace, "estimator.acceleration_world")[rows]
+    omega = _xyz(trace, "estimator.angular_velocity_body")[rows]
+    pos, vel = _xyz(trace, "estimator.position_world")[rows], _xyz(trace, "estimator.velocity_world")[rows]
+    quat = trace.columns_with_prefix("estimator.attitude")[rows]
+    ticks = np.round(trace.time_s[rows] / T).astype(int)
+    # what the aid delivers at each tick: its capture time is the estimate's (the previous tick's)
+    delivered = _aid_delivery(built, trace.time_s[rows] - T)
+    for k in range(len(rows)):
+        Rk = R_est[k]
+        A = eskf.continuous_transition(omega[k], Rk.T @ (acc[k] - g))
+        Phi = eskf.discrete_transition(A, T)
+        Qd = eskf.discrete_process_covariance(A, GQG, T)
+        if ticks[k] % every or delivered[k] == "none":
+            yield Phi, Qd, None, None
+        elif gps:
+            R = np.zeros((6, 6))
+            R[:3, :3] = Rk.T @ np.asarray(aid.position_covariance_m2) @ Rk
+            R[3:, 3:] = Rk.T @ np.asarray(aid.velocity_covariance_m2_s2) @ Rk
+            if delivered[k] == "velocity":
+                yield Phi, Qd, eskf.gps_velocity_jacobian(), R[3:, 3:]
+            else:
+                yield Phi, Qd, eskf.gps_jacobian(), R
+        else:
+            x = nominal_vector(pos[k], vel[k], quat[k])
+            R = eskf.optical_flow_covariance(aid.velocity_covariance_m2_s2, aid.ground_distance_variance_m2)
+            yield Phi, Qd, eskf.optical_flow_jacobian(x, config.terrain_plane), R
+
+
+def _aid_delivery(built, capture_times) -> np.ndarray:
+    """What the mission's aid gives the filter at each capture time, by its fault windows: ``all``, ``none``
+    (dropout, NaN, freeze) or ``velocity`` (a GPS position bias step: the filter refuses the position and keeps
+    the velocity)."""
+    out = np.full(len(capture_times), "all", dtype=object)
+    for fault in built.mission.faults.values():
+        if fault.sensor != built.mission.navigation_source:
+            continue
+        inside = (capture_times >= fault.start_s - 1e-9) & (capture_times < fault.end_s - 1e-9)
+        if fault.kind == "bias_step":
+            position_bias = fault.sensor == "gps" and np.any(np.asarray(fault.value, dtype=float)[:3] != 0.0)
+            velocity_bias = fault.sensor != "gps" or np.any(np.asarray(fault.value, dtype=float)[3:] != 0.0)
+            out[inside] = "none" if velocity_bias else ("velocity" if position_bias else "all")
+        else:
+            out[inside] = "none"
+    return out
+
+
+def nees_effective_ticks(built, trace: Trace, nees_rows: np.ndarray, blocks=(slice(0, NEES_DOF),)) -> tuple:
+    """Effectively independent ticks of the mean NEES of each error block over ``nees_rows`` (estimator
+    ticks; the ticks between them carry the correlation on).
+
+    :func:`qualification.consistency.nees_effective_samples` on :func:`filter_models` run from the prior at
+    the first estimator tick of the trace to the last NEES tick (without the aid inside fault windows).
+    """
+    period = built.estimator.sample_period_s
+    ticks = _native_rows(trace, period)
+    ticks = ticks[ticks <= nees_rows[-1]]
+    F, P = stats.kalman_sequence(filter_models(built, trace, ticks), built.estimator.initial_variances.matrix())
+    first = int(np.searchsorted(ticks, nees_rows[0]))
+    take = np.isin(ticks, nees_rows)[first:]
+    return tuple(stats.nees_effective_samples(F[first:], P[first:], b, take) for b in blocks)
+
+
+def velocity_consistency(built, trace: Trace, mask: np.ndarray) -> dict:
+    """The mean velocity NEES (3 dof) over ``mask``'s estimator ticks with its band at 1 % (reported, not judged).
+
+    Its errors decorrelate within a second, so one run pins it down sharply (about 50 effectively
+    independent ticks against 8 for the 6-dof NEES), and it is the statistic that shows a ground contact
+    (an impulse between two IMU samples) most. Over 24 ESKF seeds, airborne, it is 3.12 (sd 0.42 against
+    the 0.35 its effective ticks predict, up to 4.5): consistent on average but with a heavier tail than
+    its band allows, so it is reported rather than judged.
+    """
+    rows = _estimator_rows(built, trace, mask)
+    e, P, _ = estimation_errors(built, trace, rows)
+    n_eff, = nees_effective_ticks(built, trace, rows, (VELOCITY_BLOCK,))
+    lo, hi = stats.chi_square_mean_band(3, n_eff, stats.FAMILY_ALPHA)
+    return {"nees_velocity_mean": float(np.mean(_nees(e, P, VELOCITY_BLOCK))), "band": [lo, hi],
+            "effective_ticks": n_eff}
+
+
+def _nees(e, P, block) -> np.ndarray:
+    """``e_b^T P_bb^-1 e_b`` per row for the error block ``b`` (rows whose block cannot be factorised are left out)."""
+    out = []
+    for ek, Pk in zip(e, P):
+        S = 0.5 * (Pk[block, block] + Pk[block, block].T)
+        try:
+            out.append(float(ek[block] @ np.linalg.solve(S, ek[block])))
+        except np.linalg.LinAlgError:
+            continue
+    return np.array(out)
+
+
+def consistency_checks(name: str, built, trace: Trace, active: np.ndarray,
+                       alpha: float = stats.FAMILY_ALPHA / 12) -> list[Check]:
+    """Mean 6-DoF NEES and its 95% coverage at the estimator ticks the filter was told; mean NIS per
+    innovation dimension and its coverage.
+
+    The error is taken against the truth at the estimate's validity time (:func:`estimation_errors`).
+    Bands at two-sided ``alpha`` (:mod:`qualification.consistency`): the NEES mean
+    ``chi2(6 N_eff) / N_eff`` with ``N_eff`` the effectively independent ticks of the filter's model
+    over the flown window (:func:`nees_effective_ticks`, the filter's linear model along the flight), its
+    coverage ``0.95 +- z sqrt(0.0475 / N_eff)``; the NIS per dof of ``N`` corrections of ``m`` rows
+    ``chi2(m N) / (m N)`` and its coverage with ``N``. ``active`` selects the rows (:func:`mission_checks`
+    passes the airborne rows outside the fault windows).
+    """
+    rows = _estimator_rows(built, trace, active)
+    e, P, _ = estimation_errors(built, trace, rows)
+    nees = _nees(e, P, slice(0, NEES_DOF))
+    n_eff, = nees_effective_ticks(built, trace, rows)
+    lo, hi = CHI2_95[NEES_DOF]
+    detail = f"{len(nees)} ticks, {NEES_DOF} dof, {n_eff:.1f} effectively independent, two-sided alpha {alpha:.2g}"
+    out = [within(name, "nees_mean", float(np.mean(nees)), *stats.chi_square_mean_band(NEES_DOF, n_eff, alpha),
+                  detail=detail),
+           within(name, "nees_coverage", float(np.mean((nees >= lo) & (nees <= hi))),
+                  *stats.proportion_band(stats.COVERAGE_PROBABILITY, n_eff, alpha), detail=detail)]
+    _, dims = _correction_rows(built, trace, rows)
     nis = trace.column("estimator_status.normalized_innovation_squared")[rows]
-    for m in sorted(set(dims[(source == expected) & (dims > 0)].astype(int))):
-        take = (source == expected) & (dims == m)
+    for m in sorted(set(dims[dims > 0].astype(int))):
+        take = dims == m
         values = nis[take]
-        out.append(within(name, f"nis_mean_dof{m}", float(np.mean(values)) / m, *NIS_BAND, detail=f"{take.sum()} corrections"))
+        count = int(take.sum())
+        lo, hi = stats.chi_square_mean_band(m, count, alpha)
+        out.append(within(name, f"nis_mean_dof{m}", float(np.mean(values)) / m, lo / m, hi / m,
+                          detail=f"{count} corrections, two-sided alpha {alpha:.2g}"))
         if m in CHI2_95:
             lo, hi = CHI2_95[m]
-            out.append(within(name, f"nis_coverage_dof{m}", float(np.mean((values >= lo) & (values <= hi))), *COVERAGE_BAND))
+            out.append(within(name, f"nis_coverage_dof{m}", float(np.mean((values >= lo) & (values <= hi))),
+                              *stats.proportion_band(stats.COVERAGE_PROBABILITY, count, alpha),
+                              detail=f"{count} corrections"))
     return out
+
+
+# --- faults as mission data ----------------------------------------------------------------------------
+
+FAULT_RECOVERY_S = 2.0
+"""The stated recovery time: after a fault window ends the navigation error is back under the mission's
+navigation limit (0.5 m with GPS, 2.0 m with optical flow) within this time and stays under it."""
+FAULT_ALPHA = 1e-3
+"""Two-sided probability that a consistent filter's error leaves its dead-reckoning bound in one fault window."""
+
+
+def _finite_outside_nan_faults(built, trace: Trace) -> np.ndarray:
+    """Whether each trace value is finite, leaving out the columns of a sensor with a ``nan`` fault on the
+    rows inside its window (the sensor's output is NaN by design there; everything else must stay finite)."""
+    ok = np.isfinite(trace.data)
+    keep = np.ones(trace.data.shape, dtype=bool)
+    for fault in built.mission.faults.values():
+        if fault.kind != "nan":
+            continue
+        cols = [i for i, c in enumerate(trace.columns) if c.startswith(f"{fault.sensor}.")]
+        rows = np.flatnonzero((trace.time_s >= fault.start_s - 1e-9) & (trace.time_s < fault.end_s + 1e-9))
+        keep[np.ix_(rows, cols)] = False
+    return ok[keep]
+
+
+def fault_mask(built, times, after_s: float = 0.0) -> np.ndarray:
+    """True at ``times`` inside a fault window of the mission (any sensor) or up to ``after_s`` after it."""
+    out = np.zeros(len(times), dtype=bool)
+    for fault in built.mission.faults.values():
+        out |= (times >= fault.start_s - 1e-9) & (times < fault.end_s + after_s - 1e-9)
+    return out
+
+
+def dead_reckoning_variance(t, gravity_m_s2: float, initial: dict, densities: dict) -> np.ndarray:
+    """The closed form of :func:`dead_reckoning_bound`'s docstring: the horizontal position error variance
+    (m^2) of a level vehicle dead-reckoning for ``t`` seconds.
+
+    ``initial``: the standard deviations at the start (``position``, ``velocity``, ``attitude``,
+    ``gyroscope_bias``, ``accelerometer_bias``; m, m/s, rad, rad/s, m/s^2), uncorrelated; ``densities``: the
+    white-noise and random-walk spectral densities of one axis (``accelerometer`` m^2/s^3, ``gyroscope``
+    rad^2/s, ``accelerometer_bias`` m^2/s^5, ``gyroscope_bias`` rad^2/s^3).
+    """
+    t = np.asarray(t, dtype=float)
+    g2 = gravity_m_s2 ** 2
+    s, q = initial, densities
+    return (s["position"] ** 2 + s["velocity"] ** 2 * t ** 2
+            + (g2 * s["attitude"] ** 2 + s["accelerometer_bias"] ** 2) * t ** 4 / 4
+            + q["accelerometer"] * t ** 3 / 3 + (q["accelerometer_bias"] + g2 * q["gyroscope"]) * t ** 5 / 20
+            + g2 * s["gyroscope_bias"] ** 2 * t ** 6 / 36 + g2 * q["gyroscope_bias"] * t ** 7 / 252)
+
+
+def dead_reckoning_bound(built, trace: Trace, fault, rows: np.ndarray, alpha: float = FAULT_ALPHA) -> np.ndarray:
+    """The bound of the navigation error (m, 3-D) at the estimator ticks ``rows`` of a fault window.
+
+    Without its aid the filter dead-reckons on the IMU. For a level vehicle, per horizontal axis and ``t``
+    after the window opened, the position error variance grows as (the strapdown error equations; ``g``
+    gravity, ``q_a``, ``q_g`` the accelerometer and gyroscope white-noise densities, ``q_ba``, ``q_bg`` their
+    bias random walks, ``sigma_*0`` the errors when the window opened)::
+
+        sigma_p^2(t) = sigma_p0^2 + sigma_v0^2 t^2 + (g^2 sigma_theta0^2 + sigma_ba0^2) t^4 / 4
+                       + q_a t^3 / 3 + (q_ba + g^2 q_g) t^5 / 20 + g^2 sigma_bg0^2 t^6 / 36 + g^2 q_bg t^7 / 252
+
+    (vertically the same without the ``g`` terms; :func:`dead_reckoning_variance`). The bound evaluates
+    this exactly, along the flown
+    trajectory (so an acceleration also turns a yaw error into a position error): the filter's linear model
+    (:func:`filter_models`: the mission's IMU densities, its aid's noise and its prior) is run from the prior,
+    with the aid's updates while it delivers and without them inside the window (with only the GPS velocity
+    during a GPS position bias step: the filter refuses the jumped positions). Its position covariance
+    ``P_p(t)`` gives ``bound(t) = sqrt(chi2_3(1 - alpha) lambda_max(P_p(t)))``: a consistent filter's 3-D error
+    exceeds it with probability at most ``alpha`` at each tick. An IMU fault (NaN, dropout, freeze) leaves
+    the aid working but the filter coasting on its last finite sample: the bound then adds the coasting
+    error ``f_max (t - t_0)^2 / 2`` of a specific force that may change by up to ``f_max``, the vehicle's
+    thrust to mass (the largest change a held sample can miss).
+    """
+    from scipy.stats import chi2 as chi2_dist
+
+    period = built.estimator.sample_period_s
+    ticks = _native_rows(trace, period)
+    ticks = ticks[ticks <= rows[-1]]
+    _, P = stats.kalman_sequence(filter_models(built, trace, ticks), built.estimator.initial_variances.matrix())
+    P = P[np.isin(ticks, rows)]
+    lam = np.array([np.max(np.linalg.eigvalsh(Pk[:3, :3])) for Pk in P])
+    bound = np.sqrt(chi2_dist.ppf(1.0 - alpha, 3) * lam)
+    if fault.sensor == "imu" and fault.kind in ("nan", "dropout", "freeze"):
+        params = built.vehicle.parameters
+        f_max = params.max_collective_thrust_n / params.mass_kg
+        t = np.clip(trace.time_s[rows] - period - fault.start_s, 0.0, fault.end_s - fault.start_s)
+        bound = bound + 0.5 * f_max * t * t
+    return bound
+
+
+def fault_checks(name: str, built, trace: Trace, active: np.ndarray) -> tuple[list[Check], list[dict]]:
+    """Per fault window of the mission: the window named, the navigation error in it under its
+    :func:`dead_reckoning_bound`, and the error back under the navigation limit within
+    :data:`FAULT_RECOVERY_S` after it. Returns the checks and, per fault, what the report shows."""
+    mission = built.mission
+    limit = NAVIGATION_LIMIT_M[mission.navigation_source]
+    period = built.estimator.sample_period_s
+    p = _xyz(trace, "plant.state.position_world")
+    error = np.linalg.norm(_xyz(trace, "estimator.position_world") - p, axis=1)
+    t = trace.time_s
+    ticks = _native_rows(trace, period)
+    alpha = FAULT_ALPHA / max(1, len(mission.faults))
+    checks, summary = [], []
+    for fault_name, fault in mission.faults.items():
+        stage = f"fault_{fault_name}"
+        window = f"{fault.sensor} {fault.kind} from {fault.start_s:g} s to {fault.end_s:g} s"
+        if fault.kind == "bias_step":
+            window += f" (value {list(fault.value)})"
+        inside = ticks[(t[ticks] - period >= fault.start_s - 1e-9) & (t[ticks] - period < fault.end_s - 1e-9)]
+        entry = {"name": fault_name, "sensor": fault.sensor, "kind": fault.kind, "start_s": fault.start_s,
+                 "end_s": fault.end_s, "value": None if fault.value is None else list(fault.value)}
+        checks.append(condition(name, f"{stage}_window", len(inside) > 0,
+                                f"{window}: {len(inside)} estimator ticks inside the flight" if len(inside)
+                                else f"{window}: outside the flown {t[-1]:g} s"))
+        if not len(inside):
+            summary.append(entry)
+            continue
+
+        def bound_check(inside=inside, fault=fault, stage=stage, entry=entry):
+            bound = dead_reckoning_bound(built, trace, fault, inside, alpha)
+            ratio = error[inside] / bound
+            worst = int(np.argmax(ratio))
+            entry.update(max_error_m=float(np.max(error[inside])), bound_at_worst_m=float(bound[worst]),
+                         bound_end_m=float(bound[-1]))
+            return compare(name, f"{stage}_error_within_bound", float(ratio[worst]), "<=", 1.0,
+                           detail=f"error {error[inside][worst]:.3g} m at {t[inside][worst]:.3f} s against the "
+                                  f"dead-reckoning bound {bound[worst]:.3g} m (alpha {alpha:.2g}); "
+                                  f"max error {np.max(error[inside]):.3g} m in the window")
+
+        def recovery_check(fault=fault, stage=stage, entry=entry):
+            end = fault.end_s + period  # the first estimate after the window fused a sample from after it
+            nxt = min([f.start_s for f in mission.faults.values() if f.start_s >= fault.end_s - 1e-9], default=np.inf)
+            after = (t >= end - 1e-9) & (t < nxt) & (active | (t < end + FAULT_RECOVERY_S))
+            if not np.any(after):
+                entry["recovery_s"] = 0.0
+                return condition(name, f"{stage}_recovery", True, "the window ends after the flight")
+            bad = np.flatnonzero(after & (error > limit))
+            recovered_at = t[bad[-1]] + (t[1] - t[0]) if len(bad) else end
+            recovery = max(0.0, float(recovered_at - end))
+            entry["recovery_s"] = recovery
+            return compare(name, f"{stage}_recovery", recovery, "<=", FAULT_RECOVERY_S, "s",
+                           detail=f"navigation error back under {limit:g} m for good {recovery:.3g} s after "
+                                  f"the window ({fault.end_s:g} s)")
+
+        checks.append(guarded(name, f"{stage}_error_within_bound", bound_check))
+        checks.append(guarded(name, f"{stage}_recovery", recovery_check))
+        summary.append(entry)
+    return checks, summary
 
 
 def cross_checks(traces: dict, missions: dict) -> list[Check]:
@@ -208,7 +616,7 @@ def cross_checks(traces: dict, missions: dict) -> list[Check]:
     base = _xyz(traces["truth"], "plant.state.position_world")
     for name, trace in traces.items():
         source = missions[name].navigation_source
-        if source == "truth":
+        if source == "truth" or missions[name].faults:  # a fault mission flies its fault, not the baseline
             continue
         p = _xyz(trace, "plant.state.position_world")
         n = min(len(p), len(base))
@@ -216,7 +624,7 @@ def cross_checks(traces: dict, missions: dict) -> list[Check]:
                            BASELINE_LIMIT_M[source], "m"))
     for source in ("optical_flow", "gps"):
         e, u = f"eskf_{source}", f"ukf_{source}"
-        if e in traces and u in traces:
+        if e in traces and u in traces and not (missions[e].faults or missions[u].faults):
             a, b = _xyz(traces[e], "plant.state.position_world"), _xyz(traces[u], "plant.state.position_world")
             n = min(len(a), len(b))
             out.append(compare("comparison", f"eskf_vs_ukf_{source}", float(np.max(np.abs(a[:n] - b[:n]))), "<=",
@@ -262,6 +670,9 @@ def figures(trace: Trace, mission) -> dict:
     ax = axes[1, 0]
     ax.plot(t, np.linalg.norm(est - p, axis=1), color="#33a02c")
     ax.axhline(NAVIGATION_LIMIT_M[mission.navigation_source], color="#c0392b", linestyle=":", label="limit (flying)")
+    for fault_name, fault in mission.faults.items():
+        ax.axvspan(fault.start_s, min(fault.end_s, float(t[-1])), color="#fdb863", alpha=0.35,
+                   label=f"fault {fault_name}: {fault.sensor} {fault.kind}")
     ax.set_xlabel("time [s]"), ax.set_ylabel("|estimate - truth| [m]"), ax.set_title("navigation error")
     ax.legend(), ax.grid(alpha=0.3)
     ax = axes[1, 1]
