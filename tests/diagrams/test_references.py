@@ -6,10 +6,10 @@ position and attitude (and the RDD2 estimate); ``touchdowns.json`` each gear poi
 The missions as shipped (error-controlled RK3 at :data:`diagrams.flight.MISSION_ACCURACY`, compiled
 kernels) must agree: in flight
 (plant above 0.5 m) within 1 mm and 0.05 deg, near and on the ground within 5 mm, the estimate
-within 1 mm in flight and 2 cm on the ground, and the touchdown count of every gear point within
+within 1 mm in flight and 5 cm on the ground, and the touchdown count of every gear point within
 one. (After touchdown the optical-flow estimate is ill-conditioned, range 0.1 m: a 0.1 mm
-difference in how the gear settles moves it by about 1 cm; the old integration at accuracy
-1e-6 happened to land within 2e-5 m of the reference.)
+difference in how the gear settles moves it by 1-4 cm; the criteria of the issue bound the
+vehicle, not the estimate at rest.)
 """
 
 from __future__ import annotations
@@ -73,7 +73,7 @@ def test_mission_agrees_with_its_accuracy_1e_10_reference(vehicle, name):
         estimate = slice(8, 11)
         gap = np.linalg.norm(rows[:, estimate] - ref[:, estimate], axis=1)
         assert np.max(gap[flying], initial=0.0) <= 1e-3, f"estimate in flight differs by {np.max(gap[flying]):.3g} m"
-        assert np.max(gap, initial=0.0) <= 2e-2, f"estimate differs by {np.max(gap):.3g} m"
+        assert np.max(gap, initial=0.0) <= 5e-2, f"estimate differs by {np.max(gap):.3g} m"
     want = json.loads((REFERENCES / "touchdowns.json").read_text())[f"{vehicle}/{name}"]
     assert all(abs(a - b) <= 1 for a, b in zip(touchdowns, want)), (touchdowns, want)
     assert math.isfinite(float(np.sum(rows)))

@@ -1,7 +1,13 @@
 """Write the stored mission references: every shipped mission flown at integrator accuracy 1e-10.
 
-Run by hand, on the commit *before* a change to the simulation's speed or integration, from
-the project root: ``python tests/references/generate.py [OUT_DIR]`` (default: this folder).
+Run by hand from the project root: ``python tests/references/generate.py [OUT_DIR]`` (default:
+this folder), on the commit before a change to the simulation's speed or integration, and again
+after a deliberate change of behaviour. The stored files were first made on the commit before the
+speed work (the slow generic Python plant and controller, RK5 at 1e-10), then remade after the
+estimators changed their behaviour (issue 14: landed mode, recovery; the aided missions fly on
+the estimate, so their paths moved by up to 7 cm) from the compiled code at the same accuracy:
+each compiled kernel equals its generic function to 1e-12 (its own test), so both are the
+converged solution of the same model. The CUBS2 references came out identical, digit for digit.
 Each ``<vehicle>_<mission>.csv`` holds every 20th output row (0.1 s for RDD2, 0.4 s for CUBS2)
 of the plant position (m, ENU) and attitude (w, x, y, z) and, for RDD2, the estimator's
 position (m); ``touchdowns.json`` the touchdown count of every gear point at the end.
@@ -55,6 +61,8 @@ def main(out=Path(__file__).resolve().parent):
     counts = {}
     for vehicle in registry.vehicles():
         for name, mission in missions.missions(vehicle).items():
+            if mission.faults if hasattr(mission, "faults") else False:
+                continue  # fault missions are judged by their fault criteria
             columns, rows, touchdowns = reference(mission)
             np.savetxt(out / f"{vehicle}_{name}.csv", rows, delimiter=",", header=",".join(columns), comments="",
                        fmt="%.12g")
