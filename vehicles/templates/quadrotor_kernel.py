@@ -47,7 +47,7 @@ def pack(params, regularisation_m2_s2: float) -> tuple[np.ndarray, np.ndarray, n
 def loads(x, s, rotor_moment, gear, force, moment, leg_forces):
     """The non-gravity body wrench at state ``x`` into ``force`` and ``moment`` (3 each, FLU) and the
     world gear forces into ``leg_forces`` (m, 3); returns the body-to-world matrix (3, 3)."""
-    px, py, pz, u, v, w = x[0], x[1], x[2], x[3], x[4], x[5]
+    pz, u, v, w = x[2], x[3], x[4], x[5]
     p, q, r = x[10], x[11], x[12]
     ct, omega_max = s[_CT], s[_OMEGA_MAX]
 

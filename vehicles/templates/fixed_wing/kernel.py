@@ -14,6 +14,8 @@ import math
 import numpy as np
 from numba import njit
 
+from systems import rigid_body_kernel
+
 
 def pack(params) -> tuple:
     """``(aero (33,), limits (4,), gear (8,), points (m, 3), gains (3,))`` of a parameter set.
@@ -93,12 +95,9 @@ def wrench(x, controls, aero, limits, gear, points, gains, force, moment):
 
     if gear[7] == 0.0 or not x[2] < gear[8]:
         return
-    qw, qx, qy, qz = x[6], x[7], x[8], x[9]
-    aa, bb, cc, dd = qw * qw, qx * qx, qy * qy, qz * qz
-    bc, ad, bd, ac, cd, ab = qx * qy, qw * qz, qx * qz, qw * qy, qy * qz, qw * qx
-    r00, r01, r02 = aa + bb - cc - dd, 2 * (bc - ad), 2 * (bd + ac)
-    r10, r11, r12 = 2 * (bc + ad), aa - bb + cc - dd, 2 * (cd - ab)
-    r20, r21, r22 = 2 * (bd - ac), 2 * (cd + ab), aa - bb - cc + dd
+    R = rigid_body_kernel.rotation(x)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = (R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2],
+                                                   R[2, 0], R[2, 1], R[2, 2])
     k, cv, cxy, mu, nmax, steer, tail = gear[0], gear[1], gear[2], gear[3], gear[4], gear[5], int(gear[6])
     touching = False
     gx = gy = gz = gmx = gmy = gmz = 0.0
