@@ -10,6 +10,8 @@ recorded ports are named by their layouts' columns with a prefix.
 from __future__ import annotations
 
 import math
+import signal
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,21 +41,33 @@ def output_times(duration_s: float, step_s: float) -> np.ndarray:
 def record(simulator, probes, times, progress=None):
     """``(columns, data)``: ``time_s`` and every probe's columns at each time (post-event).
 
-    ``progress(fraction)``, when given, is called about a hundred times.
+    ``progress(fraction)``, when given, is called about a hundred times. A Ctrl-C (SIGINT, main
+    thread) during the run is held until the current row is recorded and then raised here as
+    ``KeyboardInterrupt``: raised inside a Python callback that Drake's C++ is running, it would
+    reach the caller as a RuntimeError of the simulator instead.
     """
     columns = ("time_s",) + tuple(c for p in probes for c in p.columns)
     data = np.empty((len(times), len(columns)))
     context = simulator.get_context()
     contexts = [p.port.get_system().GetMyContextFromRoot(context) for p in probes]
     every = max(1, len(times) // 100)
-    for k, t in enumerate(times):
-        if t > context.get_time():
-            simulator.AdvanceTo(t)
-        simulator.AdvancePendingEvents()
-        row = [t]
-        for p, c in zip(probes, contexts):
-            row.extend(p.port.Eval(c))
-        data[k] = row
-        if progress is not None and (k % every == 0 or k == len(times) - 1):
-            progress((k + 1) / len(times))
+    interrupted = []
+    held = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, lambda *_: interrupted.append(True)) if held else None
+    try:
+        for k, t in enumerate(times):
+            if t > context.get_time():
+                simulator.AdvanceTo(t)
+            simulator.AdvancePendingEvents()
+            row = [t]
+            for p, c in zip(probes, contexts):
+                row.extend(p.port.Eval(c))
+            data[k] = row
+            if interrupted:
+                raise KeyboardInterrupt
+            if progress is not None and (k % every == 0 or k == len(times) - 1):
+                progress((k + 1) / len(times))
+    finally:
+        if held:
+            signal.signal(signal.SIGINT, previous)
     return columns, data

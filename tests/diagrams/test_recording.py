@@ -62,3 +62,23 @@ def test_a_probe_must_match_its_layout():
     system = ClockAndCounter()
     with pytest.raises(ValueError, match="port clock has 2 entries, layout wrong 1"):
         Probe.of("c", system.port, VectorLayout("wrong", [Field("x", 1, "s", "")]))
+
+
+def test_a_sigint_during_the_run_is_raised_as_keyboard_interrupt_after_the_row():
+    import os
+    import signal
+
+    system = ClockAndCounter()
+    simulator = make_simulator(system)
+    rows = []
+
+    def progress(fraction):
+        rows.append(fraction)
+        if len(rows) == 3:
+            os.kill(os.getpid(), signal.SIGINT)  # as a Ctrl-C would, in the middle of the run
+
+    previous = signal.getsignal(signal.SIGINT)
+    with pytest.raises(KeyboardInterrupt):
+        record(simulator, [Probe.of("c", system.port, CLOCK)], output_times(1.0, 0.001), progress)
+    assert signal.getsignal(signal.SIGINT) is previous  # the handler is restored
+    assert 3 <= len(rows) <= 4  # raised at the next row, not at the end of the run
