@@ -15,7 +15,7 @@ venv: $(STAMP)
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test,bench,browser]'
+	$(PY) -m pip install --quiet -e '.[test,bench,browser,cluster]'
 	touch $(STAMP)
 
 # pytest exits 5 when it collected no test: that is a failure here, not a pass.
