@@ -144,7 +144,7 @@ class ReferenceTrack:
 class FlightLog:
     """Everything the replay needs from one log (module docstring).
 
-    ``duration_s`` is the end of the log (its start is 0 s); ``gps_delay_s`` the GPS delay the
+    ``duration_s`` is the end of the log and ``start_s`` its start (0 s for a ULog); ``gps_delay_s`` the GPS delay the
     autopilot assumed (PX4: ``EKF2_GPS_DELAY``), None when the log does not say; ``parameters`` the
     autopilot parameters that shaped the replay (name: value); ``airborne_s`` the intervals the
     autopilot's land detector called airborne; ``autopilot`` names the producer (``EKF2`` for PX4);
@@ -162,3 +162,4 @@ class FlightLog:
     parameters: dict = field(default_factory=dict)
     airborne_s: tuple = ()
     survey: dict = field(default_factory=dict)
+    start_s: float = 0.0
