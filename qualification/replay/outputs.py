@@ -3,8 +3,9 @@
 Everything is written into a staging folder and committed whole (:mod:`qualification.artifacts`): the
 output folder appears complete or not at all, and a folder holding files no run wrote is refused.
 
-``trajectory-<track>.csv`` is the 7-column log of :mod:`qualification.trajectory_log` (the replay's ENU
-frame, roll/pitch/yaw B321), one per estimator run, for the autopilot's estimate and for truth, so
+``trajectory-<track>.csv`` is the 7-column log of :mod:`qualification.trajectory_log` over the compared
+window (the replay's ENU frame, roll/pitch/yaw B321), one per estimator run, for the autopilot's estimate
+and for truth, so
 ``flight-diagrams trajectory-compare trajectory-ekf2.csv trajectory-eskf.csv`` works on them unchanged.
 """
 
@@ -25,11 +26,13 @@ MINIMUM_USED_FRACTION = 0.9
 """The share of presented GPS fixes a run should fuse (checked in the report)."""
 
 
-def trajectory(track) -> TrajectoryLog | None:
-    """The 7-column log of a track at its position samples with valid attitude (None: fewer than 2 rows)."""
+def trajectory(track, window) -> TrajectoryLog | None:
+    """The 7-column log of a track over ``window`` at its position samples with valid attitude (None: fewer than 2
+    rows). Every log covers the compared window, so ``trajectory-compare`` sees equal durations."""
     q = frames.interpolate_attitude(track.attitude_time_s, track.attitude, track.time_s)
     rows = np.column_stack([track.time_s, track.position_world, frames.euler_b321(q)])
-    rows = rows[np.all(np.isfinite(rows), axis=1)]
+    inside = (track.time_s >= window[0]) & (track.time_s <= window[1])
+    rows = rows[np.all(np.isfinite(rows), axis=1) & inside]
     if rows.shape[0]:
         rows = rows[np.concatenate([[True], np.diff(rows[:, 0]) > 0])]
     return TrajectoryLog.from_table(rows, track.name) if rows.shape[0] >= 2 else None
@@ -118,7 +121,7 @@ def write(out, payload: dict, runs, references, pairs, residuals, window, gps) -
         written = []
         tracks = [*references, *runs]
         for tr in tracks:
-            log = trajectory(tr)
+            log = trajectory(tr, window)
             if log is not None:
                 written.append(write_log(folder / f"trajectory-{tr.name.lower()}.csv", log))
         fixes = {r.name: r.fixes for r in payload["_runs"]}
