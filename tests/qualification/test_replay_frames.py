@@ -67,3 +67,23 @@ def test_interpolation_halves_a_rotation_and_refuses_to_extrapolate():
     assert frames.angle_between(out[:1], frames.yaw_quaternion(theta / 2)[None])[0] == pytest.approx(0.0, abs=1e-12)
     assert frames.angle_between(out[1:2], q[1:2])[0] == pytest.approx(0.0, abs=1e-7)
     assert np.all(np.isnan(out[2]))
+
+
+def test_the_progress_bar_reaches_100_percent_and_ends_its_line():
+    import io
+
+    from qualification.replay.progress import Progress
+
+    stream = io.StringIO()
+    bar = Progress("eskf", 200, stream=stream)
+    for k in range(1, 201):
+        bar.update(k, k * 0.004)
+    bar.close()
+    text = stream.getvalue()
+    assert text.startswith("\reskf [") and text.endswith("\n")
+    assert " 100%" in text.split("\r")[-1] and "0.8 s of log" in text.split("\r")[-1]
+    silent = io.StringIO()
+    quiet = Progress("eskf", 200, enabled=False, stream=silent)
+    quiet.update(200, 0.8)
+    quiet.close()
+    assert silent.getvalue() == ""
