@@ -167,4 +167,7 @@ def airborne_window(log: FlightLog, reference: Track | None) -> tuple[float, flo
         valid = np.all(np.isfinite(reference.position_world), axis=1)
         if valid.any():
             t0, t1 = max(t0, float(reference.time_s[valid][0])), min(t1, float(reference.time_s[valid][-1]))
+    if not t0 < t1:
+        raise ValueError(f"{log.source}: {reference.name} has no valid position while airborne "
+                         f"({log.airborne_s[0][0]:g} to {log.airborne_s[0][1]:g} s); give --window T0:T1")
     return float(t0), float(t1)

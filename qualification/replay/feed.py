@@ -68,7 +68,8 @@ class FixOutcome:
 
 @dataclass(frozen=True)
 class Run:
-    """One estimator's replay: the track (IMU ticks once initialised) and the fix outcomes."""
+    """One estimator's replay: the track (IMU ticks once initialised) and the fix outcomes (:meth:`counts`: a
+    fix is *used* when it was fused whole or started the filter; a partial one is not)."""
 
     name: str
     backend: str
@@ -89,7 +90,7 @@ class Run:
         for f in self.fixes:
             out[f.status] = out.get(f.status, 0) + 1
         presented = sum(v for k, v in out.items() if k != "not presented")
-        used = sum(out.get(k, 0) for k in ("accepted", "partial", "initialised"))
+        used = sum(out.get(k, 0) for k in ("accepted", "initialised"))  # a partial fix lost its position: not used
         return {"by_status": out, "presented": presented, "used": used,
                 "used_fraction": used / presented if presented else math.nan}
 

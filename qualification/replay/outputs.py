@@ -132,7 +132,7 @@ def write(out, payload: dict, runs, references, pairs, residuals, window, gps) -
             written.append(images[name])
         public = {k: v for k, v in payload.items() if not k.startswith("_")}
         written.append(artifacts.write_text(folder / "replay.json", json.dumps(public, indent=2, default=str) + "\n"))
-        checks = [check("gps", f"{name}: share of presented GPS fixes fused", c["used_fraction"], ">=",
+        checks = [check("gps", f"{name}: share of presented GPS fixes fused whole", c["used_fraction"], ">=",
                         MINIMUM_USED_FRACTION, "", f"{c['used']} of {c['presented']}")
                   for name, c in payload["gps"]["runs"].items()]
         page = reports.html_page(f"Replay of {Path(payload['log']).name}", payload["description"], checks,

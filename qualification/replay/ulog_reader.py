@@ -31,6 +31,8 @@ IMU/GPS topics (named).
 
 from __future__ import annotations
 
+import mmap
+import os
 import struct
 from pathlib import Path
 
@@ -57,17 +59,21 @@ _HEADER_BYTES = 16
 def check_stream(path: Path) -> None:
     """ValueError unless ``path`` starts with the ULog header and its message stream ends exactly at the end
     of the file (each message: uint16 size, uint8 type, then size bytes)."""
-    data = path.read_bytes()
-    if len(data) < _HEADER_BYTES or data[:7] != _MAGIC:
-        raise ValueError(f"{path}: not a ULog file (it must start with the ULog header 'ULog' 0x01 0x12 0x35)")
-    pos, end = _HEADER_BYTES, len(data)
-    unpack = struct.Struct("<HB").unpack_from
-    while pos + 3 <= end:
-        size, kind = unpack(data, pos)
-        if pos + 3 + size > end:
-            raise ValueError(f"{path}: truncated: the message of type {chr(kind)!r} at byte {pos} needs {size} bytes, "
-                             f"the file ends {end - pos - 3} bytes later")
-        pos += 3 + size
+    with open(path, "rb") as fh:
+        if fh.read(7) != _MAGIC:
+            raise ValueError(f"{path}: not a ULog file (it must start with the ULog header 'ULog' 0x01 0x12 0x35)")
+        end = os.fstat(fh.fileno()).st_size
+        if end < _HEADER_BYTES:
+            raise ValueError(f"{path}: truncated: {end} bytes, shorter than the {_HEADER_BYTES}-byte ULog header")
+        with mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as data:
+            pos = _HEADER_BYTES
+            unpack = struct.Struct("<HB").unpack_from
+            while pos + 3 <= end:
+                size, kind = unpack(data, pos)
+                if pos + 3 + size > end:
+                    raise ValueError(f"{path}: truncated: the message of type {chr(kind)!r} at byte {pos} needs "
+                                     f"{size} bytes, the file ends {end - pos - 3} bytes later")
+                pos += 3 + size
     if pos != end:
         raise ValueError(f"{path}: truncated: {end - pos} stray bytes at the end of the file (byte {pos})")
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import html
 import json
 import math
 
@@ -13,6 +14,9 @@ from px4_logs import HOP, without_topics
 from qualification import cli
 from qualification.trajectory_log import read_log
 from synthetic_flight import YAW, flight
+
+OUTLIER = 30
+"""A fix moved 30 m up: the filters must refuse it and the report say why."""
 
 
 def _write(path, header, rows):
@@ -45,7 +49,7 @@ def csv_folder(folder, log):
 @pytest.fixture(scope="module")
 def replayed(tmp_path_factory):
     root = tmp_path_factory.mktemp("replay")
-    folder = csv_folder(root / "flight", flight(delay_s=0.1))
+    folder = csv_folder(root / "flight", flight(delay_s=0.1, outlier=OUTLIER))
     out = root / "out"
     rc = cli.main(["replay", str(folder), "--estimator", "eskf", "--gps-delay", "0.1", "--initial-yaw",
                    str(math.degrees(YAW)), "--no-baseline", "--window", "3:6.5", "--out", str(out)])
@@ -59,7 +63,11 @@ def test_a_csv_log_replays_against_its_truth(replayed):
     d = report["differences"]["eskf vs truth"]
     assert d["position_m"]["rms"] < 0.03 and d["velocity_m_s"]["rms"] < 0.05 and d["attitude_deg"]["rms"] < 0.5
     assert report["window_s"] == [3.0, 6.5]
-    assert report["gps"]["runs"]["eskf"]["used_fraction"] == 1.0
+    counts = report["gps"]["runs"]["eskf"]
+    assert counts["presented"] - counts["used"] == 1
+    (refused,) = report["gps"]["not_used"]["eskf"]
+    assert refused["index"] == OUTLIER and "innovation gate" in refused["reason"]
+    assert html.escape(refused["reason"]) in (out / "report.html").read_text()
     # the truth frame's origin is 5 m east and 2 m south of the first fix: the alignment finds it
     assert report["alignment"][0]["offset_m"] == pytest.approx([5.0, -2.0, 0.0], abs=1e-3)
 

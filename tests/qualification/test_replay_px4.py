@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import html
 import json
 
 import numpy as np
@@ -97,7 +98,7 @@ def test_gps_fixes_are_fused_or_explained(request, which):
         assert counts["used_fraction"] >= 0.9, name
         for fix in report["gps"]["not_used"][name]:
             assert fix["reason"], fix
-            assert fix["reason"] in (out / "report.html").read_text()
+            assert html.escape(fix["reason"]) in (out / "report.html").read_text()
 
 
 def test_trajectory_compare_reads_the_replay_logs(hop, tmp_path):
