@@ -21,6 +21,7 @@ largest normalised residual say why), refused by the fixed-lag window, or never 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -208,20 +209,15 @@ def replay(log: FlightLog, backend: str, gps_delay_s: float, fixed_lag_s: float 
     label = name or backend
     bar = Progress(label, n_ticks, enabled=progress)
     wall = time.perf_counter()
-    initialized_before = False
     for k in range(n_ticks):
         i = by_tick.get(k)
-        if i is not None:
-            held = GpsRecord(float(capture[i]), True, True, True, bool(g.velocity_valid[i]),
-                             position_world=position[i], velocity_world=g.velocity_world[i],
-                             position_covariance_world=cov_p[i],
-                             velocity_covariance_world=np.eye(3) * sacc[i] ** 2)
-            gps = held
+        if i is not None:  # a new fix: fresh on this tick, then held (not fresh) until the next one
+            gps = GpsRecord(float(capture[i]), True, True, True, bool(g.velocity_valid[i]),
+                            position_world=position[i], velocity_world=g.velocity_world[i],
+                            position_covariance_world=cov_p[i], velocity_covariance_world=np.eye(3) * sacc[i] ** 2)
+            held = dataclasses.replace(gps, fresh=False)
         else:
-            gps = GpsRecord(held.timestamp_s, held.valid, False, held.position_valid, held.velocity_valid,
-                            position_world=held.position_world, velocity_world=held.velocity_world,
-                            position_covariance_world=held.position_covariance_world,
-                            velocity_covariance_world=held.velocity_covariance_world) if held.valid else no_gps
+            gps = held
         imu_record = ImuRecord(float(times[k]), True, True, angular_velocity_body=w[k], specific_force_body=f[k])
         status = est.step(False, imu_record, gps=gps)
         if i is not None and delay > 0 and est.fixed_lag_status.aiding_refused:
@@ -230,8 +226,6 @@ def replay(log: FlightLog, backend: str, gps_delay_s: float, fixed_lag_s: float 
                                      f"({horizon:g} s)")
         if delay <= 0 and k in fuse_tick:
             finals[k] = status
-        if not initialized_before and status.initialized:
-            initialized_before = True
         if status.initialized:
             x = est.estimate()
             track[k, 0] = x[_SLICES["timestamp_s"]][0]

@@ -41,7 +41,7 @@ import numpy as np
 from geometry.geodesy import GeodeticOrigin
 
 from . import frames
-from .flight_log import FIX_3D, FlightLog, GpsSeries, ImuSeries, ReferenceTrack
+from .flight_log import FlightLog, GpsSeries, ImuSeries, ReferenceTrack
 
 IMU_TOPIC = "sensor_combined"
 GPS_TOPICS = ("vehicle_gps_position", "sensor_gps")
@@ -319,5 +319,3 @@ def read(path) -> FlightLog:
                      None if delay is None else delay / 1000.0, params,
                      _airborne(topics.get(LAND_TOPIC), start, duration), survey)
 
-
-__all__ = ["read", "check_stream", "TOPICS", "FIX_3D"]
