@@ -111,7 +111,7 @@ def _print_survey(log) -> None:
 
 
 def run(args) -> int:
-    from .. import provenance
+    from .. import artifacts, provenance
     from . import compare, feed, outputs
 
     path = Path(args.log)
@@ -132,6 +132,7 @@ def run(args) -> int:
             raise ValueError(f"--fixed-lag {horizon:g} s is shorter than the GPS delay {delay:g} s + "
                              f"{feed.HORIZON_JITTER_MARGIN_S:g} s margin + one IMU period ({log.imu.period_s:g} s)")
     out = Path(args.out) if args.out else Path("artifacts") / "replay" / path.stem
+    artifacts.check_replaceable(out.parent, [out.name])  # before the run, not after it
     _print_survey(log)
     yaw = None if args.initial_yaw is None else math.radians(args.initial_yaw)
     runs = [feed.replay(log, b, delay, args.fixed_lag, yaw) for b in ESTIMATORS[args.estimator]]

@@ -69,8 +69,10 @@ def _figures(tracks, pairs, fixes, residuals, window, gps):
         for row in range(3):
             axes[row, col].set_ylabel(f"{titles[col][row]} {what} ({unit})", fontsize=8)
             axes[row, col].grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=7)
-    fig.suptitle("Per-axis differences (candidate minus reference) over the window")
+    if pairs:
+        axes[0, 0].legend(fontsize=7)
+    fig.suptitle("Per-axis differences (candidate minus reference) over the window"
+                 + ("" if pairs else ": no reference track in this log"))
     figs["errors"] = fig
 
     fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
@@ -88,7 +90,8 @@ def _figures(tracks, pairs, fixes, residuals, window, gps):
     axes[1].set_xlabel("capture time (s)")
     for ax in axes:
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
     fig.suptitle("GPS innovations")
     figs["innovations"] = fig
     return figs
