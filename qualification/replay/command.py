@@ -102,6 +102,8 @@ def _print_survey(log) -> None:
     print(f"  GPS  {gps.get('topic', 'gps.csv')}: {gps.get('fixes')} fixes ({gps.get('fixes_3d')} 3-D, first at "
           f"{gps.get('first_3d_fix_s')} s), timestamp_sample {gps.get('timestamp_sample', 'n/a')}, "
           f"eph {gps.get('eph_m')} m, epv {gps.get('epv_m')} m, s_variance {gps.get('s_variance_m_s')} m/s")
+    if s.get("raw_imu_topics"):
+        print(f"  raw IMU topics (Hz; {imu.get('topic')} is replayed): {s['raw_imu_topics']}")
     print(f"  reference: {log.autopilot if log.estimate is not None else 'none'}; truth: "
           f"{'logged' if log.truth is not None else 'none'}; missing topics: {s.get('missing_topics', [])}")
     if s.get("parameters"):

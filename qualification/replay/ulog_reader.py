@@ -49,7 +49,9 @@ ESTIMATE_TOPICS = ("vehicle_local_position", "vehicle_attitude")
 TRUTH_TOPICS = ("vehicle_local_position_groundtruth", "vehicle_attitude_groundtruth",
                 "vehicle_global_position_groundtruth")
 LAND_TOPIC = "vehicle_land_detected"
-TOPICS = (IMU_TOPIC, *GPS_TOPICS, *ESTIMATE_TOPICS, *TRUTH_TOPICS, LAND_TOPIC)
+RAW_IMU_TOPICS = ("sensor_accel", "sensor_gyro", "vehicle_imu")
+"""Surveyed only: PX4 logs the raw and integrated IMU topics at a low rate by default (1-2 Hz), too slow to replay."""
+TOPICS = (IMU_TOPIC, *GPS_TOPICS, *ESTIMATE_TOPICS, *TRUTH_TOPICS, LAND_TOPIC, *RAW_IMU_TOPICS)
 RELATIVE_TIMESTAMP_INVALID = 0x7FFFFFFF
 PARAMETER_PREFIXES = ("EKF2_", "IMU_", "SENS_")
 _MAGIC = b"ULog\x01\x12\x35"
@@ -142,7 +144,8 @@ def _imu(path, data, start_us, survey) -> ImuSeries:
         raise ValueError(f"{path}: {IMU_TOPIC} has {t.size} usable samples; the replay needs at least 2")
     dt = np.diff(t)
     survey["imu"] = {"topic": IMU_TOPIC, "samples": int(t.size), "rate_hz": round(_rate(t), 2),
-                     "interval_s": {"min": float(dt.min()), "median": float(np.median(dt)), "max": float(dt.max())}}
+                     "interval_s": {"min": round(float(dt.min()), 6), "median": round(float(np.median(dt)), 6),
+                                   "max": round(float(dt.max()), 6)}}
     return ImuSeries(t, w, f)
 
 
@@ -296,7 +299,9 @@ def read(path) -> FlightLog:
               "hardware": ulog.msg_info_dict.get("ver_hw"),
               "topics": {name: {"samples": len(d["timestamp"]), "rate_hz": round(_rate(_seconds(d["timestamp"], start)), 2)}
                          for name, d in sorted(topics.items())},
-              "missing_topics": [t for t in TOPICS if t not in topics and t != "sensor_gps"]}
+              "missing_topics": [t for t in TOPICS if t not in topics and t not in ("sensor_gps", *RAW_IMU_TOPICS)],
+              "raw_imu_topics": {t: round(_rate(_seconds(topics[t]["timestamp"], start)), 2)
+                                 for t in RAW_IMU_TOPICS if t in topics}}
     imu = _imu(path, topics[IMU_TOPIC], start, survey)
     gps = _gps(path, gps_topic, topics[gps_topic], start, survey)
     estimate = None
