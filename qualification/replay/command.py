@@ -90,6 +90,8 @@ def _innovations(run) -> dict:
     rows = [f.rows for f in run.fixes if math.isfinite(f.nis)]
     return {"attempts": int(nis.size), "nis_mean": float(nis.mean()), "nis_median": float(np.median(nis)),
             "nis_max": float(nis.max()), "rows": int(np.median(rows)),
+            "nis_mean_expected": float(np.median(rows)),  # a consistent filter with honest accuracies: E[NIS] = rows
+            "nis_ratio_note": "NIS far below the rows means the receiver reports pessimistic accuracies",
             "largest_residual_sigma_max": float(np.nanmax([f.largest_sigma for f in run.fixes]))}
 
 
