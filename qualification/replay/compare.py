@@ -7,7 +7,9 @@ own local frame: its origin is where *it* started. For each of its frames (a new
 one) the offset is measured where both are first valid: the mean of ``reference - fix`` over the
 GPS fixes of the first :data:`ALIGN_SPAN_S` after the later of the reference's first valid sample
 and the first fix, the reference interpolated at the fixes' capture times. The offset is
-subtracted and reported. A reference that never flags its position valid (EKF2 before its GPS checks
+subtracted and reported, beside the offset the reference's published geodetic origin implies (when it
+publishes one: a cross-check, not used, since a barometric height reference or a simulator's zero
+altitude need not match the GPS). A reference that never flags its position valid (EKF2 before its GPS checks
 pass) is aligned on its unflagged output, and the report says so.
 
 Differences
@@ -106,9 +108,14 @@ def align(ref: ReferenceTrack, log: FlightLog, origin, gps_delay_s: float) -> Tr
         ok = np.all(np.isfinite(at), axis=1)
         offset = np.mean(at[ok] - fix_p[pick][ok], axis=0) if ok.any() else np.full(3, np.nan)
         p[rows] -= offset
-        alignment.append({"frame": int(frame), "time_s": begin, "offset_m": offset.tolist(), "fixes": int(ok.sum()),
-                          "note": "" if flagged else f"{ref.name} never flagged its position valid: aligned and "
-                                                     "compared on its unflagged output"})
+        entry = {"frame": int(frame), "time_s": begin, "offset_m": offset.tolist(), "fixes": int(ok.sum()),
+                 "note": "" if flagged else f"{ref.name} never flagged its position valid: aligned and compared on "
+                                            "its unflagged output"}
+        published = ref.origins.get(int(frame))
+        if published is not None:  # the offset its published origin implies: minus that origin in the replay frame
+            entry["published_origin"] = list(published)
+            entry["published_origin_offset_m"] = [-float(x) for x in origin.to_enu(*published)]
+        alignment.append(entry)
     return Track(ref.name, ref.time_s, p, v, ref.segment, ref.attitude_time_s, ref.attitude, alignment)
 
 

@@ -122,6 +122,9 @@ class ReferenceTrack:
     attitude_time_s: np.ndarray
     attitude: np.ndarray
     resets: tuple = ()
+    origins: dict = field(default_factory=dict)
+    """``{frame: (lat_deg, lon_deg, alt_m)}``: the geodetic origin the producer published for a frame (a
+    cross-check of the measured alignment; PX4's ``ref_lat``/``ref_lon``/``ref_alt``)."""
 
     def __post_init__(self):
         for name in ("time_s", "position_world", "velocity_world", "attitude_time_s", "attitude"):

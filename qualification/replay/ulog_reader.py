@@ -232,6 +232,7 @@ def _local_track(name, position, attitude, start_us) -> ReferenceTrack:
         pvalid = flag("xy_valid") & flag("z_valid") & np.all(np.isfinite(p), axis=1)
         vvalid = flag("v_xy_valid") & flag("v_z_valid") & np.all(np.isfinite(v), axis=1)
         frame = _counter_segments(position, ["ref_timestamp"])
+        origins = _origins(position, frame)
         segment = _counter_segments(position, [c[0] for c in _POSITION_COUNTERS] + ["ref_timestamp"])
         resets = _resets(t, position, _POSITION_COUNTERS)
         resets += [{"time_s": float(t[k]), "what": "origin", "delta": None} for k in np.flatnonzero(np.diff(frame)) + 1]
@@ -239,6 +240,7 @@ def _local_track(name, position, attitude, start_us) -> ReferenceTrack:
         t, p, v = np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3))
         pvalid = vvalid = np.zeros(0, bool)
         frame = segment = np.zeros(0, int)
+        origins = {}
     if attitude is not None:
         ta = _sample_time(attitude, start_us)
         q = frames.ned_frd_to_enu_flu(_vector(attitude, [f"q[{i}]" for i in range(4)]))
@@ -250,7 +252,22 @@ def _local_track(name, position, attitude, start_us) -> ReferenceTrack:
     order = np.argsort(t, kind="stable")
     aorder = np.argsort(ta, kind="stable")
     return ReferenceTrack(name, t[order], p[order], v[order], pvalid[order], vvalid[order], segment[order],
-                          frame[order], ta[aorder], q[aorder], tuple(sorted(resets, key=lambda r: r["time_s"])))
+                          frame[order], ta[aorder], q[aorder], tuple(sorted(resets, key=lambda r: r["time_s"])),
+                          origins)
+
+
+def _origins(position: dict, frame: np.ndarray) -> dict:
+    """``{frame: (ref_lat, ref_lon, ref_alt)}`` for the frames whose published origin is finite."""
+    if not all(k in position for k in ("ref_lat", "ref_lon", "ref_alt")):
+        return {}
+    ref = np.column_stack([np.asarray(position[k], float) for k in ("ref_lat", "ref_lon", "ref_alt")])
+    out = {}
+    for f in np.unique(frame):
+        rows = ref[frame == f]
+        good = rows[np.all(np.isfinite(rows), axis=1)]
+        if good.size:
+            out[int(f)] = tuple(float(x) for x in good[0])
+    return out
 
 
 def _global_truth(data, start_us) -> dict:

@@ -106,3 +106,11 @@ def test_trajectory_compare_reads_the_replay_logs(hop, tmp_path):
     rc = cli.main(["trajectory-compare", str(out / "trajectory-ekf2.csv"), str(out / "trajectory-eskf.csv"),
                    str(out / "trajectory-ukf.csv"), "--no-time-shift", "--out", str(tmp_path / "cmp")])
     assert rc == 0
+
+
+def test_truth_alignment_matches_its_published_origin_horizontally(at_rest):
+    (truth,) = [a for a in at_rest[0]["alignment"] if a["track"] == "truth"]
+    # the simulator publishes its origin (ref_lat, ref_lon; altitude 0, not the GPS's): the offset measured on the
+    # fixes agrees with the geodetic one horizontally to the fixes' 1e-7 deg (1 cm) resolution
+    assert truth["offset_m"][:2] == pytest.approx(truth["published_origin_offset_m"][:2], abs=0.01)
+    assert abs(truth["published_origin_offset_m"][2]) > 400.0 and abs(truth["offset_m"][2]) < 0.1
