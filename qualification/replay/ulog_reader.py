@@ -31,6 +31,8 @@ IMU/GPS topics (named).
 
 from __future__ import annotations
 
+import contextlib
+import io
 import mmap
 import os
 import struct
@@ -73,8 +75,8 @@ def check_stream(path: Path) -> None:
             while pos + 3 <= end:
                 size, kind = unpack(data, pos)
                 if pos + 3 + size > end:
-                    raise ValueError(f"{path}: truncated: the message of type {chr(kind)!r} at byte {pos} needs "
-                                     f"{size} bytes, the file ends {end - pos - 3} bytes later")
+                    raise ValueError(f"{path}: truncated or corrupt: the message of type {chr(kind)!r} at byte {pos} "
+                                     f"declares {size} bytes, the file ends {end - pos - 3} bytes later")
                 pos += 3 + size
     if pos != end:
         raise ValueError(f"{path}: truncated: {end - pos} stray bytes at the end of the file (byte {pos})")
@@ -86,7 +88,8 @@ def _load(path: Path):
 
     check_stream(path)
     try:
-        ulog = ULog(str(path), list(TOPICS))
+        with contextlib.redirect_stdout(io.StringIO()):  # pyulog prints its own corruption notice
+            ulog = ULog(str(path), list(TOPICS))
     except (ULogException, struct.error, UnicodeDecodeError, IndexError, KeyError) as err:
         raise ValueError(f"{path}: not a readable ULog file ({err})") from None
     if getattr(ulog, "file_corruption", False):

@@ -100,3 +100,14 @@ def test_not_a_ulog_truncated_and_missing_topics(tmp_path):
     with pytest.raises(ValueError, match="no sensor_combined data"):
         ulog_reader.read(no_imu)
     assert len(ulog_reader.read(without_topics(HOP, tmp_path / "same.ulg", set())).imu) == 7783  # the editor is neutral
+
+
+@pytest.mark.parametrize("offset, fill", [(800_000, 0xFF), (800_000, 0x00), (400_123, 0x41)])
+def test_damaged_data_is_refused(tmp_path, capsys, offset, fill):
+    data = bytearray(HOP.read_bytes())
+    data[offset: offset + 1000] = bytes([fill]) * 1000
+    damaged = tmp_path / "damaged.ulg"
+    damaged.write_bytes(bytes(data))
+    with pytest.raises(ValueError, match="corrupt"):
+        ulog_reader.read(damaged)
+    assert capsys.readouterr().out == ""
