@@ -128,7 +128,7 @@ def run(args) -> int:
     delay = args.gps_delay if args.gps_delay is not None else (log.gps_delay_s or 0.0)
     k0 = feed.first_fix(log)
     g = log.gps
-    start = float((g.capture_time_s[k0] if math.isfinite(g.capture_time_s[k0]) else g.time_s[k0]) - delay)
+    start = float(g.capture_times(delay)[k0])
     window = _window(args.window, log, start)
     if delay > 0:  # the window must cover the delay: refuse now, not after a long run
         horizon = feed.fusion_horizon(delay, log.imu.period_s, args.fixed_lag)

@@ -76,7 +76,7 @@ def gps_in_frame(log: FlightLog, origin, gps_delay_s: float):
     """``(capture_s, position)`` of the usable fixes in the replay frame."""
     g = log.gps
     use = g.usable
-    capture = np.where(np.isfinite(g.capture_time_s), g.capture_time_s, g.time_s)[use] - gps_delay_s
+    capture = g.capture_times(gps_delay_s)[use]
     e, n, u = origin.to_enu(g.latitude_deg[use], g.longitude_deg[use], g.altitude_m[use])
     return capture, np.column_stack([e, n, u])
 

@@ -13,8 +13,8 @@ Each row is the mean over the interval since the previous row; intervals may be 
 ``altitude_m`` (above the WGS-84 ellipsoid); ``velocity_east_m_s, velocity_north_m_s,
 velocity_up_m_s``; ``horizontal_accuracy_m, vertical_accuracy_m`` (1-sigma per axis, m);
 ``speed_accuracy_m_s`` (1-sigma per axis). Optional: ``fix_type`` (3 = 3-D fix, the default; below 3
-is not used), ``capture_time_s`` (when the receiver sampled it; default: unknown, the arrival time
-minus ``--gps-delay``), ``velocity_valid`` (1/0, default 1).
+is not used), ``capture_time_s`` (when the receiver sampled it, exactly: no delay is subtracted from it;
+default: unknown, the arrival time minus ``--gps-delay``), ``velocity_valid`` (1/0, default 1).
 
 ``estimate.csv`` and ``truth.csv`` (optional): ``time_s, x_m, y_m, z_m`` (ENU about the producer's own
 origin: the replay aligns it), ``qw, qx, qy, qz`` (body FLU to ENU); optional ``vx_m_s, vy_m_s,

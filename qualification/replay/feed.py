@@ -3,8 +3,8 @@
 The IMU samples are presented one per estimator tick, in log time, with their irregular
 intervals as they are (the estimators integrate ``t_k - t_{k-1}``). A GPS fix is handed over on
 the first IMU tick at or after its *arrival* (the estimator cannot know it earlier) with its
-capture time ``timestamp_s = capture - gps_delay`` (the log's ``timestamp_sample`` when filled in,
-else the arrival time). Its position is the fix projected through the
+capture time (:meth:`~qualification.replay.flight_log.GpsSeries.capture_times`: the exact one when the
+log has it, else ``stamp - gps_delay`` with PX4's ``timestamp_sample`` or the arrival time as the stamp). Its position is the fix projected through the
 :class:`~geometry.geodesy.GeodeticOrigin` at the first 3-D fix, its covariances the receiver's
 accuracies squared (``diag(eph^2, eph^2, epv^2)``, ``s^2 I``). Fixes that are not 3-D are never
 given to the filter (they are counted).
@@ -159,7 +159,7 @@ def replay(log: FlightLog, backend: str, gps_delay_s: float, fixed_lag_s: float 
     k0 = first_fix(log)
     origin = origin_of(log)
     delay = float(gps_delay_s)
-    capture = np.where(np.isfinite(g.capture_time_s), g.capture_time_s, g.time_s) - delay
+    capture = g.capture_times(delay)
     start = float(capture[k0])
     attitude = tuning.seed(log, start, initial_yaw_rad)
     config, notes = tuning.configuration(log, k0, attitude)
@@ -194,8 +194,9 @@ def replay(log: FlightLog, backend: str, gps_delay_s: float, fixed_lag_s: float 
             by_tick[int(hand_tick[i])] = i
     # the tick each fix is fused on (its capture tick; the hand-over tick without a delay)
     fuse_tick = {}
-    for tick, i in by_tick.items():
-        fuse_tick[int(np.searchsorted(times, capture[i] - 1e-9, side="left")) if delay > 0 else tick] = i
+    for tick, i in sorted(by_tick.items()):
+        k = int(np.searchsorted(times, capture[i] - 1e-9, side="left")) if delay > 0 else tick
+        fuse_tick.setdefault(k, []).append(i)
 
     w, f = imu.angular_velocity_body[first:], imu.specific_force_body[first:]
     cov_p = np.zeros((len(g), 3, 3))
@@ -219,8 +220,9 @@ def replay(log: FlightLog, backend: str, gps_delay_s: float, fixed_lag_s: float 
         else:
             gps = held
         imu_record = ImuRecord(float(times[k]), True, True, angular_velocity_body=w[k], specific_force_body=f[k])
+        late = est.fixed_lag_status.aiding_refused_late_count if delay > 0 else 0
         status = est.step(False, imu_record, gps=gps)
-        if i is not None and delay > 0 and est.fixed_lag_status.aiding_refused:
+        if i is not None and delay > 0 and est.fixed_lag_status.aiding_refused_late_count > late:
             outcomes[i] = FixOutcome(i, float(g.time_s[i]), float(capture[i]), "refused",
                                      f"capture time {capture[i]:.3f} s is older than the fixed-lag window "
                                      f"({horizon:g} s)")
@@ -239,9 +241,15 @@ def replay(log: FlightLog, backend: str, gps_delay_s: float, fixed_lag_s: float 
                                  specific_force_body=f[-1]), gps=no_gps)
     bar.close()
     wall = time.perf_counter() - wall
-    for tick, i in fuse_tick.items():
-        if i in outcomes:
+    for tick, candidates in fuse_tick.items():
+        attached = [i for i in candidates if i not in outcomes]  # not refused as late
+        if not attached:
             continue
+        i = max(attached, key=lambda j: capture[j])  # of two captures in one IMU interval the later is kept
+        for j in attached:
+            if j != i:
+                outcomes[j] = FixOutcome(j, float(g.time_s[j]), float(capture[j]), "refused",
+                                         "superseded by a later fix captured within the same IMU interval")
         status = finals.get(tick)
         fix = (i, float(g.time_s[i]), float(capture[i]))
         if status is None:

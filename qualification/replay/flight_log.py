@@ -64,10 +64,11 @@ class ImuSeries:
 
 @dataclass(frozen=True)
 class GpsSeries:
-    """GPS fixes (n rows). ``time_s`` is the arrival (publication) time, ``capture_time_s`` the sampling time
-    when the log carries one (NaN otherwise); ``altitude_m`` above the WGS-84 ellipsoid; accuracies are
-    1-sigma: ``horizontal_accuracy_m`` per horizontal axis, ``vertical_accuracy_m``, ``speed_accuracy_m_s``
-    per velocity axis."""
+    """GPS fixes (n rows). ``time_s`` is the arrival (publication) time; ``capture_time_s`` the exact sampling
+    time when the log knows it (NaN otherwise); ``delay_stamp_s`` the stamp an assumed receiver delay is
+    counted back from (PX4: ``timestamp_sample``, else ``timestamp``; None: the arrival time); ``altitude_m``
+    above the WGS-84 ellipsoid; accuracies are 1-sigma: ``horizontal_accuracy_m`` per horizontal axis,
+    ``vertical_accuracy_m``, ``speed_accuracy_m_s`` per velocity axis."""
 
     time_s: np.ndarray
     capture_time_s: np.ndarray
@@ -80,9 +81,12 @@ class GpsSeries:
     horizontal_accuracy_m: np.ndarray
     vertical_accuracy_m: np.ndarray
     speed_accuracy_m_s: np.ndarray
+    delay_stamp_s: np.ndarray | None = None
 
     def __post_init__(self):
-        for name in ("time_s", "capture_time_s", "latitude_deg", "longitude_deg", "altitude_m", "velocity_world",
+        if self.delay_stamp_s is None:
+            object.__setattr__(self, "delay_stamp_s", self.time_s)
+        for name in ("time_s", "capture_time_s", "delay_stamp_s", "latitude_deg", "longitude_deg", "altitude_m", "velocity_world",
                      "horizontal_accuracy_m", "vertical_accuracy_m", "speed_accuracy_m_s"):
             object.__setattr__(self, name, _readonly(getattr(self, name)))
         object.__setattr__(self, "fix_type", _readonly(self.fix_type, int))
@@ -90,6 +94,10 @@ class GpsSeries:
 
     def __len__(self) -> int:
         return int(self.time_s.size)
+
+    def capture_times(self, delay_s: float) -> np.ndarray:
+        """When each fix was sampled: ``capture_time_s`` where known, else ``delay_stamp_s - delay_s``."""
+        return np.where(np.isfinite(self.capture_time_s), self.capture_time_s, self.delay_stamp_s - delay_s)
 
     @property
     def usable(self) -> np.ndarray:

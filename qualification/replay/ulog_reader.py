@@ -154,10 +154,7 @@ def _imu(path, data, start_us, survey) -> ImuSeries:
 
 def _gps(path, name, data, start_us, survey) -> GpsSeries:
     t = _seconds(data["timestamp"], start_us)
-    capture = np.full(t.size, np.nan)
-    if "timestamp_sample" in data:
-        sample = np.asarray(data["timestamp_sample"]).astype(np.int64)
-        capture = np.where(sample != 0, _seconds(sample, start_us), np.nan)
+    stamp = _sample_time(data, start_us)  # EKF2 counts EKF2_GPS_DELAY back from this stamp
     if "latitude_deg" in data:
         lat, lon = np.asarray(data["latitude_deg"], float), np.asarray(data["longitude_deg"], float)
         alt = np.asarray(data.get("altitude_ellipsoid_m", data.get("altitude_msl_m")), float)
@@ -176,13 +173,13 @@ def _gps(path, name, data, start_us, survey) -> GpsSeries:
     sacc = np.asarray(data["s_variance_m_s"], float) if "s_variance_m_s" in data else np.full(t.size, np.nan)
     vvalid = vvalid & np.isfinite(sacc) & (sacc > 0)
     fix = np.asarray(data["fix_type"]).astype(int)
-    gps = GpsSeries(t, capture, fix, lat, lon, alt, v, vvalid, np.asarray(data["eph"], float),
-                    np.asarray(data["epv"], float), sacc)
+    gps = GpsSeries(t, np.full(t.size, np.nan), fix, lat, lon, alt, v, vvalid, np.asarray(data["eph"], float),
+                    np.asarray(data["epv"], float), sacc, stamp)
     usable = gps.usable
     survey["gps"] = {
         "topic": name, "fixes": int(t.size), "rate_hz": round(_rate(t), 2), "position_fields": position_fields,
         "timestamp_sample": ("absent" if "timestamp_sample" not in data else
-                             f"{int(np.sum(np.isnan(capture)))} of {t.size} are 0 (the arrival time is used)"),
+                             f"{int(np.sum(stamp == t))} of {t.size} are 0 or equal to timestamp"),
         "fixes_3d": int(usable.sum()),
         "first_3d_fix_s": float(t[usable][0]) if usable.any() else None,
         "eph_m": [float(np.min(gps.horizontal_accuracy_m)), float(np.max(gps.horizontal_accuracy_m))],

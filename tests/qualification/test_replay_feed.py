@@ -75,3 +75,16 @@ def test_the_start_and_origin_are_the_first_fix(delayed, compensated):
     assert run.start_s == pytest.approx(g.time_s[0] - 0.1)
     assert (run.origin.lat_deg, run.origin.lon_deg) == (g.latitude_deg[0], g.longitude_deg[0])
     assert run.config_notes["initial_attitude"]["yaw_deg"] == pytest.approx(math.degrees(YAW), abs=1e-6)
+
+
+def test_a_fix_captured_before_the_window_is_refused_and_explained():
+    import dataclasses
+
+    log = flight(duration_s=4.0, delay_s=0.1)
+    capture = np.full(len(log.gps), np.nan)
+    capture[20] = log.gps.time_s[20] - 0.5  # an exact capture time older than the 0.2 s window
+    log = dataclasses.replace(log, gps=dataclasses.replace(log.gps, capture_time_s=capture))
+    run = feed.replay(log, "eskf", 0.1, initial_yaw_rad=YAW, progress=False)
+    assert run.fixes[20].status == "refused" and "older than the fixed-lag window" in run.fixes[20].reason
+    assert run.fixes[20].capture_s == pytest.approx(log.gps.time_s[20] - 0.5)  # exact: no delay subtracted
+    assert all(f.status in ("accepted", "initialised") for i, f in enumerate(run.fixes) if i != 20)

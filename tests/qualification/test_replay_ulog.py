@@ -43,7 +43,8 @@ def test_imu_and_gps_in_project_frames(hop):
     assert np.mean(log.imu.specific_force_body[:200, 2]) == pytest.approx(9.8, abs=0.1)  # at rest: +g on FLU z
     assert log.imu.period_s == pytest.approx(0.004)
     g = _topic(raw, "vehicle_gps_position")
-    assert np.all(np.isnan(log.gps.capture_time_s))  # every timestamp_sample of this log is 0
+    assert np.all(np.isnan(log.gps.capture_time_s))
+    assert np.array_equal(log.gps.delay_stamp_s, log.gps.time_s)  # every timestamp_sample of this log is 0
     first = int(np.flatnonzero(g["fix_type"] >= 3)[0])
     assert log.gps.time_s[log.gps.usable][0] == pytest.approx((int(g["timestamp"][first]) - raw.start_timestamp) / 1e6)
     assert log.gps.velocity_world[first] == pytest.approx([g["vel_e_m_s"][first], g["vel_n_m_s"][first],
