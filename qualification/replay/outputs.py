@@ -108,9 +108,16 @@ def _metrics_rows(payload) -> dict:
     for name, rejected in payload["gps"]["not_used"].items():
         for f in rejected:
             rows[f"{name}: fix {f['index']} at {f['arrival_s']:.3f} s {f['status']}"] = f["reason"]
+    for track, resets in payload["resets"].items():
+        for r in resets:
+            delta = "" if r["delta"] is None else f" by {[round(x, 4) for x in r['delta']]}"
+            rows[f"{track} reset at {r['time_s']:.3f} s"] = f"{r['what']}{delta}"
     for a in payload["alignment"]:
-        rows[f"alignment of {a['track']} frame {a['frame']} at {a['time_s']:.3f} s (m)"] = \
-            f"{a['offset_m']} {a.get('note', '')}"
+        offset = None if a["offset_m"] is None else [round(x, 4) for x in a["offset_m"]]
+        published = a.get("published_origin_offset_m")
+        also = "" if published is None else f" (its published origin implies {[round(x, 4) for x in published]})"
+        rows[f"alignment offset of {a['track']} frame {a['frame']} at {a['time_s']:.3f} s (m)"] = \
+            f"{offset}{also} {a.get('note', '')}"
     return rows
 
 
