@@ -114,9 +114,10 @@ def _print_survey(log) -> None:
         print(f"  airborne: {[(round(a, 2), round(b, 2)) for a, b in log.airborne_s]} s")
 
 
-def run(args) -> int:
-    from .. import artifacts, provenance
-    from . import compare, feed, outputs
+def _inputs(args):
+    """``(log, delay, window, out)`` once everything that can be refused has been checked (nothing run yet)."""
+    from .. import artifacts
+    from . import feed
 
     path = Path(args.log)
     for name in ("fixed_lag", "gps_delay"):
@@ -137,6 +138,15 @@ def run(args) -> int:
                              f"{feed.HORIZON_JITTER_MARGIN_S:g} s margin + one IMU period ({log.imu.period_s:g} s)")
     out = Path(args.out) if args.out else Path("artifacts") / "replay" / path.stem
     artifacts.check_replaceable(out.parent, [out.name])  # before the run, not after it
+    return log, delay, window, out
+
+
+def run(args) -> int:
+    from .. import provenance
+    from . import compare, feed, outputs
+
+    log, delay, window, out = _inputs(args)
+    path = Path(args.log)
     _print_survey(log)
     yaw = None if args.initial_yaw is None else math.radians(args.initial_yaw)
     runs = [feed.replay(log, b, delay, args.fixed_lag, yaw) for b in ESTIMATORS[args.estimator]]
@@ -182,10 +192,9 @@ def run(args) -> int:
         "gps": {"runs": {r.name: r.counts() for r in runs}, "not_used": not_used, "not_presented": skipped},
         "innovations": {r.name: _innovations(r) for r in runs},
         "git": provenance.git_state(),
-        "_runs": runs,
     }
-    payload = {k: (v if k == "_runs" else _jsonable(v)) for k, v in payload.items()}
-    written = outputs.write(out, payload, tracks, refs, pairs, residuals, window, (fix_t, fix_p))
+    written = outputs.write(out, _jsonable(payload), tracks, refs, pairs, residuals, window, (fix_t, fix_p),
+                            {r.name: r.fixes for r in runs})
     print(f"  window {window[0]:.2f}..{window[1]:.2f} s, GPS delay {delay:g} s")
     for name, d in pairs.items():
         cells = [f"{key} " + ("n/a" if d[key]["rms"] is None else f"{d[key]['rms']:.3f} (max {d[key]['max']:.3f})")

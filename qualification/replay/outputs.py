@@ -121,8 +121,12 @@ def _metrics_rows(payload) -> dict:
     return rows
 
 
-def write(out, payload: dict, runs, references, pairs, residuals, window, gps) -> list[Path]:
-    """Write every output into the folder ``out`` (module docstring); returns the files written."""
+def write(out, payload: dict, runs, references, pairs, residuals, window, gps, fixes) -> list[Path]:
+    """Write every output into the folder ``out`` (module docstring); returns the files written.
+
+    ``payload`` is the JSON report, ``runs`` and ``references`` the tracks (replay frame), ``pairs`` the
+    :func:`~qualification.replay.compare.differences` by pair name, ``residuals`` the GPS residuals by run,
+    ``gps`` the fixes' ``(capture_s, position)``, ``fixes`` each run's fix outcomes."""
     import matplotlib.pyplot as plt
 
     out = Path(out)
@@ -134,14 +138,12 @@ def write(out, payload: dict, runs, references, pairs, residuals, window, gps) -
             log = trajectory(tr, window)
             if log is not None:
                 written.append(write_log(folder / f"trajectory-{tr.name.lower()}.csv", log))
-        fixes = {r.name: r.fixes for r in payload["_runs"]}
         images = {}
         for name, fig in _figures(tracks, pairs, fixes, residuals, window, gps).items():
             images[name] = artifacts.save_figure(fig, folder / "plots" / f"{name}.png", dpi=110)
             plt.close(fig)
             written.append(images[name])
-        public = {k: v for k, v in payload.items() if not k.startswith("_")}
-        written.append(artifacts.write_text(folder / "replay.json", json.dumps(public, indent=2, default=str) + "\n"))
+        written.append(artifacts.write_text(folder / "replay.json", json.dumps(payload, indent=2, default=str) + "\n"))
         checks = [check("gps", f"{name}: share of presented GPS fixes fused whole", c["used_fraction"], ">=",
                         MINIMUM_USED_FRACTION, "", f"{c['used']} of {c['presented']}")
                   for name, c in payload["gps"]["runs"].items()]
