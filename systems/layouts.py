@@ -16,7 +16,9 @@ Example::
     WRENCH.unpack(v).force_body                                    # -> (3,) view
     WRENCH.columns()  # ['force_body.x', 'force_body.y', 'force_body.z', 'moment_body.x', ...]
 
-Packing works for float and object (AutoDiffXd, Expression) arrays alike.
+Packing works for float and object (AutoDiffXd, Expression) arrays alike. A port declared
+through a layout remembers it: :func:`port_layout` gives the layout of a port (how the FMU
+export names one variable per port element, with its unit).
 """
 
 from __future__ import annotations
@@ -128,11 +130,31 @@ class VectorLayout:
 
     def declare_input(self, system, port_name: str | None = None):
         """Declare a vector input port of this size on ``system`` (named after the layout by default)."""
-        return system.DeclareVectorInputPort(port_name or self.name, self.size)
+        return _remember(system, system.DeclareVectorInputPort(port_name or self.name, self.size), self)
 
     def declare_output(self, system, calc, port_name: str | None = None, prerequisites=None):
         """Declare a vector output port of this size whose ``calc(context, output)`` fills it."""
         args = (port_name or self.name, self.size, calc)
         if prerequisites is None:
-            return system.DeclareVectorOutputPort(*args)
-        return system.DeclareVectorOutputPort(*args, prerequisites_of_calc=prerequisites)
+            return _remember(system, system.DeclareVectorOutputPort(*args), self)
+        return _remember(system, system.DeclareVectorOutputPort(*args, prerequisites_of_calc=prerequisites), self)
+
+    def declare_state_output(self, system, state_index, port_name: str | None = None):
+        """Declare an output port of the state group ``state_index`` (discrete or continuous) laid out as this."""
+        return _remember(system, system.DeclareStateOutputPort(port_name or self.name, state_index), self)
+
+
+_PORT_LAYOUTS = "_port_layouts"
+
+
+def _remember(system, port, layout: VectorLayout):
+    if port.size() != layout.size:
+        raise ValueError(f"port {port.get_name()} has {port.size()} entries, layout {layout.name} {layout.size}")
+    system.__dict__.setdefault(_PORT_LAYOUTS, {})[(port.get_name(), type(port).__name__)] = layout
+    return port
+
+
+def port_layout(port) -> VectorLayout | None:
+    """The layout a port was declared with (:meth:`VectorLayout.declare_input` and friends), None otherwise."""
+    table = getattr(port.get_system(), _PORT_LAYOUTS, {})
+    return table.get((port.get_name(), type(port).__name__))

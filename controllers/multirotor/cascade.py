@@ -132,8 +132,8 @@ class CascadedController(LeafSystem):
         self.rotor_command_port = self.rotor_command_layout.declare_output(
             self, self._calc_rotor_command, "rotor_command",
             {self.discrete_state_ticket(self._command_group), self.armed_port.ticket()})
-        self.log_linear_status_port = self.DeclareStateOutputPort(LOG_LINEAR_STATUS.name, self._status_group)
-        self.body_moment_port = self.DeclareStateOutputPort(BODY_MOMENT.name, self._moment_group)
+        self.log_linear_status_port = LOG_LINEAR_STATUS.declare_state_output(self, self._status_group)
+        self.body_moment_port = BODY_MOMENT.declare_state_output(self, self._moment_group)
 
         nav = NAVIGATION_ESTIMATE
         self._p, self._v = nav.slice("position_world"), nav.slice("velocity_world")

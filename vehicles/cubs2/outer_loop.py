@@ -366,7 +366,8 @@ class OuterLoop(LeafSystem):
         x0 = pack_state(initial_state(), params)
         self._groups = tuple(self.DeclareDiscreteState(BasicVector(x0[sl])) for sl in _SLICES)
         self.DeclarePeriodicDiscreteUpdateEvent(params.sample_period_s, 0.0, self._update)
-        ports = [self.DeclareStateOutputPort(name, index) for name, index in zip(_OUTPUT_NAMES, self._groups)]
+        ports = [layout.declare_state_output(self, index, name)
+                 for layout, name, index in zip(_OUTPUT_LAYOUTS, _OUTPUT_NAMES, self._groups)]
         self.command_port, self.setpoints_port, self.tecs_commands_port, self.estimate_port, self.status_port = ports
 
     def _update(self, context, discrete_state):

@@ -130,7 +130,7 @@ def FixedWingPlant_(T):
 
             state_only = {self.xc_ticket()}
             with_input = {self.xc_ticket(), self.input_port_ticket(self.controls_port.get_index())}
-            self.state_port = self.DeclareStateOutputPort("state", ContinuousStateIndex(0))
+            self.state_port = rb.STATE.declare_state_output(self, ContinuousStateIndex(0), "state")
             self.air_data_port = AIR_DATA.declare_output(self, self._calc_air_data, "air_data", with_input)
             self.specific_force_body_port = rb.SPECIFIC_FORCE.declare_output(
                 self, self._calc_specific_force, "specific_force_body", with_input)
