@@ -26,17 +26,8 @@ from typing import Callable
 
 import numpy as np
 
-from controllers.multirotor.cascade import CascadedController
-from diagrams import flight
-from estimators.backends import BACKENDS
-from estimators.system import StrapdownEstimatorSystem
-from systems import rigid_body
-from vehicles import missions
-from vehicles.cubs2.outer_loop import OuterLoop
-from vehicles.templates.fixed_wing import FixedWingPlant
-from vehicles.templates.quadrotor import QuadrotorPlant
-
 SAMPLED, PLANT = "sampled", "plant"
+"""Target kinds. The recipes import their systems when called, so listing the targets imports no Drake."""
 
 
 @dataclass(frozen=True)
@@ -74,6 +65,9 @@ class Target:
 
     def build(self) -> Recipe:
         """The recipe of this target's system, from a freshly built mission diagram (no noise)."""
+        from diagrams import flight
+        from vehicles import missions
+
         built = flight.build(missions.mission(self.vehicle, self.mission), noise=False)
         recipe = self.recipe(built)
         return replace(recipe, input_start=initial_inputs(built.diagram, recipe.system))
@@ -98,29 +92,41 @@ def initial_inputs(diagram, system) -> dict:
 
 
 def _cascade(built) -> Recipe:
+    from controllers.multirotor.cascade import CascadedController
+
     c = built["controller"]
     return Recipe(c, {"log_linear": c.log_linear, "rate_loop": c.rate_loop},
                   lambda r, _x0: CascadedController(r["log_linear"], r["rate_loop"], c.allocation, c.hold_guidance))
 
 
 def _estimator(built) -> Recipe:
+    from estimators.backends import BACKENDS
+    from estimators.system import StrapdownEstimatorSystem
+
     backend = BACKENDS[built.mission.estimator]
     return Recipe(built["estimator"], {"estimator": built.estimator},
                   lambda r, _x0: StrapdownEstimatorSystem(backend(r["estimator"])))
 
 
 def _quadrotor(built) -> Recipe:
+    from vehicles.templates.quadrotor import QuadrotorPlant
+
     p = built["plant"]
     return Recipe(p, {"plant": p.params}, lambda r, x0: QuadrotorPlant(r["plant"], x0), p.state_layout,
                   p.x0, lambda s, context: s.contact_counts(context))
 
 
 def _outer_loop(built) -> Recipe:
+    from vehicles.cubs2.outer_loop import OuterLoop
+
     loop = built["outer_loop"]
     return Recipe(loop, {"outer_loop": loop.params}, lambda r, _x0: OuterLoop(r["outer_loop"]))
 
 
 def _fixed_wing(built) -> Recipe:
+    from systems import rigid_body
+    from vehicles.templates.fixed_wing import FixedWingPlant
+
     p = built["plant"]
     return Recipe(p, {"plant": p.params}, lambda r, x0: FixedWingPlant(r["plant"], x0), rigid_body.STATE,
                   p.x0, lambda s, context: s.contact_events.counts(context))
