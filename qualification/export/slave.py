@@ -5,7 +5,10 @@
 the target's system as the mission builds it, and declares
 
 * one ``input`` Float64 per element of every input port and one ``output`` Float64 per element
-  of every output port (:func:`qualification.export.variables.port_variables`);
+  of every output port (:func:`qualification.export.variables.port_variables`). An input starts at
+  what the mission feeds it at t = 0; an input the mission leaves unconnected (the estimator's
+  mocap and optical-flow samples in a GPS mission, ``reset``) stays unconnected, so the system
+  treats it as absent, until the importer sets one of its variables;
 * one ``parameter`` Float64 (``fixed``: set before initialisation) per tunable number of the
   system's parameter records (:func:`~qualification.export.variables.record_variables`), and for
   plants the initial state (``initial_state.<field>.<label>``), the integrator accuracy and
@@ -15,7 +18,7 @@ the target's system as the mission builds it, and declares
 * the provenance constants ``provenance.package_version``, ``provenance.git_revision`` and
   ``provenance.git_dirty`` (also in the model description's ``version`` and ``description``).
 
-Time semantics (what :doc:`the README <README>` promises a consumer):
+Time semantics (what the README promises a consumer):
 
 * ``exit_initialization_mode`` makes the system with the parameters set and a Drake Simulator
   over it (error-controlled RK3 at the ``accuracy`` parameter; witness functions need it) at the
@@ -88,11 +91,13 @@ class SystemSlave(Fmi3Slave):
         self._inputs = []
         for i in range(system.num_input_ports()):
             port = system.get_input_port(i)
-            values = np.array(self._recipe.input_start[port.get_name()], dtype=float)
-            self._inputs.append((port.get_name(), values))
+            start = self._recipe.input_start[port.get_name()]
+            values = np.zeros(port.size()) if start is None else np.array(start, dtype=float)
+            fixed = [start is not None]
+            self._inputs.append((port.get_name(), values, fixed))
             for v in fv.port_variables(port):
-                self._float(v, Fmi3Causality.input, getter=_item(values, v.index), setter=_store(values, v.index),
-                            start=float(values[v.index]))
+                self._float(v, Fmi3Causality.input, getter=_item(values, v.index),
+                            setter=_store(values, v.index, fixed), start=float(values[v.index]))
         self._outputs = []
         for i in range(system.num_output_ports()):
             port = system.get_output_port(i)
@@ -172,8 +177,9 @@ class SystemSlave(Fmi3Slave):
 
     def _fix_inputs(self):
         context = self._system.GetMyMutableContextFromRoot(self._simulator.get_mutable_context())
-        for (name, values) in self._inputs:
-            self._system.GetInputPort(name).FixValue(context, values)
+        for name, values, fixed in self._inputs:
+            if fixed[0]:
+                self._system.GetInputPort(name).FixValue(context, values)
 
     def do_step(self, current_time: float, step_size: float):
         if self._simulator is None:
@@ -193,8 +199,9 @@ class SystemSlave(Fmi3Slave):
         if values is None:
             if self._simulator is None:
                 context = self._system.CreateDefaultContext()
-                for name, vals in self._inputs:
-                    self._system.GetInputPort(name).FixValue(context, vals)
+                for name, vals, fixed in self._inputs:
+                    if fixed[0]:
+                        self._system.GetInputPort(name).FixValue(context, vals)
             else:
                 context = self._system.GetMyContextFromRoot(self._simulator.get_context())
             values = self._cache[i] = self._system.get_output_port(i).Eval(context).copy()
@@ -214,7 +221,8 @@ def _item(values, k):
     return lambda: float(values[k])
 
 
-def _store(values, k):
+def _store(values, k, fixed):
     def set_(x):
         values[k] = x
+        fixed[0] = True
     return set_

@@ -45,7 +45,8 @@ class Recipe:
     counts: Callable | None = None
     """Plants: ``counts(system, context) -> (touchdowns, liftoffs)`` per contact point."""
     input_start: dict = None
-    """``{input port name: values}``: what each input carries at the mission's start (zeros if unconnected)."""
+    """``{input port name: values}``: what each input carries at the mission's start (None: unconnected
+    in the mission, an optional input)."""
 
 
 @dataclass(frozen=True)
@@ -83,7 +84,7 @@ def initial_inputs(diagram, system) -> dict:
         port = system.get_input_port(i)
         source = sources.get((system.get_name(), i))
         if source is None:
-            out[port.get_name()] = np.zeros(port.size())
+            out[port.get_name()] = None
             continue
         upstream, index = source
         out[port.get_name()] = np.array(upstream.get_output_port(index).Eval(
