@@ -24,7 +24,17 @@ from types import SimpleNamespace
 
 import numpy as np
 
+def select(condition, then, otherwise):
+    """``then()`` if ``condition`` else ``otherwise()``: a value branch that evaluates one side only.
+
+    Laws write their branches through ``m.select`` of their math namespace, so a symbolic
+    namespace (pydrake ``Expression``, outside this package) can turn them into ``if_then_else``.
+    """
+    return then() if condition else otherwise()
+
+
 FLOAT_MATH = SimpleNamespace(
+    select=select,
     sin=math.sin,
     cos=math.cos,
     tan=math.tan,
@@ -36,6 +46,7 @@ FLOAT_MATH = SimpleNamespace(
 )
 
 OBJECT_MATH = SimpleNamespace(
+    select=select,
     sin=np.sin,
     cos=np.cos,
     tan=np.tan,

@@ -74,7 +74,15 @@ class TrigCoefficient:
 
     def __call__(self, t2, t=None, sin_t=None, cos_t=None):
         if t2 < SERIES_T2:
-            return _horner(self.series, t2)
+            return self.series_value(t2)
+        return self.closed_form(t2, t, sin_t, cos_t)
+
+    def series_value(self, t2):
+        """The series branch (valid below ``SERIES_T2``)."""
+        return _horner(self.series, t2)
+
+    def closed_form(self, t2, t, sin_t, cos_t):
+        """The closed-form branch (``t = sqrt(t2) > 0``)."""
         num = 0.0
         for c, p, kind in self.terms:
             f = 1.0 if kind == "1" else (sin_t if kind == "sin" else cos_t)
@@ -130,7 +138,15 @@ class HalfCotCoefficient:
 
     def __call__(self, t2, t=None, sin_t=None, cos_t=None):
         if t2 < SERIES_T2:
-            return _horner(self.series, t2)
+            return self.series_value(t2)
+        return self.closed_form(t2, t, sin_t, cos_t)
+
+    def series_value(self, t2):
+        """The series branch (valid below ``SERIES_T2``)."""
+        return _horner(self.series, t2)
+
+    def closed_form(self, t2, t, sin_t, cos_t):
+        """The closed-form branch (``0 < t < 2 pi``)."""
         return 1.0 / t2 - sin_t / ((1.0 - cos_t) * 2.0 * t)
 
 

@@ -77,37 +77,49 @@ def to_matrix(q) -> np.ndarray:
     )
 
 
-def from_matrix(R) -> np.ndarray:
+def from_matrix(R, m=None) -> np.ndarray:
     """The unit quaternion (w >= 0) of a rotation matrix, by Shepperd's method.
 
     The largest of ``w, x, y, z`` is recovered from the diagonal first, so the
-    division is always by at least 1/2; the result is normalised.
+    division is always by at least 1/2; the result is normalised. ``m``: the math
+    namespace (default: by the array's type); its ``select`` takes the branches.
     """
     a = np.asarray(R)
     if a.shape != (3, 3):
         raise ValueError(f"R must have shape (3, 3), got shape {a.shape}")
     (r11, r12, r13), (r21, r22, r23), (r31, r32, r33) = a.tolist()
-    m = scalar_math(a)
+    m = scalar_math(a) if m is None else m
     tr = r11 + r22 + r33
-    if tr > 0:
+
+    def from_w():
         w = 0.5 * m.sqrt(1.0 + tr)
         k = 0.25 / w
-        w, x, y, z = w, (r32 - r23) * k, (r13 - r31) * k, (r21 - r12) * k
-    elif r11 >= r22 and r11 >= r33:
+        return w, (r32 - r23) * k, (r13 - r31) * k, (r21 - r12) * k
+
+    def from_x():
         x = 0.5 * m.sqrt(1.0 + r11 - r22 - r33)
         k = 0.25 / x
-        w, x, y, z = (r32 - r23) * k, x, (r12 + r21) * k, (r13 + r31) * k
-    elif r22 >= r33:
+        return (r32 - r23) * k, x, (r12 + r21) * k, (r13 + r31) * k
+
+    def from_y():
         y = 0.5 * m.sqrt(1.0 - r11 + r22 - r33)
         k = 0.25 / y
-        w, x, y, z = (r13 - r31) * k, (r12 + r21) * k, y, (r23 + r32) * k
-    else:
+        return (r13 - r31) * k, (r12 + r21) * k, y, (r23 + r32) * k
+
+    def from_z():
         z = 0.5 * m.sqrt(1.0 - r11 - r22 + r33)
         k = 0.25 / z
-        w, x, y, z = (r21 - r12) * k, (r13 + r31) * k, (r23 + r32) * k, z
+        return (r21 - r12) * k, (r13 + r31) * k, (r23 + r32) * k, z
+
+    def from_y_or_z():
+        return m.select(r22 >= r33, from_y, from_z)
+
+    def from_diagonal():  # x if r11 is the largest diagonal entry, else y or z
+        return m.select(r11 >= r22, lambda: m.select(r11 >= r33, from_x, from_y_or_z), from_y_or_z)
+
+    w, x, y, z = m.select(tr > 0, from_w, from_diagonal)
     n = m.sqrt(w * w + x * x + y * y + z * z)
-    if w < 0:
-        n = -n
+    n = m.select(w < 0, lambda: -n, lambda: n)
     return np.array([w / n, x / n, y / n, z / n])
 
 

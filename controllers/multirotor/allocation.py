@@ -31,6 +31,15 @@ import numpy as np
 
 from geometry import checks
 
+from ..symbolic import SYMBOLIC_MATH, is_symbolic, select
+
+
+def _sqrt(s):
+    """sqrt for floats, AutoDiffXd and symbolic scalars."""
+    if type(s) is float:
+        return math.sqrt(s)
+    return SYMBOLIC_MATH.sqrt(s) if is_symbolic(s) else np.sqrt(s)
+
 __all__ = [
     "RotorAllocation",
     "effectiveness_matrix",
@@ -204,14 +213,6 @@ class RotorAllocation:
         for (a, b, c, d), k in zip(self._rows, self._inv_full):
             f = a * thrust_n + b * mx + c * my + d * mz
             zero = f - f  # 0 of f's scalar type (AutoDiffXd keeps a zero gradient)
-            if f > 0.0:
-                s = f * k
-                u = math.sqrt(s) if type(s) is float else np.sqrt(s)
-            else:
-                u = zero
-            if u < lo:
-                u = zero + lo
-            elif u > hi:
-                u = zero + hi
-            out.append(u)
+            u = select(f > 0.0, lambda: _sqrt(f * k), lambda: zero)
+            out.append(select(u < lo, lambda: zero + lo, lambda: select(u > hi, lambda: zero + hi, lambda: u)))
         return out

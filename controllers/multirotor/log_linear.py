@@ -61,6 +61,7 @@ from geometry._scalar import FLOAT_MATH, OBJECT_MATH, value_of
 from systems.avionics import FLAT_REFERENCE, NAVIGATION_ESTIMATE
 from systems.layouts import Field, VectorLayout
 
+from ..symbolic import SYMBOLIC_MATH, is_symbolic
 from .rate_loop import RATE_COMMAND
 
 __all__ = [
@@ -285,7 +286,9 @@ class LogLinearParameters:
 
 
 def _math(x):
-    return FLOAT_MATH if type(x) is float or type(x) is int else OBJECT_MATH
+    if type(x) is float or type(x) is int:
+        return FLOAT_MATH
+    return SYMBOLIC_MATH if is_symbolic(x) else OBJECT_MATH
 
 
 def _cross(a, b):
@@ -318,24 +321,26 @@ def _conj_product(a, b):
 
 def _quat_log(q, m):
     """The rotation vector of ``q`` (shortest path; as geometry.quaternion.log)."""
-    w, x, y, z = q
-    if w < 0:
-        w, x, y, z = -w, -x, -y, -z
+    w, x, y, z = m.select(q[0] < 0, lambda: (-q[0], -q[1], -q[2], -q[3]), lambda: tuple(q))
     n2 = x * x + y * y + z * z
     q2 = w * w + n2
-    if n2 < 1e-16 * q2:
-        k = 2.0 / w * (1.0 - n2 / (3.0 * w * w))
-    else:
+
+    def closed():
         n = m.sqrt(n2)
-        k = 2.0 * m.atan2(n, w) / n
+        return 2.0 * m.atan2(n, w) / n
+
+    k = m.select(n2 < 1e-16 * q2, lambda: 2.0 / w * (1.0 - n2 / (3.0 * w * w)), closed)
     return (k * x, k * y, k * z)
 
 
-def _trig(t2, m):
-    if t2 < series.SERIES_T2:
-        return None, None, None
-    t = m.sqrt(t2)
-    return t, m.sin(t), m.cos(t)
+def _coefficients(t2, m, *coefficients):
+    """The trigonometric ``coefficients`` at ``t2``: their series below ``SERIES_T2``, closed forms above."""
+    def closed():
+        t = m.sqrt(t2)
+        s, c = m.sin(t), m.cos(t)
+        return tuple(k.closed_form(t2, t, s, c) for k in coefficients)
+
+    return m.select(t2 < series.SERIES_T2, lambda: tuple(k.series_value(t2) for k in coefficients), closed)
 
 
 def _poly_apply(w, x, c1, c2):
@@ -357,8 +362,7 @@ def _state_error(p, v, q, p_ref, v_ref, q_ref, m):
           r13 * dv[0] + r23 * dv[1] + r33 * dv[2])
     theta = _quat_log(_conj_product(q, q_ref), m)
     t2 = theta[0] * theta[0] + theta[1] * theta[1] + theta[2] * theta[2]
-    trig = _trig(t2, m)
-    h = series.HALF_COT(t2, *trig)
+    (h,) = _coefficients(t2, m, series.HALF_COT)
     return _poly_apply(theta, ep, -0.5, h), _poly_apply(theta, ev, -0.5, h), theta, R
 
 
@@ -394,11 +398,8 @@ def _correction(zeta, rho_p, rho_v, theta, hot, m):
     else:
         u = [sum(k * zeta[j] for j, k in row) if row else 0.0 * zeta[0] for row in hot.gain_rows]
     t2 = theta[0] * theta[0] + theta[1] * theta[1] + theta[2] * theta[2]
-    trig = _trig(t2, m)
-    c1 = series.ONE_MINUS_COS(t2, *trig)
-    c2 = series.T_MINUS_SIN(t2, *trig)
-    a2 = series.COS_REMAINDER(t2, *trig)
-    a3 = series.Q3(t2, *trig)
+    c1, c2, a2, a3 = _coefficients(t2, m, series.ONE_MINUS_COS, series.T_MINUS_SIN, series.COS_REMAINDER,
+                                   series.Q3)
     ur = (u[6], u[7], u[8])
     wx, wwx, A, B, C = _q_parts(theta, ur, c2, a2, a3)
     jp = _poly_apply(theta, (u[0], u[1], u[2]), c1, c2)
@@ -429,48 +430,49 @@ def _thrust_and_setpoint(cp, cv, R, a_ref, q_ref, integral, hot, m):
          r31 * s[0] + r32 * s[1] + r33 * s[2] + mass * a_ref[2]]
     f2 = F[0] * F[0] + F[1] * F[1] + F[2] * F[2]
     limit = hot.force_limit
-    if f2 > limit * limit:
+
+    def limited():
         scale = limit / m.sqrt(f2)
-        F = [F[0] * scale, F[1] * scale, F[2] * scale]
+        return [F[0] * scale, F[1] * scale, F[2] * scale]
+
+    F = m.select(f2 > limit * limit, limited, lambda: F)
     kx, ky, kz = hot.integral_gain
     ix, iy, iz = kx * integral[0], ky * integral[1], kz * integral[2]
     t = (F[0] + r11 * ix + r12 * iy + r13 * iz,
          F[1] + r21 * ix + r22 * iy + r23 * iz,
          F[2] + hot.trim + r31 * ix + r32 * iy + r33 * iz)
     T = m.sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
-    if T > MIN_THRUST_FOR_AXIS_N:
-        b3 = (t[0] / T, t[1] / T, t[2] / T)
-    else:
-        z = T - T
-        b3 = (z, z, z + 1.0)
+    b3 = m.select(T > MIN_THRUST_FOR_AXIS_N, lambda: (t[0] / T, t[1] / T, t[2] / T),
+                  lambda: (T - T, T - T, T - T + 1.0))
     qw, qx, qy, qz = q_ref
     psi = m.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
     h = (m.cos(psi), m.sin(psi), 0.0 * psi)
     y = _cross(b3, h)
     n2 = y[0] * y[0] + y[1] * y[1] + y[2] * y[2]
-    if n2 <= HEADING_FALLBACK_TOLERANCE * HEADING_FALLBACK_TOLERANCE:
+
+    def fallback():  # the least-aligned world axis replaces the heading
         ax, ay, az = abs(b3[0]), abs(b3[1]), abs(b3[2])
-        if ax <= ay and ax <= az:
-            h = (1.0, 0.0, 0.0)
-        elif ay <= az:
-            h = (0.0, 1.0, 0.0)
-        else:
-            h = (0.0, 0.0, 1.0)
-        y = _cross(b3, h)
-        n2 = y[0] * y[0] + y[1] * y[1] + y[2] * y[2]
+
+        def y_or_z():
+            return m.select(ay <= az, lambda: (0.0, 1.0, 0.0), lambda: (0.0, 0.0, 1.0))
+
+        axis = m.select(ax <= ay, lambda: m.select(ax <= az, lambda: (1.0, 0.0, 0.0), y_or_z), y_or_z)
+        y2 = _cross(b3, axis)
+        return y2, y2[0] * y2[0] + y2[1] * y2[1] + y2[2] * y2[2]
+
+    y, n2 = m.select(n2 <= HEADING_FALLBACK_TOLERANCE * HEADING_FALLBACK_TOLERANCE, fallback, lambda: (y, n2))
     n = m.sqrt(n2)
     b2 = (y[0] / n, y[1] / n, y[2] / n)
     b1 = _cross(b2, b3)
     R = np.array([[b1[0], b2[0], b3[0]], [b1[1], b2[1], b3[1]], [b1[2], b2[2], b3[2]]])  # columns b1 b2 b3
-    return T, tuple(quaternion.from_matrix(R).tolist())
+    return T, tuple(quaternion.from_matrix(R, m).tolist())
 
 
 def _attitude(q, q_sp, k_att, m):
     e = _quat_log(_conj_product(q, q_sp), m)
     t2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
-    trig = _trig(t2, m)
     ke = (k_att[0] * e[0], k_att[1] * e[1], k_att[2] * e[2])
-    return _poly_apply(e, ke, series.ONE_MINUS_COS(t2, *trig), series.T_MINUS_SIN(t2, *trig))
+    return _poly_apply(e, ke, *_coefficients(t2, m, series.ONE_MINUS_COS, series.T_MINUS_SIN))
 
 
 def _integrate(integral, rho_p, dt, limits):
@@ -478,11 +480,9 @@ def _integrate(integral, rho_p, dt, limits):
     for i in range(3):
         x = integral[i] + dt * rho_p[i]
         lim = limits[i]
-        if x > lim:
-            x = x - x + lim
-        elif x < -lim:
-            x = x - x - lim
-        out.append(x)
+        m = _math(x)
+        out.append(m.select(x > lim, lambda: x - x + lim, lambda: m.select(x < -lim, lambda: x - x - lim,
+                                                                          lambda: x)))
     return out
 
 

@@ -29,6 +29,7 @@ from geometry import checks
 from systems.avionics import ARMED, rotor_command_layout
 from systems.layouts import Field, VectorLayout
 
+from ..symbolic import select
 from .allocation import RotorAllocation
 
 __all__ = [
@@ -124,10 +125,8 @@ class RateLoopParameters:
             m[1] = m[1] + (r * hx - p * hz)
             m[2] = m[2] + (p * hy - q * hx)
         for i, lim in enumerate(limits):
-            if m[i] > lim:
-                m[i] = m[i] - m[i] + lim
-            elif m[i] < -lim:
-                m[i] = m[i] - m[i] - lim
+            x = m[i]
+            m[i] = select(x > lim, lambda: x - x + lim, lambda: select(x < -lim, lambda: x - x - lim, lambda: x))
         return m
 
 
