@@ -33,8 +33,14 @@ def select(condition, then, otherwise):
     return then() if condition else otherwise()
 
 
+def share(values):
+    """``values`` unchanged: the point where a symbolic namespace names shared intermediate values."""
+    return values
+
+
 FLOAT_MATH = SimpleNamespace(
     select=select,
+    share=share,
     sin=math.sin,
     cos=math.cos,
     tan=math.tan,
@@ -47,6 +53,7 @@ FLOAT_MATH = SimpleNamespace(
 
 OBJECT_MATH = SimpleNamespace(
     select=select,
+    share=share,
     sin=np.sin,
     cos=np.cos,
     tan=np.tan,

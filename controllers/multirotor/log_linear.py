@@ -363,7 +363,7 @@ def _state_error(p, v, q, p_ref, v_ref, q_ref, m):
     theta = _quat_log(_conj_product(q, q_ref), m)
     t2 = theta[0] * theta[0] + theta[1] * theta[1] + theta[2] * theta[2]
     (h,) = _coefficients(t2, m, series.HALF_COT)
-    return _poly_apply(theta, ep, -0.5, h), _poly_apply(theta, ev, -0.5, h), theta, R
+    return m.share(_poly_apply(theta, ep, -0.5, h)), m.share(_poly_apply(theta, ev, -0.5, h)), theta, R
 
 
 def _q_parts(w, x, a1, a2, a3):
@@ -396,7 +396,7 @@ def _correction(zeta, rho_p, rho_v, theta, hot, m):
     if type(zeta[0]) is float:
         u = hot.gain.dot(zeta).tolist()
     else:
-        u = [sum(k * zeta[j] for j, k in row) if row else 0.0 * zeta[0] for row in hot.gain_rows]
+        u = m.share([sum(k * zeta[j] for j, k in row) if row else 0.0 * zeta[0] for row in hot.gain_rows])
     t2 = theta[0] * theta[0] + theta[1] * theta[1] + theta[2] * theta[2]
     c1, c2, a2, a3 = _coefficients(t2, m, series.ONE_MINUS_COS, series.T_MINUS_SIN, series.COS_REMAINDER,
                                    series.Q3)
@@ -410,7 +410,7 @@ def _correction(zeta, rho_p, rho_v, theta, hot, m):
           -(ur[2] + c1 * wx[2] + c2 * wwx[2]))
     cp = (-(jp[0] + qp[0]), -(jp[1] + qp[1]), -(jp[2] + qp[2]))
     cv = (-(jv[0] + qv[0]), -(jv[1] + qv[1]), -(jv[2] + qv[2]))
-    return cp, cv, cr
+    return m.share(cp), m.share(cv), m.share(cr)
 
 
 def _outer(zeta, rho_p, rho_v, theta, R, a_ref, q_ref, integral, hot, m):
