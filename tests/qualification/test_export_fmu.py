@@ -234,3 +234,36 @@ def test_exported_controller_and_plant_hover_and_land_like_the_diagram(fmus, rec
         fmu.freeInstance()
     assert truth_z.max() > 0.9 and truth_z[-1] < 0.11  # the diagram took off, hovered at 1 m and landed
     assert np.max(np.abs(z - truth_z)) <= 0.01
+
+
+def test_plant_parameters_reach_the_wrapped_plant(fmus, recipes):
+    """A changed gravity parameter and initial height: a 0.3 s drop with the rotors off follows z0 - g t^2 / 2."""
+    recipe = recipes["rdd2-plant"]
+    x0 = _drop(recipe, 1.0)
+    times = np.arange(31) * 0.01
+    commands = {"rotor_command": np.zeros((len(times), 4))}
+    start = {"plant.gravity_m_s2": 3.0}
+    result = _simulate(fmus["rdd2-plant"], times, input_signal(commands, times, recipe.system),
+                       {**start, "accuracy": ACCURACY,
+                        **{v.name: float(x0[v.index]) for v in fv.layout_variables("initial_state", recipe.state_layout)}})
+    z = output_matrix(result, "state", recipe.system)[:, 2]
+    assert np.max(np.abs(z - (x0[2] - 0.5 * 3.0 * times**2))) <= 2e-3  # drag at under 1 m/s: about 1 mm
+    assert abs(z[-1] - (x0[2] - 0.5 * 9.80665 * 0.09)) > 0.2  # not the default gravity
+
+
+def test_export_writes_the_table_folders_and_refuses_c_for_other_targets(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["export", "cubs2-plant"]) == 0
+    assert (tmp_path / "artifacts/vehicles/cubs2/plant/Cubs2Plant.fmu").is_file()
+    err = io.StringIO()
+    with redirect_stderr(err):
+        assert cli.main(["export", "cubs2-plant", "--c"]) == 2
+    assert "rdd2-controller" in err.getvalue()
+
+
+@pytest.mark.slow
+def test_export_rdd2_controller_with_c_writes_the_fmu_header_and_source(tmp_path):
+    assert cli.main(["export", "rdd2-controller", "--c", "--out", str(tmp_path)]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["Rdd2Controller.fmu", "rdd2_controller.c",
+                                                          "rdd2_controller.h"]
+    assert provenance.git_state()["revision"] in (tmp_path / "rdd2_controller.c").read_text()
