@@ -21,6 +21,8 @@ from types import SimpleNamespace
 
 from pydrake import symbolic
 
+from geometry._scalar import FUNCTIONS
+
 __all__ = ["SYMBOLIC_MATH", "expression", "is_symbolic", "select", "share", "temporaries"]
 
 _TAPES: list[list] = []
@@ -76,16 +78,5 @@ def select(condition, then, otherwise):
     return then() if condition else otherwise()
 
 
-SYMBOLIC_MATH = SimpleNamespace(
-    select=select,
-    share=share,
-    sin=symbolic.sin,
-    cos=symbolic.cos,
-    tan=symbolic.tan,
-    sqrt=symbolic.sqrt,
-    atan=symbolic.atan,
-    atan2=symbolic.atan2,
-    acos=symbolic.acos,
-    asin=symbolic.asin,
-)
+SYMBOLIC_MATH = SimpleNamespace(select=select, share=share, **{name: getattr(symbolic, name) for name in FUNCTIONS})
 """The namespace of :mod:`geometry._scalar`'s shape (``select`` and the elementary functions) for Expressions."""

@@ -38,6 +38,9 @@ def share(values):
     return values
 
 
+FUNCTIONS = ("sin", "cos", "tan", "sqrt", "atan", "atan2", "acos", "asin")
+"""The elementary functions every math namespace provides (beside ``select`` and ``share``)."""
+
 FLOAT_MATH = SimpleNamespace(
     select=select,
     share=share,
