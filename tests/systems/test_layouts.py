@@ -5,7 +5,7 @@ import pytest
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import LeafSystem
 
-from systems.layouts import Field, VectorLayout
+from systems.layouts import Field, VectorLayout, port_layout
 
 SAMPLE = VectorLayout(
     "sample",
@@ -44,6 +44,27 @@ def test_declares_ports_of_the_layout_size():
     p.inp.FixValue(ctx, np.arange(10.0))
     assert p.inp.get_name() == "sample" and p.out.get_name() == "copy"
     np.testing.assert_array_equal(p.out.Eval(ctx), np.arange(10.0))
+
+
+def test_ports_remember_their_layout():
+    class Probe(LeafSystem):
+        def __init__(self):
+            super().__init__()
+            self.inp = SAMPLE.declare_input(self)
+            self.plain = self.DeclareVectorInputPort("plain", 2)
+            group = self.DeclareDiscreteState(SAMPLE.size)
+            self.held = SAMPLE.declare_state_output(self, group, "held")
+            self.out = SAMPLE.declare_output(self, lambda c, o: o.SetFromVector(self.inp.Eval(c)), "sample")
+
+    p = Probe()
+    assert port_layout(p.inp) is SAMPLE and port_layout(p.held) is SAMPLE and port_layout(p.out) is SAMPLE
+    assert port_layout(p.plain) is None
+    assert port_layout(p.GetInputPort("sample")) is SAMPLE  # looked up again through the system
+    ctx = p.CreateDefaultContext()
+    ctx.SetDiscreteState(np.arange(10.0))
+    np.testing.assert_array_equal(p.held.Eval(ctx), np.arange(10.0))
+    other = Probe()
+    assert port_layout(other.plain) is None and port_layout(other.held) is SAMPLE
 
 
 def test_bad_input():
