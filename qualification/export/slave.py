@@ -83,6 +83,7 @@ class SystemSlave(Fmi3Slave):
         self._register_parameters()
         self._register_provenance(prov)
         self.register_units(fv.unit_definitions(self._units))
+        self._system = self._make_system()  # standalone (the mission's copy lives in its diagram)
 
     # --- declaration ---
 
@@ -98,11 +99,8 @@ class SystemSlave(Fmi3Slave):
             for v in fv.port_variables(port):
                 self._float(v, Fmi3Causality.input, getter=_item(values, v.index),
                             setter=_store(values, v.index, fixed), start=float(values[v.index]))
-        self._outputs = []
         for i in range(system.num_output_ports()):
-            port = system.get_output_port(i)
-            self._outputs.append(port.get_name())
-            for v in fv.port_variables(port):
+            for v in fv.port_variables(system.get_output_port(i)):
                 self._float(v, Fmi3Causality.output, getter=self._output_getter(i, v.index))
         if self._target.kind == PLANT:
             for name, which in (("touchdown_count", 0), ("liftoff_count", 1)):
