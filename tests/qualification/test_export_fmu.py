@@ -126,17 +126,25 @@ def _plant_run(path, recipe, times, commands, x0=None, step=None):
     return _simulate(path, times, input_signal(commands, times, recipe.system), start, step)
 
 
-def test_plant_fmu_reproduces_the_flown_plant_to_1e_6(fmus, recipes):
-    built = flight.build(_mission("rdd2", "truth", 2.5))
-    times = np.arange(2501) * 0.001
+@pytest.mark.parametrize("name, vehicle, mission, duration, step, scales", [
+    ("rdd2-plant", "rdd2", "truth", 2.5, 0.001, {"rotor_speed": 1100.0}),
+    ("cubs2-plant", "cubs2", "takeoff", 3.0, 0.005, {}),
+])
+def test_plant_fmu_reproduces_the_flown_plant_to_1e_6(fmus, recipes, name, vehicle, mission, duration, step, scales):
+    """Commands recorded after each instant's updates (what the plant integrates over the next step)."""
+    built = flight.build(_mission(vehicle, mission, duration))
+    times = np.arange(int(round(duration / step)) + 1) * step
     rec = record_io(built, "plant", times, ACCURACY)
-    result = _plant_run(fmus["rdd2-plant"], recipes["rdd2-plant"], times, rec["inputs_post"])
-    for port in ("state", "rotor_speed", "world_velocity"):
-        got = output_matrix(result, port, recipes["rdd2-plant"].system)
-        scale = 1.0 if port != "rotor_speed" else 1100.0
-        assert np.max(np.abs(got - rec["outputs"][port])) / scale <= 1e-6, port
-    z = output_matrix(result, "state", recipes["rdd2-plant"].system)[:, 2]
-    assert z[-1] > z[0] + 0.05  # it took off
+    system = recipes[name].system
+    result = _plant_run(fmus[name], recipes[name], times, rec["inputs_post"], x0=built.initial_state)
+    for port, expected in rec["outputs"].items():
+        got = output_matrix(result, port, system)
+        # a feedthrough output (CUBS2 air data shows the controls) at t = 0 reads the input the importer
+        # set for the first step; the flown diagram's row 0 precedes the surrogate's first update
+        rows = slice(1, None) if system.HasDirectFeedthrough(system.GetOutputPort(port).get_index()) else slice(None)
+        assert np.max(np.abs(got - expected)[rows]) / scales.get(port, 1.0) <= 1e-6, (name, port)
+    position = output_matrix(result, "state", system)[:, :3]
+    assert np.linalg.norm(position[-1] - position[0]) > 0.05  # it moved: took off, or rolled
 
 
 def _drop(recipe, height_m):
