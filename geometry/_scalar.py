@@ -24,7 +24,26 @@ from types import SimpleNamespace
 
 import numpy as np
 
+def select(condition, then, otherwise):
+    """``then()`` if ``condition`` else ``otherwise()``: a value branch that evaluates one side only.
+
+    Laws write their branches through ``m.select`` of their math namespace, so a symbolic
+    namespace (pydrake ``Expression``, outside this package) can turn them into ``if_then_else``.
+    """
+    return then() if condition else otherwise()
+
+
+def share(values):
+    """``values`` unchanged: the point where a symbolic namespace names shared intermediate values."""
+    return values
+
+
+FUNCTIONS = ("sin", "cos", "tan", "sqrt", "atan", "atan2", "acos", "asin")
+"""The elementary functions every math namespace provides (beside ``select`` and ``share``)."""
+
 FLOAT_MATH = SimpleNamespace(
+    select=select,
+    share=share,
     sin=math.sin,
     cos=math.cos,
     tan=math.tan,
@@ -36,6 +55,8 @@ FLOAT_MATH = SimpleNamespace(
 )
 
 OBJECT_MATH = SimpleNamespace(
+    select=select,
+    share=share,
     sin=np.sin,
     cos=np.cos,
     tan=np.tan,

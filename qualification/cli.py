@@ -12,6 +12,7 @@ import argparse
 import sys
 
 from .replay import command as replay_command
+from .export import command as export_command
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -107,6 +108,7 @@ def _parser() -> argparse.ArgumentParser:
     analyze.add_argument("--roa-sos", choices=("fast", "drake", "off"), default=None,
                          help="rdd2-hover: the SOS certificate (default: fast; drake = Drake's RegionOfAttraction, slow)")
     replay_command.add_parser(sub)
+    export_command.add_parser(sub)
     return parser
 
 
@@ -149,6 +151,8 @@ def main(argv: list[str] | None = None) -> int:
                                       args.drake_receipt)
         if args.command == "replay":
             return replay_command.run(args)
+        if args.command == "export":
+            return export_command.run(args)
         if args.command == "playback":
             from . import playback
 
