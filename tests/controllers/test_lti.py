@@ -73,11 +73,14 @@ def test_rank_helper_on_a_textbook_system():
 def test_rank_of_known_uncontrollable_and_unobservable_pairs():
     # PBH: a single input cannot control an eigenvalue of geometric multiplicity 2 (rank [A - lambda I, B] <= 1 + 0)
     r = lti.kalman_rank(-np.eye(2), B=np.array([[1.0], [1.0]]))
-    assert (r["rank"], r["of"]) == (1, 2) and r["uncontrollable_modes"] == [[[-1.0, 0.0], 1]]
+    assert (r["rank"], r["of"]) == (1, 2)
+    [[(re, im), multiplicity]] = r["uncontrollable_modes"]  # -1 up to the SVD basis's round-off
+    assert (re, im, multiplicity) == (pytest.approx(-1.0, abs=1e-12), 0.0, 1)
     assert r["drake_is_controllable"] is False and r["sigma_next_over_max"] < 1e-12
     # a diagonal system seen through its first state: the other two modes are unobservable
     r = lti.kalman_rank(np.diag([-1.0, -2.0, -3.0]), C=np.array([[1.0, 0.0, 0.0]]))
-    assert r["rank"] == 1 and r["unobservable_modes"] == [[[-2.0, 0.0], 1], [[-3.0, 0.0], 1]]
+    assert r["rank"] == 1
+    assert [[pytest.approx(re, abs=1e-12), im, k] for (re, im), k in r["unobservable_modes"]] == [[-2.0, 0.0, 1], [-3.0, 0.0, 1]]
     assert r["drake_is_observable"] is False
     # distinct eigenvalues and every mode excited: controllable (PBH), whatever the scale of A and B
     A, B = np.diag([-1.0, -2.0, -3.0]), np.ones((3, 1))
