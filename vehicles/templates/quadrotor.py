@@ -31,9 +31,11 @@ from geometry import quaternion
 from geometry.checks import nonnegative, positive, real
 from systems import contact as gear_contact
 from systems import rigid_body as rb
+from systems import rigid_body_kernel
 from systems.avionics import rotor_command_layout
 from systems.layouts import Field, VectorLayout
 from systems.rigid_body import SPECIFIC_FORCE, STATE, STATE_SIZE, WORLD_VELOCITY, WRENCH
+from systems.wind import WIND_WORLD
 
 from . import quadrotor_kernel
 
@@ -364,8 +366,9 @@ point (N, ENU); ``force_body``, ``moment_body`` the total non-gravity wrench
 """
 
 
-def loads(state, params: QuadrotorParameters) -> Loads:
-    """Thrust, rotor moments, drag, rate damping and gear contact at ``state`` (no input enters)."""
+def loads(state, params: QuadrotorParameters, wind_world=None) -> Loads:
+    """Thrust, rotor moments, drag, rate damping and gear contact at ``state`` in the ENU ``wind_world``
+    (3, m/s; None: still air). The drag acts on the air-relative body velocity ``v_b - R^T wind``."""
     x = state.tolist() if isinstance(state, np.ndarray) else list(state)
     hot = params._hot
     px, py, pz, u, v, w, qw, qx, qy, qz, p, q, r = x[:STATE_SIZE]
@@ -380,18 +383,26 @@ def loads(state, params: QuadrotorParameters) -> Loads:
         thrust = thrust + f
         mx, my, mz = mx + roll * f, my + pitch * f, mz + yaw * f
 
-    # Drag and rate damping (body axes, no wind).
-    speed2 = u * u + v * v + w * w + AIRSPEED_REGULARISATION_M2_S2
+    # One R for the wind, the gear's point kinematics, the wrench and the world-velocity output
+    # (systems.rigid_body.state_derivative forms its own from q).
+    R = quaternion.to_matrix(x[6:10]).tolist()
+    ua, va, wa = u, v, w
+    if wind_world is not None:
+        we, wn, wu = (wind_world.tolist() if isinstance(wind_world, np.ndarray) else list(wind_world))
+        ua = u - (R[0][0] * we + R[1][0] * wn + R[2][0] * wu)
+        va = v - (R[0][1] * we + R[1][1] * wn + R[2][1] * wu)
+        wa = w - (R[0][2] * we + R[1][2] * wn + R[2][2] * wu)
+
+    # Drag (air-relative body axes) and rate damping.
+    speed2 = ua * ua + va * va + wa * wa + AIRSPEED_REGULARISATION_M2_S2
     speed = math.sqrt(speed2) if isinstance(speed2, float) else np.sqrt(speed2)
     (ax, ay, az), (lx, ly, lz), (dp, dq, dr) = hot.half_rho_cda, hot.linear_drag, hot.rate_damping
-    fx = -(ax * speed + lx) * u
-    fy = -(ay * speed + ly) * v
-    fz = thrust - (az * speed + lz) * w
+    fx = -(ax * speed + lx) * ua
+    fy = -(ay * speed + ly) * va
+    fz = thrust - (az * speed + lz) * wa
     mx, my, mz = mx + dp * p, my + dq * q, mz + dr * r
 
-    # Landing gear (systems.contact): one R for the point kinematics, the wrench and the
-    # world-velocity output (systems.rigid_body.state_derivative forms its own from q).
-    R = quaternion.to_matrix(x[6:10]).tolist()
+    # Landing gear (systems.contact), on the ground velocity.
     points = params.gear_points_m
     heights, velocities = gear_contact.point_kinematics(R, (px, py, pz), (u, v, w), (p, q, r), points)
     forces = gear_contact.leg_forces_world(heights, velocities, params.contact)
@@ -430,8 +441,9 @@ def _derivative_list(ld: Loads, rotor_command, params: QuadrotorParameters) -> l
     return body.tolist() + motor_speed_rates(x[STATE_SIZE:], rotor_command, params)
 
 
-def time_derivative(state, rotor_command, params: QuadrotorParameters) -> np.ndarray:
-    """The (13 + n,) time derivative of the plant state under the normalised ``rotor_command`` (n)."""
+def time_derivative(state, rotor_command, params: QuadrotorParameters, wind_world=None) -> np.ndarray:
+    """The (13 + n,) time derivative of the plant state under the normalised ``rotor_command`` (n) in the
+    ENU ``wind_world`` (3, m/s; None: still air)."""
     n = params.rotor_count
     x = np.asarray(state)
     if x.shape != (STATE_SIZE + n,):
@@ -439,14 +451,21 @@ def time_derivative(state, rotor_command, params: QuadrotorParameters) -> np.nda
     u = np.asarray(rotor_command)
     if u.shape != (n,):
         raise ValueError(f"rotor_command must have shape ({n},), got shape {u.shape}")
-    return np.array(_derivative_list(loads(x, params), u.tolist(), params))
+    if wind_world is not None and np.shape(wind_world) != (3,):
+        raise ValueError(f"wind_world must have shape (3,), got shape {np.shape(wind_world)}")
+    return np.array(_derivative_list(loads(x, params, wind_world), u.tolist(), params))
 
 
-def _compiled_loads(x: np.ndarray, kernel) -> Loads:
-    """:func:`loads` of a float state by the compiled kernel (the same arithmetic)."""
+STILL_AIR = np.zeros(3)
+STILL_AIR.setflags(write=False)
+"""The kernels' wind when the plant's ``wind_world`` input is not connected."""
+
+
+def _compiled_loads(x: np.ndarray, kernel, wind=STILL_AIR) -> Loads:
+    """:func:`loads` of a float state in the ENU ``wind`` by the compiled kernel (the same arithmetic)."""
     scalars, rotor_moment, gear, _ = kernel
     force, moment, leg_forces = np.empty(3), np.empty(3), np.empty((gear.shape[0], 3))
-    R = quadrotor_kernel.loads(x, scalars, rotor_moment, gear, force, moment, leg_forces)
+    R = quadrotor_kernel.loads(x, wind, scalars, rotor_moment, gear, force, moment, leg_forces)
     heights = quadrotor_kernel.gear_heights(x, gear, np.empty(gear.shape[0]))
     return Loads(x.tolist(), R.tolist(), heights.tolist(), [tuple(f) for f in leg_forces.tolist()], force.tolist(),
                  moment.tolist())
@@ -465,7 +484,7 @@ def QuadrotorPlant_(T):
                             ┌────────────────┐ ──▶ state
                             │                │ ──▶ rotor_speed
             rotor_command ─▶│ QuadrotorPlant │ ──▶ specific_force_body
-                            │                │ ──▶ world_velocity
+            wind_world ────▶│                │ ──▶ world_velocity
                             │                │ ──▶ contact_force_world
                             └────────────────┘ ──▶ wrench
 
@@ -474,6 +493,7 @@ def QuadrotorPlant_(T):
             name: QuadrotorPlant
             input_ports:
             - rotor_command
+            - wind_world
             output_ports:
             - state
             - rotor_speed
@@ -482,12 +502,15 @@ def QuadrotorPlant_(T):
             - contact_force_world
             - wrench
 
-        Port attributes: ``rotor_command_port``, ``state_port``, ``rotor_speed_port``,
+        Port attributes: ``rotor_command_port``, ``wind_world_port``, ``state_port``, ``rotor_speed_port``,
         ``specific_force_body_port``, ``world_velocity_port``, ``contact_force_world_port``,
         ``wrench_port``.
 
         Input ``rotor_command`` (n, :func:`rotor_command_layout`): normalised,
-        ``omega_cmd = max(omega_min, omega_max clip(u, 0, 1))``. Continuous state
+        ``omega_cmd = max(omega_min, omega_max clip(u, 0, 1))``. Input ``wind_world``
+        (3, :data:`systems.wind.WIND_WORLD`, ENU m/s; optional: unconnected is still air, at today's
+        cost): the drag acts on the air-relative body velocity ``v_a = v_b - R^T wind``; the gear
+        and the kinematics keep the ground velocity. Continuous state
         (13 + n, :func:`state_layout`): ``[p_world (m, ENU), v_body (m/s, FLU),
         q_wxyz (body to world), omega_body (rad/s, FLU), rotor speeds / omega_max]``.
         The rotor speeds are held as fractions of ``omega_max`` because Drake's error
@@ -495,8 +518,10 @@ def QuadrotorPlant_(T):
         (hundreds, under 1 kHz commands) they would set every step, where as fractions
         they weigh like the metres and radians of the rigid body (about 5x fewer steps
         on a GPS mission; pydrake does not expose the integrator's state weights).
-        Outputs, all functions of the state alone (no direct feedthrough, so no
-        algebraic loop can form): ``state`` (13, :data:`systems.rigid_body.STATE`),
+        Outputs: ``state``, ``rotor_speed`` and ``world_velocity`` are functions of the state
+        alone; ``specific_force_body``, ``contact_force_world`` and ``wrench`` also of the wind
+        (the drag), never of the command (no algebraic loop can form through the controller):
+        ``state`` (13, :data:`systems.rigid_body.STATE`),
         ``rotor_speed`` (n, rad/s), ``specific_force_body`` (3, m/s^2, FLU: the
         non-gravity force over mass, about +g on z at rest on the legs),
         ``world_velocity`` (3, m/s, ENU), ``contact_force_world`` (3 per gear
@@ -568,7 +593,9 @@ def QuadrotorPlant_(T):
 
             self.DeclareContinuousState(BasicVector_[T](self.x0.tolist()))
             self.rotor_command_port = self.command_layout.declare_input(self)
+            self.wind_world_port = WIND_WORLD.declare_input(self)
             state_only = {self.xc_ticket()}
+            with_wind = {self.xc_ticket(), self.input_port_ticket(self.wind_world_port.get_index())}
             if T is float:
                 self._kernel = quadrotor_kernel.pack(params, AIRSPEED_REGULARISATION_M2_S2)
                 self._derivative = np.empty(STATE_SIZE + n)
@@ -578,18 +605,18 @@ def QuadrotorPlant_(T):
                                                   calc=self._calc_heights), {self.xc_ticket()})
             self._loads = self.DeclareCacheEntry(
                 "quadrotor loads", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_loads),
-                state_only)
+                with_wind)
 
             self.state_port = STATE.declare_output(self, self._calc_state, "state", state_only)
             self.rotor_speed_port = self.rotor_speed_layout.declare_output(
                 self, self._calc_rotor_speed, "rotor_speed", state_only)
             self.specific_force_body_port = SPECIFIC_FORCE.declare_output(
-                self, self._calc_specific_force, "specific_force_body", state_only)
+                self, self._calc_specific_force, "specific_force_body", with_wind)
             self.world_velocity_port = WORLD_VELOCITY.declare_output(
                 self, self._calc_world_velocity, "world_velocity", state_only)
             self.contact_force_world_port = self.contact_force_layout.declare_output(
-                self, self._calc_contact_force, "contact_force_world", state_only)
-            self.wrench_port = WRENCH.declare_output(self, self._calc_wrench, "wrench", state_only)
+                self, self._calc_contact_force, "contact_force_world", with_wind)
+            self.wrench_port = WRENCH.declare_output(self, self._calc_wrench, "wrench", with_wind)
 
             self._events = None
             if self.contact_events:
@@ -602,9 +629,16 @@ def QuadrotorPlant_(T):
 
         # --- evaluation ---
 
+        def _wind(self, context):
+            """The ENU wind at the plant (zeros when ``wind_world`` is not connected; None on the generic path)."""
+            if self.wind_world_port.HasValue(context):
+                return self.wind_world_port.Eval(context)
+            return STILL_AIR if T is float else None
+
         def _calc_loads(self, context, value):
             x = context.get_continuous_state_vector().CopyToVector()
-            value.set_value(_compiled_loads(x, self._kernel) if T is float else loads(x, self.params))
+            wind = self._wind(context)
+            value.set_value(_compiled_loads(x, self._kernel, wind) if T is float else loads(x, self.params, wind))
 
         def eval_loads(self, context) -> Loads:
             """The cached :class:`Loads` at the context's state."""
@@ -623,7 +657,8 @@ def QuadrotorPlant_(T):
         def DoCalcTimeDerivatives(self, context, derivatives):
             if T is float:
                 quadrotor_kernel.derivative(context.get_continuous_state_vector().CopyToVector(),
-                                            self.rotor_command_port.Eval(context), *self._kernel, self._derivative)
+                                            self.rotor_command_port.Eval(context), self._wind(context), *self._kernel,
+                                            self._derivative)
                 derivatives.SetFromVector(self._derivative)
                 return
             ld = self._loads.Eval(context)
@@ -653,16 +688,17 @@ def QuadrotorPlant_(T):
             if T is float:
                 scalars, rotor_moment, gear, _ = self._kernel
                 force, moment, legs = self._wrench_buffers
-                quadrotor_kernel.loads(context.get_continuous_state_vector().CopyToVector(), scalars, rotor_moment,
-                                       gear, force, moment, legs)
+                quadrotor_kernel.loads(context.get_continuous_state_vector().CopyToVector(), self._wind(context),
+                                       scalars, rotor_moment, gear, force, moment, legs)
                 output.SetFromVector(force * inv_m)
                 return
             output.SetFromVector(np.array([f * inv_m for f in self._loads.Eval(context).force_body]))
 
         def _calc_world_velocity(self, context, output):
-            ld = self._loads.Eval(context)
-            u, v, w = ld.state[3:6]
-            output.SetFromVector(np.array([a * u + b * v + c * w for a, b, c in ld.R]))
+            x = context.get_continuous_state_vector().CopyToVector()
+            R = (rigid_body_kernel.rotation(x) if T is float else quaternion.to_matrix(x[6:10])).tolist()
+            u, v, w = x[3:6].tolist()
+            output.SetFromVector(np.array([a * u + b * v + c * w for a, b, c in R]))
 
         def _calc_contact_force(self, context, output):
             output.SetFromVector(np.array([c for f in self._loads.Eval(context).leg_forces_world for c in f]))

@@ -44,9 +44,10 @@ def pack(params, regularisation_m2_s2: float) -> tuple[np.ndarray, np.ndarray, n
 
 
 @njit(cache=True)
-def loads(x, s, rotor_moment, gear, force, moment, leg_forces):
-    """The non-gravity body wrench at state ``x`` into ``force`` and ``moment`` (3 each, FLU) and the
-    world gear forces into ``leg_forces`` (m, 3); returns the body-to-world matrix (3, 3)."""
+def loads(x, wind, s, rotor_moment, gear, force, moment, leg_forces):
+    """The non-gravity body wrench at state ``x`` in the ENU ``wind`` (3, m/s) into ``force`` and ``moment``
+    (3 each, FLU) and the world gear forces into ``leg_forces`` (m, 3); returns the body-to-world matrix (3, 3).
+    The drag acts on the air-relative body velocity ``v_b - R^T wind``."""
     pz, u, v, w = x[2], x[3], x[4], x[5]
     p, q, r = x[10], x[11], x[12]
     ct, omega_max = s[_CT], s[_OMEGA_MAX]
@@ -63,15 +64,17 @@ def loads(x, s, rotor_moment, gear, force, moment, leg_forces):
         my = my + rotor_moment[i, 1] * f
         mz = mz + rotor_moment[i, 2] * f
 
-    speed = math.sqrt(u * u + v * v + w * w + s[_REGULARISATION])
-    fx = -(s[_AX] * speed + s[_LX]) * u
-    fy = -(s[_AY] * speed + s[_LY]) * v
-    fz = thrust - (s[_AZ] * speed + s[_LZ]) * w
+    R = rigid_body_kernel.rotation(x)
+    ua = u - (R[0, 0] * wind[0] + R[1, 0] * wind[1] + R[2, 0] * wind[2])
+    va = v - (R[0, 1] * wind[0] + R[1, 1] * wind[1] + R[2, 1] * wind[2])
+    wa = w - (R[0, 2] * wind[0] + R[1, 2] * wind[1] + R[2, 2] * wind[2])
+    speed = math.sqrt(ua * ua + va * va + wa * wa + s[_REGULARISATION])
+    fx = -(s[_AX] * speed + s[_LX]) * ua
+    fy = -(s[_AY] * speed + s[_LY]) * va
+    fz = thrust - (s[_AZ] * speed + s[_LZ]) * wa
     mx = mx + s[_DP] * p
     my = my + s[_DQ] * q
     mz = mz + s[_DR] * r
-
-    R = rigid_body_kernel.rotation(x)
 
     ground, k, c, ctg = s[_GROUND], s[_K], s[_C], s[_CT_GEAR]
     touching = False
@@ -109,12 +112,13 @@ def loads(x, s, rotor_moment, gear, force, moment, leg_forces):
 
 
 @njit(cache=True)
-def derivative(x, command, s, rotor_moment, gear, rb, out):
-    """The (13 + n) time derivative of the plant state ``x`` under the normalised ``command`` (n) into ``out``."""
+def derivative(x, command, wind, s, rotor_moment, gear, rb, out):
+    """The (13 + n) time derivative of the plant state ``x`` under the normalised ``command`` (n) in the ENU
+    ``wind`` (3, m/s) into ``out``."""
     force = np.empty(3)
     moment = np.empty(3)
     leg_forces = np.empty((gear.shape[0], 3))
-    R = loads(x, s, rotor_moment, gear, force, moment, leg_forces)
+    R = loads(x, wind, s, rotor_moment, gear, force, moment, leg_forces)
     rigid_body_kernel.derivative(x, force, moment, rb, R, out)
 
     omega_max, omega_min = s[_OMEGA_MAX], s[_OMEGA_MIN]

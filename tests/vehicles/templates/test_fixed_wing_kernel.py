@@ -1,5 +1,6 @@
 """The compiled fixed-wing wrench against the generic one (one behaviour): random states and controls,
-airborne, on the gear with the tail wheel down and steering, past the stall, with the gear disabled."""
+airborne, on the gear with the tail wheel down and steering, past the stall, with the gear disabled, in still
+air and in wind."""
 
 from __future__ import annotations
 
@@ -25,8 +26,9 @@ def test_kernel_reproduces_the_generic_wrench(params):
         x = np.concatenate([rng.normal(size=2), [z], speed * np.array([1.0, 0.2, 0.4]) * rng.normal(size=3), q,
                             rng.normal(size=3)])
         u = rng.uniform(-1.3, 1.3, size=4)
-        want_f, want_m, *_ = dynamics._wrench(x.tolist(), u.tolist(), params)
-        kernel.wrench(x, u, *packed, force, moment)
+        wind = np.zeros(3) if k % 3 == 0 else rng.normal(size=3) * 2.0  # still air and winds to ~5 m/s
+        want_f, want_m, *_ = dynamics._wrench(x.tolist(), u.tolist(), params, wind.tolist())
+        kernel.wrench(x, u, wind, *packed, force, moment)
         scale = max(1e-12, float(np.max(np.abs(want_f))), float(np.max(np.abs(want_m))))
         np.testing.assert_allclose(force, want_f, rtol=1e-12, atol=1e-12 * scale)
         np.testing.assert_allclose(moment, want_m, rtol=1e-12, atol=1e-12 * scale)

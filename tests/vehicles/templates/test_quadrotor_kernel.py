@@ -32,7 +32,8 @@ def random_states(params, rng, count):
         z = rng.uniform(-0.05, 0.3) if k % 2 else rng.uniform(0.5, 20.0)  # half of them on the gear
         x = np.concatenate([[rng.normal(), rng.normal(), z], rng.normal(size=3) * 2.0, q, rng.normal(size=3) * 3.0,
                             rng.uniform(0.0, 1.0, size=n)])
-        yield x, rng.uniform(-0.2, 1.2, size=n)
+        wind = np.zeros(3) if k % 3 == 0 else rng.normal(size=3) * 6.0  # still air and winds up to ~15 m/s
+        yield x, rng.uniform(-0.2, 1.2, size=n), wind
 
 
 @pytest.mark.parametrize("params", [RDD2, hexarotor()], ids=["rdd2", "hexarotor"])
@@ -41,13 +42,13 @@ def test_kernels_reproduce_the_generic_functions(params):
     packed = kernel.pack(params, qt.AIRSPEED_REGULARISATION_M2_S2)
     out = np.empty(13 + params.rotor_count)
     touching = 0
-    for x, u in random_states(params, rng, 400):
-        want = qt.time_derivative(x, u, params)
-        kernel.derivative(x, u, *packed, out)
+    for x, u, wind in random_states(params, rng, 400):
+        want = qt.time_derivative(x, u, params, wind)
+        kernel.derivative(x, u, wind, *packed, out)
         np.testing.assert_allclose(out, want, rtol=1e-12, atol=1e-12 * np.max(np.abs(want)))
-        ld = qt.loads(x, params)
+        ld = qt.loads(x, params, wind)
         np.testing.assert_allclose(kernel.gear_heights(x, packed[2]), ld.heights, rtol=1e-13, atol=1e-15)
-        compiled = qt._compiled_loads(x, packed)
+        compiled = qt._compiled_loads(x, packed, wind)
         np.testing.assert_allclose(compiled.force_body, ld.force_body, rtol=1e-12, atol=1e-9)
         np.testing.assert_allclose(compiled.moment_body, ld.moment_body, rtol=1e-12, atol=1e-9)
         np.testing.assert_allclose(np.array(compiled.leg_forces_world), np.array(ld.leg_forces_world), rtol=1e-12,
@@ -60,14 +61,19 @@ def test_the_float_plant_uses_the_kernel_and_autodiff_the_generic_path():
     plant = qt.QuadrotorPlant(RDD2)
     x = qt.initial_state(RDD2, (0.0, 0.0, 0.09), velocity_body=(0.1, 0.0, -0.3), rotor_speed=500.0)
     u = np.full(4, 0.6)
-    for system in (plant, plant.ToAutoDiffXd()):
-        context = system.CreateDefaultContext()
-        context.SetContinuousState(x)
-        system.rotor_command_port.FixValue(context, u)
-        got = system.EvalTimeDerivatives(context).CopyToVector()
-        if got.dtype == object:
-            got = np.array([g.value() for g in got])
-        np.testing.assert_allclose(got, qt.time_derivative(x, u, RDD2), rtol=1e-12, atol=1e-12)
+    for wind in (None, np.array([3.0, -4.0, 0.5])):
+        for system in (plant, plant.ToAutoDiffXd()):
+            context = system.CreateDefaultContext()
+            context.SetContinuousState(x)
+            system.rotor_command_port.FixValue(context, u)
+            if wind is not None:
+                system.wind_world_port.FixValue(context, wind)
+            got = system.EvalTimeDerivatives(context).CopyToVector()
+            if got.dtype == object:
+                got = np.array([g.value() for g in got])
+            np.testing.assert_allclose(got, qt.time_derivative(x, u, RDD2, wind), rtol=1e-12, atol=1e-12)
+    # the wind changes the drag: the derivatives in wind differ from those in still air
+    assert not np.allclose(qt.time_derivative(x, u, RDD2, np.array([3.0, -4.0, 0.5])), qt.time_derivative(x, u, RDD2))
     context = plant.CreateDefaultContext()
     context.SetContinuousState(x)
     np.testing.assert_allclose(plant.rotor_speed_port.Eval(context), 500.0, rtol=1e-15)  # rad/s out of fractions

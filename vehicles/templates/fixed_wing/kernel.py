@@ -36,8 +36,9 @@ def _clip(x, lo, hi):
 
 
 @njit(cache=True)
-def wrench(x, controls, aero, limits, gear, points, gains, force, moment):
-    """The total non-gravity body force and moment (FLU, N and N m) at state ``x`` under ``controls``."""
+def wrench(x, controls, wind, aero, limits, gear, points, gains, force, moment):
+    """The total non-gravity body force and moment (FLU, N and N m) at state ``x`` under ``controls`` in the
+    ENU ``wind`` (3, m/s): the aerodynamics see the air-relative body velocity ``v_b - R^T wind``."""
     ma, me, mr, thrust_max = limits[0], limits[1], limits[2], limits[3]
     da = _clip(ma * controls[0], -ma, ma)
     de = _clip(me * controls[1], -me, me)
@@ -46,7 +47,11 @@ def wrench(x, controls, aero, limits, gear, points, gains, force, moment):
 
     u, v, w, p, q, r = x[3], x[4], x[5], x[10], x[11], x[12]
     rho, S, b, c, iw, eps = aero[0], aero[1], aero[2], aero[3], aero[4], aero[32]
-    U, V, W = u, -v, -w
+    R = rigid_body_kernel.rotation(x)
+    ua = u - (R[0, 0] * wind[0] + R[1, 0] * wind[1] + R[2, 0] * wind[2])
+    va = v - (R[0, 1] * wind[0] + R[1, 1] * wind[1] + R[2, 1] * wind[2])
+    wa = w - (R[0, 2] * wind[0] + R[1, 2] * wind[1] + R[2, 2] * wind[2])
+    U, V, W = ua, -va, -wa
     vt = math.sqrt(U * U + V * V + W * W) + eps
     alpha = math.atan2(W, U) + iw
     beta = math.atan2(V, math.sqrt(U * U + W * W) + eps)
@@ -95,7 +100,6 @@ def wrench(x, controls, aero, limits, gear, points, gains, force, moment):
 
     if gear[7] == 0.0 or not x[2] < gear[8]:
         return
-    R = rigid_body_kernel.rotation(x)
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = (R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2],
                                                    R[2, 0], R[2, 1], R[2, 2])
     k, cv, cxy, mu, nmax, steer, tail = gear[0], gear[1], gear[2], gear[3], gear[4], gear[5], int(gear[6])

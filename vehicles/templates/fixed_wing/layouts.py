@@ -18,7 +18,7 @@ CONTROLS = VectorLayout(
 AIR_DATA = VectorLayout(
     "air_data",
     [
-        Field("airspeed", 1, "m/s", "|v_body| + eps (no wind)"),
+        Field("airspeed", 1, "m/s", "|v_air| + eps, v_air = v_body - R^T wind (air-relative)"),
         Field("alpha", 1, "rad", "angle of attack incl. wing incidence (the reference outputs it in degrees)"),
         Field("beta", 1, "rad", "sideslip atan2(V, sqrt(U^2 + W^2) + eps), FRD components"),
         Field("aileron", 1, "rad", "aileron deflection"),
@@ -27,7 +27,7 @@ AIR_DATA = VectorLayout(
         Field("throttle", 1, "1", "clipped throttle, [0, 1]"),
     ],
 )
-"""The ``air_data`` output (airspeed, alpha, beta from the state; deflections from the input)."""
+"""The ``air_data`` output (airspeed, alpha, beta of the air-relative velocity; deflections from the input)."""
 
 
 def contact_force_layout(wheel_names) -> VectorLayout:

@@ -12,13 +12,18 @@ from geometry._scalar import unit_quaternion, vector
 from systems import contact
 from systems import rigid_body as rb
 from systems import rigid_body_kernel
+from systems.wind import WIND_WORLD
 
 from . import kernel
 from .aerodynamics import _air_data, _deflections
-from .dynamics import _wrench
+from .dynamics import _wrench, wind_body
 from .gear import _ground
 from .layouts import AIR_DATA, CONTROLS, contact_force_layout
 from .parameters import FixedWingParameters, check_parameters
+
+
+_STILL_AIR = np.zeros(3)
+_STILL_AIR.setflags(write=False)
 
 
 @TemplateSystem.define("FixedWingPlant_", T_list=(float, AutoDiffXd))
@@ -32,13 +37,15 @@ def FixedWingPlant_(T):
                         │                │ ──▶ air_data              (7)
             controls ─▶ │ FixedWingPlant │ ──▶ specific_force_body   (3)
               (4)       │                │ ──▶ world_velocity        (3)
-                        └────────────────┘ ──▶ contact_force_world (3 n)
+          wind_world ─▶ │                │
+              (3)       └────────────────┘ ──▶ contact_force_world (3 n)
 
         .. pydrake_system::
 
             name: FixedWingPlant
             input_ports:
             - controls
+            - wind_world
             output_ports:
             - state
             - air_data
@@ -46,22 +53,26 @@ def FixedWingPlant_(T):
             - world_velocity
             - contact_force_world
 
-        Port attributes: ``controls_port``, ``state_port``, ``air_data_port``,
+        Port attributes: ``controls_port``, ``wind_world_port``, ``state_port``, ``air_data_port``,
         ``specific_force_body_port``, ``world_velocity_port``, ``contact_force_world_port``.
 
         Input ``controls`` (:data:`CONTROLS`): aileron, elevator, rudder in [-1, 1] and throttle
-        in [0, 1], all clipped. Continuous state (13), and output ``state`` (a state output port, the
+        in [0, 1], all clipped. Input ``wind_world`` (:data:`systems.wind.WIND_WORLD`, ENU m/s;
+        optional: unconnected is still air): the aerodynamics (airspeed, alpha, beta, forces and
+        moments) use the air-relative body velocity ``v_a = v_b - R^T wind``; the kinematics and the
+        gear keep the ground velocity. Continuous state (13), and output ``state`` (a state output port, the
         continuous state itself): :data:`systems.rigid_body.STATE`
         ``[p_world (ENU, m), v_body (FLU, m/s), q_wxyz (body to world), omega_body (rad/s)]``.
-        Outputs: ``air_data`` (:data:`AIR_DATA`: airspeed m/s, alpha incl. incidence in rad —
+        Outputs: ``air_data`` (:data:`AIR_DATA`, air-relative: airspeed m/s, alpha incl. incidence in rad —
         the reference's ``alpha_deg`` is this times 57.29577951308232 — beta rad, deflections rad,
         clipped throttle); ``specific_force_body`` (:data:`systems.rigid_body.SPECIFIC_FORCE`, ``F_b/m`` in m/s^2,
         FLU); ``world_velocity`` (``R v_b``, ENU m/s); ``contact_force_world``
         (:func:`contact_force_layout`, N per wheel, ENU). ``state``, ``world_velocity`` and
         ``contact_force_world`` depend on the state only; ``air_data`` and ``specific_force_body``
-        also on ``controls`` (deflections, thrust, control forces), so only they feed through.
+        also on ``controls`` (deflections, thrust, control forces) and ``wind_world``, so only they
+        feed through.
 
-        Equations: with ``R = R(q)`` and the FRD air-relative velocity ``(U, V, W) = (u, -v, -w)``,
+        Equations: with ``R = R(q)`` and the FRD air-relative velocity ``(U, V, W) = (u_a, -v_a, -w_a)``,
         ``Vt = |(U, V, W)| + eps``, ``alpha = atan2(W, U) + i_w``, ``beta = atan2(V, |(U, W)| + eps)``,
         the aerodynamic force ``q S (-CD wx + CY wy - CL wz)`` (wind axes, FRD) and moment
         ``q S (b Cl, c Cm, b Cn)`` with ``q = rho Vt^2/2`` and the stall-blended coefficients of
@@ -116,6 +127,7 @@ def FixedWingPlant_(T):
             self.x0.setflags(write=False)
             self.DeclareContinuousState(BasicVector_[T](self.x0.tolist()), 3, 3, 7)
             self.controls_port = CONTROLS.declare_input(self)
+            self.wind_world_port = WIND_WORLD.declare_input(self)
 
             gear = self.params.gear
             self.contact_force_layout = contact_force_layout(gear.wheel_names)
@@ -129,7 +141,8 @@ def FixedWingPlant_(T):
                 self._witnesses = list(self.contact_events.witnesses)
 
             state_only = {self.xc_ticket()}
-            with_input = {self.xc_ticket(), self.input_port_ticket(self.controls_port.get_index())}
+            with_input = {self.xc_ticket(), self.input_port_ticket(self.controls_port.get_index()),
+                          self.input_port_ticket(self.wind_world_port.get_index())}
             self.state_port = self.DeclareStateOutputPort("state", ContinuousStateIndex(0))
             self.air_data_port = AIR_DATA.declare_output(self, self._calc_air_data, "air_data", with_input)
             self.specific_force_body_port = rb.SPECIFIC_FORCE.declare_output(
@@ -159,20 +172,32 @@ def FixedWingPlant_(T):
             return self._height_value
 
         # -- dynamics --
+        def _wind(self, context):
+            """The ENU wind (zeros when ``wind_world`` is unconnected on the float path, None on the generic one)."""
+            if self.wind_world_port.HasValue(context):
+                return self.wind_world_port.Eval(context)
+            return _STILL_AIR if T is float else None
+
+        def _wind_list(self, context):
+            """The ENU wind as a list, None when ``wind_world`` is unconnected (still air, nothing computed)."""
+            return self.wind_world_port.Eval(context).tolist() if self.wind_world_port.HasValue(context) else None
+
         def _evaluate(self, context):
             s = context.get_continuous_state_vector().CopyToVector().tolist()
             c = self.controls_port.Eval(context).tolist()
-            return s, _wrench(s, c, self.params)
+            return s, _wrench(s, c, self.params, self._wind_list(context))
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             x = context.get_continuous_state_vector().CopyToVector()
             if T is float:  # the compiled wrench and rigid body (the same arithmetic as the generic path)
-                kernel.wrench(x, self.controls_port.Eval(context), *self._kernel, self._force, self._moment)
+                kernel.wrench(x, self.controls_port.Eval(context), self._wind(context), *self._kernel, self._force,
+                              self._moment)
                 rigid_body_kernel.derivative(x, self._force, self._moment, self._rigid_body,
                                              rigid_body_kernel.rotation(x), self._derivative)
                 derivatives.get_mutable_vector().SetFromVector(self._derivative)
                 return
-            force, moment, *_ = _wrench(x.tolist(), self.controls_port.Eval(context).tolist(), self.params)
+            force, moment, *_ = _wrench(x.tolist(), self.controls_port.Eval(context).tolist(), self.params,
+                                        self._wind_list(context))
             derivatives.get_mutable_vector().SetFromVector(
                 rb.state_derivative(x, force, moment, self.params.mass.rigid_body))
 
@@ -180,7 +205,8 @@ def FixedWingPlant_(T):
         def _calc_air_data(self, context, output):
             s = context.get_continuous_state_vector().CopyToVector().tolist()
             c = self.controls_port.Eval(context).tolist()
-            vt, alpha, beta, *_ = _air_data(s[3], s[4], s[5], self.params)
+            wb = wind_body(s, self._wind_list(context))
+            vt, alpha, beta, *_ = _air_data(s[3] - wb[0], s[4] - wb[1], s[5] - wb[2], self.params)
             da, de, dr, thr = _deflections(c[0], c[1], c[2], c[3], self.params)
             output.SetFromVector(np.array([vt, alpha, beta, da, de, dr, thr]))
 
