@@ -27,6 +27,9 @@ cubs2.md §9, shipped in ``vehicles/cubs2/missions/``) into a Drake Diagram with
   the pattern's landing latch and its stick/arming overrides. Its deferred commit makes a row at
   ``t_k`` show tick ``k``'s laps and landing, computed from tick ``k``'s waypoint, with no
   one-tick skew (see that module).
+* ``wind`` (missions with a ``[wind]`` table only): :class:`systems.wind.WindSystem` between
+  ``plant.state`` and ``plant.wind_world`` (:func:`diagrams.wind.add_wind`); recorded as
+  ``wind.wind_world``, ``wind.wind_body`` and ``wind.turbulence``.
 * ``surrogate``: :class:`vehicles.cubs2.surrogate.OnboardStabilizerSurrogate`, the 200 Hz
   held stand-in for the proprietary stabilizer, driving the plant's ``controls``. Its hold
   sample at a 50 Hz tick reads the pre-tick sticks: the sticks reach the surfaces 5 ms later
@@ -69,6 +72,7 @@ from vehicles.templates.fixed_wing import AIR_DATA, CONTROLS, FixedWingPlant
 
 from .mission_diagram import MissionDiagram
 from .recording import Probe
+from .wind import add_wind, wind_probes
 
 
 def route(mission: FixedWingMission) -> gd.RouteParameters:
@@ -96,7 +100,8 @@ def mission_logic_parameters(mission: FixedWingMission, period_s: float) -> Miss
 def build(mission: FixedWingMission, vehicle, noise: bool = True, seed: int | None = None) -> MissionDiagram:
     """The closed-loop scenario diagram of ``mission`` flown by ``vehicle`` (module docstring).
 
-    The loop flies on truth: there is no sensor noise, so ``noise`` and ``seed`` change nothing.
+    The loop flies on truth: there is no sensor noise, so ``noise`` changes nothing; ``seed`` is the
+    turbulence seed when the ``[wind]`` table gives none (default 0).
     """
     if not isinstance(mission, FixedWingMission):
         raise ValueError(f"mission must be a FixedWingMission, got {type(mission).__name__}: {mission!r}")
@@ -126,6 +131,7 @@ def build(mission: FixedWingMission, vehicle, noise: bool = True, seed: int | No
         builder.Connect(logic.armed_port, surrogate.armed_port)
         stick_port = logic.pilot_command_port
     builder.Connect(stick_port, surrogate.pilot_command_port)
+    wind = add_wind(builder, plant, mission, 0 if seed is None else seed)
 
     builder.ExportOutput(plant.state_port, "state")
     builder.ExportOutput(surrogate.controls_port, "controls")
@@ -152,6 +158,9 @@ def build(mission: FixedWingMission, vehicle, noise: bool = True, seed: int | No
     systems = {"plant": plant, "navigation": navigation, "outer_loop": loop, "surrogate": surrogate}
     if logic is not None:
         systems["mission_logic"] = logic
+    if wind is not None:
+        probes.extend(wind_probes(wind))
+        systems["wind"] = wind
     exported = ("state", "controls", "stick_command", "outer_loop_status")
     return MissionDiagram(mission, vehicle, diagram, systems, exported, tuple(probes), x0,
                           settings={"outer_loop": params})

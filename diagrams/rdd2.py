@@ -43,6 +43,7 @@ from vehicles.templates import quadrotor
 
 from .mission_diagram import MissionDiagram
 from .recording import Probe
+from .wind import add_wind, wind_probes
 from .reference_source import WAYPOINT_MISSION_STATUS, WaypointReferenceSource
 
 def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | None = None) -> MissionDiagram:
@@ -86,6 +87,7 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
     else:
         navigation = truth.navigation_estimate_port
     builder.Connect(navigation, controller.navigation_estimate_port)
+    wind = add_wind(builder, plant, mission, mission.seed if seed is None else seed)
     diagram = builder.Build()
     diagram.set_name(f"{vehicle.name}_{mission.name}")
 
@@ -106,4 +108,7 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
         probes.append(Probe.of(aid, sensors[aid].GetOutputPort(layout.name), layout))
     systems = {"plant": plant, "reference": reference, "controller": controller, "truth": truth,
                "estimator": estimator, **sensors}
+    if wind is not None:
+        probes.extend(wind_probes(wind))
+        systems["wind"] = wind
     return MissionDiagram(mission, vehicle, diagram, systems, (), tuple(probes), x0, suite, config)

@@ -63,6 +63,7 @@ Dryden turbulence (:func:`dryden_intensities`, :func:`dryden_scale_lengths`, :cl
 from __future__ import annotations
 
 import difflib
+import functools
 import math
 from dataclasses import asdict, dataclass, field, fields
 
@@ -451,17 +452,22 @@ def dryden_psd(component: str, omega_rad_s, sigma_m_s: float, scale_length_m: fl
     return sigma_m_s ** 2 * T / math.pi * (1.0 + 3.0 * x2) / (1.0 + x2) ** 2
 
 
+@functools.lru_cache(maxsize=16)
 def _integrals(H: float) -> tuple[float, float, float]:
     """``int_0^H u^m exp(-2u) du`` for m = 0, 1, 2 (series below H = 0.5, closed form above: no cancellation)."""
     if H < 0.5:
         i0 = i1 = i2 = 0.0
-        term = 1.0  # (-2)^n / n!
-        for n in range(30):
-            i0 += term * H ** (n + 1) / (n + 1)
-            i1 += term * H ** (n + 2) / (n + 2)
-            i2 += term * H ** (n + 3) / (n + 3)
-            term *= -2.0 / (n + 1)
-        return i0, i1, i2
+        term = H  # (-2)^n H^(n+1) / n!
+        n = 0
+        while True:
+            i0 += term / (n + 1)
+            i1 += term * H / (n + 2)
+            c = term * H * H / (n + 3)
+            i2 += c
+            if abs(c) < 1e-17 * i2:
+                return i0, i1, i2
+            n += 1
+            term *= -2.0 * H / n
     E = math.exp(-2.0 * H)
     return (0.5 * (1.0 - E), 0.25 * (1.0 - E * (2.0 * H + 1.0)), 0.25 * (1.0 - E * (2.0 * H * H + 2.0 * H + 1.0)))
 

@@ -35,6 +35,18 @@ defaults come from the vehicle's avionics record, :mod:`vehicles.templates.avion
                  value (bias_step only: one entry per measurement component, or a scalar;
                  systems.sensor_faults)
 
+Both layouts take an optional ``[wind]`` table (:class:`systems.wind_model.WindConfig`; no table:
+still air)::
+
+    [wind]             ground_height_m = 0, sample_period_s = 0.01 (gusts and turbulence, held)
+    [wind.steady]      velocity_m_s = [e, n, u] (at the reference height), profile = "uniform" |
+                       "power_law" | "logarithmic", reference_height_m = 6.096, exponent = 1/7,
+                       roughness_length_m = 0.03
+    [[wind.gusts]]     amplitude_m_s, direction = [e, n, u], start_s, duration_s | length_m
+    [wind.turbulence]  model = "dryden", level = "light" | "moderate" | "severe" | wind_speed_20ft_m_s |
+                       intensity_m_s = [u, v, w], scale_length_m = [u, v, w] (optional),
+                       minimum_airspeed_m_s = 1, seed (default: the mission's noise seed, 0 without one)
+
 Fixed-wing file layout (CUBS2)::
 
     [mission]    name, vehicle, description, duration_s, output_step_s = 0.02
@@ -67,6 +79,9 @@ an error naming the file, the field and the value); ``(a, b]`` excludes ``a``::
     initial.attitude_wxyz        a unit quaternion (| |q|^2 - 1 | <= 1e-9)
     logic.target_altitude_m      [-500, 10000] m
     faults.<name>                0 <= start_s < end_s <= mission.duration_s; value entries [-1e6, 1e6]
+    wind.*                       wind components [-100, 100] m/s; heights (0, 10000] m; gust amplitude,
+                                 intensities [0, 100] m/s; times [0, 3600] s; scale lengths, gust lengths
+                                 (0, 1e5] m; sample_period_s [1e-4, 10] s (systems.wind_model)
     sensors.*, estimator         every number finite and within [-1e6, 1e6] in its field's unit; every
                                  ``period_s`` [1e-4, 10] s (the configurations check the rest: signs,
                                  positive definiteness)
@@ -93,6 +108,7 @@ from geometry.geodesy import GeodeticOrigin
 from systems.sensor_faults import FAULT_KINDS
 from systems.sensor_registry import SENSOR_NAMES
 from systems.sensor_suite import Fault
+from systems.wind_model import WindConfig
 
 from . import registry
 
@@ -196,6 +212,8 @@ class MultirotorMission:
     """``{name: systems.sensor_suite.Fault}`` of the ``[faults.<name>]`` tables, in file order."""
     source: str = ""
     """The file the mission came from."""
+    wind: WindConfig | None = None
+    """The ``[wind]`` table (:class:`systems.wind_model.WindConfig`); None: still air, no wind system."""
 
 
 @dataclass(frozen=True)
@@ -216,6 +234,8 @@ class FixedWingMission:
     logic: str
     target_altitude_m: float | None
     source: str = ""
+    wind: WindConfig | None = None
+    """The ``[wind]`` table (:class:`systems.wind_model.WindConfig`); None: still air, no wind system."""
 
 
 def _frozen(value):
@@ -396,6 +416,17 @@ def _faults(r: _Reader, duration_s: float) -> MappingProxyType:
     return MappingProxyType(faults)
 
 
+def _wind(r: _Reader) -> WindConfig | None:
+    """The optional ``[wind]`` table as a :class:`~systems.wind_model.WindConfig` (its own checks, named by field)."""
+    if "wind" not in r.data:
+        r.read.add("wind")
+        return None
+    try:
+        return WindConfig.from_dict(r.raw("wind"))
+    except ValueError as err:
+        raise MissionError(f"{r.source}: {err}") from None
+
+
 def _multirotor(r: _Reader, vehicle: registry.Vehicle) -> MultirotorMission:
     avionics = vehicle.avionics
     name, description, duration, step = _common(r, vehicle, 0.005)
@@ -440,7 +471,7 @@ def _multirotor(r: _Reader, vehicle: registry.Vehicle) -> MultirotorMission:
         arm_time_s=route.number("arm_time_s", DELAY_S, "s", 1.0),
         disarm_delay_s=route.number("disarm_delay_s", DELAY_S, "s", 3.0),
         sensor_settings=_frozen(sensors), estimator_settings=_frozen(estimator), faults=faults,
-        source=r.source,
+        source=r.source, wind=_wind(r),
     )
 
 
@@ -468,7 +499,7 @@ def _fixed_wing(r: _Reader, vehicle: registry.Vehicle) -> FixedWingMission:
         initial_velocity_body_m_s=initial.vector("velocity_body_m_s", 3, bound=BODY_VELOCITY_M_S, unit="m/s"),
         initial_attitude_wxyz=q, logic=logic.text("kind", FIXED_WING_LOGIC),
         target_altitude_m=None if target is None else logic.number("target_altitude_m", ALTITUDE_M, "m"),
-        source=r.source,
+        source=r.source, wind=_wind(r),
     )
 
 
