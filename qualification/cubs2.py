@@ -49,7 +49,7 @@ import numpy as np
 from diagrams import flight
 from vehicles.cubs2 import outer_loop as ol
 
-from . import artifacts, playback, reports
+from . import artifacts, playback, reports, wind
 from .checks import Check, compare, condition, guarded, within
 from .traces import Trace, trajectory
 
@@ -323,7 +323,8 @@ STAGE_CRITERIA = {"takeoff": takeoff_criteria, "altitude": altitude_criteria, "h
 def stage_checks(t: StageTable) -> list[Check]:
     """Integrity, then the stage's criteria; each check on its own (a broken one fails with its reason)."""
     out = integrity_checks(t)
-    criteria = STAGE_CRITERIA.get(t.mode)
+    # a windy variant "<stage>_wind" is judged by its stage's criteria (plus the wind's, run_stage)
+    criteria = STAGE_CRITERIA.get(t.mode) or STAGE_CRITERIA.get(t.mode.removesuffix("_wind"))
     if criteria is None:
         out.append(condition(t.mode, "stage criteria", False,
                              f"no criteria for stage {t.mode!r}; known: {', '.join(STAGE_CRITERIA)}"))
@@ -553,7 +554,7 @@ def pattern_figures(t: StageTable, waypoints) -> dict:
 
 def mission_figures(t: StageTable, waypoints) -> dict:
     """A mission's plots: the pattern's full set, else ``<mode>-summary``."""
-    if t.mode == "pattern":
+    if t.mode.removesuffix("_wind") == "pattern":
         return pattern_figures(t, waypoints)
     return {f"{t.mode}-summary": summary_figure(t, waypoints)}
 
@@ -620,6 +621,18 @@ def run_stage(mission, out_dir: Path, progress=None) -> StageResult:
         return result
     result.table = table
     checks += stage_checks(table)
+    if getattr(mission, "wind", None) is not None:
+        try:
+            from vehicles import registry
+            from vehicles.cubs2 import gains as cubs2_gains
+
+            gravity = registry.vehicle(mission.vehicle).parameters.mass.gravity_m_s2
+            found, result.metrics["wind"] = wind.fixed_wing_checks(
+                name, mission, trace, cubs2_gains.ATTITUDE.roll_limit_rad, gravity)
+            checks += found
+        except Exception as err:
+            checks.append(Check(name, "wind bounds", False, None, None, "", "",
+                                f"could not evaluate: {type(err).__name__}: {err}"))
     try:
         result.metrics.update(stage_metrics(table, trace))
     except Exception as err:
@@ -648,6 +661,9 @@ def _write(result: StageResult, folder: Path, mission, trace, table) -> None:
         if table is not None and len(table):
             try:
                 figures = mission_figures(table, mission.waypoints_enu_m)
+                windy = wind.figure(trace, mission) if trace is not None else None
+                if windy is not None:
+                    figures[f"{name}-wind"] = windy
             except Exception as err:
                 result.checks.append(Check(name, "plots", False, None, None, "", "",
                                            f"could not draw the plots: {type(err).__name__}: {err}"))

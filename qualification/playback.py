@@ -62,7 +62,10 @@ TRAIL_SEGMENTS = 100
 VISIBLE_FRACTION = 1.0 / 20.0
 """The automatic vehicle scale draws the vehicle at least this fraction of the flown area's extent."""
 ROOT = "/flight"
-PATHS = {name: f"{ROOT}/{name}" for name in ("ground", "waypoints", "reference", "reference_marker", "trail", "vehicle")}
+PATHS = {name: f"{ROOT}/{name}" for name in ("ground", "waypoints", "reference", "reference_marker", "trail", "vehicle",
+                                             "wind")}
+WIND = tuple(f"wind.wind_world.wind_world.{a}" for a in "xyz")
+"""The trace columns of the wind (ENU, m/s) that the arrow shows."""
 
 
 @dataclass(frozen=True)
@@ -82,6 +85,8 @@ class Flight:
     """(M, 3) ENU waypoints (m)."""
     source: str = ""
     """Where the poses came from (``simulated ...`` or the trace file)."""
+    wind: np.ndarray | None = field(default=None, repr=False)
+    """(N, 3) ENU wind at the vehicle (m/s), drawn as an arrow above it; None for a still-air trace."""
 
 
 # --- missions and traces ---------------------------------------------------------------------------
@@ -190,8 +195,11 @@ def flight(mission, trace: Trace, source: str = "", duration_s: float | None = N
         row = int(np.flatnonzero(np.abs(norm - 1.0) > 1e-3)[0])
         raise ValueError(f"{source or 'trace'}: attitude quaternion of norm {norm[row]:.6g} at row {row + 1} "
                          f"(t = {t[row]:g} s); a unit quaternion is expected")
+    wind = None
+    if all(c in trace.columns for c in WIND):
+        wind = np.nan_to_num(np.column_stack([trace.column(c)[keep] for c in WIND]))
     return Flight(vehicle, mission.name, t, position, attitude / norm[:, None], reference,
-                  np.asarray(mission.waypoints_enu_m, dtype=float).reshape(-1, 3), source)
+                  np.asarray(mission.waypoints_enu_m, dtype=float).reshape(-1, 3), source, wind)
 
 
 # --- the scene -------------------------------------------------------------------------------------
@@ -213,7 +221,9 @@ def _caption(f: Flight, scale: float, frames: int, fps: float) -> str:
             f"{html.escape(f.mission)}</b> &middot; {shown}, {frames} frames at {fps:g} fps &middot; "
             f"{html.escape(f.source)}<br>vehicle {scale_text}; "
             f"<span style='color:#1f5fd1'>flown trail</span>, <span style='color:#e07b00'>{ref}</span>, "
-            f"<span style='color:#c0392b'>waypoints</span>; timeline: Animations in the controls</div>")
+            f"<span style='color:#c0392b'>waypoints</span>"
+            + ("; <span style='color:#1a8cbf'>wind arrow</span> (ENU, length by speed)" if f.wind is not None else "")
+            + "; timeline: Animations in the controls</div>")
 
 
 def render(f: Flight, fps: float = DEFAULT_FPS, vehicle_scale: float | None = None) -> str:
@@ -295,6 +305,14 @@ def render(f: Flight, fps: float = DEFAULT_FPS, vehicle_scale: float | None = No
     meshcat.SetTransform(PATHS["vehicle"], RigidTransform(RotationMatrix(Quaternion(w, x, y, z)), f.position[0]))
     if f.reference is not None:
         meshcat.SetTransform(PATHS["reference_marker"], RigidTransform(f.reference[0]))
+    arrow_scale = 0.0
+    if f.wind is not None:  # a unit arrow along +x (shaft and head), scaled and turned to the wind per frame
+        arrow_scale = 0.15 * extent / max(float(np.max(np.linalg.norm(f.wind, axis=1))), 1e-9)
+        shaft = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]).T
+        head = np.array([[1.0, 0.0, 0.0], [0.75, 0.18, 0.0], [1.0, 0.0, 0.0], [0.75, -0.18, 0.0]]).T
+        meshcat.SetLineSegments(f"{PATHS['wind']}/arrow", shaft, shaft[:, ::-1], 4.0, rgba(0.1, 0.55, 0.75))
+        meshcat.SetLineSegments(f"{PATHS['wind']}/head", head[:, 0::2], head[:, 1::2], 4.0, rgba(0.1, 0.55, 0.75))
+        meshcat.SetTransform(PATHS["wind"], _wind_pose(f.wind[0], f.position[0], arrow_scale, extent))
     meshcat.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
     for time_k, row in zip(frame_times, rows):
         w, x, y, z = f.attitude[row]
@@ -302,6 +320,8 @@ def render(f: Flight, fps: float = DEFAULT_FPS, vehicle_scale: float | None = No
         meshcat.SetTransform(PATHS["vehicle"], pose, time_k)
         if f.reference is not None:
             meshcat.SetTransform(PATHS["reference_marker"], RigidTransform(f.reference[row]), time_k)
+        if f.wind is not None:
+            meshcat.SetTransform(PATHS["wind"], _wind_pose(f.wind[row], f.position[row], arrow_scale, extent), time_k)
     for i, (a, b) in enumerate(chunks):
         path = f"{PATHS['trail']}/seg{i:03d}"
         meshcat.SetLine(path, np.ascontiguousarray(f.position[trail_rows[a:b + 1]].T), 3.0, rgba(0.12, 0.37, 0.82))
@@ -330,6 +350,20 @@ def render(f: Flight, fps: float = DEFAULT_FPS, vehicle_scale: float | None = No
     title = f"{f.vehicle.upper()} {f.mission}: flight-diagrams playback"
     page = page.replace("<title>Drake MeshCat</title>", f"<title>{html.escape(title)}</title>", 1)
     return page.replace("<body>", "<body>\n" + _caption(f, scale, len(frame_times), fps), 1)
+
+
+def _wind_pose(wind, position, scale: float, extent: float) -> np.ndarray:
+    """The 4x4 pose of the unit +x wind arrow: above the vehicle, along ``wind``, ``scale`` m per m/s long."""
+    speed = float(np.linalg.norm(wind))
+    x = np.asarray(wind, dtype=float) / speed if speed > 1e-9 else np.array([1.0, 0.0, 0.0])
+    helper = np.array([0.0, 0.0, 1.0]) if abs(x[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    y = np.cross(helper, x)
+    y /= np.linalg.norm(y)
+    z = np.cross(x, y)
+    pose = np.eye(4)
+    pose[:3, :3] = np.column_stack([x, y, z]) * (scale * speed)
+    pose[:3, 3] = np.asarray(position, dtype=float) + np.array([0.0, 0.0, 0.06 * extent])
+    return pose
 
 
 def _nice_spacing(rough: float) -> float:

@@ -40,7 +40,7 @@ import numpy as np
 from diagrams import flight
 from estimators.status import ESTIMATOR_STATUS
 
-from . import artifacts, playback, reports
+from . import artifacts, playback, reports, wind
 from . import consistency as stats
 from .checks import Check, compare, condition, guarded, within
 from .traces import Trace, trajectory
@@ -148,6 +148,14 @@ def mission_checks(name: str, built, trace: Trace) -> tuple[list[Check], dict]:
         checks += consistency_checks(name, built, trace, statistical, alpha)
     fault_list, fault_metrics = fault_checks(name, built, trace, active) if mission.faults else ([], [])
     checks += fault_list
+    wind_metrics = None
+    if getattr(mission, "wind", None) is not None:  # the still-air tracking checks at their wind tolerances
+        try:
+            found, wind_metrics = wind.multirotor_checks(name, built, trace)
+            checks = [c for c in checks if c.name not in wind.WIND_REPLACES] + found
+        except Exception as err:
+            checks.append(Check(name, "wind bounds", False, None, None, "", "",
+                                f"could not evaluate: {type(err).__name__}: {err}"))
     metrics = {
         "max_navigation_error_m": float(np.max(nav_error[active])) if np.any(active) else float("nan"),
         "rms_navigation_error_m": float(np.sqrt(np.mean(nav_error[active] ** 2))) if np.any(active) else float("nan"),
@@ -158,6 +166,8 @@ def mission_checks(name: str, built, trace: Trace) -> tuple[list[Check], dict]:
     }
     if fault_metrics:
         metrics["faults"] = fault_metrics
+    if wind_metrics is not None:
+        metrics["wind"] = wind_metrics
     if source != "truth":
         try:
             metrics["velocity_consistency"] = velocity_consistency(built, trace, statistical)
@@ -681,7 +691,11 @@ def figures(trace: Trace, mission) -> dict:
     ax.set_xlabel("time [s]"), ax.set_ylabel("command [0-1]"), ax.set_title("rotor commands"), ax.legend(ncol=2)
     ax.grid(alpha=0.3)
     fig.suptitle(f"{mission.vehicle.upper()} mission {mission.name}: {mission.description}")
-    return {"summary": fig}
+    out = {"summary": fig}
+    windy = wind.figure(trace, mission)
+    if windy is not None:
+        out["wind"] = windy
+    return out
 
 
 def qualify(vehicle, missions: dict, out_dir, options, progress) -> list[Check]:

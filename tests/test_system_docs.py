@@ -250,6 +250,16 @@ def _pid():
     return PidParameters(kp=1.0)
 
 
+def _wind(sampled: bool):
+    from systems import wind_model as wm
+
+    steady = wm.SteadyWind((0.0, -5.0, 0.0), profile="power_law")
+    if not sampled:
+        return wm.WindConfig(steady=steady)
+    return wm.WindConfig(steady=steady, turbulence=wm.Turbulence(level="light"),
+                         gusts=(wm.Gust(amplitude_m_s=2.0, direction=(1, 0, 0), start_s=1.0, length_m=5.0),))
+
+
 FACTORIES = {
     # system name: [(label, factory(cls)), ...]; cls is the found class (a template's float instantiation)
     "RigidBody6DOF": [("RDD2 rigid body", lambda cls: cls(_rdd2().rigid_body))],
@@ -266,6 +276,7 @@ FACTORIES = {
     "SampledPid": [("scalar", lambda cls: cls(_pid()))],
     "WaypointReferenceSource": [("RDD2 eskf_gps plan", lambda cls: cls(_rdd2_plan()))],
     "OuterLoop": [("CUBS2 defaults", lambda cls: cls())],
+    "WindSystem": [("steady", lambda cls: cls(_wind(False))), ("steady, gust and turbulence", lambda cls: cls(_wind(True)))],
     "OnboardStabilizerSurrogate": [("CUBS2 defaults", lambda cls: cls())],
     "MissionLogic": [("pattern", lambda cls: cls(_mission_logic("pattern"))),
                      ("laps", lambda cls: cls(_mission_logic("laps")))],

@@ -26,8 +26,9 @@ from systems.simulation import make_simulator
 from vehicles import missions, registry
 
 REFERENCES = Path(__file__).resolve().parents[1] / "references"
-CASES = [(v, n) for v in ("rdd2", "cubs2") for n, m in missions.missions(v).items() if not getattr(m, "faults", None)]
-"""Every shipped mission without faults (the fault missions are judged by their own fault criteria)."""
+CASES = [(v, n) for v in ("rdd2", "cubs2") for n, m in missions.missions(v).items()
+         if not getattr(m, "faults", None) and getattr(m, "wind", None) is None]
+"""Every shipped still-air mission without faults (the fault and wind missions are judged by their own criteria)."""
 
 
 def read(path):

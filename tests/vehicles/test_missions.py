@@ -11,7 +11,7 @@ BOX = [(0, 0, 0), (0, 0, 2), (4, 0, 2), (4, 4, 2), (0, 4, 2), (0, 0, 2), (0, 0, 
 
 def test_shipped_rdd2_missions():
     ms = missions.missions("rdd2")
-    assert sorted(ms) == ["eskf_gps", "eskf_gps_bias", "eskf_gps_imu_nan", "eskf_gps_outage", "eskf_optical_flow",
+    assert sorted(ms) == ["eskf_gps", "eskf_gps_bias", "eskf_gps_imu_nan", "eskf_gps_outage", "eskf_gps_wind", "eskf_optical_flow",
                           "eskf_optical_flow_dropout", "truth", "ukf_gps", "ukf_optical_flow"]
     for m in ms.values():
         assert m.duration_s == 45.0 and m.output_step_s == 0.005 and m.seed == 20260818
@@ -26,7 +26,7 @@ def test_shipped_rdd2_missions():
 
 def test_shipped_cubs2_scenarios():
     ms = missions.missions("cubs2")
-    assert sorted(ms) == ["altitude", "heading", "mission", "pattern", "takeoff"]
+    assert sorted(ms) == ["altitude", "heading", "mission", "pattern", "pattern_wind", "takeoff"]
     assert [ms[k].duration_s for k in ("takeoff", "altitude", "heading", "pattern", "mission")] == [9, 16, 24, 70, 40]
     assert ms["pattern"].logic == "pattern" and ms["mission"].logic == "laps"
     assert ms["heading"].initial_attitude_wxyz[3] == pytest.approx(-0.24740395925452294)
@@ -353,7 +353,7 @@ def test_unknown_keys_in_every_fixed_wing_table_name_the_valid_ones(tmp_path, ta
 
 def test_unknown_fixed_wing_tables_are_named(tmp_path):
     refused(tmp_path, FIXED_WING + "\n[navigation]\nsource = \"gps\"\n",
-            r"navigation is not a known key \(valid here: initial, logic, mission, route\)", "fw")
+            r"navigation is not a known key \(valid here: initial, logic, mission, route, wind\)", "fw")
     refused(tmp_path, FIXED_WING.replace("[logic]", "[logik]"), r"logic is missing", "fw")
 
 
@@ -382,3 +382,25 @@ def test_every_shipped_mission_is_within_the_ranges():
         for m in missions.missions(vehicle).values():
             assert missions.NAME_PATTERN.fullmatch(m.name)
             assert float(np.max(np.linalg.norm(m.waypoints_enu_m, axis=1))) <= missions.ROUTE_RADIUS_M
+
+
+def test_windy_missions_carry_their_wind_tables():
+    rdd2 = missions.mission("rdd2", "eskf_gps_wind")
+    assert rdd2.wind.steady.velocity_m_s == (0.0, -5.0, 0.0) and rdd2.wind.turbulence is not None
+    cubs2 = missions.mission("cubs2", "pattern_wind")
+    assert cubs2.wind.steady.velocity_m_s == (0.0, -1.5, 0.0) and cubs2.wind.turbulence is not None
+    assert missions.mission("rdd2", "eskf_gps").wind is None and missions.mission("cubs2", "pattern").wind is None
+
+
+@pytest.mark.parametrize("table, message", [
+    ("[wind.turbulence]\nmodel = \"karman\"\nlevel = \"light\"\n", r"wind\.turbulence\.model must be one of dryden"),
+    ("[wind.turbulence]\nintensity_m_s = [1.0, -1.0, 1.0]\n", r"wind\.turbulence\.intensity_m_s\[1\] must be .*-1\.0"),
+    ("[wind.steady]\nvelocity_m_s = [nan, 0.0, 0.0]\n", r"wind\.steady\.velocity_m_s\[0\] must be finite .*nan"),
+    ("[wind]\nsteddy = 1\n", r"wind\.steddy is not a known key .*did you mean 'steady'"),
+])
+def test_bad_wind_tables_name_the_file_and_field(tmp_path, table, message):
+    text = (missions.PACKAGE_ROOT / "cubs2" / "missions" / "pattern.toml").read_text() + "\n" + table
+    path = tmp_path / "windy.toml"
+    path.write_text(text)
+    with pytest.raises(missions.MissionError, match=rf"windy\.toml: {message}"):
+        missions.load(path)
