@@ -27,7 +27,10 @@ The scene (Drake's z-up world = the missions' ENU frame), by Meshcat path:
   world); ``/flight/vehicle/model`` holds its geometry (RDD2 a Quad-X with four rotors, the
   front pair orange; CUBS2 a high-wing monoplane), drawn ``--vehicle-scale`` times its size
   (default: true size, enlarged only as needed to be at least 1/20 of the flown area; the page's
-  caption says the factor).
+  caption says the factor);
+* ``/flight/wind``: for a trace with wind (``wind.wind_world.wind_world.x/y/z``), an arrow above the
+  vehicle along the ENU wind at each frame, its length proportional to the wind speed (the strongest
+  wind drawn at 15 % of the flown area's extent).
 
 Frames are the trace decimated to ``--fps`` (default 30) frames per simulated second; Meshcat's
 "Animations" controls (play, pause, reset, time slider) are the timeline. The HTML embeds
@@ -310,9 +313,11 @@ def render(f: Flight, fps: float = DEFAULT_FPS, vehicle_scale: float | None = No
         arrow_scale = 0.15 * extent / max(float(np.max(np.linalg.norm(f.wind, axis=1))), 1e-9)
         shaft = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]).T
         head = np.array([[1.0, 0.0, 0.0], [0.75, 0.18, 0.0], [1.0, 0.0, 0.0], [0.75, -0.18, 0.0]]).T
-        meshcat.SetLineSegments(f"{PATHS['wind']}/arrow", shaft, shaft[:, ::-1], 4.0, rgba(0.1, 0.55, 0.75))
-        meshcat.SetLineSegments(f"{PATHS['wind']}/head", head[:, 0::2], head[:, 1::2], 4.0, rgba(0.1, 0.55, 0.75))
-        meshcat.SetTransform(PATHS["wind"], _wind_pose(f.wind[0], f.position[0], arrow_scale, extent))
+        meshcat.SetLineSegments(f"{PATHS['wind']}/shape/arrow", shaft[:, :1], shaft[:, 1:], 4.0, rgba(0.1, 0.55, 0.75))
+        meshcat.SetLineSegments(f"{PATHS['wind']}/shape/head", head[:, 0::2], head[:, 1::2], 4.0, rgba(0.1, 0.55, 0.75))
+        pose, length = _wind_pose(f.wind[0], f.position[0], arrow_scale, extent)
+        meshcat.SetTransform(PATHS["wind"], pose)
+        meshcat.SetProperty(f"{PATHS['wind']}/shape", "scale", [length] * 3)
     meshcat.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
     for time_k, row in zip(frame_times, rows):
         w, x, y, z = f.attitude[row]
@@ -321,7 +326,9 @@ def render(f: Flight, fps: float = DEFAULT_FPS, vehicle_scale: float | None = No
         if f.reference is not None:
             meshcat.SetTransform(PATHS["reference_marker"], RigidTransform(f.reference[row]), time_k)
         if f.wind is not None:
-            meshcat.SetTransform(PATHS["wind"], _wind_pose(f.wind[row], f.position[row], arrow_scale, extent), time_k)
+            pose, length = _wind_pose(f.wind[row], f.position[row], arrow_scale, extent)
+            meshcat.SetTransform(PATHS["wind"], pose, time_k)
+            meshcat.SetProperty(f"{PATHS['wind']}/shape", "scale", [length] * 3, time_k)
     for i, (a, b) in enumerate(chunks):
         path = f"{PATHS['trail']}/seg{i:03d}"
         meshcat.SetLine(path, np.ascontiguousarray(f.position[trail_rows[a:b + 1]].T), 3.0, rgba(0.12, 0.37, 0.82))
@@ -352,18 +359,19 @@ def render(f: Flight, fps: float = DEFAULT_FPS, vehicle_scale: float | None = No
     return page.replace("<body>", "<body>\n" + _caption(f, scale, len(frame_times), fps), 1)
 
 
-def _wind_pose(wind, position, scale: float, extent: float) -> np.ndarray:
-    """The 4x4 pose of the unit +x wind arrow: above the vehicle, along ``wind``, ``scale`` m per m/s long."""
+def _wind_pose(wind, position, scale: float, extent: float):
+    """``(pose, length)``: the unit +x wind arrow's pose (above the vehicle, along ``wind``) and its length
+    (``scale`` m per m/s of wind speed)."""
+    from pydrake.math import RigidTransform, RotationMatrix
+
     speed = float(np.linalg.norm(wind))
     x = np.asarray(wind, dtype=float) / speed if speed > 1e-9 else np.array([1.0, 0.0, 0.0])
     helper = np.array([0.0, 0.0, 1.0]) if abs(x[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
     y = np.cross(helper, x)
     y /= np.linalg.norm(y)
-    z = np.cross(x, y)
-    pose = np.eye(4)
-    pose[:3, :3] = np.column_stack([x, y, z]) * (scale * speed)
-    pose[:3, 3] = np.asarray(position, dtype=float) + np.array([0.0, 0.0, 0.06 * extent])
-    return pose
+    R = RotationMatrix(np.column_stack([x, y, np.cross(x, y)]))
+    return RigidTransform(R, np.asarray(position, dtype=float) + np.array([0.0, 0.0, 0.06 * extent])), \
+        max(scale * speed, 1e-6)
 
 
 def _nice_spacing(rough: float) -> float:

@@ -307,7 +307,10 @@ class WindConfig:
         t = _keys(name, table, cls)
         steady = t.get("steady")
         if steady is not None:
-            steady = SteadyWind(**_keys(f"{name}.steady", steady, SteadyWind), name=f"{name}.steady")
+            entry = _keys(f"{name}.steady", steady, SteadyWind)
+            if "velocity_m_s" not in entry:
+                _fail(f"{name}.steady", "is missing velocity_m_s (the wind at the reference height, ENU m/s)")
+            steady = SteadyWind(**entry, name=f"{name}.steady")
         gusts = t.get("gusts", [])
         if not isinstance(gusts, (list, tuple)):
             _fail(f"{name}.gusts", f"must be a list of gust tables, got {gusts!r}")
@@ -322,11 +325,8 @@ class WindConfig:
         turbulence = t.get("turbulence")
         if turbulence is not None:
             turbulence = Turbulence(**_keys(f"{name}.turbulence", turbulence, Turbulence), name=f"{name}.turbulence")
-        try:
-            return cls(steady=steady, gusts=tuple(gust_list), turbulence=turbulence,
-                       ground_height_m=t.get("ground_height_m", 0.0), sample_period_s=t.get("sample_period_s", 0.01))
-        except TypeError as err:  # a steady table without velocity_m_s
-            raise ValueError(f"{name}: {err}") from None
+        return cls(steady=steady, gusts=tuple(gust_list), turbulence=turbulence,
+                   ground_height_m=t.get("ground_height_m", 0.0), sample_period_s=t.get("sample_period_s", 0.01))
 
     def to_dict(self) -> dict:
         """The plain-dict form :meth:`from_dict` reads back (None fields left out)."""

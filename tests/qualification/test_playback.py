@@ -280,3 +280,18 @@ def test_a_users_mission_file_is_validated_like_the_shipped_ones(tmp_path, capsy
     err = capsys.readouterr().err
     assert err.startswith(f"flight-diagrams playback: {path}: ") and err.count("\n") == 1, err
     assert words in err and not out.exists()
+
+
+def test_a_windy_trace_draws_the_wind_arrow_along_the_wind():
+    columns, data = synthetic_columns("rdd2")
+    wind = np.column_stack([np.full(len(data), 3.0), np.full(len(data), -4.0), np.zeros(len(data))])
+    columns = list(columns) + list(playback.WIND)
+    data = np.hstack([data, wind])
+    shown = playback.flight(mission("rdd2", "truth"), Trace(tuple(columns), data), duration_s=1.0)
+    np.testing.assert_array_equal(shown.wind[0], [3.0, -4.0, 0.0])
+    pose, length = playback._wind_pose(shown.wind[0], shown.position[0], 0.1, 10.0)
+    np.testing.assert_allclose(pose.rotation().matrix()[:, 0], [0.6, -0.8, 0.0], atol=1e-15)  # +x along the wind
+    assert length == pytest.approx(0.5)  # 0.1 m per m/s of a 5 m/s wind
+    page = playback.render(shown)
+    assert "wind arrow" in page  # the caption names the arrow (the scene itself is packed)
+    assert playback.flight(mission("rdd2", "truth"), Trace(*synthetic_columns("rdd2")), duration_s=1.0).wind is None

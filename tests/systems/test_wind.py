@@ -248,6 +248,11 @@ def test_config_round_trips_through_a_plain_dict():
      r"wind\.gusts\[0\] needs exactly one of duration_s and length_m"),
     ({"sample_period_s": 0.0}, r"wind\.sample_period_s must be finite and within \[0\.0001, 10\] s, got 0\.0"),
     ({"stedy": {}}, r"wind\.stedy is not a known key .*did you mean 'steady'\?"),
+    ({"steady": {"profile": "uniform"}}, r"wind\.steady is missing velocity_m_s"),
+    ({"gusts": [{"amplitude_m_s": 1.0, "duration_s": 1.0}]}, r"wind\.gusts\[0\] is missing direction, start_s"),
+    ({"turbulence": {"level": "light", "seed": -1}}, r"wind\.turbulence\.seed must be an integer"),
+    ({"steady": {"velocity_m_s": [1, 0, 0], "profile": "logarithmic", "reference_height_m": 1.0,
+                 "roughness_length_m": 2.0}}, r"wind\.steady\.roughness_length_m must be"),
 ])
 def test_bad_wind_tables_give_clear_errors(table, message):
     with pytest.raises(ValueError, match=message):
