@@ -11,7 +11,10 @@ mission; any other mission after them), :func:`qualify`
    tooling.md §7.4 and cubs2.md §10, the takeoff clauses as written: the project lead kept
    them and gave the outer loop its takeoff phase), every check on its own
    (:func:`qualification.checks.guarded`): a failing or broken stage is reported and the
-   others still run; a scenario that cannot be simulated is one failing ``simulation`` check;
+   others still run; a scenario that cannot be simulated is one failing ``simulation`` check; a
+   mission with a ``[wind]`` table named ``<stage>_wind`` is judged by its stage's criteria plus the
+   wind bounds of :func:`qualification.wind.fixed_wing_checks` (ground speed, downwind turn radius),
+   and gets a ``<mission>-wind.png`` plot of the wind and the turbulence;
 4. writes the mission's artifacts (architecture.md §4) into ``<out>/<mission>/`` through
    :func:`qualification.reports.write_mission`: trace.csv, trajectory.csv, plots/*.png,
    report.json, report.html and provenance.json, whose SHA-256 list also covers the stage CSV.

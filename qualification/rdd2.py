@@ -28,6 +28,10 @@ dead-reckoning bound (:func:`dead_reckoning_bound`) and back under the
 navigation limit within :data:`FAULT_RECOVERY_S`; the navigation-error and
 statistical criteria then judge the rest of the flight, and the cross-mission
 comparisons leave fault missions out.
+
+Wind missions (a ``[wind]`` table) are judged by the same checks, the box corners and the landing
+position at tolerances grown by the wind displacement derived in :mod:`qualification.wind`
+(``wind_box_corner_*``, ``wind_landing_position``), and stay out of the still-air comparisons.
 """
 
 from __future__ import annotations
@@ -626,8 +630,8 @@ def cross_checks(traces: dict, missions: dict) -> list[Check]:
     base = _xyz(traces["truth"], "plant.state.position_world")
     for name, trace in traces.items():
         source = missions[name].navigation_source
-        if source == "truth" or missions[name].faults:  # a fault mission flies its fault, not the baseline
-            continue
+        if source == "truth" or missions[name].faults or getattr(missions[name], "wind", None) is not None:
+            continue  # a fault or wind mission flies its fault or its wind, not the still-air baseline
         p = _xyz(trace, "plant.state.position_world")
         n = min(len(p), len(base))
         out.append(compare("comparison", f"{name}_vs_truth_baseline", float(np.max(np.abs(p[:n] - base[:n]))), "<=",

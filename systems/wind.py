@@ -10,7 +10,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from geometry import checks, quaternion
 
@@ -102,14 +103,25 @@ class WindSystem(LeafSystem):
 
         self.vehicle_state_port = STATE.declare_input(self, "vehicle_state")
         self.airspeed_port = AIRSPEED.declare_input(self)
-        prerequisites = {self.input_port_ticket(self.vehicle_state_port.get_index())}
+        # A uniform steady wind does not depend on where the vehicle is: the world wind then changes only at
+        # the samples (the plants' derivatives read a cached value between them).
+        self.height_dependent = config.steady is not None and config.steady.profile != "uniform"
+        position = [self.input_port_ticket(self.vehicle_state_port.get_index())]
+        prerequisites = list(position) if self.height_dependent else []
         if self.sampled:
             self._initial = self._sample0()
             self._group = self.DeclareDiscreteState(BasicVector(self._initial))
             self.DeclarePeriodicDiscreteUpdateEvent(config.sample_period_s, 0.0, self._update)
-            prerequisites.add(self.xd_ticket())
-        self.wind_world_port = WIND_WORLD.declare_output(self, self._calc_world, "wind_world", prerequisites)
-        self.wind_body_port = WIND_BODY.declare_output(self, self._calc_body, "wind_body", prerequisites)
+            prerequisites.append(self.xd_ticket())
+            # the held gusts + turbulence in ENU, as plain floats: recomputed only when a sample changes them
+            self._held = self.DeclareCacheEntry(
+                "held wind", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_held),
+                {self.xd_ticket()})
+        self.wind_world_port = WIND_WORLD.declare_output(self, self._calc_world, "wind_world",
+                                                         set(prerequisites or [self.nothing_ticket()]))
+        self.wind_body_port = WIND_BODY.declare_output(self, self._calc_body, "wind_body",
+                                                       set(prerequisites if self.height_dependent else position +
+                                                           prerequisites))
         self.turbulence_port = TURBULENCE.declare_output(self, self._calc_turbulence, "turbulence",
                                                          {self.xd_ticket()} if self.sampled else {self.nothing_ticket()})
 
@@ -157,7 +169,7 @@ class WindSystem(LeafSystem):
         else:
             R = quaternion.to_matrix(s[6:10]).tolist()
             u, v, w = s[3:6]
-            wind = self._wind(s, old)
+            wind = self._wind(s, self._held_wind(old.tolist()) if self.sampled else None)
             airspeed = math.sqrt(sum((R[i][0] * u + R[i][1] * v + R[i][2] * w - wind[i]) ** 2 for i in range(3)))
         new = old.copy()
         if k == 0:
@@ -178,20 +190,28 @@ class WindSystem(LeafSystem):
 
     # --- outputs ---
 
-    def _wind(self, s, x) -> list:
-        e, n, u = steady_wind(self.config.steady, s[2] - self.config.ground_height_m)
-        if not self.sampled:
-            return [e, n, u]
+    def _held_wind(self, x) -> tuple:
+        """The held gusts + turbulence (ENU, m/s) of the discrete state ``x`` (a list)."""
         (ue, un, _), (ve, vn, _) = self._axes
         tu, tv, tw = x[_TURBULENCE]
         ge, gn, gu = x[_GUST]
-        return [e + ge + tu * ue + tv * ve, n + gn + tu * un + tv * vn, u + gu + tw]
+        return (ge + tu * ue + tv * ve, gn + tu * un + tv * vn, gu + tw)
+
+    def _calc_held(self, context, value):
+        value.set_value(self._held_wind(context.get_discrete_state_vector().CopyToVector().tolist()))
+
+    def _wind(self, s, held) -> list:
+        e, n, u = steady_wind(self.config.steady, s[2] - self.config.ground_height_m if self.height_dependent else 0.0)
+        if held is None:
+            return [e, n, u]
+        return [e + held[0], n + held[1], u + held[2]]
 
     def _state(self, context):
-        return context.get_discrete_state_vector().CopyToVector() if self.sampled else None
+        return self._held.Eval(context) if self.sampled else None
 
     def _calc_world(self, context, output):
-        output.SetFromVector(np.array(self._wind(self.vehicle_state_port.Eval(context).tolist(), self._state(context))))
+        s = self.vehicle_state_port.Eval(context).tolist() if self.height_dependent else None
+        output.SetFromVector(np.array(self._wind(s, self._state(context))))
 
     def _calc_body(self, context, output):
         s = self.vehicle_state_port.Eval(context).tolist()
@@ -200,5 +220,6 @@ class WindSystem(LeafSystem):
         output.SetFromVector(np.array([R[0][i] * w[0] + R[1][i] * w[1] + R[2][i] * w[2] for i in range(3)]))
 
     def _calc_turbulence(self, context, output):
-        output.SetFromVector(self._state(context)[_TURBULENCE] if self.sampled else np.zeros(3))
+        output.SetFromVector(context.get_discrete_state_vector().CopyToVector()[_TURBULENCE] if self.sampled
+                             else np.zeros(3))
 
