@@ -15,7 +15,8 @@ avionics (:mod:`vehicles.rdd2.avionics` for RDD2):
 the navigation source selects what the controller flies on (``truth``: the plant
 truth, the estimator runs unused; ``gps`` or ``optical_flow``: the estimate of the
 estimator aided by that sensor). Subsystems are named (``plant``, ``reference``,
-``controller``, ``truth``, ``imu``, ``gps``/``optical_flow``, ``estimator``). Every
+``controller``, ``truth``, ``imu``, ``gps``/``optical_flow``, ``estimator``, and ``wind`` for a mission
+with a ``[wind]`` table: :func:`diagrams.wind.add_wind`, recorded as ``wind.*``). Every
 mission takes off, flies the box, lands through the contact events and disarms.
 The diagram names in the issue map onto missions: ``TruthWaypointMission`` =
 ``truth``, ``WaypointMission`` = ``eskf_optical_flow``, ``GlobalWaypointMission`` =

@@ -36,7 +36,7 @@ _AIR_DISTANCE = 5
 _TURBULENCE = slice(6, 9)
 _GUST = slice(9, 12)
 _GUST_START = 12
-STATE_SIZE = 12
+DISCRETE_STATE_SIZE = 12
 """Discrete state: filter (5), air-path distance (m), held turbulence u v w (m/s), held gust ENU (m/s),
 then one air-path distance at the start of each gust laid out in space (-1 until it starts)."""
 
@@ -72,13 +72,13 @@ class WindSystem(LeafSystem):
     system uses ``|R v_b - wind|`` with the wind it outputs).
 
     Outputs (no dependence on ``airspeed``, so no algebraic loop through a plant's air data):
-    ``wind_world = steady(h) + gusts + turbulence`` (ENU, m/s; the steady part is continuous in the
-    height, the gusts and the turbulence are sampled every ``config.sample_period_s`` from t = 0 and
-    held); ``wind_body = R(q)^T wind_world`` (FLU, m/s; ``R`` the raw Hamilton matrix the plants use);
+    ``wind_world = steady(h) + gusts + turbulence`` (ENU, m/s; a profiled steady part is continuous in
+    the height, a uniform one constant, so the output is then cached between samples; the gusts and
+    the turbulence are sampled every ``config.sample_period_s`` from t = 0 and held); ``wind_body = R(q)^T wind_world`` (FLU, m/s; ``R`` the raw Hamilton matrix the plants use);
     ``turbulence`` the held turbulence components in their axes (m/s).
 
     State: none for a steady wind alone (the output is then a pure function of the position);
-    otherwise the discrete state of :data:`STATE_SIZE` (+ one entry per gust laid out in space) and
+    otherwise the discrete state of :data:`DISCRETE_STATE_SIZE` (+ one entry per gust laid out in space) and
     a periodic update. Sample ``k`` (at ``t_k = k h``) draws the five normal deviates of index ``k``
     on :data:`systems.wind_model.CHANNELS` under the turbulence seed (``seed`` when the
     configuration gives none): sample 0 from the stationary distribution, the next ones by the
@@ -128,7 +128,7 @@ class WindSystem(LeafSystem):
     # --- the samples ---
 
     def _sample0(self) -> np.ndarray:
-        x = np.zeros(STATE_SIZE + len(self._space_gusts))
+        x = np.zeros(DISCRETE_STATE_SIZE + len(self._space_gusts))
         x[_GUST_START:] = -1.0
         if self._source is not None:
             x[_FILTER] = DrydenFilter.stationary(self._source.draw(0))
