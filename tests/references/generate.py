@@ -61,8 +61,8 @@ def main(out=Path(__file__).resolve().parent):
     counts = {}
     for vehicle in registry.vehicles():
         for name, mission in missions.missions(vehicle).items():
-            if mission.faults if hasattr(mission, "faults") else False:
-                continue  # fault missions are judged by their fault criteria
+            if (mission.faults if hasattr(mission, "faults") else False) or getattr(mission, "wind", None) is not None:
+                continue  # fault and wind missions are judged by their own criteria
             columns, rows, touchdowns = reference(mission)
             np.savetxt(out / f"{vehicle}_{name}.csv", rows, delimiter=",", header=",".join(columns), comments="",
                        fmt="%.12g")
