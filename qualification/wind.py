@@ -13,8 +13,10 @@ position at ``1.0 m + e_w + v_s T_g``, the slide of the landed vehicle on its vi
 Fixed wing (:func:`fixed_wing_bounds`): flying at airspeed ``V_a`` in the wind ``w`` (turbulence
 ``sigma_u``), the ground speed is at most ``V_a,max + |w| + 3 sigma_u`` (measured ``V_a,max``) and at least
 ``V_c - |w| - 3 sigma_u`` while cruising; the downwind turn at the bank limit ``phi`` has the radius
-``R_d = (V_c + |w|)^2 / (g tan phi)`` (in still air ``V_c^2 / (g tan phi)``), so the flown track stays
-within the route's box grown by the downwind turn diameter ``2 R_d`` plus the switching distance.
+``R_d = (V_c + |w|)^2 / (g tan phi)`` (in still air ``V_c^2 / (g tan phi)``), so the track flown before a
+landing latch stays within the route's box grown by the downwind turn diameter ``2 R_d`` plus the
+switching distance (a path follower turns at most one diameter beyond a corner it starts turning at
+the switching distance).
 """
 
 from __future__ import annotations
@@ -160,14 +162,17 @@ def fixed_wing_checks(name: str, mission, trace: Trace, bank_limit_rad: float, g
     wp = np.asarray(mission.waypoints_enu_m)
     grow = 2.0 * b["turn_radius_downwind_m"] + mission.switching_distance_m
     lo, hi = wp[:, :2].min(axis=0) - grow, wp[:, :2].max(axis=0) + grow
-    outside = float(np.max(np.maximum(lo - x[:, :2], x[:, :2] - hi).clip(min=0.0)))
+    # the turns: while the route is flown, before a landing latch (the landing is a straight glide and roll-out)
+    landing = "mission_logic.mission_status.landing"
+    turning = trace.column(landing) < 0.5 if landing in trace.columns else np.ones(len(x), dtype=bool)
+    outside = float(np.max(np.maximum(lo - x[turning, :2], x[turning, :2] - hi).clip(min=0.0)))
     checks = [
         guarded(name, "wind_ground_speed", lambda: compare(
             name, "wind_ground_speed", float(np.max(ground)), "<=", limit, "m/s",
             detail=f"max airspeed + |w| + 3 sigma_u = {limit:.3g} m/s")),
         guarded(name, "wind_turn_radius_downwind", lambda: compare(
             name, "wind_turn_radius_downwind", outside, "<=", 0.0, "m",
-            detail=f"track outside the route box grown by 2 R_d + switching = {grow:.3g} m "
+            detail=f"track before the landing outside the route box grown by 2 R_d + switching = {grow:.3g} m "
                    f"(R_d = {b['turn_radius_downwind_m']:.3g} m, still air {b['turn_radius_still_air_m']:.3g} m)")),
     ]
     b.update(ground_speed_limit_m_s=limit, max_ground_speed_m_s=float(np.max(ground)), box_growth_m=grow)

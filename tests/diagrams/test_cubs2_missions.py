@@ -42,7 +42,7 @@ from vehicles import registry
 from vehicles.cubs2 import mission_logic as ml
 from vehicles.cubs2 import outer_loop as ol
 
-MISSIONS = mf.missions("cubs2")
+MISSIONS = {n: m for n, m in mf.missions("cubs2").items() if m.wind is None}  # the five still-air scenarios
 NAMES = ("takeoff", "altitude", "heading", "pattern", "mission")
 DT = 0.02
 
