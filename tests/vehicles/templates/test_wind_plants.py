@@ -184,3 +184,31 @@ def test_a_connected_zero_wind_leaves_the_trace_unchanged(vehicle, name, seconds
     got = b.data[:, [b.columns.index(c) for c in columns]]
     np.testing.assert_allclose(got, a.data, rtol=1e-12, atol=1e-12)
     np.testing.assert_array_equal(b.data[:, [b.columns.index(c) for c in b.columns if c.startswith("wind.")]], 0.0)
+
+
+def test_the_plants_air_data_can_feed_the_wind_airspeed_without_an_algebraic_loop():
+    """wind_world does not depend on the airspeed input (read only at the samples), so the fixed wing's
+    air-relative airspeed can drive the frozen-turbulence map of the wind that it depends on."""
+    from pydrake.systems.primitives import MatrixGain
+
+    from systems.wind import WindSystem
+
+    plant_params = cubs2.parameters(disable_ground=1.0)
+    trim = tr.trim_level_flight(FixedWingPlant(plant_params), 5.0)
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(FixedWingPlant(plant_params, trim.state))
+    wind = builder.AddSystem(WindSystem(wm.WindConfig(steady=wm.SteadyWind((0.0, -1.0, 0.0)),
+                                                      turbulence=wm.Turbulence(level="light", seed=2))))
+    select = builder.AddSystem(MatrixGain(np.eye(1, 7)))  # airspeed is the first air_data entry
+    builder.Connect(plant.state_port, wind.vehicle_state_port)
+    builder.Connect(wind.wind_world_port, plant.wind_world_port)
+    builder.Connect(plant.air_data_port, select.get_input_port())
+    builder.Connect(select.get_output_port(), wind.airspeed_port)
+    builder.Connect(builder.AddSystem(ConstantVectorSource(trim.controls)).get_output_port(), plant.controls_port)
+    diagram = builder.Build()  # an algebraic loop would raise here
+    simulator = make_simulator(diagram)
+    simulator.AdvanceTo(0.5)
+    context = simulator.get_context()
+    air = plant.air_data_port.Eval(plant.GetMyContextFromRoot(context))
+    assert 3.0 < air[0] < 8.0
+    assert wind.turbulence_port.Eval(wind.GetMyContextFromRoot(context)).any()
