@@ -77,7 +77,8 @@ class WindSystem(LeafSystem):
     the turbulence are sampled every ``config.sample_period_s`` from t = 0 and held); ``wind_body = R(q)^T wind_world`` (FLU, m/s; ``R`` the raw Hamilton matrix the plants use);
     ``turbulence`` the held turbulence components in their axes (m/s).
 
-    State: none for a steady wind alone (the output is then a pure function of the position);
+    State: none for a steady wind alone, or with zero turbulence and zero-amplitude gusts (the output is
+    then a pure function of the position, with no events);
     otherwise the discrete state of :data:`DISCRETE_STATE_SIZE` (+ one entry per gust laid out in space) and
     a periodic update. Sample ``k`` (at ``t_k = k h``) draws the five normal deviates of index ``k``
     on :data:`systems.wind_model.CHANNELS` under the turbulence seed (``seed`` when the
@@ -99,7 +100,9 @@ class WindSystem(LeafSystem):
         self._source = noise.NormalSource(self.seed, CHANNELS) if turbulence is not None else None
         self._axes = config.turbulence_axes
         self._space_gusts = [i for i, g in enumerate(config.gusts) if g.in_space]
-        self.sampled = turbulence is not None or bool(config.gusts)
+        # zero turbulence and zero gusts need no samples: the wind is then exactly the steady one, event-free
+        self.sampled = (turbulence is not None and not turbulence.is_zero) or any(g.amplitude_m_s > 0.0
+                                                                                  for g in config.gusts)
 
         self.vehicle_state_port = STATE.declare_input(self, "vehicle_state")
         self.airspeed_port = AIRSPEED.declare_input(self)

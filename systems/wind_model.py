@@ -262,6 +262,11 @@ class Turbulence:
         if self.seed is not None:
             checks.store(self, "seed", noise.check_integer(f"{n}.seed", self.seed, 0, noise.MASK64))
 
+    @property
+    def is_zero(self) -> bool:
+        """Whether the intensities are zero at every height (given as zeros, or a zero W20)."""
+        return (self.intensity_m_s is not None and not any(self.intensity_m_s)) or self.wind_speed_20ft_m_s == 0.0
+
     def intensities(self, height_m: float) -> tuple[float, float, float]:
         """(sigma_u, sigma_v, sigma_w) at ``height_m`` above ground (m/s)."""
         if self.intensity_m_s is not None:

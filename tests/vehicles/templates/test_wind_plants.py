@@ -175,7 +175,10 @@ def test_fixed_wing_linearizes_with_the_wind_port_fixed_to_zero():
 @pytest.mark.parametrize("vehicle, name, seconds", [("rdd2", "eskf_gps", 4.0), ("cubs2", "pattern", 6.0)])
 def test_a_connected_zero_wind_leaves_the_trace_unchanged(vehicle, name, seconds):
     mission = missions.mission(vehicle, name)
-    calm = dataclasses.replace(mission, wind=wm.WindConfig(steady=wm.SteadyWind((0.0, 0.0, 0.0))))
+    calm = dataclasses.replace(mission, wind=wm.WindConfig(
+        steady=wm.SteadyWind((0.0, 0.0, 0.0), profile="power_law"),
+        turbulence=wm.Turbulence(intensity_m_s=(0.0, 0.0, 0.0)),
+        gusts=(wm.Gust(amplitude_m_s=0.0, direction=(1.0, 0.0, 0.0), start_s=1.0, duration_s=1.0),)))
     a = flight.fly(mission, duration_s=seconds)
     b = flight.fly(calm, duration_s=seconds)
     assert "wind" in b.built.systems and "wind" not in a.built.systems
