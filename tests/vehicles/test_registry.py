@@ -43,7 +43,7 @@ def test_the_shipped_vehicles_register_themselves():
         v = known[name]
         assert v.name == name and v.mission_kind == kind
         on_disk = sorted((ROOT / "vehicles" / name / "missions").glob("*.toml"))
-        assert v.mission_paths() == on_disk and len(on_disk) == {"rdd2": 9, "cubs2": 5}[name]  # RDD2: 4 fault missions
+        assert v.mission_paths() == on_disk and len(on_disk) == {"rdd2": 10, "cubs2": 6}[name]  # 4 RDD2 fault, 1 wind each
         assert set(missions.missions(name)) == {p.stem for p in on_disk}
         parts, size = v.playback_geometry()
         assert parts and size > 0
