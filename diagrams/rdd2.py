@@ -15,7 +15,8 @@ avionics (:mod:`vehicles.rdd2.avionics` for RDD2):
 the navigation source selects what the controller flies on (``truth``: the plant
 truth, the estimator runs unused; ``gps`` or ``optical_flow``: the estimate of the
 estimator aided by that sensor). Subsystems are named (``plant``, ``reference``,
-``controller``, ``truth``, ``imu``, ``gps``/``optical_flow``, ``estimator``). Every
+``controller``, ``truth``, ``imu``, ``gps``/``optical_flow``, ``estimator``, and ``wind`` for a mission
+with a ``[wind]`` table: :func:`diagrams.wind.add_wind`, recorded as ``wind.*``). Every
 mission takes off, flies the box, lands through the contact events and disarms.
 The diagram names in the issue map onto missions: ``TruthWaypointMission`` =
 ``truth``, ``WaypointMission`` = ``eskf_optical_flow``, ``GlobalWaypointMission`` =
@@ -43,6 +44,7 @@ from vehicles.templates import quadrotor
 
 from .mission_diagram import MissionDiagram
 from .recording import Probe
+from .wind import add_wind, wind_probes
 from .reference_source import WAYPOINT_MISSION_STATUS, WaypointReferenceSource
 
 def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | None = None) -> MissionDiagram:
@@ -86,6 +88,7 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
     else:
         navigation = truth.navigation_estimate_port
     builder.Connect(navigation, controller.navigation_estimate_port)
+    wind = add_wind(builder, plant, mission, mission.seed if seed is None else seed)
     diagram = builder.Build()
     diagram.set_name(f"{vehicle.name}_{mission.name}")
 
@@ -106,4 +109,7 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
         probes.append(Probe.of(aid, sensors[aid].GetOutputPort(layout.name), layout))
     systems = {"plant": plant, "reference": reference, "controller": controller, "truth": truth,
                "estimator": estimator, **sensors}
+    if wind is not None:
+        probes.extend(wind_probes(wind))
+        systems["wind"] = wind
     return MissionDiagram(mission, vehicle, diagram, systems, (), tuple(probes), x0, suite, config)

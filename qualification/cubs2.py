@@ -11,7 +11,10 @@ mission; any other mission after them), :func:`qualify`
    tooling.md §7.4 and cubs2.md §10, the takeoff clauses as written: the project lead kept
    them and gave the outer loop its takeoff phase), every check on its own
    (:func:`qualification.checks.guarded`): a failing or broken stage is reported and the
-   others still run; a scenario that cannot be simulated is one failing ``simulation`` check;
+   others still run; a scenario that cannot be simulated is one failing ``simulation`` check; a
+   mission with a ``[wind]`` table named ``<stage>_wind`` is judged by its stage's criteria plus the
+   wind bounds of :func:`qualification.wind.fixed_wing_checks` (ground speed, downwind turn radius),
+   and gets a ``<mission>-wind.png`` plot of the wind and the turbulence;
 4. writes the mission's artifacts (architecture.md §4) into ``<out>/<mission>/`` through
    :func:`qualification.reports.write_mission`: trace.csv, trajectory.csv, plots/*.png,
    report.json, report.html and provenance.json, whose SHA-256 list also covers the stage CSV.
@@ -49,7 +52,7 @@ import numpy as np
 from diagrams import flight
 from vehicles.cubs2 import outer_loop as ol
 
-from . import artifacts, playback, reports
+from . import artifacts, playback, reports, wind
 from .checks import Check, compare, condition, guarded, within
 from .traces import Trace, trajectory
 
@@ -323,7 +326,8 @@ STAGE_CRITERIA = {"takeoff": takeoff_criteria, "altitude": altitude_criteria, "h
 def stage_checks(t: StageTable) -> list[Check]:
     """Integrity, then the stage's criteria; each check on its own (a broken one fails with its reason)."""
     out = integrity_checks(t)
-    criteria = STAGE_CRITERIA.get(t.mode)
+    # a windy variant "<stage>_wind" is judged by its stage's criteria (plus the wind's, run_stage)
+    criteria = STAGE_CRITERIA.get(t.mode) or STAGE_CRITERIA.get(t.mode.removesuffix("_wind"))
     if criteria is None:
         out.append(condition(t.mode, "stage criteria", False,
                              f"no criteria for stage {t.mode!r}; known: {', '.join(STAGE_CRITERIA)}"))
@@ -553,7 +557,7 @@ def pattern_figures(t: StageTable, waypoints) -> dict:
 
 def mission_figures(t: StageTable, waypoints) -> dict:
     """A mission's plots: the pattern's full set, else ``<mode>-summary``."""
-    if t.mode == "pattern":
+    if t.mode.removesuffix("_wind") == "pattern":
         return pattern_figures(t, waypoints)
     return {f"{t.mode}-summary": summary_figure(t, waypoints)}
 
@@ -620,6 +624,18 @@ def run_stage(mission, out_dir: Path, progress=None) -> StageResult:
         return result
     result.table = table
     checks += stage_checks(table)
+    if getattr(mission, "wind", None) is not None:
+        try:
+            from vehicles import registry
+            from vehicles.cubs2 import gains as cubs2_gains
+
+            gravity = registry.vehicle(mission.vehicle).parameters.mass.gravity_m_s2
+            found, result.metrics["wind"] = wind.fixed_wing_checks(
+                name, mission, trace, cubs2_gains.ATTITUDE.roll_limit_rad, gravity)
+            checks += found
+        except Exception as err:
+            checks.append(Check(name, "wind bounds", False, None, None, "", "",
+                                f"could not evaluate: {type(err).__name__}: {err}"))
     try:
         result.metrics.update(stage_metrics(table, trace))
     except Exception as err:
@@ -648,6 +664,9 @@ def _write(result: StageResult, folder: Path, mission, trace, table) -> None:
         if table is not None and len(table):
             try:
                 figures = mission_figures(table, mission.waypoints_enu_m)
+                windy = wind.figure(trace, mission) if trace is not None else None
+                if windy is not None:
+                    figures[f"{name}-wind"] = windy
             except Exception as err:
                 result.checks.append(Check(name, "plots", False, None, None, "", "",
                                            f"could not draw the plots: {type(err).__name__}: {err}"))

@@ -28,6 +28,10 @@ dead-reckoning bound (:func:`dead_reckoning_bound`) and back under the
 navigation limit within :data:`FAULT_RECOVERY_S`; the navigation-error and
 statistical criteria then judge the rest of the flight, and the cross-mission
 comparisons leave fault missions out.
+
+Wind missions (a ``[wind]`` table) are judged by the same checks, the box corners and the landing
+position at tolerances grown by the wind displacement derived in :mod:`qualification.wind`
+(``wind_box_corner_*``, ``wind_landing_position``), and stay out of the still-air comparisons.
 """
 
 from __future__ import annotations
@@ -40,7 +44,7 @@ import numpy as np
 from diagrams import flight
 from estimators.status import ESTIMATOR_STATUS
 
-from . import artifacts, playback, reports
+from . import artifacts, playback, reports, wind
 from . import consistency as stats
 from .checks import Check, compare, condition, guarded, within
 from .traces import Trace, trajectory
@@ -148,6 +152,14 @@ def mission_checks(name: str, built, trace: Trace) -> tuple[list[Check], dict]:
         checks += consistency_checks(name, built, trace, statistical, alpha)
     fault_list, fault_metrics = fault_checks(name, built, trace, active) if mission.faults else ([], [])
     checks += fault_list
+    wind_metrics = None
+    if getattr(mission, "wind", None) is not None:  # the still-air tracking checks at their wind tolerances
+        try:
+            found, wind_metrics = wind.multirotor_checks(name, built, trace)
+            checks = [c for c in checks if c.name not in wind.WIND_REPLACES] + found
+        except Exception as err:
+            checks.append(Check(name, "wind bounds", False, None, None, "", "",
+                                f"could not evaluate: {type(err).__name__}: {err}"))
     metrics = {
         "max_navigation_error_m": float(np.max(nav_error[active])) if np.any(active) else float("nan"),
         "rms_navigation_error_m": float(np.sqrt(np.mean(nav_error[active] ** 2))) if np.any(active) else float("nan"),
@@ -158,6 +170,8 @@ def mission_checks(name: str, built, trace: Trace) -> tuple[list[Check], dict]:
     }
     if fault_metrics:
         metrics["faults"] = fault_metrics
+    if wind_metrics is not None:
+        metrics["wind"] = wind_metrics
     if source != "truth":
         try:
             metrics["velocity_consistency"] = velocity_consistency(built, trace, statistical)
@@ -616,8 +630,8 @@ def cross_checks(traces: dict, missions: dict) -> list[Check]:
     base = _xyz(traces["truth"], "plant.state.position_world")
     for name, trace in traces.items():
         source = missions[name].navigation_source
-        if source == "truth" or missions[name].faults:  # a fault mission flies its fault, not the baseline
-            continue
+        if source == "truth" or missions[name].faults or getattr(missions[name], "wind", None) is not None:
+            continue  # a fault or wind mission flies its fault or its wind, not the still-air baseline
         p = _xyz(trace, "plant.state.position_world")
         n = min(len(p), len(base))
         out.append(compare("comparison", f"{name}_vs_truth_baseline", float(np.max(np.abs(p[:n] - base[:n]))), "<=",
@@ -681,7 +695,11 @@ def figures(trace: Trace, mission) -> dict:
     ax.set_xlabel("time [s]"), ax.set_ylabel("command [0-1]"), ax.set_title("rotor commands"), ax.legend(ncol=2)
     ax.grid(alpha=0.3)
     fig.suptitle(f"{mission.vehicle.upper()} mission {mission.name}: {mission.description}")
-    return {"summary": fig}
+    out = {"summary": fig}
+    windy = wind.figure(trace, mission)
+    if windy is not None:
+        out["wind"] = windy
+    return out
 
 
 def qualify(vehicle, missions: dict, out_dir, options, progress) -> list[Check]:
