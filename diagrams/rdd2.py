@@ -29,6 +29,8 @@ estimator periods are the vehicle's avionics data.
 
 from __future__ import annotations
 
+import math
+
 from pydrake.systems.framework import DiagramBuilder
 
 from estimators.status import ESTIMATOR_STATUS, NAVIGATION_COVARIANCE_LOCAL
@@ -38,7 +40,7 @@ from planning.waypoints import WaypointTrajectory
 from systems import avionics, rigid_body
 from systems.sensor_systems import add_sensors
 from systems.truth_navigation import TruthNavigation
-from vehicles.missions import MultirotorMission
+from vehicles.missions import MultirotorMission, plant_parameters
 from vehicles.templates import quadrotor
 
 from .mission_diagram import MissionDiagram
@@ -50,16 +52,22 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
 
     The plant, the gains and the navigation settings all come from ``vehicle``: its
     parameters, its controller factory applied to them, and its avionics record with
-    the mission's overrides (``noise=False`` or ``seed`` override the mission's).
+    the mission's overrides (``noise=False`` or ``seed`` override the mission's). A mission's
+    ``[vehicle]`` table changes the plant only (:func:`vehicles.missions.plant_parameters`): the
+    controller's gains and the estimator's gravity stay those of the vehicle's own parameters, as on a
+    vehicle built off its design; its ``[initial]`` table sets the plant's initial position and yaw.
     The estimator's prior position is the plant's initial position plus the mission's
     ``initial_position_error_m`` (a witness that feedback follows the estimate).
     """
     if not isinstance(mission, MultirotorMission):
         raise ValueError(f"mission must be a MultirotorMission, got {type(mission).__name__}")
     params = vehicle.parameters
-    x0 = quadrotor.initial_state(params)
+    plant_params = plant_parameters(mission, vehicle)
+    half_yaw = 0.5 * mission.initial_yaw_rad
+    attitude = (math.cos(half_yaw), 0.0, 0.0, math.sin(half_yaw))
+    x0 = quadrotor.initial_state(plant_params, mission.initial_position_m, attitude=attitude)
     builder = DiagramBuilder()
-    plant = builder.AddNamedSystem("plant", quadrotor.QuadrotorPlant(params, x0))
+    plant = builder.AddNamedSystem("plant", quadrotor.QuadrotorPlant(plant_params, x0))
     trajectory = WaypointTrajectory(mission.waypoints_enu_m, nominal_speed=mission.nominal_speed_m_s,
                                     minimum_duration=mission.minimum_segment_duration_s)
     reference = builder.AddNamedSystem(
@@ -70,7 +78,7 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
     suite = vehicle.avionics.sensor_suite(mission, noise, seed)
     sensors = add_sensors(builder, plant, suite, ("imu", aid))
     start = [float(a + b) for a, b in zip(x0[:3], mission.initial_position_error_m)]
-    config = vehicle.avionics.estimator_config(mission, suite, params.gravity_m_s2, start)
+    config = vehicle.avionics.estimator_config(mission, suite, params.gravity_m_s2, start, attitude)
     estimator = builder.AddNamedSystem("estimator", StrapdownEstimatorSystem(BACKENDS[mission.estimator](config)))
 
     builder.Connect(plant.GetOutputPort("state"), truth.state_port)

@@ -39,6 +39,7 @@ import numpy as np
 
 from diagrams import flight
 from estimators.status import ESTIMATOR_STATUS
+from vehicles.missions import plant_parameters
 
 from . import artifacts, playback, reports
 from . import consistency as stats
@@ -145,7 +146,8 @@ def mission_checks(name: str, built, trace: Trace) -> tuple[list[Check], dict]:
         statistical = healthy & airborne(built, trace)
         alpha = stats.FAMILY_ALPHA / statistical_criteria_count(built, trace, statistical)
         checks += noise_checks(name, built, trace, alpha)
-        checks += consistency_checks(name, built, trace, statistical, alpha)
+        samples = {}
+        checks += consistency_checks(name, built, trace, statistical, alpha, samples)
     fault_list, fault_metrics = fault_checks(name, built, trace, active) if mission.faults else ([], [])
     checks += fault_list
     metrics = {
@@ -159,6 +161,7 @@ def mission_checks(name: str, built, trace: Trace) -> tuple[list[Check], dict]:
     if fault_metrics:
         metrics["faults"] = fault_metrics
     if source != "truth":
+        metrics["consistency_samples"] = samples
         try:
             metrics["velocity_consistency"] = velocity_consistency(built, trace, statistical)
         except Exception as err:  # a metric never stops the report
@@ -253,7 +256,7 @@ def airborne(built, trace: Trace) -> np.ndarray:
     sample): a single touchdown moved the mean velocity NEES of a seed from 3.2 to 4.0. The landing criteria
     judge those phases.
     """
-    params = built.vehicle.parameters
+    params = plant_parameters(built.mission, built.vehicle)
     z = trace.column("plant.state.position_world.z")
     roll, pitch = trace.column("truth.euler_rpy.roll"), trace.column("truth.euler_rpy.pitch")
     # the third row of R = Rz(yaw) Ry(pitch) Rx(roll)
@@ -420,7 +423,7 @@ def _nees(e, P, block) -> np.ndarray:
 
 
 def consistency_checks(name: str, built, trace: Trace, active: np.ndarray,
-                       alpha: float = stats.FAMILY_ALPHA / 12) -> list[Check]:
+                       alpha: float = stats.FAMILY_ALPHA / 12, samples: dict | None = None) -> list[Check]:
     """Mean 6-DoF NEES and its 95% coverage at the estimator ticks the filter was told; mean NIS per
     innovation dimension and its coverage.
 
@@ -430,12 +433,16 @@ def consistency_checks(name: str, built, trace: Trace, active: np.ndarray,
     over the flown window (:func:`nees_effective_ticks`, the filter's linear model along the flight), its
     coverage ``0.95 +- z sqrt(0.0475 / N_eff)``; the NIS per dof of ``N`` corrections of ``m`` rows
     ``chi2(m N) / (m N)`` and its coverage with ``N``. ``active`` selects the rows (:func:`mission_checks`
-    passes the airborne rows outside the fault windows).
+    passes the airborne rows outside the fault windows). ``samples``, when given, receives the number of
+    (effectively) independent samples of each mean: ``nees`` (``N_eff``) and ``nis_dof<m>`` (``N``), which
+    is what pools the means of many runs (:mod:`qualification.campaign.aggregate`).
     """
     rows = _estimator_rows(built, trace, active)
     e, P, _ = estimation_errors(built, trace, rows)
     nees = _nees(e, P, slice(0, NEES_DOF))
     n_eff, = nees_effective_ticks(built, trace, rows)
+    samples = {} if samples is None else samples
+    samples["nees"] = float(n_eff)
     lo, hi = CHI2_95[NEES_DOF]
     detail = f"{len(nees)} ticks, {NEES_DOF} dof, {n_eff:.1f} effectively independent, two-sided alpha {alpha:.2g}"
     out = [within(name, "nees_mean", float(np.mean(nees)), *stats.chi_square_mean_band(NEES_DOF, n_eff, alpha),
@@ -448,6 +455,7 @@ def consistency_checks(name: str, built, trace: Trace, active: np.ndarray,
         take = dims == m
         values = nis[take]
         count = int(take.sum())
+        samples[f"nis_dof{m}"] = count
         lo, hi = stats.chi_square_mean_band(m, count, alpha)
         out.append(within(name, f"nis_mean_dof{m}", float(np.mean(values)) / m, lo / m, hi / m,
                           detail=f"{count} corrections, two-sided alpha {alpha:.2g}"))
@@ -541,7 +549,7 @@ def dead_reckoning_bound(built, trace: Trace, fault, rows: np.ndarray, alpha: fl
     lam = np.array([np.max(np.linalg.eigvalsh(Pk[:3, :3])) for Pk in P])
     bound = np.sqrt(chi2_dist.ppf(1.0 - alpha, 3) * lam)
     if fault.sensor == "imu" and fault.kind in ("nan", "dropout", "freeze"):
-        params = built.vehicle.parameters
+        params = plant_parameters(built.mission, built.vehicle)
         f_max = params.max_collective_thrust_n / params.mass_kg
         t = np.clip(trace.time_s[rows] - period - fault.start_s, 0.0, fault.end_s - fault.start_s)
         bound = bound + 0.5 * f_max * t * t

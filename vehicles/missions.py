@@ -30,6 +30,12 @@ defaults come from the vehicle's avionics record, :mod:`vehicles.templates.avion
                  ``[sensors.gps] position_covariance_m2 = 1.0``
     [estimator]  optional: period_s (also the IMU period), innovation_gate,
                  initial_variances = {position_m2, velocity_m2_s2, attitude_rad2, ...}
+    [vehicle]    optional: the plant as built, any field of the vehicle's parameter record
+                 (:class:`vehicles.templates.quadrotor.QuadrotorParameters`), e.g. ``mass_kg``,
+                 ``inertia_kg_m2`` (3 principal moments or a 3x3 matrix), ``thrust_coefficient_n_s2_rad2``,
+                 ``spin_up_time_constant_s``, ``spin_down_time_constant_s``; the controller keeps the gains
+                 of the vehicle's own (nominal) parameters: the vehicle as built differs from the one designed
+    [initial]    optional: position_m = [e, n, u] (default: on its gear at the origin), yaw_rad = 0
     [faults.<name>]  optional, any number: sensor = "imu" | "gps" | "mocap" | "optical_flow",
                  kind = "dropout" | "freeze" | "bias_step" | "nan", start_s, end_s (<= duration_s),
                  value (bias_step only: one entry per measurement component, or a scalar;
@@ -65,6 +71,11 @@ an error naming the file, the field and the value); ``(a, b]`` excludes ``a``::
     initial.position_m           within 10 km of the origin
     initial.velocity_body_m_s    each component [-100, 100] m/s
     initial.attitude_wxyz        a unit quaternion (| |q|^2 - 1 | <= 1e-9)
+    initial.yaw_rad              [-pi, pi] rad (multirotor); a multirotor's initial.position_m keeps every gear
+                                 point at or above the ground (level attitude)
+    vehicle                      every number finite and within [-1e6, 1e6]; the parameter record checks the
+                                 rest (positive mass, positive-definite inertia, ...) and the principal moments
+                                 of inertia satisfy the triangle inequality (each at most the sum of the others)
     logic.target_altitude_m      [-500, 10000] m
     faults.<name>                0 <= start_s < end_s <= mission.duration_s; value entries [-1e6, 1e6]
     sensors.*, estimator         every number finite and within [-1e6, 1e6] in its field's unit; every
@@ -77,6 +88,7 @@ unreadable or non-UTF-8 file is an error naming the file.
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import math
 import re
@@ -194,6 +206,12 @@ class MultirotorMission:
     """The ``[estimator]`` table (validated)."""
     faults: MappingProxyType = field(default_factory=lambda: MappingProxyType({}), repr=False)
     """``{name: systems.sensor_suite.Fault}`` of the ``[faults.<name>]`` tables, in file order."""
+    vehicle_settings: MappingProxyType = field(default_factory=lambda: MappingProxyType({}), repr=False)
+    """The ``[vehicle]`` table: plant parameters as built (validated; :func:`plant_parameters`)."""
+    initial_position_m: tuple[float, float, float] | None = None
+    """``[initial] position_m`` (m, ENU); None: the vehicle's default, on its gear at the origin."""
+    initial_yaw_rad: float = 0.0
+    """``[initial] yaw_rad`` (rad, about world z)."""
     source: str = ""
     """The file the mission came from."""
 
@@ -396,6 +414,70 @@ def _faults(r: _Reader, duration_s: float) -> MappingProxyType:
     return MappingProxyType(faults)
 
 
+YAW_RAD = Bound(-math.pi, math.pi)
+INERTIA_TRIANGLE_TOLERANCE = 1e-12
+"""Relative tolerance of the triangle inequality of the principal moments of inertia."""
+
+
+def _parameter_values(settings) -> dict:
+    """The ``[vehicle]`` table as keyword arguments of the parameter record (3 principal moments -> diagonal)."""
+    values = dict(settings)
+    inertia = values.get("inertia_kg_m2")
+    if isinstance(inertia, (list, tuple)) and len(inertia) == 3 and not isinstance(inertia[0], (list, tuple)):
+        values["inertia_kg_m2"] = np.diag(np.asarray(inertia, dtype=float))
+    return values
+
+
+def plant_parameters(mission, vehicle: registry.Vehicle):
+    """The parameters of the plant ``mission`` flies: the vehicle's with the mission's ``[vehicle]`` table."""
+    settings = getattr(mission, "vehicle_settings", None)
+    if not settings:
+        return vehicle.parameters
+    return dataclasses.replace(vehicle.parameters, **_parameter_values(settings))
+
+
+def _vehicle_table(r: _Reader, vehicle: registry.Vehicle) -> MappingProxyType:
+    """The ``[vehicle]`` table, validated against the vehicle's parameter record (module docstring)."""
+    table = r.raw("vehicle")
+    if not table:
+        return MappingProxyType({})
+    known = [f.name for f in dataclasses.fields(vehicle.parameters) if f.init]
+    for key in table:
+        if key not in known:
+            close = difflib.get_close_matches(key, known, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            r.fail(f"vehicle.{key}", f"is not a parameter of {type(vehicle.parameters).__name__} "
+                                     f"(valid keys: {', '.join(known)}){hint}")
+    _settings(r, "vehicle", table)
+    try:
+        params = dataclasses.replace(vehicle.parameters, **_parameter_values(table))
+    except (ValueError, TypeError) as err:
+        r.fail("vehicle", f"is not valid: {err}")
+    moments = np.linalg.eigvalsh(np.asarray(params.inertia_kg_m2, dtype=float))
+    for i, moment in enumerate(moments):
+        others = float(np.sum(moments) - moment)
+        if moment > others * (1.0 + INERTIA_TRIANGLE_TOLERANCE):
+            r.fail("vehicle.inertia_kg_m2", f"has principal moments {moments.tolist()} kg m^2: {moment:.6g} exceeds "
+                                            f"the sum of the other two ({others:.6g}), which no rigid body has")
+    return _frozen(table)
+
+
+def _initial_pose(r: _Reader, vehicle: registry.Vehicle, settings) -> tuple:
+    """``(position_m or None, yaw_rad)`` of the ``[initial]`` table; every gear point at or above the ground."""
+    initial = r.table("initial", optional=True)
+    position = initial.get("position_m", None)
+    if position is not None:
+        position = initial.vector("position_m", 3)
+        _near_origin(initial, "position_m", np.array(position), position)
+        params = dataclasses.replace(vehicle.parameters, **_parameter_values(settings)) if settings \
+            else vehicle.parameters
+        lowest = position[2] + float(np.min(np.asarray(params.gear_points_m)[:, 2]))
+        if lowest < params.ground_z_m - 1e-12:
+            initial.fail("position_m", f"puts the lowest gear point {params.ground_z_m - lowest:.6g} m below the "
+                                       f"ground (z = {params.ground_z_m:g} m), got {list(position)}")
+    return position, initial.number("yaw_rad", YAW_RAD, "rad", 0.0)
+
+
 def _multirotor(r: _Reader, vehicle: registry.Vehicle) -> MultirotorMission:
     avionics = vehicle.avionics
     name, description, duration, step = _common(r, vehicle, 0.005)
@@ -429,6 +511,8 @@ def _multirotor(r: _Reader, vehicle: registry.Vehicle) -> MultirotorMission:
     _settings(r, "estimator", estimator)
     avionics.check_overrides(sensors, estimator, r.fail)
     faults = _faults(r, duration)
+    vehicle_settings = _vehicle_table(r, vehicle)
+    initial_position, initial_yaw = _initial_pose(r, vehicle, vehicle_settings)
     return MultirotorMission(
         vehicle=vehicle.name, name=name, description=description, duration_s=duration, output_step_s=step,
         navigation_source=nav.text("source", NAVIGATION_SOURCES), estimator=nav.text("estimator", ESTIMATORS),
@@ -440,6 +524,7 @@ def _multirotor(r: _Reader, vehicle: registry.Vehicle) -> MultirotorMission:
         arm_time_s=route.number("arm_time_s", DELAY_S, "s", 1.0),
         disarm_delay_s=route.number("disarm_delay_s", DELAY_S, "s", 3.0),
         sensor_settings=_frozen(sensors), estimator_settings=_frozen(estimator), faults=faults,
+        vehicle_settings=vehicle_settings, initial_position_m=initial_position, initial_yaw_rad=initial_yaw,
         source=r.source,
     )
 

@@ -89,8 +89,9 @@ class MultirotorAvionics:
         return dataclasses.replace(s, **parts, seed=seed, enable_sensor_noise=noise, faults=s.faults + faults)
 
     def estimator_config(self, mission, suite: SensorSuite, gravity_m_s2: float,
-                         initial_position_world_m) -> EstimatorConfig:
-        """What the filter of ``mission`` is told: the tick, gravity, prior, and ``suite``'s noise and plane."""
+                         initial_position_world_m, initial_attitude=(1.0, 0.0, 0.0, 0.0)) -> EstimatorConfig:
+        """What the filter of ``mission`` is told: the tick, gravity, prior (about the initial position and
+        attitude ``[w, x, y, z]``), and ``suite``'s noise and plane."""
         imu = suite.imu
         plane = suite.optical_flow.plane
         settings = mission.estimator_settings
@@ -102,6 +103,7 @@ class MultirotorAvionics:
             sample_period_s=self.estimator_period(mission),
             gravity_world_m_s2=(0.0, 0.0, -gravity_m_s2),
             initial_position_world_m=tuple(float(p) for p in initial_position_world_m),
+            initial_attitude=tuple(float(q) for q in initial_attitude),
             initial_variances=prior,
             process_noise=ProcessNoise(
                 gyroscope_rad2_s=imu.gyro_noise_density_rad2_s, accelerometer_m2_s3=imu.accel_noise_density_m2_s3,
