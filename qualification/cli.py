@@ -11,6 +11,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .campaign import command as campaign
+
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
@@ -104,6 +106,7 @@ def _parser() -> argparse.ArgumentParser:
                          help="rdd2-hover: sampled initial states of the attitude loop (default: 48)")
     analyze.add_argument("--roa-sos", choices=("fast", "drake", "off"), default=None,
                          help="rdd2-hover: the SOS certificate (default: fast; drake = Drake's RegionOfAttraction, slow)")
+    campaign.add_parser(sub)
     return parser
 
 
@@ -144,6 +147,8 @@ def main(argv: list[str] | None = None) -> int:
 
             return mission_report.run(args.mode, args.stop_time, args.step, args.out, args.drake_csv,
                                       args.drake_receipt)
+        if args.command == "campaign":
+            return campaign.run(args)
         if args.command == "playback":
             from . import playback
 

@@ -1,0 +1,127 @@
+"""Two executors behind one interface: a local process pool (the default) and Ray (a cluster, or a local instance).
+
+``executor.rows(tasks)`` runs :func:`qualification.campaign.runner.run` on every task and yields the rows as
+they complete (any order: the campaign keys them by run). Tasks and rows are plain data; a worker rebuilds
+the diagram from the run's mission file, so nothing Drake-typed is pickled, and both executors give the same
+rows for the same tasks. A task whose worker dies (or whose result cannot come back) is still a row:
+:func:`lost`, an ``error`` row with the reason.
+
+* :class:`LocalPool`: ``concurrent.futures.ProcessPoolExecutor`` with ``forkserver`` workers (``spawn`` where
+  there is no forkserver): each worker starts from a clean interpreter, never a fork of a process holding
+  Drake objects.
+* :class:`RayPool`: ``ray.init(address=...)`` (``None``: a local Ray instance with ``workers`` CPUs; an
+  instance the caller already started is used as it is and left running), one CPU per run, at most
+  ``workers`` runs in flight. The workers find this package through the task's ``runtime_env``
+  (``PYTHONPATH`` of the driver's package root); on a cluster every node needs flight-diagrams installed
+  (``pip install flight-diagrams[cluster]``).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+from . import runner
+
+EXECUTORS = ("local", "ray")
+PACKAGE_ROOT = Path(__file__).resolve().parents[2]
+"""The folder holding the ``qualification`` package (put on the Ray workers' path)."""
+
+
+def available_cpus() -> int:
+    """The CPUs this process may run on (``os.sched_getaffinity``; ``os.cpu_count`` where it does not exist)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:
+        return max(1, os.cpu_count() or 1)
+
+
+def lost(task: dict, err: BaseException) -> dict:
+    """The row of a task that never returned one (its worker died, or its result could not travel)."""
+    row = {"run": int(task["run"]), "mission_file": task["mission_label"], "status": "error",
+           "error": " ".join(f"{type(err).__name__}: {err}".split()) or type(err).__name__, "failed_criteria": "",
+           "wall_time_s": None}
+    row.update({f"param.{k}": v for k, v in task["parameters"].items()})
+    return row
+
+
+class LocalPool:
+    """A local process pool of ``workers`` processes (module docstring)."""
+
+    name = "local"
+
+    def __init__(self, workers: int):
+        method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+        self.workers = workers
+        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context(method))
+
+    def rows(self, tasks):
+        futures = {self._pool.submit(runner.run, task): task for task in tasks}
+        for future in as_completed(futures):
+            try:
+                yield future.result()
+            except Exception as err:
+                yield lost(futures[future], err)
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
+
+
+class RayPool:
+    """Ray tasks, ``workers`` in flight (module docstring)."""
+
+    name = "ray"
+
+    def __init__(self, workers: int | None, address: str | None = None):
+        import ray
+
+        self._ray = ray
+        self._started = not ray.is_initialized()
+        if self._started:
+            ray.init(address=address, num_cpus=(workers or available_cpus()) if address is None else None,
+                     include_dashboard=False, log_to_driver=False)
+        self.workers = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+        path = os.pathsep.join(p for p in (str(PACKAGE_ROOT), os.environ.get("PYTHONPATH", "")) if p)
+        self._remote = ray.remote(num_cpus=1, runtime_env={"env_vars": {"PYTHONPATH": path}})(runner.run)
+        self._pending = {}
+
+    def rows(self, tasks):
+        queue = list(tasks)[::-1]
+        while queue or self._pending:
+            while queue and len(self._pending) < self.workers:
+                task = queue.pop()
+                self._pending[self._remote.remote(task)] = task
+            (ref,), _ = self._ray.wait(list(self._pending), num_returns=1)
+            task = self._pending.pop(ref)
+            try:
+                yield self._ray.get(ref)
+            except Exception as err:
+                yield lost(task, err)
+
+    def close(self) -> None:
+        for ref in self._pending:
+            self._ray.cancel(ref, force=True)
+        self._pending.clear()
+        if self._started:
+            self._ray.shutdown()
+
+
+def check(kind: str, workers: int | None = None, address: str | None = None) -> None:
+    """ValueError naming the option when ``kind``, ``workers`` or ``address`` cannot make an executor."""
+    if kind not in EXECUTORS:
+        raise ValueError(f"--executor must be one of {', '.join(EXECUTORS)}, got {kind!r}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ValueError(f"--workers must be a positive integer, got {workers!r}")
+    if kind == "local" and address is not None:
+        raise ValueError(f"--address is for --executor ray, got {address!r} with the local pool")
+
+
+def executor(kind: str, workers: int | None = None, address: str | None = None):
+    """The executor ``kind`` (``local`` or ``ray``) with ``workers`` workers (default: the CPUs available;
+    with Ray at an ``address``: the cluster's CPUs)."""
+    check(kind, workers, address)
+    if kind == "local":
+        return LocalPool(workers or available_cpus())
+    return RayPool(workers if workers or address else available_cpus(), address)
