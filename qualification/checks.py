@@ -58,7 +58,7 @@ def compare(stage: str, name: str, value, relation: str, limit, unit: str = "", 
 def within(stage: str, name: str, value, low, high, unit: str = "", detail: str = "") -> Check:
     """``low <= value <= high``."""
     v = float(value)
-    ok = math.isfinite(v) and low <= v <= high
+    ok = bool(math.isfinite(v) and low <= v <= high)
     return Check(stage, name, ok, v, None, f"in [{low:g}, {high:g}]", unit, detail or f"band [{low:g}, {high:g}]")
 
 
