@@ -147,7 +147,11 @@ def mission_checks(name: str, built, trace: Trace) -> tuple[list[Check], dict]:
         alpha = stats.FAMILY_ALPHA / statistical_criteria_count(built, trace, statistical)
         checks += noise_checks(name, built, trace, alpha)
         samples = {}
-        checks += consistency_checks(name, built, trace, statistical, alpha, samples)
+        try:
+            checks += consistency_checks(name, built, trace, statistical, alpha, samples)
+        except Exception as err:  # e.g. no airborne estimator tick: the statistics fail, the other checks stand
+            checks.append(Check(name, "consistency", False, None, None, "", "",
+                                f"could not evaluate: {type(err).__name__}: {err}"))
     fault_list, fault_metrics = fault_checks(name, built, trace, active) if mission.faults else ([], [])
     checks += fault_list
     metrics = {

@@ -3,7 +3,8 @@
 Every file is written atomically (:mod:`qualification.artifacts`). Rows are sorted by run; columns in the
 order ``run, status, error, failed_criteria, wall_time_s, mission_file``, the parameters, the criteria, the
 metrics (a column a run lacks, e.g. a fault criterion of a run without the fault, is null). Figures: the
-histograms of the error quantities (passed and failed runs stacked), every dispersed parameter against the
+histograms of the error quantities (passed and failed runs stacked), the dispersed parameters most linked with
+failure and the errors (at most eight, by Spearman rank correlation) against the
 navigation error, the landing error and the mean NEES (failed runs marked), and the pass rate of every
 criterion with its Wilson interval. The HTML page embeds them (base64 PNG, as the mission reports do).
 """
@@ -28,7 +29,8 @@ LEADING = ("run", "status", "error", "failed_criteria", "wall_time_s", "mission_
 SCATTER_TARGETS = {"max navigation error [m]": "metric.max_navigation_error_m",
                    "landing error [m]": "criterion.landing_position.value",
                    "mean NEES": "criterion.nees_mean.value"}
-MAX_SCATTER_PARAMETERS = 16
+MAX_SCATTER_PARAMETERS = 8
+"""The scatter figure shows the parameters most linked with failure and the errors (Spearman, aggregate.drivers)."""
 
 
 def column_order(rows) -> list[str]:
@@ -88,7 +90,7 @@ def _values(rows, column):
 def histograms(rows):
     plt = _pyplot()
     targets = {**{k.replace("_", " "): c for k, c in aggregate.QUANTITIES.items()}, "mean NEES": "criterion.nees_mean.value"}
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7), dpi=110, layout="constrained")
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5), dpi=90, layout="constrained")
     for ax, (label, column) in zip(axes.flat, targets.items()):
         values, passed = _values(rows, column)
         if values.size:
@@ -107,7 +109,7 @@ def scatter(rows, parameters):
     plt = _pyplot()
     parameters = parameters[:MAX_SCATTER_PARAMETERS]
     n = max(1, len(parameters))
-    fig, axes = plt.subplots(n, len(SCATTER_TARGETS), figsize=(13, 2.6 * n), dpi=100, squeeze=False,
+    fig, axes = plt.subplots(n, len(SCATTER_TARGETS), figsize=(12, 2.4 * n), dpi=80, squeeze=False,
                              layout="constrained")
     for i, column in enumerate(parameters):
         for j, (label, target) in enumerate(SCATTER_TARGETS.items()):
@@ -119,7 +121,8 @@ def scatter(rows, parameters):
                 ax.scatter(x[ok], y[ok], s=12, color="#1a7f37", label="passed")
                 ax.scatter(x[~ok], y[~ok], s=18, marker="x", color="#c0392b", label="failed")
             ax.set_xlabel(column[len("param."):]), ax.set_ylabel(label), ax.grid(alpha=0.3)
-    axes[0, 0].legend()
+    if axes[0, 0].get_legend_handles_labels()[0]:
+        axes[0, 0].legend()
     fig.suptitle("criteria against the dispersed parameters")
     return fig
 
@@ -205,7 +208,9 @@ def write(folder: Path, rows, summary: dict, meta: dict, title: str) -> dict:
     folder = Path(folder)
     parquet, text = write_rows(folder, rows)
     plots = folder / "plots"
-    params = aggregate.parameter_columns(rows)
+    strength = {f"param.{d['parameter']}": max([abs(v) for k, v in d.items() if k != "parameter" and v is not None],
+                                                default=0.0) for d in summary["drivers"]}
+    params = sorted(aggregate.parameter_columns(rows), key=lambda c: -strength.get(c, 0.0))
     images = {"distributions": _png(histograms(rows), plots / "histograms.png"),
               "pass rates": _png(pass_rate_figure(summary["pass_rates"]), plots / "pass_rates.png")}
     if params:

@@ -133,7 +133,8 @@ def _mission_path(source: str, folder: Path, reference) -> Path:
         paths = registry.vehicle(vehicle).mission_paths()
     except ValueError as err:
         raise _fail(source, "campaign.mission", f"names no vehicle ({err})", reference) from None
-    for path in paths:
+    by_file = [p for p in paths if p.stem == name]  # the usual layout: <name>.toml
+    for path in by_file + [p for p in paths if p not in by_file]:
         if mission_files.load(path).name == name:
             return path
     raise _fail(source, "campaign.mission", f"names no shipped mission of {vehicle} (available: "
