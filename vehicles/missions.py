@@ -561,28 +561,28 @@ SCHEMAS = {"multirotor": _multirotor, "fixed_wing": _fixed_wing}
 """The mission file schema of each :data:`vehicles.registry.MISSION_KINDS` entry."""
 
 
-def _parse(path: Path, shown: str) -> dict:
-    """The TOML table of the file at ``path``; every failure is one MissionError naming ``shown``."""
+def read_toml(path: Path, shown: str, what: str = "mission file", error=MissionError) -> dict:
+    """The TOML table of the file at ``path``; every failure is one ``error`` naming ``shown`` (a ``what``)."""
     try:
         if path.is_dir():
-            raise MissionError(f"{shown}: is a folder, not a mission file")
+            raise error(f"{shown}: is a folder, not a {what}")
         with open(path, "rb") as fh:
             raw = fh.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError:
-        raise MissionError(f"{shown}: no such mission file") from None
+        raise error(f"{shown}: no such {what}") from None
     except OSError as err:
-        raise MissionError(f"{shown}: cannot read the mission file: {err.strerror or err}") from None
+        raise error(f"{shown}: cannot read the {what}: {err.strerror or err}") from None
     if len(raw) > MAX_FILE_BYTES:
-        raise MissionError(f"{shown}: larger than {MAX_FILE_BYTES} bytes; a mission file is a short TOML text")
+        raise error(f"{shown}: larger than {MAX_FILE_BYTES} bytes; a {what} is a short TOML text")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as err:
-        raise MissionError(f"{shown}: not UTF-8 text (byte {err.start} is {raw[err.start:err.start + 1]!r}); "
-                           f"a mission file is UTF-8 TOML") from None
+        raise error(f"{shown}: not UTF-8 text (byte {err.start} is {raw[err.start:err.start + 1]!r}); "
+                    f"a {what} is UTF-8 TOML") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise MissionError(f"{shown}: not valid TOML: {err}") from None
+        raise error(f"{shown}: not valid TOML: {err}") from None
 
 
 def load(path) -> MultirotorMission | FixedWingMission:
@@ -592,7 +592,7 @@ def load(path) -> MultirotorMission | FixedWingMission:
         shown = str(path.relative_to(PACKAGE_ROOT))
     except ValueError:
         shown = str(path)
-    data = _parse(path, shown)
+    data = read_toml(path, shown)
     r = _Reader(shown, data)
     known = registry.vehicles()
     name = r.table("mission").text("vehicle", tuple(known))

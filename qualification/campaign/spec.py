@@ -31,7 +31,6 @@ import hashlib
 import json
 import math
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -45,7 +44,6 @@ NAME = re.compile(r"[a-z0-9_]+")
 MAX_NAME = 48
 """A campaign name is at most this long (run missions are named ``<name>_<run>``)."""
 MAX_RUNS = 100_000
-MAX_FILE_BYTES = 1 << 20
 CAMPAIGN_KEYS = ("name", "description", "mission", "runs", "seed", "duration_s", "min_pass_rate")
 
 
@@ -98,25 +96,8 @@ def _unknown(source: str, prefix: str, key: str, valid) -> CampaignError:
     return _fail(source, f"{prefix}{key}", f"is not a known key (valid here: {', '.join(valid)}){hint}")
 
 
-def _read(path: Path) -> dict:
-    shown = str(path)
-    try:
-        if path.is_dir():
-            raise CampaignError(f"{shown}: is a folder, not a campaign file")
-        with open(path, "rb") as fh:
-            raw = fh.read(MAX_FILE_BYTES + 1)
-    except FileNotFoundError:
-        raise CampaignError(f"{shown}: no such campaign file") from None
-    except OSError as err:
-        raise CampaignError(f"{shown}: cannot read the campaign file: {err.strerror or err}") from None
-    if len(raw) > MAX_FILE_BYTES:
-        raise CampaignError(f"{shown}: larger than {MAX_FILE_BYTES} bytes; a campaign file is a short TOML text")
-    try:
-        return tomllib.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError as err:
-        raise CampaignError(f"{shown}: not UTF-8 text (byte {err.start})") from None
-    except tomllib.TOMLDecodeError as err:
-        raise CampaignError(f"{shown}: not valid TOML: {err}") from None
+def _read(path: Path, what: str = "campaign file") -> dict:
+    return mission_files.read_toml(path, str(path), what, CampaignError)
 
 
 def _mission_path(source: str, folder: Path, reference) -> Path:
@@ -152,7 +133,7 @@ def _base(source: str, path: Path, duration_s: float | None) -> BaseMission:
                     "multirotor missions", str(path))
     plant = mission_files.plant_parameters(mission, vehicle)
     x0 = mission.initial_position_m or (0.0, 0.0, plant.initial_cg_z_m)
-    return BaseMission(path=path, mission=mission, vehicle=vehicle, data=_read(path), plant=plant,
+    return BaseMission(path=path, mission=mission, vehicle=vehicle, data=_read(path, "mission file"), plant=plant,
                        suite=vehicle.avionics.sensor_suite(mission), start_m=tuple(float(x) for x in x0),
                        duration_s=mission.duration_s if duration_s is None else duration_s)
 

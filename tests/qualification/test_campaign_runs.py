@@ -59,7 +59,7 @@ def test_local_pool_rows_errors_and_outputs(local_campaign):
     for r in errors:  # the message of what raised, naming the run's file and the field
         assert f"run_{r['run']:05d}.toml: vehicle.inertia_kg_m2 has principal moments" in r["error"]
     flown = [r for r in rows if r["status"] != "error"]
-    assert all("criterion.nees_mean.value" in r and r["wall_time_s"] > 0 for r in flown)
+    assert all("criterion.takeoff.value" in r and r["wall_time_s"] > 0 for r in flown)
     table = pq.read_table(folder / "local" / "rows.parquet").to_pylist()
     assert _without_wall_time(table) == _without_wall_time(rows)
     summary = json.loads((folder / "local" / "summary.json").read_text())
