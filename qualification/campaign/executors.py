@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
@@ -47,6 +48,12 @@ def lost(task: dict, err: BaseException) -> dict:
     return row
 
 
+def _ignore_interrupts() -> None:
+    """Workers leave Ctrl-C to the driver: a SIGINT inside a Drake callback would otherwise end a run as an
+    error row, which --resume would then keep as finished."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 class LocalPool:
     """A local process pool of ``workers`` processes (module docstring)."""
 
@@ -55,7 +62,8 @@ class LocalPool:
     def __init__(self, workers: int):
         method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
         self.workers = workers
-        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context(method))
+        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context(method),
+                                         initializer=_ignore_interrupts)
 
     def rows(self, tasks):
         futures = {self._pool.submit(runner.run, task): task for task in tasks}
@@ -66,7 +74,12 @@ class LocalPool:
                 yield lost(futures[future], err)
 
     def close(self) -> None:
+        """Stop the pool; workers still flying (an interrupted campaign) are terminated, their runs not counted."""
+        processes = list(self._pool._processes.values()) if getattr(self._pool, "_processes", None) else []
         self._pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            if process.is_alive():
+                process.terminate()
 
 
 class RayPool:

@@ -87,7 +87,8 @@ def evaluate(mission) -> tuple[list, dict]:
 
 def load_mission(task: dict):
     """The run's mission: its file where this worker sees the same text there (the local pool, a shared folder),
-    else the task's text through a temporary copy (a cluster node); errors name the run's file either way."""
+    else the task's text through a temporary copy (a cluster node); errors name the run's file either way
+    (in the row: by its name in the campaign folder, ``missions/run_<k>.toml``)."""
     path = Path(task["mission_file"])
     text = task["mission_text"]
     try:
@@ -101,7 +102,7 @@ def load_mission(task: dict):
         try:
             return mission_files.load(copy)
         except ValueError as err:
-            raise ValueError(str(err).replace(str(copy), task["mission_label"])) from None
+            raise ValueError(str(err).replace(str(copy), str(path))) from None
 
 
 def run(task: dict) -> dict:
@@ -119,7 +120,8 @@ def run(task: dict) -> dict:
         row["failed_criteria"] = ",".join(failed)
         row["status"] = "failed" if failed else "passed"
     except Exception as err:  # a run that raises is a row, never lost
-        row["error"] = " ".join(f"{type(err).__name__}: {err}".split())
+        message = " ".join(f"{type(err).__name__}: {err}".split())
+        row["error"] = message.replace(task["mission_file"], task["mission_label"])  # the same in any folder
     row["wall_time_s"] = time.perf_counter() - start
     return row
 

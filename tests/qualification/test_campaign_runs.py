@@ -30,8 +30,10 @@ gps_outage_length_s = { distribution = "choice", values = [0.0, 0.5] }
 """
 
 
-def _without_wall_time(rows):
-    return [{k: v for k, v in r.items() if k != "wall_time_s"} for r in sorted(rows, key=lambda r: r["run"])]
+def _without_wall_time(rows) -> str:
+    """The rows without their wall times, as JSON text (so that NaN equals NaN)."""
+    return json.dumps([{k: v for k, v in r.items() if k != "wall_time_s"} for r in sorted(rows, key=lambda r: r["run"])],
+                      sort_keys=True)
 
 
 def _rows(folder: Path):
@@ -57,7 +59,7 @@ def test_local_pool_rows_errors_and_outputs(local_campaign):
     assert {r["run"] for r in errors} == {r["run"] for r in rows if r["param.inertia_zz_kg_m2"] == 0.09}
     assert 0 < len(errors) < 8 and 0.09 in inertia
     for r in errors:  # the message of what raised, naming the run's file and the field
-        assert f"run_{r['run']:05d}.toml: vehicle.inertia_kg_m2 has principal moments" in r["error"]
+        assert f"missions/run_{r['run']:05d}.toml: vehicle.inertia_kg_m2 has principal moments" in r["error"]
     flown = [r for r in rows if r["status"] != "error"]
     assert all("criterion.takeoff.value" in r and r["wall_time_s"] > 0 for r in flown)
     table = pq.read_table(folder / "local" / "rows.parquet").to_pylist()
