@@ -173,3 +173,17 @@ def test_toml_text_reads_back_exactly():
                   "flag": False, "rows": [[1.0, -2.5], [3e-7, 4.0]], "inline": [{"k": 1}]},
             "b": {"c": {"d": 1}, "e": "f"}, "top": 2 ** 63}
     assert tomllib.loads(toml_text.dumps(data)) == data
+
+
+def test_a_mission_file_beside_the_campaign_and_the_fingerprint(tmp_path):
+    shipped = registry.vehicle("rdd2").missions_dir / "eskf_gps.toml"
+    (tmp_path / "mine.toml").write_text(shipped.read_text().replace('name = "eskf_gps"', 'name = "mine"'))
+    head = HEAD.replace('mission = "rdd2/eskf_gps"', 'mission = "mine.toml"')
+    c = _campaign(tmp_path, "mass_kg = 2.1\n", head)
+    assert c.base.mission.name == "mine" and c.base.path == tmp_path / "mine.toml"
+    again = _campaign(tmp_path, "mass_kg = 2.1\n", head.replace("runs = 4", "runs = 40"))
+    assert again.fingerprint == c.fingerprint  # more runs continue the same campaign
+    assert _campaign(tmp_path, "mass_kg = 2.2\n", head).fingerprint != c.fingerprint
+    (tmp_path / "mine.toml").write_text(shipped.read_text().replace('name = "eskf_gps"', 'name = "mine"')
+                                        .replace("seed = 20260818", "seed = 1"))
+    assert _campaign(tmp_path, "mass_kg = 2.1\n", head).fingerprint != c.fingerprint
