@@ -62,8 +62,11 @@ def test_local_pool_rows_errors_and_outputs(local_campaign):
         assert f"missions/run_{r['run']:05d}.toml: vehicle.inertia_kg_m2 has principal moments" in r["error"]
     flown = [r for r in rows if r["status"] != "error"]
     assert all("criterion.takeoff.value" in r and r["wall_time_s"] > 0 for r in flown)
+    def present(rs):  # the Parquet table has every column in every row (null where a run lacks it)
+        return [{k: v for k, v in r.items() if v is not None} for r in rs]
+
     table = pq.read_table(folder / "local" / "rows.parquet").to_pylist()
-    assert _without_wall_time(table) == _without_wall_time(rows)
+    assert _without_wall_time(present(table)) == _without_wall_time(present(rows))
     summary = json.loads((folder / "local" / "summary.json").read_text())
     assert summary["pass_rates"]["overall"]["runs"] == 8 and summary["pass_rates"]["errors"] == len(errors)
     page = (folder / "local" / "report.html").read_text()
