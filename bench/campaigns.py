@@ -17,9 +17,10 @@ import tempfile
 import time
 from pathlib import Path
 
-import _harness
+if __name__ == "__main__":  # not in the pool's workers, which re-run this file as __mp_main__ on a clean path
+    import _harness
 
-_harness.drop_script_dir()
+    _harness.drop_script_dir()
 
 CAMPAIGN = """[campaign]
 name = "bench"

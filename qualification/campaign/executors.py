@@ -22,6 +22,7 @@ import multiprocessing
 import os
 import signal
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 from . import runner
@@ -29,6 +30,8 @@ from . import runner
 EXECUTORS = ("local", "ray")
 PACKAGE_ROOT = Path(__file__).resolve().parents[2]
 """The folder holding the ``qualification`` package (put on the Ray workers' path)."""
+ATTEMPTS = 3
+"""How many times the local pool flies a run whose worker died before it is a lost row."""
 
 
 def available_cpus() -> int:
@@ -60,18 +63,38 @@ class LocalPool:
     name = "local"
 
     def __init__(self, workers: int):
-        method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
         self.workers = workers
-        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context(method),
-                                         initializer=_ignore_interrupts)
+        self._pool = self._start()
+
+    def _start(self) -> ProcessPoolExecutor:
+        method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+        return ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context(method),
+                                   initializer=_ignore_interrupts)
 
     def rows(self, tasks):
-        futures = {self._pool.submit(runner.run, task): task for task in tasks}
-        for future in as_completed(futures):
-            try:
-                yield future.result()
-            except Exception as err:
-                yield lost(futures[future], err)
+        """The rows of ``tasks`` as they complete. A worker that dies breaks the whole pool: the runs it took
+        down are flown again on a new pool, up to :data:`ATTEMPTS` times each (as Ray retries a task), then
+        they are :func:`lost` rows."""
+        attempts = {task["run"]: 0 for task in tasks}
+        pending = list(tasks)
+        while pending:
+            futures = {self._pool.submit(runner.run, task): task for task in pending}
+            pending = []
+            for future in as_completed(futures):
+                task = futures[future]
+                try:
+                    yield future.result()
+                except BrokenProcessPool as err:
+                    attempts[task["run"]] += 1
+                    if attempts[task["run"]] < ATTEMPTS:
+                        pending.append(task)
+                    else:
+                        yield lost(task, err)
+                except Exception as err:
+                    yield lost(task, err)
+            if pending:
+                self._pool.shutdown(wait=False, cancel_futures=True)
+                self._pool = self._start()
 
     def close(self) -> None:
         """Stop the pool; workers still flying (an interrupted campaign) are terminated, their runs not counted."""
