@@ -11,7 +11,7 @@
   pooled mean ``sum N_i m_i / sum N_i`` is then ``chi2(n sum N_i) / sum N_i``: its band is the chi-square
   band of the pooled ``n sum N_i`` degrees of freedom (:func:`qualification.consistency.chi_square_mean_band`,
   two-sided 95 %). The same for the NIS per dof (``N_i`` corrections) and the velocity NEES.
-* **Drivers**: Spearman's rank correlation of every dispersed parameter with failure and with the error
+* **Drivers**: Spearman's rank correlation of every dispersed parameter (but the noise seed) with failure and with the error
   metrics (which parameters drive failures).
 * **Worst runs**: failed first (most failed criteria), then by navigation error; each with its replay command.
 """
@@ -24,6 +24,8 @@ import shlex
 import numpy as np
 
 from qualification import consistency
+
+from .parameters import PARAMETERS
 
 Z_95 = 1.959963984540054
 """The two-sided 95 % standard normal quantile."""
@@ -73,12 +75,19 @@ def criteria_names(rows) -> list[str]:
 
 
 def parameter_columns(rows) -> list[str]:
+    """The drawn parameters' columns, in order of first appearance, without the noise seeds (a seed's value
+    has no order that could drive anything)."""
     names = {}
     for row in rows:
         for key in row:
-            if key.startswith("param."):
+            if key.startswith("param.") and not _is_seed(key):
                 names.setdefault(key, None)
     return list(names)
+
+
+def _is_seed(column: str) -> bool:
+    parameter = PARAMETERS.get(column[len("param."):].split("[", 1)[0])
+    return parameter is not None and parameter.integer
 
 
 def _rate(passed: int, runs: int) -> dict:

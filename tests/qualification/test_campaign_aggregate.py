@@ -83,8 +83,10 @@ def test_drivers_rank_the_parameter_that_decides_failure_first():
     for i in range(60):
         mass, noise = rng.uniform(1.8, 2.2), rng.uniform(0, 1)
         rows.append(_row(i, "failed" if mass > 2.1 else "passed", **{"param.mass_kg": mass, "param.noise": noise,
+                                                                      "param.noise_seed": int(rng.integers(1 << 32)),
                                                                       "metric.max_navigation_error_m": noise}))
     drivers = aggregate.drivers(rows)
+    assert "noise_seed" not in [d["parameter"] for d in drivers]  # a seed has no order to correlate
     assert drivers[0]["parameter"] == "mass_kg" and drivers[0]["failed"] > 0.5
     noise = next(d for d in drivers if d["parameter"] == "noise")
     assert noise["max_navigation_error_m"] == pytest.approx(1.0)
