@@ -116,8 +116,8 @@ class RayPool:
         self._ray = ray
         self._started = not ray.is_initialized()
         if self._started:
-            ray.init(address=address, num_cpus=(workers or available_cpus()) if address is None else None,
-                     include_dashboard=False, log_to_driver=False)
+            local = {} if address else {"num_cpus": workers or available_cpus(), "include_dashboard": False}
+            ray.init(address=address, log_to_driver=False, **local)
         self.workers = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
         path = os.pathsep.join(p for p in (str(PACKAGE_ROOT), os.environ.get("PYTHONPATH", "")) if p)
         self._remote = ray.remote(num_cpus=1, runtime_env={"env_vars": {"PYTHONPATH": path}})(runner.run)
