@@ -16,6 +16,7 @@ import csv
 import html
 import io
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -203,6 +204,17 @@ def html_report(title: str, meta: dict, summary: dict, images: dict) -> str:
     return "\n".join(parts)
 
 
+def _strict(value):
+    """``value`` with every NaN or infinity as None (strict JSON has neither)."""
+    if isinstance(value, dict):
+        return {k: _strict(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_strict(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
 def write(folder: Path, rows, summary: dict, meta: dict, title: str) -> dict:
     """Every output of a finished campaign in ``folder``; returns ``{what: path}``."""
     folder = Path(folder)
@@ -216,6 +228,7 @@ def write(folder: Path, rows, summary: dict, meta: dict, title: str) -> dict:
     if params:
         images["parameters against criteria"] = _png(scatter(rows, params), plots / "scatter.png")
     summary_path = artifacts.write_text(folder / "summary.json",
-                                        json.dumps({"campaign": meta, **summary}, indent=2, default=str) + "\n")
+                                        json.dumps(_strict({"campaign": meta, **summary}), indent=2,
+                                                   default=str, allow_nan=False) + "\n")
     page = artifacts.write_text(folder / "report.html", html_report(title, meta, summary, images))
     return {"rows.parquet": parquet, "rows.csv": text, "summary.json": summary_path, "report.html": page, **images}
