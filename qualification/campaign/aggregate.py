@@ -142,7 +142,7 @@ def pooled(rows) -> dict:
 
 def drivers(rows) -> list[dict]:
     """Spearman's rho of every parameter column with failure and the :data:`QUANTITIES` (finite pairs, >= 3,
-    neither side constant), sorted by the strength of its link with failure."""
+    neither side constant), sorted by the strength of the link with failure, then with the errors."""
     from scipy.stats import spearmanr
 
     flown = [row for row in rows if row["status"] != "error"]
@@ -159,7 +159,12 @@ def drivers(rows) -> list[dict]:
                 rho = float(spearmanr(pairs[:, 0], pairs[:, 1]).statistic)
             entry[target] = rho
         out.append(entry)
-    return sorted(out, key=lambda e: -abs(e["failed"]) if e["failed"] is not None else 0.0)
+    def strength(entry):
+        failed = entry["failed"]
+        others = [abs(v) for k, v in entry.items() if k not in ("parameter", "failed") and v is not None]
+        return (-abs(failed) if failed is not None else 0.0, -max(others, default=0.0))
+
+    return sorted(out, key=strength)
 
 
 def replay_command(vehicle: str, out, mission_label: str) -> str:
