@@ -7,6 +7,9 @@ A dispersion is a plain number (a constant) or a table naming its ``distribution
     { distribution = "choice", values = [0.0, 5.0, 10.0], weights = [2, 1, 1] }   # weights optional
     { distribution = "integer", low = 0, high = 4294967295 }                      # inclusive
 
+A vector parameter (three axes) takes one of these for every axis (drawn independently) or a list of three,
+one per axis (:func:`parse_vector`), e.g. ``[0.0, { distribution = "uniform", low = -0.1, high = 0.1 }, 0.0]``.
+
 A truncated normal is drawn by inversion (one uniform per value: ``x = mean + std Phi^-1(u')`` with ``u'``
 uniform between ``Phi(a)`` and ``Phi(b)``), so a draw costs the same whatever the truncation. Every
 distribution knows its support (:meth:`support`): the campaign checks it against the physical range of the
@@ -108,6 +111,34 @@ class Integer:
 
     def draw(self, rng: np.random.Generator, size: int) -> list:
         return [int(v) for v in rng.integers(self.low, self.high, size=size, endpoint=True, dtype=np.uint64)]
+
+
+@dataclass(frozen=True)
+class PerAxis:
+    """One distribution per component of a vector parameter (a TOML list of numbers and tables)."""
+
+    axes: tuple
+
+    def support(self) -> tuple[float, float]:
+        return min(d.support()[0] for d in self.axes), max(d.support()[1] for d in self.axes)
+
+    def draw(self, rng: np.random.Generator, size: int) -> list:
+        return [d.draw(rng, 1)[0] for d in self.axes]
+
+
+def parse_vector(value, size: int):
+    """A vector parameter's distribution: one for every component, or a list of ``size``, one per component."""
+    if not isinstance(value, list):
+        return parse(value)
+    if len(value) != size:
+        raise DistributionError(None, f"must be one distribution for all {size} components or a list of {size}", value)
+    axes = []
+    for i, item in enumerate(value):
+        try:
+            axes.append(parse(item))
+        except DistributionError as err:
+            raise DistributionError(f"[{i}]" if err.key is None else f"[{i}].{err.key}", err.message, err.value) from None
+    return PerAxis(tuple(axes))
 
 
 KEYS = {"normal": ("mean", "std", "low", "high"), "uniform": ("low", "high"), "choice": ("values", "weights"),

@@ -148,9 +148,9 @@ def _dispersion(source: str, name: str, value):
     key = f"dispersions.{name}"
     parameter = PARAMETERS[name]
     try:
-        dist = distributions.parse(value)
+        dist = distributions.parse_vector(value, parameter.size) if parameter.size > 1 else distributions.parse(value)
     except distributions.DistributionError as err:
-        where = key if err.key is None else f"{key}.{err.key}"
+        where = key if err.key is None else f"{key}{'' if err.key.startswith('[') else '.'}{err.key}"
         raise _fail(source, where, err.message, err.value) from None
     if parameter.integer:
         ok = (isinstance(dist, distributions.Integer)

@@ -187,3 +187,32 @@ def test_a_mission_file_beside_the_campaign_and_the_fingerprint(tmp_path):
     (tmp_path / "mine.toml").write_text(shipped.read_text().replace('name = "eskf_gps"', 'name = "mine"')
                                         .replace("seed = 20260818", "seed = 1"))
     assert _campaign(tmp_path, "mass_kg = 2.1\n", head).fingerprint != c.fingerprint
+
+
+def test_flow_noise_and_imu_faults_reach_a_flow_mission(tmp_path):
+    head = HEAD.replace("rdd2/eskf_gps", "rdd2/eskf_optical_flow")
+    c = _campaign(tmp_path, "flow_noise_scale = 3.0\nflow_dropout_start_s = 2.0\nflow_dropout_length_s = 1.5\n"
+                            "imu_nan_start_s = 4.0\nimu_nan_length_s = 0.1\n"
+                            "imu_bias_step_start_s = 6.0\nimu_bias_step_length_s = 2.0\n"
+                            "imu_gyro_bias_step_rad_s = 0.01\nimu_accel_bias_step_m_s2 = [0.1, 0.2, 0.3]\n", head)
+    m = missions.load(draw.write_mission(tmp_path / "m.toml", draw.mission_table(c, 0, draw.draw(c, 0))))
+    rdd2 = registry.vehicle("rdd2")
+    base, suite = rdd2.avionics.sensor_suite(c.base.mission), rdd2.avionics.sensor_suite(m)
+    np.testing.assert_allclose(suite.optical_flow.velocity_covariance_m2_s2,
+                               9 * np.asarray(base.optical_flow.velocity_covariance_m2_s2), rtol=1e-15)
+    assert suite.optical_flow.ground_distance_variance_m2 == pytest.approx(9 * base.optical_flow.ground_distance_variance_m2)
+    faults = {name: (f.sensor, f.kind, f.start_s, f.end_s, f.value) for name, f in m.faults.items()}
+    assert faults == {"flow_dropout": ("optical_flow", "dropout", 2.0, 3.5, None),
+                      "imu_nan": ("imu", "nan", 4.0, 4.1, None),
+                      "imu_bias_step": ("imu", "bias_step", 6.0, 8.0, (0.01, 0.01, 0.01, 0.1, 0.2, 0.3))}
+
+
+def test_a_vector_parameter_takes_one_distribution_per_axis(tmp_path):
+    c = _campaign(tmp_path, "imu_gyro_bias_rad_s = [0.001, { distribution = 'uniform', low = -0.1, high = 0.1 }, -0.002]\n")
+    values = [draw.draw(c, run)["imu_gyro_bias_rad_s"] for run in range(5)]
+    assert all(v[0] == 0.001 and v[2] == -0.002 and -0.1 <= v[1] <= 0.1 for v in values)
+    assert len({v[1] for v in values}) == 5
+    with pytest.raises(spec.CampaignError, match=r"dispersions.imu_gyro_bias_rad_s must be one distribution for all 3"):
+        _campaign(tmp_path, "imu_gyro_bias_rad_s = [0.0, 0.0]\n")
+    with pytest.raises(spec.CampaignError, match=r"dispersions.imu_gyro_bias_rad_s\[1\].std must be > 0, got 0.0"):
+        _campaign(tmp_path, "imu_gyro_bias_rad_s = [0.0, { distribution = 'normal', mean = 0.0, std = 0.0 }, 0.0]\n")
