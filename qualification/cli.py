@@ -13,6 +13,7 @@ import sys
 
 from .replay import command as replay_command
 from .export import command as export_command
+from .campaign import command as campaign_command
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -109,6 +110,7 @@ def _parser() -> argparse.ArgumentParser:
                          help="rdd2-hover: the SOS certificate (default: fast; drake = Drake's RegionOfAttraction, slow)")
     replay_command.add_parser(sub)
     export_command.add_parser(sub)
+    campaign_command.add_parser(sub)
     return parser
 
 
@@ -153,6 +155,8 @@ def main(argv: list[str] | None = None) -> int:
             return replay_command.run(args)
         if args.command == "export":
             return export_command.run(args)
+        if args.command == "campaign":
+            return campaign_command.run(args)
         if args.command == "playback":
             from . import playback
 
