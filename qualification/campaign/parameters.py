@@ -32,7 +32,18 @@ initial_yaw_rad                    rad      +-pi   initial.yaw_rad
 gps_bias_step_m                    m        any    the gps_bias_step's position step (3 values, ENU)
 imu_gyro_bias_step_rad_s           rad/s    any    the imu_bias_step's gyro step (3 values)
 imu_accel_bias_step_m_s2           m/s^2    any    the imu_bias_step's accelerometer step (3 values)
+wind_speed_m_s                     m/s      >= 0   wind.steady.velocity_m_s = speed (cos d, sin d, 0)
+wind_direction_rad                 rad      any    d, the direction the air moves toward, counterclockwise from
+                                                   east (the ENU yaw convention; 0 blows east, pi/2 north);
+                                                   default the base wind's direction, else 0
+turbulence_intensity_m_s           m/s      >= 0   wind.turbulence.intensity_m_s (sigma_u, sigma_v, sigma_w;
+                                                   Dryden, scale lengths kept or from the height)
+turbulence_seed                    1        int    wind.turbulence.seed (an integer in [0, 2^64))
 =================================  =======  =====  ===============================================================
+
+The wind parameters edit the base mission's ``[wind]`` table (:class:`systems.wind_model.WindConfig`), or
+create one: a steady wind keeps the base's height profile, a drawn turbulence intensity replaces the base's
+level or W20, and every other field of the base's wind stays as it was.
 
 Faults (:data:`FAULTS`): ``gps_outage`` (a GPS dropout), ``flow_dropout`` (optical flow), ``imu_nan`` (an IMU
 NaN burst), ``gps_bias_step``, ``imu_bias_step``. A fault needs both its ``_start_s`` and ``_length_s``; a run
@@ -113,6 +124,9 @@ for _fault in FAULTS:
     _LIST += [Parameter(f"{_fault}_start_s", "s", NONNEGATIVE), Parameter(f"{_fault}_length_s", "s", NONNEGATIVE)]
 _LIST += [Parameter("gps_bias_step_m", "m", None, 3), Parameter("imu_gyro_bias_step_rad_s", "rad/s", None, 3),
           Parameter("imu_accel_bias_step_m_s2", "m/s^2", None, 3)]
+_LIST += [Parameter("wind_speed_m_s", "m/s", Bound(0.0, 100.0)), Parameter("wind_direction_rad", "rad", None),
+          Parameter("turbulence_intensity_m_s", "m/s", Bound(0.0, 100.0), 3),
+          Parameter("turbulence_seed", "1", Bound(0.0, 2.0 ** 64), integer=True)]
 PARAMETERS = {p.name: p for p in _LIST}
 """Every parameter a campaign may disperse, in the order :func:`apply` applies them."""
 
@@ -203,3 +217,25 @@ def apply(data: dict, values: dict, base) -> None:
                     step[first + i] = float(x)
             fault["value"] = step
         _table(data, "faults")[name] = fault
+    _apply_wind(data, v)
+
+
+def _apply_wind(data: dict, v: dict) -> None:
+    """The wind parameters' edit of the ``[wind]`` table (module docstring)."""
+    if "wind_speed_m_s" in v or "wind_direction_rad" in v:
+        steady = _table(data, "wind", "steady")
+        east, north = (list(steady.get("velocity_m_s", [0.0, 0.0, 0.0])) + [0.0, 0.0])[:2]
+        speed = float(v.get("wind_speed_m_s", math.hypot(east, north)))
+        direction = float(v.get("wind_direction_rad", math.atan2(north, east)))
+        steady["velocity_m_s"] = [speed * math.cos(direction), speed * math.sin(direction), 0.0]
+    if "turbulence_intensity_m_s" in v or "turbulence_seed" in v:
+        turbulence = _table(data, "wind", "turbulence")
+        turbulence.setdefault("model", "dryden")
+        if "turbulence_intensity_m_s" in v:
+            for key in ("level", "wind_speed_20ft_m_s"):
+                turbulence.pop(key, None)
+            turbulence["intensity_m_s"] = [float(x) for x in v["turbulence_intensity_m_s"]]
+        elif not {"level", "wind_speed_20ft_m_s", "intensity_m_s"} & set(turbulence):
+            turbulence["intensity_m_s"] = [0.0, 0.0, 0.0]
+        if "turbulence_seed" in v:
+            turbulence["seed"] = int(v["turbulence_seed"])

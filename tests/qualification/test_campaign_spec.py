@@ -216,3 +216,21 @@ def test_a_vector_parameter_takes_one_distribution_per_axis(tmp_path):
         _campaign(tmp_path, "imu_gyro_bias_rad_s = [0.0, 0.0]\n")
     with pytest.raises(spec.CampaignError, match=r"dispersions.imu_gyro_bias_rad_s\[1\].std must be > 0, got 0.0"):
         _campaign(tmp_path, "imu_gyro_bias_rad_s = [0.0, { distribution = 'normal', mean = 0.0, std = 0.0 }, 0.0]\n")
+
+
+def test_wind_draws_reach_the_wind_table(tmp_path):
+    # no base wind: the drawn speed and direction (ENU yaw convention) make the steady wind
+    c = _campaign(tmp_path, "wind_speed_m_s = 3.0\nwind_direction_rad = 1.5707963267948966\n"
+                            "turbulence_intensity_m_s = [0.5, 0.4, 0.2]\nturbulence_seed = 5\n")
+    m = missions.load(draw.write_mission(tmp_path / "a.toml", draw.mission_table(c, 0, draw.draw(c, 0))))
+    np.testing.assert_allclose(m.wind.steady.velocity_m_s, [0.0, 3.0, 0.0], atol=1e-15)
+    assert m.wind.turbulence.intensity_m_s == (0.5, 0.4, 0.2) and m.wind.turbulence.seed == 5
+    # a windy base: a drawn speed keeps the base's direction (5 m/s toward the south), a drawn intensity
+    # replaces the base's MIL level, and the base's other wind fields stay
+    base = missions.mission("rdd2", "eskf_gps_wind")
+    head = HEAD.replace("rdd2/eskf_gps", "rdd2/eskf_gps_wind")
+    c = _campaign(tmp_path, "wind_speed_m_s = 2.0\nturbulence_intensity_m_s = [1.0, 1.0, 0.5]\n", head)
+    m = missions.load(draw.write_mission(tmp_path / "b.toml", draw.mission_table(c, 0, draw.draw(c, 0))))
+    np.testing.assert_allclose(m.wind.steady.velocity_m_s, [0.0, -2.0, 0.0], atol=1e-15)
+    assert m.wind.turbulence.level is None and m.wind.turbulence.intensity_m_s == (1.0, 1.0, 0.5)
+    assert m.wind.sample_period_s == base.wind.sample_period_s and m.wind.steady.profile == base.wind.steady.profile
