@@ -127,17 +127,25 @@ def guidance_step(route: RouteParameters, current_waypoint: int, position_m, spe
     progress = clip(s / length, 0.0, 1.0)
     e_z = z0 + progress * (z1 - z0) - pz
     e_ct = -rx * uy + ry * ux
-    gmax = route.flight_path_angle_limit_rad
-    setpoints = GuidanceSetpoints(
-        speed=route.cruise_speed_m_s,
-        flight_path_angle=clip(math.atan2(route.altitude_to_flight_path_gain * e_z, route.altitude_lookahead_m),
-                                -gmax, gmax),
-        heading=wrap_angle(psi + math.atan2(-e_ct, route.cross_track_steering_m)),
-        acceleration=route.speed_to_acceleration_gain * (route.cruise_speed_m_s - float(speed_m_s)),
-    )
+    setpoints = setpoints_for(route, e_z, wrap_angle(psi + math.atan2(-e_ct, route.cross_track_steering_m)),
+                              route.cruise_speed_m_s, speed_m_s)
     if remaining < route.switching_distance_m:
         k = 1 if k >= route.n_segments else k + 1
     return GuidanceResult(setpoints, k, e_ct, e_z, remaining)
+
+
+def setpoints_for(route: RouteParameters, altitude_error_m: float, course_rad: float, speed_sp_m_s: float,
+                  speed_m_s: float) -> GuidanceSetpoints:
+    """The setpoints for altitude error ``e_z`` (m, path minus aircraft) and course ``course_rad``:
+    ``gamma_sp = clip(atan2(k_h e_z, d_look), +-gamma_max)``, ``acceleration = k_v (speed_sp - V)``."""
+    gmax = route.flight_path_angle_limit_rad
+    return GuidanceSetpoints(
+        speed=float(speed_sp_m_s),
+        flight_path_angle=clip(math.atan2(route.altitude_to_flight_path_gain * altitude_error_m,
+                                          route.altitude_lookahead_m), -gmax, gmax),
+        heading=course_rad,
+        acceleration=route.speed_to_acceleration_gain * (float(speed_sp_m_s) - float(speed_m_s)),
+    )
 
 
 def straight_waypoints(altitude_m: float, heading_rad: float, spacing_m: float, n_segments: int,

@@ -9,12 +9,34 @@ One tick, :func:`outer_loop_tick`, runs with zero delay inside the tick (each bl
 values the block before it just computed), in this order:
 
 1. :func:`controllers.fixed_wing.mocap_smoother.estimator_step`, the mocap smoother with prediction (§4.3);
-2. :func:`controllers.fixed_wing.guidance.guidance_step` on the new estimate (§4.4);
+2. path guidance on the new estimate: the reference point on the **planned path**
+   (:meth:`planning.route_plan.PlannedRoute.project`, searched around last tick's index), the
+   curvature previewed ahead of it, and from them the setpoints
+   (:func:`controllers.fixed_wing.guidance.setpoints_for`: the path's altitude, the speed
+   ``max(cruise, minimum_airspeed_m_s)``) and the bank command
+   (:func:`controllers.fixed_wing.path_following.bank_command`: coordinated-turn bank of the
+   path plus course feedback);
 3. :func:`controllers.fixed_wing.tecs.tecs_step` on the new setpoints (§4.5);
 4. the takeoff phase (:func:`vehicles.cubs2.takeoff.takeoff_step`), which may override TECS's
    energy channel: ``(1 - λ) takeoff + λ TECS`` with the phase's blend weight ``λ``;
-5. the attitude controller and stick mapping (:mod:`controllers.fixed_wing.attitude`:
-   ``course_error``, ``heading_step``, ``roll_step``, ``stick_command``; §4.6).
+5. the bank shaping and stick mapping (:mod:`controllers.fixed_wing.attitude` ``roll_step``,
+   ``stick_command``; §4.6), with the bank trim
+   (:func:`controllers.fixed_wing.path_following.bank_trim_step`) added to the roll stick in flight.
+
+The planned path (:attr:`OuterLoopParameters.planned_route`, :func:`planning.route_plan.plan_route`)
+is made once from the route's waypoints at the planning speed ``max(cruise, minimum_airspeed_m_s)``
+with the attitude record's bank and bank-rate limits and ``planning_bank_rad`` as the largest
+bank a leg may ask for; a route the aircraft cannot fly is refused with a ``ValueError`` naming
+the leg when :class:`OuterLoop` is built. The reported ``current_waypoint`` is the route segment of
+the reference point; when the path passes from the last segment straight to a later one (the
+route's first segment is the entry only, as in the CUBS2 pattern and mission), segment 1 is shown
+for one tick, as the reference's switching does, so lap counters see the wrap.
+
+Not the reference (issue 18): the reference steers toward straight segments with a heading PD
+(``heading_step``), its TECS cannot hold the speed (its energy-distribution pitch loop has the
+wrong physical sign for B321 pitch and no integral, so the speed error leaves a standing
+altitude offset of about 0.4 m), and its open-loop roll stick leaves a P-only stabilizer about
+13 deg short of a 30 deg bank. The CUBS2 gains (:mod:`vehicles.cubs2.gains`) say what changed.
 
 The parameters, :class:`OuterLoopParameters`, default to the CUBS2 set (:mod:`vehicles.cubs2.gains`,
 the reference's route, and the default :class:`~vehicles.cubs2.takeoff.TakeoffParameters`).
@@ -42,20 +64,21 @@ takeoff); :func:`pack_state` and :func:`unpack_state` convert the whole of it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import NamedTuple
+
+import math
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from controllers import pid
 from controllers.fixed_wing import guidance as gd
+from controllers.fixed_wing import path_following as pf
 from controllers.fixed_wing import tecs as te
 from controllers.fixed_wing.attitude import (
     AttitudeParameters,
-    AttitudeState,
-    attitude_initial_state,
     course_error,
-    heading_step,
     rate_limit,
     roll_step,
     stick_command,
@@ -70,7 +93,8 @@ from controllers.fixed_wing.mocap_smoother import (
 )
 from geometry import checks
 from geometry._scalar import clip
-from geometry.checks import FINITE
+from geometry.checks import FINITE, POSITIVE
+from planning.route_plan import PlannedRoute, RouteLimits, plan_route
 from systems.avionics import NAVIGATION_ESTIMATE
 from systems.layouts import Field, VectorLayout
 
@@ -87,6 +111,11 @@ class OuterLoopParameters:
     attitude: AttitudeParameters = gains.ATTITUDE
     estimator: EstimatorParameters = gains.ESTIMATOR
     takeoff: TakeoffParameters = TakeoffParameters()
+    path_following: pf.PathFollowingParameters = gains.PATH_FOLLOWING
+    minimum_airspeed_m_s: float = gains.MINIMUM_AIRSPEED_M_S
+    """Lowest speed setpoint (m/s), > 0: the speed setpoint and the planning speed are ``max(cruise, this)``."""
+    planning_bank_rad: float = gains.PLANNING_BANK_RAD
+    """Largest coordinated bank a planned leg may ask for (rad), in (0, roll limit]: the rest is feedback margin."""
     stabilizer_command_us: float = 2000.0
     """Constant stabilizer-mode PWM (us), reported in ``status`` (the reference's ``AttitudeParameters``)."""
 
@@ -94,9 +123,10 @@ class OuterLoopParameters:
         owner = "OuterLoopParameters"
         for name, cls in (("route", gd.RouteParameters), ("tecs", te.TecsParameters),
                           ("attitude", AttitudeParameters), ("estimator", EstimatorParameters),
-                          ("takeoff", TakeoffParameters)):
+                          ("takeoff", TakeoffParameters), ("path_following", pf.PathFollowingParameters)):
             checks.instance_of(f"{owner}.{name}", getattr(self, name), cls)
-        checks.validate_fields(self, {"stabilizer_command_us": (FINITE, "us")})
+        checks.validate_fields(self, {"stabilizer_command_us": (FINITE, "us"), "minimum_airspeed_m_s": (POSITIVE, "m/s"),
+                                      "planning_bank_rad": (POSITIVE, "rad")})
         periods = {name: getattr(self, name).sample_period_s for name in ("tecs", "attitude", "estimator", "takeoff")}
         if len(set(periods.values())) != 1:
             raise ValueError(f"{owner}: the records' sample_period_s must agree, got {periods}")
@@ -107,9 +137,35 @@ class OuterLoopParameters:
         return self.estimator.sample_period_s
 
     @property
+    def speed_setpoint_m_s(self) -> float:
+        """``max(cruise, minimum_airspeed_m_s)`` (m/s): the speed flown and planned for."""
+        return max(self.route.cruise_speed_m_s, self.minimum_airspeed_m_s)
+
+    @property
+    def route_limits(self) -> RouteLimits:
+        """What the path is planned for: the speed setpoint, the bank and bank-rate limits, the planning bank."""
+        att = self.attitude
+        return RouteLimits(self.speed_setpoint_m_s, att.roll_limit_rad, att.roll_rate_limit_rad_s,
+                           min(self.planning_bank_rad, att.roll_limit_rad), self.vehicle.gravity_m_s2)
+
+    @property
+    def planned_route(self) -> PlannedRoute:
+        """The planned path of ``route`` (made on first use; ``ValueError`` names a leg it cannot fly)."""
+        return _planned(self.route.waypoints_m.tobytes(), self.route.waypoints_m.shape, self.route_limits)
+
+    @property
     def vehicle(self) -> te.VehicleParameters:
         """The airframe model the loop flies with (TECS's: weight, full thrust, drag)."""
         return self.tecs.vehicle
+
+
+_YAW_STICK_STEP = 0.1
+"""Largest change of the yaw stick per tick in flight (1): 5 per second."""
+
+
+@lru_cache(maxsize=16)
+def _planned(waypoints: bytes, shape: tuple, limits: RouteLimits) -> PlannedRoute:
+    return plan_route(np.frombuffer(waypoints).reshape(shape), limits)
 
 
 class OuterLoopOutputs(NamedTuple):
@@ -136,15 +192,20 @@ class OuterLoopState(NamedTuple):
     waypoint: int
     """The segment flown next tick (1-based; the reference's ``currentWaypoint``)."""
     tecs: te.TecsState
-    attitude: AttitudeState
+    roll_state: float
+    """pre(rollState): the rate-limited bank command (rad, B321)."""
+    path_index: int
+    """The planned path's sample of the last reference point (-1: none yet, search the whole path)."""
+    bank_trim: float
+    """The bank trim added to the roll stick's bank (rad)."""
     takeoff: TakeoffState
     outputs: OuterLoopOutputs
 
 
 def initial_state() -> OuterLoopState:
-    """The reference's start values: all zero, segment 1, phase INIT."""
+    """The reference's start values: all zero, segment 1, phase INIT; no reference point yet."""
     return OuterLoopState(
-        estimator_initial_state(), 1, te.initial_state(), attitude_initial_state(), takeoff_initial_state(),
+        estimator_initial_state(), 1, te.initial_state(), 0.0, -1, 0.0, takeoff_initial_state(),
         OuterLoopOutputs((0.0, 0.0, 0.0, 0.0), gd.GuidanceSetpoints(0.0, 0.0, 0.0, 0.0),
                          te.TecsCommands(0.0, 0.0, 0.0, 0.0), 0.0, 0.0, 0.0, 0.0, 0.0))
 
@@ -153,8 +214,16 @@ def outer_loop_tick(params: OuterLoopParameters, state: OuterLoopState, measurem
     """One 50 Hz tick (module docstring): estimator, guidance, TECS, takeoff phase, attitude; pure."""
     est_state = estimator_step(params.estimator, state.estimator, measurement)
     est = est_state.estimate
-    g = gd.guidance_step(params.route, state.waypoint, est.position_m, est.speed)
-    sp = g.setpoints
+    path = params.planned_route
+    follow = params.path_following
+    x, y, z = est.position_m
+    ref = path.project(x, y, state.path_index)
+    kappa_ff = path.curvature_ahead(ref.index, math.hypot(est.velocity_m_s[0], est.velocity_m_s[1])
+                                    * follow.preview_time_s)
+    bank_path, course_sp = pf.bank_command(follow, ref.course_rad, ref.cross_track_m, kappa_ff, est.velocity_m_s)
+    sp = gd.setpoints_for(params.route, ref.altitude_m - z, course_sp, params.speed_setpoint_m_s, est.speed)
+    n = params.route.n_segments
+    waypoint = 1 if (state.waypoint == n and ref.segment not in (n, 1)) else ref.segment
     roll_est, pitch_est, _ = est.euler_rad
     t = te.tecs_step(params.tecs, state.tecs, sp.flight_path_angle, sp.acceleration, est.flight_path_angle,
                      est.acceleration_m_s2, roll_est)
@@ -167,19 +236,25 @@ def outer_loop_tick(params: OuterLoopParameters, state: OuterLoopState, measurem
 
     att = params.attitude
     e_c = course_error(sp.heading, est.velocity_m_s)
-    cmd_h, preview_h, heading_state = heading_step(att, state.attitude, e_c)
-    target = cmd_h if law.roll_target is None else law.roll_target
-    roll_state = roll_step(att, state.attitude.roll_state, target, law.roll_limit)
+    flying = law.roll_target is None
+    target = bank_path if flying else law.roll_target
+    roll_state = roll_step(att, state.roll_state, target, law.roll_limit)
     yaw_prev = state.outputs.command[2]
-    yaw = law.yaw_target if law.yaw_step is None else rate_limit(law.yaw_target, yaw_prev, law.yaw_step)
-    command = stick_command(att, params.vehicle, roll_state, pitch, pitch_est, yaw, thrust)
+    if flying:  # the takeoff's yaw stick fades into the turn coordination
+        yaw = rate_limit(pf.turn_yaw_stick(follow, roll_state, est.speed), yaw_prev, _YAW_STICK_STEP)
+    else:
+        yaw = law.yaw_target if law.yaw_step is None else rate_limit(law.yaw_target, yaw_prev, law.yaw_step)
+    trim = state.bank_trim if flying else 0.0
+    command = stick_command(att, params.vehicle, roll_state + trim, pitch, pitch_est, yaw, thrust)
+    if flying:
+        saturated = abs(att.roll_command_to_aileron_gain * (roll_state + trim)) >= 1.0
+        trim = pf.bank_trim_step(follow, trim, roll_state, roll_est, params.sample_period_s, saturated)
 
     outputs = OuterLoopOutputs(
         command, sp, te.TecsCommands(pitch, thrust, t.commands.pitch_preview, t.commands.thrust_preview),
-        e_c, roll_state, clip(preview_h, -att.roll_limit_rad, att.roll_limit_rad),
+        e_c, roll_state, clip(bank_path, -att.roll_limit_rad, att.roll_limit_rad),
         t.commands.pitch, t.commands.thrust)
-    return OuterLoopState(est_state, g.next_waypoint, tecs_state, AttitudeState(heading_state, cmd_h, roll_state),
-                          law.state, outputs)
+    return OuterLoopState(est_state, waypoint, tecs_state, roll_state, ref.index, trim, law.state, outputs)
 
 
 def measurement_from_navigation(nav, previous: Measurement) -> Measurement:
@@ -237,8 +312,8 @@ OUTER_LOOP_STATUS = VectorLayout("outer_loop_status", [
     Field("phase", 1, "1", "Phase: 1 ground roll, 2 rotation, 3 climb-out, 4 hand-over, 5 cruise"),
     Field("handover_weight", 1, "1", "weight of TECS in the energy channel, [0, 1]"),
     Field("course_error", 1, "rad", "-wrap(heading setpoint - course)"),
-    Field("roll_command", 1, "rad", "rate-limited bank command"),
-    Field("roll_command_preview", 1, "rad", "integral-free heading PID command"),
+    Field("roll_command", 1, "rad", "rate-limited bank command (B321; the stick adds the bank trim)"),
+    Field("roll_command_preview", 1, "rad", "path-following bank command before the rate limit, clipped"),
     Field("pitch_command_preview", 1, "rad", "TECS pitch preview"),
     Field("tecs_pitch", 1, "rad", "TECS's own pitch command (B321), before any takeoff override"),
     Field("tecs_thrust", 1, "N", "TECS's own thrust command, before any takeoff override"),
@@ -251,7 +326,7 @@ _MEMORY = VectorLayout("outer_loop_memory", [
     Field("previous_position", 3, "m"), Field("previous_euler", 3, "rad"), Field("previous_velocity", 3, "m/s"),
     Field("previous_rate", 3, "rad/s"),
     Field("thrust_pid", 3, "N, 1, 1/s"), Field("pitch_pid", 3, "rad, 1, 1/s"),
-    Field("heading_pid", 3, "rad, rad, rad/s"), Field("applied_heading", 1, "rad"),
+    Field("path_index", 1, "1"), Field("bank_trim", 1, "rad"),
     Field("takeoff_pitch", 1, "rad"), Field("gamma_pid", 3, "rad, rad, rad/s"), Field("runway_heading", 1, "rad"),
 ])
 
@@ -274,7 +349,7 @@ def pack_state(state: OuterLoopState, params: OuterLoopParameters) -> np.ndarray
     """The flat discrete-state vector of ``state``: the five output records, then the memory (``_SLICES``)."""
     e, o = state.estimator, state.outputs
     f = e.estimate
-    t, a, k = state.tecs, state.attitude, state.takeoff
+    t, k = state.tecs, state.takeoff
     return np.concatenate([
         o.command, o.setpoints, o.tecs,
         [*f.position_m, *f.euler_rad, *f.velocity_m_s, f.speed, f.flight_path_angle, f.acceleration_m_s2,
@@ -283,7 +358,7 @@ def pack_state(state: OuterLoopState, params: OuterLoopParameters) -> np.ndarray
          o.tecs.pitch_preview, o.tecs_pitch, o.tecs_thrust, e.measurement_weight,
          params.stabilizer_command_us],
         [*e.previous.position_m, *e.previous.euler_rad, *e.previous.velocity_m_s, *e.previous.rate_rad_s,
-         *t.thrust, *t.pitch, *a.heading, a.applied_heading, k.pitch_command, *k.gamma, k.runway_heading],
+         *t.thrust, *t.pitch, state.path_index, state.bank_trim, k.pitch_command, *k.gamma, k.runway_heading],
     ]).astype(float)
 
 
@@ -299,8 +374,8 @@ def unpack_state(x) -> OuterLoopState:
         EstimatorState(estimate, previous, st[9]),
         int(round(st[0])),
         te.TecsState(pid.PidState(*m[12:15]), pid.PidState(*m[15:18]), tecs_cmd.pitch, tecs_cmd.thrust),
-        AttitudeState(pid.PidState(*m[18:21]), m[21], st[4]),
-        TakeoffState(Phase(int(round(st[1]))), st[2], m[22], pid.PidState(*m[23:26]), m[26]),
+        st[4], int(round(m[18])), m[19],
+        TakeoffState(Phase(int(round(st[1]))), st[2], m[20], pid.PidState(*m[21:24]), m[24]),
         outputs,
     )
 
@@ -362,6 +437,7 @@ class OuterLoop(LeafSystem):
     def __init__(self, params: OuterLoopParameters = OuterLoopParameters()):
         super().__init__()
         self.params = checks.instance_of("params", params, OuterLoopParameters)
+        params.planned_route  # plan now: a route the aircraft cannot fly is refused here, naming the leg
         self.navigation_estimate_port = NAVIGATION_ESTIMATE.declare_input(self)
         x0 = pack_state(initial_state(), params)
         self._groups = tuple(self.DeclareDiscreteState(BasicVector(x0[sl])) for sl in _SLICES)
