@@ -315,13 +315,92 @@ def mission_criteria(t: StageTable):
     ]
 
 
+PATH_BOUNDS = {"cross-track RMS": 1.0, "cross-track max": 2.5, "altitude error RMS": 0.2, "altitude error |mean|": 0.1}
+"""Path-tracking bounds over the laps (m, issue 18), for the stages in :data:`PATH_STAGES`."""
+PATH_STAGES = ("pattern", "mission")
+
+
+@dataclass(frozen=True)
+class PathTracking:
+    """The flown track against the planned path, row by row (:func:`path_tracking`)."""
+
+    cross_track_m: np.ndarray
+    """Signed distance of the plant position from the planned path (m, positive left)."""
+    altitude_error_m: np.ndarray
+    """Plant z minus the path's altitude at the reference point (m)."""
+    laps: np.ndarray
+    """Rows of the laps: after the first turn of the cycle (the reference point past the cycle's first
+    leg) and before the landing (mission phase 3)."""
+
+
+def planned_route(mission):
+    """The planned path the outer loop flies for ``mission`` (:attr:`vehicles.cubs2.outer_loop.OuterLoopParameters.planned_route`)."""
+    from diagrams.cubs2 import route
+
+    return ol.OuterLoopParameters(route=route(mission)).planned_route
+
+
+def _planned_or_none(mission):
+    try:
+        return planned_route(mission)
+    except ValueError:  # refused: the build refused it already, the simulation check says so
+        return None
+
+
+def _path_xyz(mission):
+    path = _planned_or_none(mission)
+    return None if path is None else np.column_stack([path.x, path.y, path.altitude])
+
+
+def path_tracking(t: StageTable, path) -> PathTracking:
+    """Project every row's plant position on ``path`` (a :class:`planning.route_plan.PlannedRoute`)."""
+    x, y, z = t.column("x"), t.column("y"), t.column("z")
+    n = len(t)
+    cross, zref, index = np.zeros(n), np.zeros(n), np.zeros(n, dtype=int)
+    hint = -1
+    for k in range(n):
+        r = path.project(float(x[k]), float(y[k]), hint)
+        hint = r.index
+        cross[k], zref[k], index[k] = r.cross_track_m, r.altitude_m, r.index
+    first_leg = path.legs[len(path.legs) - len(path.cycle_segments)]
+    after = np.cumsum(index >= path.cycle_start + int(first_leg.length / path.spacing_m)) > 0
+    before_landing = np.cumsum(t.column("mission_phase") == 3.0) == 0
+    return PathTracking(cross, z - zref, after & before_landing)
+
+
+def path_criteria(t: StageTable, path):
+    """Cross-track and altitude error against the planned path over the laps (:data:`PATH_BOUNDS`)."""
+    s = t.mode
+    track = path_tracking(t, path)
+    laps = track.laps
+    if not laps.any():
+        return [("path laps", lambda: condition(s, "path laps", False, "no row after the first turn of the cycle"))]
+    e, ez = track.cross_track_m[laps], track.altitude_error_m[laps]
+    where = f"over {int(laps.sum())} lap rows"
+    b = PATH_BOUNDS
+    return [
+        ("cross-track RMS", lambda: compare(s, "cross-track RMS", float(np.sqrt(np.mean(e * e))), "<=",
+                                            b["cross-track RMS"], "m", where)),
+        ("cross-track max", lambda: compare(s, "cross-track max", float(np.max(np.abs(e))), "<=",
+                                            b["cross-track max"], "m", where)),
+        ("altitude error RMS", lambda: compare(s, "altitude error RMS", float(np.sqrt(np.mean(ez * ez))), "<=",
+                                               b["altitude error RMS"], "m", where)),
+        ("altitude error |mean|", lambda: compare(s, "altitude error |mean|", abs(float(np.mean(ez))), "<=",
+                                                  b["altitude error |mean|"], "m",
+                                                  f"mean {float(np.mean(ez)):+.4f} m {where}")),
+    ]
+
+
 STAGE_CRITERIA = {"takeoff": takeoff_criteria, "altitude": altitude_criteria, "heading": heading_criteria,
                   "pattern": pattern_criteria, "mission": mission_criteria}
 """The per-stage criteria of tooling.md §7.4 / cubs2.md §10, by stage (mission) name."""
 
 
-def stage_checks(t: StageTable) -> list[Check]:
-    """Integrity, then the stage's criteria; each check on its own (a broken one fails with its reason)."""
+def stage_checks(t: StageTable, path=None) -> list[Check]:
+    """Integrity, then the stage's criteria; each check on its own (a broken one fails with its reason).
+
+    With ``path`` (the planned path flown), the stages of :data:`PATH_STAGES` also get
+    :func:`path_criteria`."""
     out = integrity_checks(t)
     criteria = STAGE_CRITERIA.get(t.mode)
     if criteria is None:
@@ -329,6 +408,14 @@ def stage_checks(t: StageTable) -> list[Check]:
                              f"no criteria for stage {t.mode!r}; known: {', '.join(STAGE_CRITERIA)}"))
         return out
     out += [guarded(t.mode, name, evaluate) for name, evaluate in criteria(t)]
+    if path is not None and t.mode in PATH_STAGES and len(t):
+        try:
+            path_checks = path_criteria(t, path)
+        except Exception as err:
+            out.append(Check(t.mode, "path tracking", False, None, None, "", "",
+                             f"could not compare with the planned path: {type(err).__name__}: {err}"))
+        else:
+            out += [guarded(t.mode, name, evaluate) for name, evaluate in path_checks]
     return out
 
 
@@ -406,9 +493,12 @@ def _pyplot():
     return plt
 
 
-def _route_axes(ax, t: StageTable, waypoints, numbered: bool):
+def _route_axes(ax, t: StageTable, waypoints, numbered: bool, path=None):
     wp = np.asarray(waypoints, dtype=float)
     ax.plot(wp[:, 0], wp[:, 1], "--", color="0.45", marker="o", ms=4, lw=1.2, label="waypoint route")
+    if path is not None:
+        xy = path.closed_path_xy()
+        ax.plot(xy[:, 0], xy[:, 1], color="C1", lw=1.2, label="planned path")
     if numbered:
         for i, (x, y, _) in enumerate(wp):
             ax.annotate(str(i), (x, y), textcoords="offset points", xytext=(6, 6), fontsize=10, color="0.25")
@@ -468,11 +558,12 @@ def _throttle_elevator(ax, t):
     ax.legend(loc="best", fontsize=8)
 
 
-def summary_figure(t: StageTable, waypoints, title: str | None = None):
-    """The 3 x 2 summary (14 x 12 in): track and route, altitude, heading, bank, pitch, throttle/elevator."""
+def summary_figure(t: StageTable, waypoints, title: str | None = None, path=None):
+    """The 3 x 2 summary (14 x 12 in): track, route and planned path, altitude, heading, bank, pitch,
+    throttle/elevator."""
     plt = _pyplot()
     fig, axes = plt.subplots(3, 2, figsize=(14, 12), dpi=DPI)
-    _route_axes(axes[0, 0], t, waypoints, numbered=False)
+    _route_axes(axes[0, 0], t, waypoints, numbered=False, path=path)
     axes[0, 0].set_title("top-down track")
     _altitude(axes[0, 1], t)
     axes[0, 1].set_title("altitude")
@@ -489,10 +580,10 @@ def summary_figure(t: StageTable, waypoints, title: str | None = None):
     return fig
 
 
-def topdown_figure(t: StageTable, waypoints):
+def topdown_figure(t: StageTable, waypoints, path=None):
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 7), dpi=DPI)
-    _route_axes(ax, t, waypoints, numbered=True)
+    _route_axes(ax, t, waypoints, numbered=True, path=path)
     ax.set_title(f"CUBS2 {t.mode}: top-down track (numbered route points)")
     fig.tight_layout()
     return fig
@@ -539,11 +630,12 @@ def attitude_figure(t: StageTable):
     return fig
 
 
-def pattern_figures(t: StageTable, waypoints) -> dict:
-    """The pattern stage's plots (tooling.md §7.5), by file stem."""
+def pattern_figures(t: StageTable, waypoints, path=None) -> dict:
+    """The pattern stage's plots (tooling.md §7.5), by file stem; ``path`` the planned path, drawn when given."""
     return {
-        "cubs2-qualification-summary": summary_figure(t, waypoints, "CUBS2 pattern stage: open-model scenario summary"),
-        "pattern-topdown": topdown_figure(t, waypoints),
+        "cubs2-qualification-summary": summary_figure(t, waypoints, "CUBS2 pattern stage: open-model scenario summary",
+                                                      path),
+        "pattern-topdown": topdown_figure(t, waypoints, path),
         "pattern-altitude": _single(t, _altitude, "CUBS2 pattern: altitude command vs actual"),
         "pattern-heading": _single(t, _heading, "CUBS2 pattern: heading command vs actual"),
         "pattern-actuators": actuators_figure(t),
@@ -551,11 +643,11 @@ def pattern_figures(t: StageTable, waypoints) -> dict:
     }
 
 
-def mission_figures(t: StageTable, waypoints) -> dict:
+def mission_figures(t: StageTable, waypoints, path=None) -> dict:
     """A mission's plots: the pattern's full set, else ``<mode>-summary``."""
     if t.mode == "pattern":
-        return pattern_figures(t, waypoints)
-    return {f"{t.mode}-summary": summary_figure(t, waypoints)}
+        return pattern_figures(t, waypoints, path)
+    return {f"{t.mode}-summary": summary_figure(t, waypoints, path=path)}
 
 
 # --- the harness ---------------------------------------------------------------------------------
@@ -619,7 +711,7 @@ def run_stage(mission, out_dir: Path, progress=None) -> StageResult:
         _write(result, folder, mission, trace, None)
         return result
     result.table = table
-    checks += stage_checks(table)
+    checks += stage_checks(table, _planned_or_none(mission))
     try:
         result.metrics.update(stage_metrics(table, trace))
     except Exception as err:
@@ -647,13 +739,13 @@ def _write(result: StageResult, folder: Path, mission, trace, table) -> None:
         figures = {}
         if table is not None and len(table):
             try:
-                figures = mission_figures(table, mission.waypoints_enu_m)
+                figures = mission_figures(table, mission.waypoints_enu_m, _planned_or_none(mission))
             except Exception as err:
                 result.checks.append(Check(name, "plots", False, None, None, "", "",
                                            f"could not draw the plots: {type(err).__name__}: {err}"))
         written = reports.write_mission(folder, mission.vehicle, name, result.checks, result.metrics, trace, traj, figures,
                                         mission.description, extra_files=extra,
-                                        playback_html=playback.for_report(mission, trace))
+                                        playback_html=playback.for_report(mission, trace, _path_xyz(mission)))
         result.files = written + extra
         result.trajectory = traj
     except Exception as err:
@@ -721,7 +813,8 @@ def _summary(vehicle: str, out: Path, results: list, checks: list, missions: dic
         pattern_metrics = pattern_summary_metrics(pattern.table)
         metrics.update(pattern_metrics)
         figures["cubs2-qualification-summary"] = summary_figure(
-            pattern.table, missions["pattern"].waypoints_enu_m, "CUBS2 pattern stage: open-model scenario summary")
+            pattern.table, missions["pattern"].waypoints_enu_m, "CUBS2 pattern stage: open-model scenario summary",
+            _planned_or_none(missions["pattern"]))
     for r in results:
         metrics[f"{r.name}_wall_time_s"] = round(r.wall_time_s, 3)
     summary = {r.name: {"passed": all(c.passed for c in r.checks), "checks": len(r.checks),

@@ -21,6 +21,8 @@ The scene (Drake's z-up world = the missions' ENU frame), by Meshcat path:
 * ``/flight/reference``: the reference trajectory: RDD2's ``reference.position_world`` as
   flown, CUBS2's waypoint route (the outer loop's straight legs); RDD2 also animates
   ``/flight/reference_marker``, the reference point at each frame;
+* ``/flight/planned_path``: the planned path the outer loop flies, when given (CUBS2's
+  Dubins-polynomial path, green);
 * ``/flight/trail/segNNN``: the flown trail, in pieces that appear as the vehicle passes them;
 * ``/flight/vehicle``: the vehicle, posed at each frame from the trace's position and attitude
   quaternion (``plant.state.position_world.*``, ``plant.state.attitude.w/x/y/z``, body FLU to
@@ -37,6 +39,7 @@ Meshcat's viewer (about 2.2 MB): it needs no network to render.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import html
 import logging
 import math
@@ -62,7 +65,8 @@ TRAIL_SEGMENTS = 100
 VISIBLE_FRACTION = 1.0 / 20.0
 """The automatic vehicle scale draws the vehicle at least this fraction of the flown area's extent."""
 ROOT = "/flight"
-PATHS = {name: f"{ROOT}/{name}" for name in ("ground", "waypoints", "reference", "reference_marker", "trail", "vehicle")}
+PATHS = {name: f"{ROOT}/{name}" for name in ("ground", "waypoints", "reference", "reference_marker", "planned_path",
+                                              "trail", "vehicle")}
 
 
 @dataclass(frozen=True)
@@ -82,6 +86,8 @@ class Flight:
     """(M, 3) ENU waypoints (m)."""
     source: str = ""
     """Where the poses came from (``simulated ...`` or the trace file)."""
+    planned_path: np.ndarray | None = field(default=None, repr=False)
+    """(K, 3) the planned path the outer loop flies (CUBS2, ENU m), or None."""
 
 
 # --- missions and traces ---------------------------------------------------------------------------
@@ -277,6 +283,10 @@ def render(f: Flight, fps: float = DEFAULT_FPS, vehicle_scale: float | None = No
                     rgba(0.88, 0.48, 0.0))
     if f.reference is not None:
         meshcat.SetObject(PATHS["reference_marker"], Sphere(radius * 0.6), rgba(0.88, 0.48, 0.0, 0.9))
+    if f.planned_path is not None:
+        planned = f.planned_path
+        meshcat.SetLine(PATHS["planned_path"], np.ascontiguousarray(planned[_decimate(len(planned), 4000)].T), 2.0,
+                        rgba(0.1, 0.6, 0.2))
 
     model = f"{PATHS['vehicle']}/model"
     for name, shape, pose, color in parts:
@@ -348,8 +358,11 @@ def _decimate(n: int, most: int) -> np.ndarray:
 # --- entry points ----------------------------------------------------------------------------------
 
 
-def for_report(mission, trace: Trace | None) -> str | None:
+def for_report(mission, trace: Trace | None, planned_path=None) -> str | None:
     """The playback page ``qualify`` writes beside a mission's report, or None.
+
+    ``planned_path``: the ``(K, 3)`` planned path (ENU, m) to draw beside the waypoints and the
+    flown trail (``/flight/planned_path``, green), or None.
 
     None when there is no trace, or (with a one-line warning on stderr) when the trace cannot be
     shown: the page is a view of the evidence, not a criterion, so it never fails a mission.
@@ -357,7 +370,10 @@ def for_report(mission, trace: Trace | None) -> str | None:
     if trace is None:
         return None
     try:
-        return render(flight(mission, trace, source="replayed from trace.csv (qualify)"))
+        f = flight(mission, trace, source="replayed from trace.csv (qualify)")
+        if planned_path is not None:
+            f = dataclasses.replace(f, planned_path=np.asarray(planned_path, dtype=float).reshape(-1, 3))
+        return render(f)
     except Exception as err:  # noqa: BLE001 - see the docstring
         print(f"playback {mission.vehicle}/{mission.name}: not written: {type(err).__name__}: {err}", file=sys.stderr)
         return None
