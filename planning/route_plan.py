@@ -56,6 +56,9 @@ from .envelope import EnvelopeLimits, check_envelope
 __all__ = ["RouteLimits", "minimum_turn_radius", "RoutePoint", "PlannedRoute", "plan_route"]
 
 _SAME_POINT_M = 1e-6
+_MERGED_SETBACKS = 8
+"""Setbacks tried for merged corners: k / 8 of the straight available on each side, k = 1..8 (the
+fitting leg that keeps closest to the route's corners wins)."""
 
 
 def minimum_turn_radius(speed_m_s: float, bank_rad: float, g: float) -> float:
@@ -219,12 +222,6 @@ def _segments(wp: np.ndarray):
     return out
 
 
-def _pose(seg) -> dubins.Pose:
-    a, b, heading, _ = seg
-    m = 0.5 * (a + b)
-    return dubins.Pose(float(m[0]), float(m[1]), heading)
-
-
 def _fmt(p: dubins.Pose) -> str:
     return f"({p.x:.3g}, {p.y:.3g}, {math.degrees(p.heading):.0f} deg)"
 
@@ -237,23 +234,18 @@ class _Choice(NamedTuple):
     reason: str
 
 
-def _plan_leg(a: dubins.Pose, b: dubins.Pose, limits: RouteLimits, radius_m: float | None,
-              short_turns_only: bool = True) -> _Choice:
-    """The shortest smooth leg ``a -> b`` over the radius search (or at ``radius_m``) and its verdict;
-    ``short_turns_only`` rejects loops and S-bends (the entry leg may need them)."""
+def _plan_leg(a: dubins.Pose, b: dubins.Pose, limits: RouteLimits, radii=None, max_turn: float | None = None) -> _Choice:
+    """The shortest smooth leg ``a -> b`` over ``radii`` (default: the search grid and the natural radii)
+    and its verdict; ``max_turn`` (rad) rejects Dubins words that turn more (loops, S-bends), None allows them."""
     r_min = limits.minimum_turn_radius_m
-    if radius_m is not None:
-        radii = [radius_m]
-    else:
-        radii = [f * r_min for f in limits.radius_factors]
-        radii += [r for r in _natural_radii(a, b) if r >= r_min]
+    if radii is None:
+        radii = [f * r_min for f in limits.radius_factors] + [r for r in _natural_radii(a, b) if r >= r_min]
     env = limits.envelope
-    turn = abs(math.remainder(b.heading - a.heading, 2.0 * math.pi))
     best, fallback = None, None
     for R in radii:
         path = dubins.plan((a.x, a.y), a.heading, (b.x, b.y), b.heading, R, allow_three_turn_paths=False)
         t, _, q = path.segment_lengths
-        if short_turns_only and t + q > turn + 1e-9:  # a loop or an S-bend: turn the short way only
+        if max_turn is not None and t + q > max_turn + 1e-9:
             continue
         try:
             leg = smooth(path, 0.0, 0.0, 0.0, 0.0)
@@ -268,7 +260,7 @@ def _plan_leg(a: dubins.Pose, b: dubins.Pose, limits: RouteLimits, radius_m: flo
     if best is not None:
         return _Choice(best[0], True, best[1].max_abs_bank_angle, "")
     if fallback is None:
-        return _Choice(None, False, math.inf, "no radius gives a regular smooth path")
+        return _Choice(None, False, math.inf, "no radius gives a regular smooth path within the turn")
     c = fallback[1]
     parts = []
     if not c.curvature_ok:
@@ -280,6 +272,43 @@ def _plan_leg(a: dubins.Pose, b: dubins.Pose, limits: RouteLimits, radius_m: flo
     if not c.bank_rate_ok:
         parts.append(f"bank rate {c.max_abs_bank_rate:.3g} rad/s > {env.maximum_roll_rate:.3g} rad/s")
     return _Choice(fallback[0], False, c.max_abs_bank_angle, "; ".join(parts))
+
+
+def _verdict(leg: SmoothPath, limits: RouteLimits) -> _Choice:
+    c = check_envelope(leg, limits.envelope)
+    fits = c.passed and c.max_abs_bank_angle <= limits.planning_bank_rad + 1e-12
+    reason = "" if fits else (f"bank {math.degrees(c.max_abs_bank_angle):.1f} deg > "
+                              f"{math.degrees(limits.planning_bank_rad if c.bank_angle_ok else limits.maximum_bank_rad):.1f}"
+                              f" deg" + ("" if c.curvature_ok else f"; turn radius {1.0 / c.max_abs_curvature:.3g} m < "
+                                         f"minimum {limits.minimum_turn_radius_m:.3g} m"))
+    return _Choice(leg, fits, c.max_abs_bank_angle, reason)
+
+
+def _arc_leg(a: dubins.Pose, b: dubins.Pose, radius: float, turn: float, limits: RouteLimits) -> _Choice:
+    """The corner ``a -> b`` as one exact arc of ``radius`` turning ``turn`` (rad, positive left), smoothed.
+
+    Built as the Dubins word (LSL or RSR) with only its first turn, as :func:`planning.dubins.plan`
+    would return it for poses at the arc's tangent points but without its rounding of the empty
+    straight (which can turn a quarter circle into a full one)."""
+    family = dubins.Family.LSL if turn > 0.0 else dubins.Family.RSR
+    path = dubins.DubinsPath(a, b, radius, family, (abs(turn), 0.0, 0.0), radius * abs(turn), True)
+    try:
+        leg = smooth(path, 0.0, 0.0, 0.0, 0.0)
+    except ValueError as err:
+        return _Choice(None, False, math.inf, str(err))
+    return _verdict(leg, limits)
+
+
+def _deviation(leg: SmoothPath, corners, a: dubins.Pose, b: dubins.Pose) -> float:
+    """Largest distance (m) of the leg from the route polyline ``a -> corners -> b``."""
+    pts = sample(leg, np.linspace(0.0, 1.0, 60)).position
+    poly = np.array([[a.x, a.y]] + [list(c[:2]) for c in corners] + [[b.x, b.y]])
+    d = np.full(len(pts), np.inf)
+    for p0, p1 in zip(poly, poly[1:]):
+        h = p1 - p0
+        t = np.clip(((pts - p0) @ h) / max(float(h @ h), 1e-12), 0.0, 1.0)
+        d = np.minimum(d, np.hypot(*(pts - p0 - t[:, None] * h).T))
+    return float(np.max(d))
 
 
 def _natural_radii(a: dubins.Pose, b: dubins.Pose) -> list[float]:
@@ -304,9 +333,10 @@ def _natural_radii(a: dubins.Pose, b: dubins.Pose) -> list[float]:
     return [r * f for f in (1.0, 0.95, 0.9)] if r > 0.0 else []
 
 
-def _refuse(leg_number: int, segs: tuple, a: dubins.Pose, b: dubins.Pose, limits: RouteLimits, reason: str):
+def _refuse(first: int, last: int, a: dubins.Pose, b: dubins.Pose, limits: RouteLimits, reason: str):
+    what = f"segment {first}" if first == last else f"segments {first} -> {last}"
     return ValueError(
-        f"route leg {leg_number} (segment {segs[0]} -> segment {segs[1]}, {_fmt(a)} -> {_fmt(b)}) cannot be flown "
+        f"route leg on {what} ({_fmt(a)} -> {_fmt(b)}) cannot be flown "
         f"at {limits.speed_m_s:g} m/s with bank limit {math.degrees(limits.maximum_bank_rad):.1f} deg "
         f"(minimum turn radius {limits.minimum_turn_radius_m:.3g} m): {reason}")
 
@@ -317,6 +347,168 @@ def _cycle(segs: dict, wp: np.ndarray) -> list[int]:
     if n >= 3 and np.hypot(*(wp[n, :2] - wp[1, :2])) <= _SAME_POINT_M and len(keys) > 2:
         return [k for k in keys if k >= 2]
     return keys
+
+
+class _Run:
+    """Consecutive collinear cycle segments: one straight of the route (internal)."""
+
+    def __init__(self, key: int, seg):
+        a, b, heading, length = seg
+        self.start, self.end, self.heading, self.length = a, b, heading, length
+        self.parts = [(key, 0.0)]  # (segment, along-run offset of its start)
+
+    def extend(self, key: int, seg):
+        self.parts.append((key, self.length))
+        self.end = seg[1]
+        self.length += seg[3]
+
+    def prepend(self, other: "_Run"):
+        self.parts = other.parts + [(k, off + other.length) for k, off in self.parts]
+        self.start = other.start
+        self.length += other.length
+
+    def pose(self, along: float) -> dubins.Pose:
+        u = (math.cos(self.heading), math.sin(self.heading))
+        return dubins.Pose(float(self.start[0] + along * u[0]), float(self.start[1] + along * u[1]), self.heading)
+
+    def segment(self, along: float) -> int:
+        return [k for k, off in self.parts if off <= along + 1e-9][-1]
+
+    def offset(self, key: int) -> float:
+        return dict(self.parts)[key]
+
+
+def _collinear(h0: float, h1: float) -> bool:
+    return abs(math.remainder(h1 - h0, 2.0 * math.pi)) < 1e-9
+
+
+def _runs(segs: dict, cycle: list[int], closed: bool) -> list[_Run]:
+    runs: list[_Run] = []
+    for k in cycle:
+        if runs and _collinear(runs[-1].heading, segs[k][2]) and np.hypot(*(segs[k][0] - runs[-1].end)) <= _SAME_POINT_M:
+            runs[-1].extend(k, segs[k])
+        else:
+            runs.append(_Run(k, segs[k]))
+    if closed and len(runs) > 1 and _collinear(runs[-1].heading, runs[0].heading):
+        runs[0].prepend(runs.pop())
+    return runs
+
+
+class _Pose(NamedTuple):
+    pose: dubins.Pose
+    run: int
+    along: float
+
+
+class _Plan(NamedTuple):
+    a: _Pose
+    b: _Pose
+    choice: _Choice
+    label: str
+
+
+def _corner_legs(runs: list[_Run], closed: bool, limits: RouteLimits, radius_m: float | None):
+    """The corner groups' legs (merging corners where no turn fits) as ``[(first, last, plan)]``."""
+    m = len(runs)
+    corners = list(range(m)) if closed else list(range(m - 1))
+    turn = {i: math.remainder(runs[(i + 1) % m].heading - runs[i].heading, 2.0 * math.pi) for i in corners}
+
+    def both_ends(r: int) -> bool:
+        return closed or 0 < r < m - 1
+
+    def avail(r: int) -> float:  # setback a corner may use on run r
+        return 0.5 * runs[r].length if both_ends(r) else runs[r].length
+
+    r_min, r_cap = limits.minimum_turn_radius_m, limits.radius_factors[-1] * limits.minimum_turn_radius_m
+    groups = [[i] for i in corners]
+    while True:
+        plans, bad = [], []
+        for g in groups:
+            i0, i1 = g[0], g[-1]
+            r_in, r_out = i0, (i1 + 1) % m
+            total = abs(sum(turn[i] for i in g))
+            if len(g) == 1:
+                half = math.tan(0.5 * abs(turn[i0]))
+                d_max = min(avail(r_in), avail(r_out))
+                if radius_m is not None:
+                    radii, setback = [radius_m], radius_m * half
+                else:  # the largest radius the straights allow, up to the search's largest: the gentlest arc
+                    radii, setback = [min(d_max / half if half > 1e-12 else math.inf, r_cap)], None
+                if setback is not None and setback > d_max + 1e-9:
+                    a = _Pose(runs[r_in].pose(runs[r_in].length - d_max), r_in, runs[r_in].length - d_max)
+                    b = _Pose(runs[r_out].pose(d_max), r_out, d_max)
+                    plans.append(_Plan(a, b, _Choice(None, False, math.inf,
+                                 f"a {math.degrees(abs(turn[i0])):.0f} deg corner at radius {radius_m:.3g} m needs "
+                                 f"{setback:.3g} m of straight on each side, the route has {d_max:.3g} m"), ""))
+                    bad.append(len(plans) - 1)
+                    continue
+                best = None
+                for R in radii:
+                    if R < r_min - 1e-12 and radius_m is None:
+                        continue
+                    s = R * half if radius_m is None else setback
+                    a = _Pose(runs[r_in].pose(runs[r_in].length - s), r_in, runs[r_in].length - s)
+                    b = _Pose(runs[r_out].pose(s), r_out, s)
+                    c = _arc_leg(a.pose, b.pose, R, turn[i0], limits)
+                    best = (a, b, c) if best is None or (c.fits and not best[2].fits) else best
+                    if c.fits:
+                        break
+                if best is None:
+                    s = d_max
+                    a = _Pose(runs[r_in].pose(runs[r_in].length - s), r_in, runs[r_in].length - s)
+                    b = _Pose(runs[r_out].pose(s), r_out, s)
+                    best = (a, b, _Choice(None, False, math.inf,
+                                          f"a {math.degrees(abs(turn[i0])):.0f} deg corner with {d_max:.3g} m of "
+                                          f"straight on each side needs a radius below the minimum {r_min:.3g} m"))
+                plans.append(_Plan(*best, ""))
+            else:  # merged corners: one turn between the outer straights, the closest to the route that fits
+                radii = [radius_m] if radius_m is not None else None
+                top = min(avail(r_in), avail(r_out))
+                best, best_len = None, math.inf
+                for k in range(1, _MERGED_SETBACKS + 1):
+                    s = top * k / _MERGED_SETBACKS
+                    a = _Pose(runs[r_in].pose(runs[r_in].length - s), r_in, runs[r_in].length - s)
+                    b = _Pose(runs[r_out].pose(s), r_out, s)
+                    c = _plan_leg(a.pose, b.pose, limits, radii, total)
+                    length = (_deviation(c.path, [runs[i].end for i in g], a.pose, b.pose)
+                              if c.path is not None else math.inf)
+                    if best is None or (c.fits and (not best[2].fits or length < best_len)) or (
+                            not best[2].fits and not c.fits and c.peak_bank < best[2].peak_bank):
+                        best, best_len = (a, b, c), length
+                plans.append(_Plan(*best, ""))
+            if not plans[-1].choice.fits:
+                bad.append(len(plans) - 1)
+        if not bad:
+            return groups, plans
+        worst = max(bad, key=lambda j: plans[j].choice.peak_bank)
+        if radius_m is not None or len(groups) <= (1 if not closed else 2):
+            raise _Refusal(plans[worst], groups[worst])
+        g = groups[worst]
+        before, after = g[0], (g[-1] + 1) % m  # the runs on either side of the group
+        prev_j, next_j = (worst - 1) % len(groups), (worst + 1) % len(groups)
+        if not closed:
+            prev_j = worst - 1 if worst > 0 else None
+            next_j = worst + 1 if worst + 1 < len(groups) else None
+        use_prev = next_j is None or (prev_j is not None and runs[before].length <= runs[after].length)
+        j = prev_j if use_prev else next_j
+        if j is None:
+            raise _Refusal(plans[worst], groups[worst])
+        lo, hi = sorted((worst, j))
+        if closed and {lo, hi} == {0, len(groups) - 1} and len(groups) > 2:
+            merged = groups[hi] + groups[lo]  # wrap: the last group runs on into the first
+            groups = [merged] + groups[1:-1]
+        else:
+            groups = groups[:lo] + [groups[lo] + groups[hi]] + groups[hi + 1:]
+
+
+class _Refusal(Exception):
+    def __init__(self, plan: _Plan, group: list):
+        super().__init__()
+        self.plan, self.group = plan, group
+
+
+def _straight(a: _Pose, b: _Pose, limits: RouteLimits) -> _Choice:
+    return _plan_leg(a.pose, b.pose, limits, [limits.minimum_turn_radius_m], 0.0)
 
 
 def plan_route(waypoints_m, limits: RouteLimits, radius_m: float | None = None,
@@ -333,44 +525,77 @@ def plan_route(waypoints_m, limits: RouteLimits, radius_m: float | None = None,
     if not segs:
         raise ValueError("waypoints_m: every segment has zero length, there is no route to plan")
     cycle = _cycle(segs, wp)
+    closed = bool(np.hypot(*(segs[cycle[-1]][1] - segs[cycle[0]][0])) <= _SAME_POINT_M)
+    runs = _runs(segs, cycle, closed)
+    if closed and len(runs) < 2:
+        raise ValueError("waypoints_m: a closed route needs at least two straights that are not collinear")
 
-    # The cycle's legs, merging poses where no radius fits.
-    while True:
-        poses = [_pose(segs[k]) for k in cycle]
-        if len(cycle) == 1:  # one segment flown over and over: a leg from its midpoint back to itself
-            a, b = poses[0], poses[0]
-            raise _refuse(1, (cycle[0], cycle[0]), a, b, limits, "a single-segment route has no closed path; "
-                          "add waypoints that close it")
-        # An open route (the last segment does not end where the first begins) closes through a turn-around.
-        closed = np.hypot(*(segs[cycle[-1]][1] - segs[cycle[0]][0])) <= _SAME_POINT_M
-        choices = [_plan_leg(poses[i], poses[(i + 1) % len(cycle)], limits, radius_m,
-                             short_turns_only=closed or i < len(cycle) - 1) for i in range(len(cycle))]
-        bad = [i for i, c in enumerate(choices) if not c.fits]
-        if not bad:
-            break
-        worst = max(bad, key=lambda i: choices[i].peak_bank)
-        a_seg, b_seg = cycle[worst], cycle[(worst + 1) % len(cycle)]
-        if radius_m is not None or len(cycle) <= 2:
-            raise _refuse(worst + 2, (a_seg, b_seg), poses[worst], poses[(worst + 1) % len(cycle)], limits,
-                          choices[worst].reason)
-        cycle.remove(a_seg if segs[a_seg][3] <= segs[b_seg][3] else b_seg)
+    def seg_of(p: _Pose, into: bool) -> int:
+        run = runs[p.run]
+        return run.segment(min(max(p.along + (1e-6 if into else -1e-6), 0.0), run.length))
 
-    # The entry: from wp[0] along segment 1 to the first cycle pose; through the end of segment 1
-    # (the runway, flown straight) when the cycle does not start on it.
+    try:
+        groups, corner_plans = _corner_legs(runs, closed, limits, radius_m)
+    except _Refusal as r:
+        a, b = r.plan.a, r.plan.b
+        raise _refuse(seg_of(a, True), seg_of(b, False), a.pose, b.pose, limits, r.plan.choice.reason) from None
+
+    # The cycle's legs in flying order: each corner group, then the straight to the next group.
+    legs: list[_Plan] = []
+    if closed:
+        for j, plan in enumerate(corner_plans):
+            legs.append(plan)
+            nxt = corner_plans[(j + 1) % len(corner_plans)]
+            if nxt.a.along - plan.b.along > 1e-6:
+                legs.append(_Plan(plan.b, nxt.a, _straight(plan.b, nxt.a, limits), "straight"))
+    else:
+        start = _Pose(runs[0].pose(0.0), 0, 0.0)
+        end = _Pose(runs[-1].pose(runs[-1].length), len(runs) - 1, runs[-1].length)
+        here = start
+        for plan in corner_plans:
+            if plan.a.along - here.along > 1e-6:
+                legs.append(_Plan(here, plan.a, _straight(here, plan.a, limits), "straight"))
+            legs.append(plan)
+            here = plan.b
+        if end.along - here.along > 1e-6:
+            legs.append(_Plan(here, end, _straight(here, end, limits), "straight"))
+        back = _plan_leg(end.pose, start.pose, limits, None if radius_m is None else [radius_m], None)
+        if not back.fits:
+            raise _refuse(seg_of(end, False), seg_of(start, True), end.pose, start.pose, limits,
+                          back.reason or "the turn-around back to the start does not fit")
+        legs.append(_Plan(end, start, back, "turn-around"))
+
+    # The entry: from wp[0] along segment 1 (through its end, the runway flown straight, when the
+    # cycle does not start on it) to the first cycle pose ahead on the cycle's first segment.
     first_key = min(segs)
+    r0 = next(i for i, run in enumerate(runs) if cycle[0] in dict(run.parts))
+    off0 = runs[r0].offset(cycle[0])
+    first = next((j for j, leg in enumerate(legs) if leg.a.run == r0 and leg.a.along >= off0 - 1e-9), None)
+    if first is None:  # the first segment lies inside a merged corner: start after that corner
+        first = next(j for j, leg in enumerate(legs) if leg.b.run == r0 or (leg.a.run != r0 and leg.label == ""))
+        first = (first + 1) % len(legs)
+    legs = legs[first:] + legs[:first]
     a, b, heading, _ = segs[first_key]
-    start = dubins.Pose(float(a[0]), float(a[1]), heading)
-    entry_poses = [start] if cycle[0] == first_key else [start, dubins.Pose(float(b[0]), float(b[1]), heading)]
-    entry_poses.append(poses[0])
-    legs = []
-    for a_pose, b_pose in zip(entry_poses, entry_poses[1:]):
-        entry = _plan_leg(a_pose, b_pose, limits, radius_m, short_turns_only=False)
+    entry_poses = [dubins.Pose(float(a[0]), float(a[1]), heading)]
+    if cycle[0] != first_key:
+        entry_poses.append(dubins.Pose(float(b[0]), float(b[1]), heading))
+    target = legs[0].a.pose
+    entry_poses.append(target)
+    out = []
+    for p0, p1 in zip(entry_poses, entry_poses[1:]):
+        if math.hypot(p1.x - p0.x, p1.y - p0.y) <= _SAME_POINT_M and _collinear(p0.heading, p1.heading):
+            continue
+        collinear_ahead = _collinear(p0.heading, p1.heading) and abs(
+            -(p1.x - p0.x) * math.sin(p0.heading) + (p1.y - p0.y) * math.cos(p0.heading)) < 1e-9
+        entry = _plan_leg(p0, p1, limits, [limits.minimum_turn_radius_m] if collinear_ahead and radius_m is None
+                          else (None if radius_m is None else [radius_m]), None)
         if entry.path is None or not check_envelope(entry.path, limits.envelope).passed:
-            raise _refuse(1, (first_key, cycle[0]), a_pose, b_pose, limits, entry.reason or "outside the envelope")
-        legs.append(_Leg(entry.path, first_key, first_key if b_pose is not poses[0] else cycle[0]))
-    entries = len(legs)
-    legs += [_Leg(c.path, cycle[i], cycle[(i + 1) % len(cycle)]) for i, c in enumerate(choices)]
-    return _sampled(wp, limits, segs, legs, spacing, tuple(cycle), entries)
+            raise _refuse(first_key, cycle[0], p0, p1, limits, entry.reason or "outside the envelope")
+        last = first_key if p1 is not target else seg_of(legs[0].a, True)
+        out.append(_Leg(entry.path, first_key, last))
+    entries = len(out)
+    out += [_Leg(leg.choice.path, seg_of(leg.a, True), seg_of(leg.b, False)) for leg in legs]
+    return _sampled(wp, limits, segs, out, spacing, tuple(cycle), entries)
 
 
 def _segment_between(first: int, last: int, segs: dict, keys: list[int]) -> list[int]:
