@@ -64,7 +64,7 @@ takeoff); :func:`pack_state` and :func:`unpack_state` convert the whole of it.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from typing import NamedTuple
 
 import math
@@ -148,9 +148,9 @@ class OuterLoopParameters:
         return RouteLimits(self.speed_setpoint_m_s, att.roll_limit_rad, att.roll_rate_limit_rad_s,
                            min(self.planning_bank_rad, att.roll_limit_rad), self.vehicle.gravity_m_s2)
 
-    @property
+    @cached_property
     def planned_route(self) -> PlannedRoute:
-        """The planned path of ``route`` (made on first use; ``ValueError`` names a leg it cannot fly)."""
+        """The planned path of ``route`` (made on first use, then kept; ``ValueError`` names a leg it cannot fly)."""
         return _planned(self.route.waypoints_m.tobytes(), self.route.waypoints_m.shape, self.route_limits)
 
     @property

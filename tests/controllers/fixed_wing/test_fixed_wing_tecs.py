@@ -1,7 +1,9 @@
-"""Tests of the fixed-wing total-energy control (cubs2.md §4.5) on the CUBS2 gains.
+"""Tests of the fixed-wing total-energy control (cubs2.md §4.5) on the reference's gains.
 
 Independent truths: hand-computed values of the §4.5 equations with the reference's numbers
-(W = 0.063 kg * 9.81 m/s^2, trim thrust 0.12 N, full thrust 0.30 N, drag 0.07 N).
+(W = 0.063 kg * 9.81 m/s^2, trim thrust 0.12 N, full thrust 0.30 N, drag 0.07 N; thrust kp 0.05,
+ki 0.004854, clamp 0.03 N; pitch kp 0.075, no integral, limit 12 deg; turn thrust gain 0.5). The
+CUBS2 set (:data:`vehicles.cubs2.gains.TECS`) differs in those gains (issue 18), not in the law.
 """
 
 from __future__ import annotations
@@ -16,10 +18,13 @@ from vehicles.cubs2 import gains
 
 DT = 0.02
 W = 0.063 * 9.81
+REFERENCE = replace(gains.TECS, thrust_kp=0.05, thrust_ki=0.004854133294500267, thrust_integral_limit_n=0.03,
+                    pitch_kp=0.075, pitch_ki=0.0, pitch_integral_limit_rad=0.0,
+                    pitch_limit_rad=0.20943951023931953, turn_thrust_gain=0.5)
 
 
 def test_tecs_first_tick_by_hand():
-    p = gains.TECS
+    p = REFERENCE
     r = te.tecs_step(p, te.initial_state(), 0.1, 2.0, 0.0, 0.0, 0.0)
     # a_b = clip(2, -0.07/0.063, 0.23/0.063) = 2; TE_c = 0.1 + 2/9.81 = 0.303874; T_ff = 0.12 + W TE_c = 0.307803.
     te_c = 0.1 + 2.0 / 9.81
@@ -39,7 +44,7 @@ def test_tecs_first_tick_by_hand():
 
 
 def test_tecs_acceleration_bounds_and_turn_compensation():
-    p = gains.TECS
+    p = REFERENCE
     lo = te.tecs_step(p, te.initial_state(), 0.0, -5.0, 0.0, 0.0, 0.0)
     assert lo.bounded_acceleration == pytest.approx(-0.07 / 0.063)
     hi = te.tecs_step(p, te.initial_state(), 0.0, 9.0, 0.0, 0.0, 0.0)
@@ -52,7 +57,7 @@ def test_tecs_acceleration_bounds_and_turn_compensation():
 
 
 def test_tecs_steady_state_and_previews():
-    p = gains.TECS
+    p = REFERENCE
     state = te.TecsState(te.pid.PidState(0.01, 0.0, 0.0), te.pid.PidState(0.0, 0.0, 0.0), 0.0, 0.13)
     r = te.tecs_step(p, state, 0.0, 0.0, 0.0, 0.0, 0.0)  # zero errors: feedforward + integral
     assert r.commands.thrust == pytest.approx(0.12 + 0.01)

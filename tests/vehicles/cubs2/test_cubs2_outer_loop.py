@@ -2,7 +2,7 @@
 
 The generic laws it composes (mocap smoother, guidance, TECS, attitude and sticks) are tested in
 ``tests/controllers/fixed_wing/``. Independent truths here: the reference's default route, the
-review-sim numbers quoted by the spec (the AltitudeHold tail-mean altitude 2.62 m), the §10
+review-sim numbers quoted by the spec (the reference loop's AltitudeHold tail mean 2.62 m, now removed), the §10
 takeoff-stage clauses and the takeoff decision
 (full throttle on the wheels, rotation above 1.2 x the 3.44 m/s stall speed, climb-out, hand-over
 without a jump). The closed loops run a real Drake diagram: FixedWingPlant (gear on) -> a truth
@@ -55,10 +55,13 @@ def test_default_route_is_the_reference_route():
 
 
 
-def test_the_cubs2_set_is_the_reference_tuning():
+def test_the_cubs2_set_is_the_reference_tuning_but_tecs():
     assert gains.VEHICLE.weight_n == pytest.approx(0.063 * 9.81) and gains.VEHICLE.max_thrust_n == 0.30
     assert gains.ESTIMATOR.weights == pytest.approx((0.715390, 0.171796, 0.049023), abs=1e-6)
-    assert gains.TECS.vehicle is gains.VEHICLE and gains.TECS.pitch_kp == 0.075
+    assert gains.TECS.vehicle is gains.VEHICLE
+    # Issue 18: the energy-distribution pitch is B321 (positive nose-down), so more climb asks for a
+    # negative pitch; the reference's +0.075 had the other sign and no integral.
+    assert gains.TECS.pitch_kp < 0.0 and gains.TECS.pitch_ki < 0.0 and gains.TECS.pitch_integral_limit_rad > 0.0
     assert gains.ATTITUDE.roll_limit_rad == pytest.approx(math.pi / 6)
     assert {r.sample_period_s for r in (gains.TECS, gains.ESTIMATOR, gains.ATTITUDE)} == {DT}
     p = ol.OuterLoopParameters()
@@ -168,7 +171,8 @@ def test_first_tick_on_the_ground_is_full_throttle_through_tecs_commands():
     r = ol.outer_loop_tick(ref, ol.initial_state(), ground_measurement())
     assert r.takeoff.phase == tk.Phase.CRUISE and r.outputs.command[3] == 1.0
     assert r.outputs.tecs_thrust == r.outputs.tecs.thrust == 0.30
-    assert r.tecs.thrust.integral == -0.03
+    # The tracking term (pre(thrust) = 0 against a saturated T_ff) pulls the thrust integral down at once.
+    assert -gains.TECS.thrust_integral_limit_n <= r.tecs.thrust.integral < -0.5 * gains.TECS.thrust_integral_limit_n
 
 
 def test_pack_unpack_round_trip():
@@ -293,13 +297,13 @@ def test_level_flight_hold_from_trim(level_hold):
     r = level_hold
     assert np.all(r["phase"] == tk.Phase.CRUISE)
     z_err = np.abs(r["state"][:, 2] - 3.0)
-    assert z_err.max() < 0.1  # measured 0.058 m (the first 0.5 s: the estimate starts at zero)
+    assert z_err.max() < 0.3  # measured 0.257 m at 0.8 s: TECS's integrals act on the estimate, which starts at zero
     tail = r["t"] >= 10.0
-    assert z_err[tail].max() < 0.05  # measured 0.031 m: the closed loop trims 5.12 m/s, slightly high
+    assert z_err[tail].max() < 0.05  # measured 0.027 m
     assert np.abs(r["ypr"][:, 0]).max() < 1e-3  # heading error (rad)
     assert np.abs(r["state"][:, 1]).max() < 1e-3  # cross-track (m)
     assert np.abs(r["ypr"][:, 2]).max() < 1e-3  # wings level
-    assert r["airspeed"][tail].min() > 4.8 and r["airspeed"][tail].max() < 5.5
+    assert r["airspeed"][tail].min() > 4.9 and r["airspeed"][tail].max() < 5.05  # measured 4.95..4.98: held at 5
 
 
 def test_heading_capture_and_hold_in_level_flight(trim5):
@@ -308,22 +312,26 @@ def test_heading_capture_and_hold_in_level_flight(trim5):
     x0[6:10] = quaternion.product([math.cos(-0.25), 0.0, 0.0, math.sin(-0.25)], x0[6:10])
     route = gains.straight_route(3.0, cruise_speed_m_s=5.0, switching_distance_m=3.0)
     r = fly(ol.OuterLoopParameters(route=route), x0, 20.0)
-    tail = r["t"] >= 12.0
-    assert np.abs(r["ypr"][tail, 0]).max() < 0.01  # measured 0.0026 rad
-    assert np.abs(r["state"][tail, 1]).max() < 0.05  # measured 0.035 m
-    assert np.abs(r["state"][:, 2] - 3.0).max() < 0.2  # measured 0.115 m while turning
-    assert np.abs(r["ypr"][:, 2]).max() < 0.45  # measured 0.28 rad bank
+    tail = r["t"] >= 15.0
+    assert np.abs(r["ypr"][tail, 0]).max() < 0.01  # measured 0.0047 rad
+    assert np.abs(r["state"][tail, 1]).max() < 0.02  # measured 0.009 m
+    assert np.abs(r["state"][:, 2] - 3.0).max() < 0.3  # measured 0.265 m (the start-up of the estimate)
+    assert np.abs(r["ypr"][:, 2]).max() < 0.45  # measured 0.39 rad bank
 
 
-def test_altitude_hold_scenario_matches_the_review_sim(trim5):
-    """AltitudeHold (cruise 4.0 m/s, unreachable, cubs2.md §2.6): tail-mean altitude near the review sim's 2.62 m."""
+def test_altitude_hold_scenario_holds_3_m_at_the_minimum_airspeed(trim5):
+    """AltitudeHold (cruise 4.0 m/s, below the 4.5 m/s minimum airspeed): no standing offset, speed held.
+
+    The reference's loop left the review sim's 2.62 m tail mean (0.38 m low) at 5.22 m/s (issue 18);
+    with the energy-distribution loop closed on the speed, both errors go."""
     route = gains.straight_route(3.0, cruise_speed_m_s=4.0, switching_distance_m=3.0)
     r = fly(ol.OuterLoopParameters(route=route), np.array(trim5.state), 16.0)
     tail = slice(len(r["t"]) // 2, None)
     mean_z = r["state"][tail, 2].mean()
     assert abs(mean_z - 3.0) < 1.5 and r["airspeed"][tail].min() > 2.0  # the §10 altitude clauses
-    assert mean_z == pytest.approx(2.62, abs=0.1)  # measured 2.619 m; review sim 2.62 m
-    assert r["airspeed"][tail].min() == pytest.approx(5.22, abs=0.1)  # measured 5.217 m/s; review sim 5.22 m/s
+    assert abs(mean_z - 3.0) < 0.05  # measured 2.982 m
+    assert np.abs(r["state"][tail, 2] - 3.0).max() < 0.08  # measured 0.038 m
+    assert abs(r["airspeed"][tail].mean() - gains.MINIMUM_AIRSPEED_M_S) < 0.1  # measured 4.49..4.54 m/s
 
 
 @pytest.fixture(scope="module")
@@ -394,7 +402,7 @@ def test_takeoff_hands_over_to_tecs_without_a_jump(takeoff_run):
     window = slice(h - 10, c + 25)
     steps = np.abs(np.diff(r["command"][window], axis=0)).max(axis=0)
     assert steps[3] <= 0.02 + 1e-12  # throttle: at most 1/50 per tick
-    assert steps[1] <= 0.02  # pitch stick
+    assert steps[1] <= 0.03  # pitch stick (measured 0.023 per tick)
     assert steps[0] <= 0.06 and steps[2] == 0.0
     # From CRUISE on, TECS alone: the thrust in force is TECS's own.
     np.testing.assert_allclose(r["tecs"][c:, 1], r["status"][c:, TECS_THRUST], atol=0)
