@@ -348,6 +348,32 @@ def by_name(checks):
     return {c.name: c for c in checks}
 
 
+def test_path_criteria_measure_the_offset_from_the_planned_path():
+    """A track 0.5 m right of the planned path, then 3 m right on one row: RMS and max against the bounds."""
+    path = qc.planned_route(MISSIONS["pattern"])
+    idx = np.arange(0, path.size, 5)
+    right = np.column_stack([np.sin(path.course[idx]), -np.cos(path.course[idx])])
+    offset = np.full(idx.size, 0.5)
+    xy = np.column_stack([path.x[idx], path.y[idx]]) + offset[:, None] * right
+    t = table_from({"x": xy[:, 0], "y": xy[:, 1], "z": path.altitude[idx] - 0.05, "mission_phase": 2.0},
+                   mode="pattern", n=idx.size)
+    track = qc.path_tracking(t, path)
+    np.testing.assert_allclose(track.cross_track_m, -0.5, atol=2e-3)
+    np.testing.assert_allclose(track.altitude_error_m, -0.05, atol=1e-9)
+    first_leg = path.legs[len(path.legs) - len(path.cycle_segments)]
+    assert not track.laps[idx < path.cycle_start + first_leg.length / path.spacing_m].any()  # the entry, first leg
+    assert track.laps[-1]
+    checks = by_name(qc.stage_checks(t, path))
+    assert all(checks[name].passed for name in qc.PATH_BOUNDS)
+    assert checks["cross-track RMS"].value == pytest.approx(0.5, abs=2e-3)
+    far = 3.0 * right[-20] + xy[-20]
+    t2 = table_from({"x": np.r_[xy[:-20, 0], far[0], xy[-19:, 0]], "y": np.r_[xy[:-20, 1], far[1], xy[-19:, 1]],
+                     "z": path.altitude[idx] - 0.05, "mission_phase": 2.0}, mode="pattern", n=idx.size)
+    checks = by_name(qc.stage_checks(t2, path))
+    assert not checks["cross-track max"].passed and checks["cross-track max"].value == pytest.approx(3.5, abs=0.01)
+    assert "path laps" not in checks and "cross-track RMS" not in by_name(qc.stage_checks(t2))  # no path: no check
+
+
 def test_checks_evaluate_every_clause_and_never_raise():
     # A NaN, an out-of-range surface, no airborne rows: each clause fails on its own with a reason.
     t = table_from({"z": [0.1, 0.1, np.nan, 0.1, 0.1], "surface_ail": [0, 0, 1.5, 0, 0], "stick_throttle": 1.0})
@@ -440,12 +466,16 @@ def test_full_qualification_passes_and_writes_every_artifact(tmp_path):
     assert not failed, failed
     assert [s for s in dict.fromkeys(c.stage for c in checks)] == list(NAMES)
     got = {(c.stage, c.name): c for c in checks}
-    # The review-sim numbers of cubs2.md §10 as rough expectations (this outer loop has the takeoff phase).
+    # Rough expectations: this outer loop (takeoff phase, planned path, TECS holding 4.5 m/s, issue 18)
+    # no longer matches the review sim's 2.62 m tail altitude, 5.2 m/s and 125 m (cubs2.md §10).
     assert got[("pattern", "max laps")].value == 2.0
     assert got[("pattern", "final z")].value == pytest.approx(0.078, abs=0.03)  # at rest on the gear
-    assert got[("altitude", "tail |mean z - 3|")].value == pytest.approx(3.0 - 2.62, abs=0.1)
-    assert got[("heading", "final x")].value == pytest.approx(125.0, abs=5.0)
-    assert got[("mission", "max laps")].value == 1.0
+    assert got[("altitude", "tail |mean z - 3|")].value < 0.1  # measured 0.035 m
+    assert got[("heading", "final x")].value == pytest.approx(4.5 * 24.0, abs=5.0)  # measured 106 m
+    assert got[("mission", "max laps")].value == 2.0
+    for stage in qc.PATH_STAGES:  # the path-tracking criteria ran, on lap rows
+        for name in qc.PATH_BOUNDS:
+            assert got[(stage, name)].passed and "lap rows" in got[(stage, name)].detail
     for name in NAMES:
         folder = tmp_path / name
         for f in ("trace.csv", "trajectory.csv", f"{name}.csv", "report.json", "report.html", "provenance.json"):
