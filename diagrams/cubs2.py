@@ -21,7 +21,9 @@ cubs2.md §9, shipped in ``vehicles/cubs2/missions/``) into a Drake Diagram with
   gravity 9.81 m/s^2.
 * ``outer_loop``: :class:`vehicles.cubs2.outer_loop.OuterLoop` (50 Hz, first tick at t = 0,
   with the takeoff phase) on a :class:`~controllers.fixed_wing.guidance.RouteParameters` made of the
-  mission's waypoints, cruise speed and switching distance (the other gains at their defaults).
+  mission's waypoints, cruise speed and switching distance (the other gains at their defaults);
+  it flies the path planned from that route (:attr:`~vehicles.cubs2.outer_loop.OuterLoopParameters.planned_route`),
+  and :func:`build` raises ``ValueError`` naming the leg when the aircraft cannot fly it.
 * ``mission_logic`` (pattern and laps missions only):
   :class:`vehicles.cubs2.mission_logic.MissionLogic` on the outer loop's clock: the lap counter,
   the pattern's landing latch and its stick/arming overrides. Its deferred commit makes a row at

@@ -2,31 +2,38 @@
 
 A waypoint route (``(n + 1, 3)`` ENU waypoints, segment ``k`` from row ``k - 1`` to row ``k``,
 flown cyclically as a fixed-wing outer loop flies it) becomes one closed, curvature-continuous
-path that an aircraft at speed ``V`` with bank limit ``phi_max`` can fly:
+path that an aircraft at speed ``V`` with bank limit ``phi_max`` can fly. The path does not pass
+through the corner waypoints: it rounds them, as an aircraft must.
 
-1. **Poses.** One pose per route segment, at its midpoint, heading along it (zero-length
-   segments are skipped). The *cycle* is the segments ``2..n`` when the route closes on its
-   first corner (``wp[n] == wp[1]``, the CUBS2 pattern and mission) and ``1..n`` otherwise;
-   the *entry* leg runs from ``wp[0]`` (heading along segment 1) to the first cycle pose.
-2. **Legs.** Between consecutive poses a Dubins path without the three-turn words RLR/LRL
-   (:func:`planning.dubins.plan`, as the reference does for aircraft) that turns no more than
-   the heading change between the poses (no loop, no S-bend), smoothed with zero
-   curvature and zero curvature derivative at both ends (:func:`planning.dubins_polynomial.smooth`),
-   so the stitched path is continuous in position, heading, curvature and its derivative.
-   Each leg's nominal radius is searched over ``radius_factors x r_min`` with
-   ``r_min = V^2 / (g tan phi_max)`` (:func:`minimum_turn_radius`): the shortest candidate
-   whose coordinated bank stays within the *planning* bank (``phi_max`` minus a margin left for
-   the path-following feedback) and inside the envelope wins.
-3. **Merging.** When no radius fits a cycle leg (two corners too close for the turn, e.g. a
-   10 m side between two 90 deg corners at 4.5 m/s), the pose of the shorter of its two
-   segments is dropped and the neighbours are joined by one leg (a 180 deg turn across the
-   short side instead of two 90 deg corners); the route's segments stay the reference for
-   the altitude and the segment numbering.
-4. **Envelope.** The whole path is checked with :func:`planning.envelope.check_envelope`
-   (``|kappa| <= 1 / r_min``, ``|bank| <= phi_max``, ``|bank rate| <= p_max``); a route that
-   cannot be flown raises ``ValueError`` naming the leg, its segments and poses, the measured
-   value and the limit. With a fixed ``radius_m`` the search and the merging are off (the
-   legs use that radius) and the same check refuses a radius below the minimum.
+1. **Straights and corners.** The *cycle* is the segments ``2..n`` when the route closes on its
+   first corner (``wp[n] == wp[1]``: segment 1 is the entry only, as in the CUBS2 pattern and
+   mission) and ``1..n`` otherwise; zero-length segments are skipped and consecutive collinear
+   ones form one straight. A corner is where two straights meet.
+2. **Corner arcs.** Each corner is flown as one exact arc of radius
+   ``R = min(d / tan(|turn| / 2), 2.5 r_min)`` between the straights, ``d`` the straight each side
+   may give to the corner (half of a straight shared by two corners, all of an open end), with
+   ``r_min = V^2 / (g tan phi_max)`` (:func:`minimum_turn_radius`): the gentlest arc the route
+   leaves room for. The leg runs between the arc's tangent points; straights join the corners.
+3. **Merging.** When a corner's smoothed arc asks for more than the *planning* bank (``phi_max``
+   minus a margin left for the path-following feedback), or its radius would be below ``r_min``,
+   it merges with the neighbouring corner across the shorter straight: one Dubins leg without the
+   three-turn words RLR/LRL (:func:`planning.dubins.plan`, as the reference does for aircraft),
+   turning no more than the corners together (no loop, no S-bend), between setbacks on the outer
+   straights chosen (of eight) to keep closest to the route, the radius searched over
+   ``radius_factors x r_min`` and the natural radii (a half circle across the short side: the
+   CUBS2 mission's 10 m sides).
+4. **Smoothing and envelope.** Every leg is smoothed with zero curvature and zero curvature
+   derivative at both ends (:func:`planning.dubins_polynomial.smooth`), so the stitched path is
+   continuous in position, heading, curvature and its derivative, and checked with
+   :func:`planning.envelope.check_envelope` (``|kappa| <= 1 / r_min``, ``|bank| <= phi_max``,
+   ``|bank rate| <= p_max``). A route that cannot be flown raises ``ValueError`` naming the leg
+   (its route segments and end poses), the measured value and the limit. With a fixed
+   ``radius_m`` every corner uses that radius and nothing merges, so a radius below the minimum
+   is refused.
+5. **Entry and open routes.** The entry runs from ``wp[0]`` along segment 1 (through its end, the
+   runway flown straight, when the cycle starts later) to the first cycle pose ahead; it may loop.
+   An open route (the last segment does not end where the first begins) closes through a
+   turn-around leg from its end back to its start.
 
 The result, :class:`PlannedRoute`, is sampled every ``spacing_m`` (0.1 m) along the smooth
 path: position, course, curvature, its arc-length derivative, altitude and route segment per
