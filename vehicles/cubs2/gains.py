@@ -141,14 +141,14 @@ PATH_FOLLOWING = PathFollowingParameters(
     cross_track_distance_m=6.0,
     preview_time_s=0.3,
     bank_trim_gain_1_s=2.0,
-    bank_trim_limit_rad=0.35,
+    bank_trim_limit_rad=0.2,
     turn_yaw_gain_s=2.0,
     gravity_m_s2=9.81,
 )
 """The CUBS2 path follower: k_chi 1.6 1/s and d_ct 6 m give, at 4.5 m/s, a cross-track natural frequency
 sqrt(1.6 x 4.5 / 6) = 1.10 rad/s with damping 0.73, below the bank loop's measured response (bank trim
 included, time constant about 0.35 s, 2.9 rad/s); the curvature is previewed 0.3 s ahead (that lag).
-The bank trim (2 1/s, at most 0.35 rad) removes the stabilizer's standing bank error: the P-only
+The bank trim (2 1/s, at most 0.2 rad) removes the stabilizer's standing bank error: the P-only
 surrogate holds a 34 deg bank setpoint at about 21 deg, needing 0.44 aileron against the roll-out
 moment of the sideslip its yaw-rate damper and the weathercock stability leave in a turn; a P-only
 loop holds that aileron with a tilt error of 0.44 / (0.45 x 5) = 0.2 rad. The turn yaw gain (2 s/rad: twice

@@ -313,10 +313,10 @@ def test_heading_capture_and_hold_in_level_flight(trim5):
     route = gains.straight_route(3.0, cruise_speed_m_s=5.0, switching_distance_m=3.0)
     r = fly(ol.OuterLoopParameters(route=route), x0, 20.0)
     tail = r["t"] >= 15.0
-    assert np.abs(r["ypr"][tail, 0]).max() < 0.01  # measured 0.0047 rad
-    assert np.abs(r["state"][tail, 1]).max() < 0.02  # measured 0.009 m
-    assert np.abs(r["state"][:, 2] - 3.0).max() < 0.3  # measured 0.265 m (the start-up of the estimate)
-    assert np.abs(r["ypr"][:, 2]).max() < 0.45  # measured 0.39 rad bank
+    assert np.abs(r["ypr"][tail, 0]).max() < 0.01  # measured 0.0036 rad
+    assert np.abs(r["state"][tail, 1]).max() < 0.02  # measured 0.008 m
+    assert np.abs(r["state"][:, 2] - 3.0).max() < 0.3  # measured 0.246 m (the start-up of the estimate)
+    assert np.abs(r["ypr"][:, 2]).max() < 0.45  # measured 0.37 rad bank
 
 
 def test_altitude_hold_scenario_holds_3_m_at_the_minimum_airspeed(trim5):
