@@ -234,6 +234,16 @@ def playback_sha(path):
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+def test_for_report_draws_the_planned_path_when_given():
+    m = mission("cubs2", "pattern")
+    columns, data = synthetic_columns("cubs2")
+    trace = Trace(tuple(columns), data)
+    planned = np.column_stack([np.linspace(0, 30, 50), np.zeros(50), np.full(50, 3.0)])
+    with_path = scene_bytes(playback.for_report(m, trace, planned))
+    assert b"/flight/planned_path" in with_path
+    assert b"/flight/planned_path" not in scene_bytes(playback.for_report(m, trace))
+
+
 def test_for_report_never_fails_a_mission(capsys):
     m = mission("rdd2", "truth")
     assert playback.for_report(m, None) is None

@@ -38,6 +38,16 @@ wrong physical sign for B321 pitch and no integral, so the speed error leaves a 
 altitude offset of about 0.4 m), and its open-loop roll stick leaves a P-only stabilizer about
 13 deg short of a 30 deg bank. The CUBS2 gains (:mod:`vehicles.cubs2.gains`) say what changed.
 
+Why the bank reached about 20 of 30 deg (measured from the 4.5 m/s trim, the surrogate alone, roll
+stick for 30 deg): the stick maps 30 deg to a 34.4 deg setpoint (the outer loop assumes 45 deg at
+full stick, the surrogate flies 0.9 rad); in the turn the surrogate's rudder, a yaw-rate damper
+with a zero setpoint, opposes the yaw rate, the aircraft slips into the turn and the dihedral
+effect (Clb) rolls it out; holding the bank takes 0.44 aileron, which a proportional-only tilt
+loop holds with a tilt error of 0.44 / (0.45 x 5) = 0.2 rad, so the bank settles at 22 deg. Not
+saturation (aileron 0.44 of 1, roll-rate setpoint far below its 4 rad/s limit), not a sign. The
+surrogate matches its specification (cubs2.md §5: proportional only, by design), so it is not
+changed: the outer loop closes the bank (the trim) and feeds the turn rate to the yaw damper.
+
 The parameters, :class:`OuterLoopParameters`, default to the CUBS2 set (:mod:`vehicles.cubs2.gains`,
 the reference's route, and the default :class:`~vehicles.cubs2.takeoff.TakeoffParameters`).
 
