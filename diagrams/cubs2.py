@@ -75,8 +75,7 @@ from .recording import Probe
 
 def route(mission: FixedWingMission) -> gd.RouteParameters:
     """The outer loop's route: the mission's waypoints, cruise speed and switching distance."""
-    return gains.route(waypoints_m=mission.waypoints_enu_m, cruise_speed_m_s=mission.cruise_speed_m_s,
-                       switching_distance_m=mission.switching_distance_m)
+    return gains.mission_route(mission)
 
 
 def initial_state(mission: FixedWingMission) -> np.ndarray:

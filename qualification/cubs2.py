@@ -347,11 +347,6 @@ def _planned_or_none(mission):
         return None
 
 
-def _path_xyz(mission):
-    path = _planned_or_none(mission)
-    return None if path is None else np.column_stack([path.x, path.y, path.altitude])
-
-
 def path_tracking(t: StageTable, path) -> PathTracking:
     """Project every row's plant position on ``path`` (a :class:`planning.route_plan.PlannedRoute`)."""
     x, y, z = t.column("x"), t.column("y"), t.column("z")
@@ -745,7 +740,7 @@ def _write(result: StageResult, folder: Path, mission, trace, table) -> None:
                                            f"could not draw the plots: {type(err).__name__}: {err}"))
         written = reports.write_mission(folder, mission.vehicle, name, result.checks, result.metrics, trace, traj, figures,
                                         mission.description, extra_files=extra,
-                                        playback_html=playback.for_report(mission, trace, _path_xyz(mission)))
+                                        playback_html=playback.for_report(mission, trace))
         result.files = written + extra
         result.trajectory = traj
     except Exception as err:

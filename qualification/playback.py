@@ -21,8 +21,8 @@ The scene (Drake's z-up world = the missions' ENU frame), by Meshcat path:
 * ``/flight/reference``: the reference trajectory: RDD2's ``reference.position_world`` as
   flown, CUBS2's waypoint route (the outer loop's straight legs); RDD2 also animates
   ``/flight/reference_marker``, the reference point at each frame;
-* ``/flight/planned_path``: the planned path the outer loop flies, when given (CUBS2's
-  Dubins-polynomial path, green);
+* ``/flight/planned_path``: the path the vehicle's outer loop plans for the mission, when its
+  registry entry has a ``planned_path`` (CUBS2's Dubins-polynomial path, green);
 * ``/flight/trail/segNNN``: the flown trail, in pieces that appear as the vehicle passes them;
 * ``/flight/vehicle``: the vehicle, posed at each frame from the trace's position and attitude
   quaternion (``plant.state.position_world.*``, ``plant.state.attitude.w/x/y/z``, body FLU to
@@ -39,7 +39,6 @@ Meshcat's viewer (about 2.2 MB): it needs no network to render.
 from __future__ import annotations
 
 import csv
-import dataclasses
 import html
 import logging
 import math
@@ -87,7 +86,7 @@ class Flight:
     source: str = ""
     """Where the poses came from (``simulated ...`` or the trace file)."""
     planned_path: np.ndarray | None = field(default=None, repr=False)
-    """(K, 3) the planned path the outer loop flies (CUBS2, ENU m), or None."""
+    """(K, 3) the path the outer loop plans (the registry's ``planned_path``; CUBS2, ENU m), or None."""
 
 
 # --- missions and traces ---------------------------------------------------------------------------
@@ -196,8 +195,10 @@ def flight(mission, trace: Trace, source: str = "", duration_s: float | None = N
         row = int(np.flatnonzero(np.abs(norm - 1.0) > 1e-3)[0])
         raise ValueError(f"{source or 'trace'}: attitude quaternion of norm {norm[row]:.6g} at row {row + 1} "
                          f"(t = {t[row]:g} s); a unit quaternion is expected")
+    planner = registry.vehicle(vehicle).planned_path
+    planned = None if planner is None else np.asarray(planner(mission), dtype=float).reshape(-1, 3)
     return Flight(vehicle, mission.name, t, position, attitude / norm[:, None], reference,
-                  np.asarray(mission.waypoints_enu_m, dtype=float).reshape(-1, 3), source)
+                  np.asarray(mission.waypoints_enu_m, dtype=float).reshape(-1, 3), source, planned)
 
 
 # --- the scene -------------------------------------------------------------------------------------
@@ -358,11 +359,8 @@ def _decimate(n: int, most: int) -> np.ndarray:
 # --- entry points ----------------------------------------------------------------------------------
 
 
-def for_report(mission, trace: Trace | None, planned_path=None) -> str | None:
+def for_report(mission, trace: Trace | None) -> str | None:
     """The playback page ``qualify`` writes beside a mission's report, or None.
-
-    ``planned_path``: the ``(K, 3)`` planned path (ENU, m) to draw beside the waypoints and the
-    flown trail (``/flight/planned_path``, green), or None.
 
     None when there is no trace, or (with a one-line warning on stderr) when the trace cannot be
     shown: the page is a view of the evidence, not a criterion, so it never fails a mission.
@@ -370,10 +368,7 @@ def for_report(mission, trace: Trace | None, planned_path=None) -> str | None:
     if trace is None:
         return None
     try:
-        f = flight(mission, trace, source="replayed from trace.csv (qualify)")
-        if planned_path is not None:
-            f = dataclasses.replace(f, planned_path=np.asarray(planned_path, dtype=float).reshape(-1, 3))
-        return render(f)
+        return render(flight(mission, trace, source="replayed from trace.csv (qualify)"))
     except Exception as err:  # noqa: BLE001 - see the docstring
         print(f"playback {mission.vehicle}/{mission.name}: not written: {type(err).__name__}: {err}", file=sys.stderr)
         return None

@@ -79,6 +79,9 @@ class Vehicle:
     """``controller(parameters, **options)``: the vehicle's controller LeafSystem, gains from its parameters."""
     analyses: dict = field(default_factory=dict)
     """``{case: "module:function"}`` of the ``flight-diagrams analyze`` cases (``<name>-<case>``)."""
+    planned_path: Callable | None = None
+    """``planned_path(mission) -> (K, 3)`` ENU points (m): the path its outer loop plans for a mission
+    (drawn by the playback page); None when it flies a reference trajectory instead."""
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not NAME_PATTERN.fullmatch(self.name):

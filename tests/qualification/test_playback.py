@@ -234,14 +234,16 @@ def playback_sha(path):
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def test_for_report_draws_the_planned_path_when_given():
+def test_the_cubs2_page_draws_the_planned_path_and_rdd2_has_none():
     m = mission("cubs2", "pattern")
     columns, data = synthetic_columns("cubs2")
-    trace = Trace(tuple(columns), data)
-    planned = np.column_stack([np.linspace(0, 30, 50), np.zeros(50), np.full(50, 3.0)])
-    with_path = scene_bytes(playback.for_report(m, trace, planned))
-    assert b"/flight/planned_path" in with_path
-    assert b"/flight/planned_path" not in scene_bytes(playback.for_report(m, trace))
+    shown = playback.flight(m, Trace(tuple(columns), data))
+    # the outer loop's planned path: a closed loop around the 30 m x 20 m rectangle at 3 m
+    assert shown.planned_path.shape[1] == 3 and np.allclose(shown.planned_path[:, 2], 3.0)
+    assert shown.planned_path[:, 0].max() == pytest.approx(30.0, abs=0.3)
+    assert b"/flight/planned_path" in scene_bytes(playback.render(shown))
+    columns, data = synthetic_columns("rdd2")
+    assert playback.flight(mission("rdd2", "truth"), Trace(tuple(columns), data)).planned_path is None
 
 
 def test_for_report_never_fails_a_mission(capsys):

@@ -43,6 +43,13 @@ from vehicles.templates.visuals import high_wing_parts
 
 from . import params
 
+
+def _planned_path(mission):
+    from .outer_loop import planned_path  # on use: registering the vehicle stays light
+
+    return planned_path(mission)
+
+
 VEHICLE = register(Vehicle(
     name="cubs2",
     description="CUBS2 (HobbyZone Sport Cub S2, 65 g): outer loop through the stabilizer surrogate, five scenarios",
@@ -54,5 +61,6 @@ VEHICLE = register(Vehicle(
     playback_geometry=partial(high_wing_parts, params.CUBS2),
     trace_marker="surrogate.controls",
     analyses={"trim": "qualification.analysis_cases:cubs2_trim"},
+    planned_path=_planned_path,
 ))
 """The registered CUBS2."""

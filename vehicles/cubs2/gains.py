@@ -157,6 +157,13 @@ opposing the turn; measured with a 34 deg bank setpoint from the 4.5 m/s trim (3
 give bank 22.0, 24.3, 26.9, 29.8 deg with aileron -0.44, -0.34, -0.23, -0.10."""
 
 
+def mission_route(mission) -> RouteParameters:
+    """The route of a :class:`vehicles.missions.FixedWingMission`: its waypoints, cruise speed and switching
+    distance on the CUBS2 gains."""
+    return route(waypoints_m=mission.waypoints_enu_m, cruise_speed_m_s=mission.cruise_speed_m_s,
+                 switching_distance_m=mission.switching_distance_m)
+
+
 def route(**changes) -> RouteParameters:
     """:data:`ROUTE` with ``changes`` (e.g. ``waypoints_m``, ``cruise_speed_m_s``), validated."""
     return dataclasses.replace(ROUTE, **changes)

@@ -267,6 +267,13 @@ def outer_loop_tick(params: OuterLoopParameters, state: OuterLoopState, measurem
     return OuterLoopState(est_state, waypoint, tecs_state, roll_state, ref.index, trim, law.state, outputs)
 
 
+def planned_path(mission) -> np.ndarray:
+    """``(K, 3)`` the planned path (x, y and the route's altitude; ENU, m) the outer loop flies for a
+    :class:`vehicles.missions.FixedWingMission`, for drawing (the registry's ``planned_path``)."""
+    path = OuterLoopParameters(route=gains.mission_route(mission)).planned_route
+    return np.column_stack([path.x, path.y, path.altitude])
+
+
 def measurement_from_navigation(nav, previous: Measurement) -> Measurement:
     """The outer loop's :class:`Measurement` from a packed :data:`~systems.avionics.NAVIGATION_ESTIMATE`.
 
