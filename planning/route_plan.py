@@ -411,7 +411,6 @@ class _Plan(NamedTuple):
     a: _Pose
     b: _Pose
     choice: _Choice
-    label: str
 
 
 def _corner_legs(runs: list[_Run], closed: bool, limits: RouteLimits, radius_m: float | None):
@@ -446,7 +445,7 @@ def _corner_legs(runs: list[_Run], closed: bool, limits: RouteLimits, radius_m: 
                     b = _Pose(runs[r_out].pose(d_max), r_out, d_max)
                     plans.append(_Plan(a, b, _Choice(None, False, math.inf,
                                  f"a {math.degrees(abs(turn[i0])):.0f} deg corner at radius {radius_m:.3g} m needs "
-                                 f"{setback:.3g} m of straight on each side, the route has {d_max:.3g} m"), ""))
+                                 f"{setback:.3g} m of straight on each side, the route has {d_max:.3g} m")))
                     bad.append(len(plans) - 1)
                     continue
                 best = None
@@ -467,7 +466,7 @@ def _corner_legs(runs: list[_Run], closed: bool, limits: RouteLimits, radius_m: 
                     best = (a, b, _Choice(None, False, math.inf,
                                           f"a {math.degrees(abs(turn[i0])):.0f} deg corner with {d_max:.3g} m of "
                                           f"straight on each side needs a radius below the minimum {r_min:.3g} m"))
-                plans.append(_Plan(*best, ""))
+                plans.append(_Plan(*best))
             else:  # merged corners: one turn between the outer straights, the closest to the route that fits
                 radii = [radius_m] if radius_m is not None else None
                 top = min(avail(r_in), avail(r_out))
@@ -482,7 +481,7 @@ def _corner_legs(runs: list[_Run], closed: bool, limits: RouteLimits, radius_m: 
                     if best is None or (c.fits and (not best[2].fits or length < best_len)) or (
                             not best[2].fits and not c.fits and c.peak_bank < best[2].peak_bank):
                         best, best_len = (a, b, c), length
-                plans.append(_Plan(*best, ""))
+                plans.append(_Plan(*best))
             if not plans[-1].choice.fits:
                 bad.append(len(plans) - 1)
         if not bad:
@@ -549,28 +548,35 @@ def plan_route(waypoints_m, limits: RouteLimits, radius_m: float | None = None,
 
     # The cycle's legs in flying order: each corner group, then the straight to the next group.
     legs: list[_Plan] = []
+    leg_groups: list = []  # the corner group of each leg (None: a straight or the turn-around)
     if closed:
         for j, plan in enumerate(corner_plans):
             legs.append(plan)
+            leg_groups.append(groups[j])
             nxt = corner_plans[(j + 1) % len(corner_plans)]
             if nxt.a.along - plan.b.along > 1e-6:
-                legs.append(_Plan(plan.b, nxt.a, _straight(plan.b, nxt.a, limits), "straight"))
+                legs.append(_Plan(plan.b, nxt.a, _straight(plan.b, nxt.a, limits)))
+                leg_groups.append(None)
     else:
         start = _Pose(runs[0].pose(0.0), 0, 0.0)
         end = _Pose(runs[-1].pose(runs[-1].length), len(runs) - 1, runs[-1].length)
         here = start
-        for plan in corner_plans:
+        for j, plan in enumerate(corner_plans):
             if plan.a.along - here.along > 1e-6:
-                legs.append(_Plan(here, plan.a, _straight(here, plan.a, limits), "straight"))
+                legs.append(_Plan(here, plan.a, _straight(here, plan.a, limits)))
+                leg_groups.append(None)
             legs.append(plan)
+            leg_groups.append(groups[j])
             here = plan.b
         if end.along - here.along > 1e-6:
-            legs.append(_Plan(here, end, _straight(here, end, limits), "straight"))
+            legs.append(_Plan(here, end, _straight(here, end, limits)))
+            leg_groups.append(None)
         back = _plan_leg(end.pose, start.pose, limits, None if radius_m is None else [radius_m], None)
         if not back.fits:
             raise _refuse(seg_of(end, False), seg_of(start, True), end.pose, start.pose, limits,
                           back.reason or "the turn-around back to the start does not fit")
-        legs.append(_Plan(end, start, back, "turn-around"))
+        legs.append(_Plan(end, start, back))
+        leg_groups.append(None)
 
     # The entry: from wp[0] along segment 1 (through its end, the runway flown straight, when the
     # cycle does not start on it) to the first cycle pose ahead on the cycle's first segment.
@@ -578,9 +584,13 @@ def plan_route(waypoints_m, limits: RouteLimits, radius_m: float | None = None,
     r0 = next(i for i, run in enumerate(runs) if cycle[0] in dict(run.parts))
     off0 = runs[r0].offset(cycle[0])
     first = next((j for j, leg in enumerate(legs) if leg.a.run == r0 and leg.a.along >= off0 - 1e-9), None)
-    if first is None:  # the first segment lies inside a merged corner: start after that corner
-        first = next(j for j, leg in enumerate(legs) if leg.b.run == r0 or (leg.a.run != r0 and leg.label == ""))
-        first = (first + 1) % len(legs)
+    if first is None:
+        m = len(runs)
+        inside = [j for j, g in enumerate(leg_groups) if g is not None and r0 in g and (r0 - 1) % m in g]
+        if inside:  # the first segment's straight lies inside merged corners: start after them
+            first = (inside[0] + 1) % len(legs)
+        else:  # the corner at the end of the first straight starts behind the entry: start there
+            first = next(j for j, g in enumerate(leg_groups) if g is not None and g[0] == r0)
     legs = legs[first:] + legs[:first]
     a, b, heading, _ = segs[first_key]
     entry_poses = [dubins.Pose(float(a[0]), float(a[1]), heading)]
