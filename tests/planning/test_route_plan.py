@@ -103,6 +103,28 @@ def test_mission_merges_the_short_sides_into_half_circles(mission):
     assert entry[0] == pytest.approx(0.0) and np.all(np.diff(entry) >= -1e-12) and entry[-1] == pytest.approx(3.0)
 
 
+@pytest.mark.parametrize("waypoints, cycle", [
+    ([(0, 0, 3), (30, 0, 3), (30, 30, 3), (0, 30, 3), (0, 0, 3)], (1, 2, 3, 4)),  # closed at its start
+    ([(0, 0, 3), (40, 0, 3), (20, 30, 3), (0, 0, 3)], (1, 2, 3)),  # 124 deg corners
+    ([(0, 0, 3), (20, 0, 3), (20, 20, 3), (40, 20, 3), (40, 40, 3)], (1, 2, 3, 4)),  # open: a turn-around closes it
+])
+def test_other_routes_are_planned_continuous_and_flyable(waypoints, cycle):
+    p = rp.plan_route(waypoints, LIMITS)
+    assert p.cycle_segments == cycle
+    steps = np.hypot(np.diff(p.x), np.diff(p.y))
+    assert steps.max() < 1.5 * p.spacing_m
+    assert math.hypot(p.x[p.cycle_start] - p.x[-1], p.y[p.cycle_start] - p.y[-1]) < 1.5 * p.spacing_m
+    assert np.abs(finite_difference_curvature(p.x, p.y)).max() <= 1.0 / LIMITS.minimum_turn_radius_m
+    wp = np.asarray(waypoints, dtype=float)
+    assert p.x[0] == pytest.approx(wp[0, 0]) and p.y[0] == pytest.approx(wp[0, 1])  # starts at wp[0]
+
+
+def test_an_out_and_back_route_is_refused():
+    with pytest.raises(ValueError, match=r"a 180 deg corner with 15 m of straight on each side needs a radius "
+                                         r"below the minimum 3.58 m"):
+        rp.plan_route([(0, 0, 3), (30, 0, 3), (0, 0, 3)], LIMITS)
+
+
 def test_projection_measures_the_signed_distance(pattern):
     p = pattern
     for i in (p.cycle_start + 17, p.cycle_start + 300, p.size - 5):
