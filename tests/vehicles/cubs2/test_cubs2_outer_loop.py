@@ -93,6 +93,17 @@ def test_bad_outer_loop_parameters_name_the_field(make, field):
 
 
 
+def test_a_route_the_aircraft_cannot_fly_is_refused_when_the_loop_is_built():
+    tiny = [(0, 0, 3), (2, 0, 3), (2, 2, 3), (0, 2, 3), (0, 0, 3)]  # 2 m sides: 90 deg corners far below r_min
+    params = ol.OuterLoopParameters(route=gains.route(waypoints_m=tiny))
+    with pytest.raises(ValueError, match=r"route leg on segment.* cannot be flown at 4.5 m/s .*minimum turn radius"):
+        ol.OuterLoop(params)
+    # the planning speed is max(cruise, 4.5 m/s) and the bank limit the attitude record's 30 deg
+    limits = ol.OuterLoopParameters(route=gains.route(cruise_speed_m_s=5.0)).route_limits
+    assert limits.speed_m_s == 5.0 and limits.maximum_bank_rad == pytest.approx(math.pi / 6)
+    assert ol.OuterLoopParameters(route=gains.route(cruise_speed_m_s=4.0)).speed_setpoint_m_s == 4.5
+
+
 # --- takeoff phase (pure) ----------------------------------------------------------------------
 
 
