@@ -21,6 +21,8 @@ The scene (Drake's z-up world = the missions' ENU frame), by Meshcat path:
 * ``/flight/reference``: the reference trajectory: RDD2's ``reference.position_world`` as
   flown, CUBS2's waypoint route (the outer loop's straight legs); RDD2 also animates
   ``/flight/reference_marker``, the reference point at each frame;
+* ``/flight/planned_path``: the path the vehicle's outer loop plans for the mission, when its
+  registry entry has a ``planned_path`` (CUBS2's Dubins-polynomial path, green);
 * ``/flight/trail/segNNN``: the flown trail, in pieces that appear as the vehicle passes them;
 * ``/flight/vehicle``: the vehicle, posed at each frame from the trace's position and attitude
   quaternion (``plant.state.position_world.*``, ``plant.state.attitude.w/x/y/z``, body FLU to
@@ -65,8 +67,8 @@ TRAIL_SEGMENTS = 100
 VISIBLE_FRACTION = 1.0 / 20.0
 """The automatic vehicle scale draws the vehicle at least this fraction of the flown area's extent."""
 ROOT = "/flight"
-PATHS = {name: f"{ROOT}/{name}" for name in ("ground", "waypoints", "reference", "reference_marker", "trail", "vehicle",
-                                             "wind")}
+PATHS = {name: f"{ROOT}/{name}" for name in ("ground", "waypoints", "reference", "reference_marker", "planned_path",
+                                              "trail", "vehicle", "wind")}
 WIND = tuple(f"wind.wind_world.wind_world.{a}" for a in "xyz")
 """The trace columns of the wind (ENU, m/s) that the arrow shows."""
 
@@ -90,6 +92,8 @@ class Flight:
     """Where the poses came from (``simulated ...`` or the trace file)."""
     wind: np.ndarray | None = field(default=None, repr=False)
     """(N, 3) ENU wind at the vehicle (m/s), drawn as an arrow above it; None for a still-air trace."""
+    planned_path: np.ndarray | None = field(default=None, repr=False)
+    """(K, 3) the path the outer loop plans (the registry's ``planned_path``; CUBS2, ENU m), or None."""
 
 
 # --- missions and traces ---------------------------------------------------------------------------
@@ -201,8 +205,10 @@ def flight(mission, trace: Trace, source: str = "", duration_s: float | None = N
     wind = None
     if all(c in trace.columns for c in WIND):
         wind = np.nan_to_num(np.column_stack([trace.column(c)[keep] for c in WIND]))
+    planner = registry.vehicle(vehicle).planned_path
+    planned = None if planner is None else np.asarray(planner(mission), dtype=float).reshape(-1, 3)
     return Flight(vehicle, mission.name, t, position, attitude / norm[:, None], reference,
-                  np.asarray(mission.waypoints_enu_m, dtype=float).reshape(-1, 3), source, wind)
+                  np.asarray(mission.waypoints_enu_m, dtype=float).reshape(-1, 3), source, wind, planned)
 
 
 # --- the scene -------------------------------------------------------------------------------------
@@ -290,6 +296,10 @@ def render(f: Flight, fps: float = DEFAULT_FPS, vehicle_scale: float | None = No
                     rgba(0.88, 0.48, 0.0))
     if f.reference is not None:
         meshcat.SetObject(PATHS["reference_marker"], Sphere(radius * 0.6), rgba(0.88, 0.48, 0.0, 0.9))
+    if f.planned_path is not None:
+        planned = f.planned_path
+        meshcat.SetLine(PATHS["planned_path"], np.ascontiguousarray(planned[_decimate(len(planned), 4000)].T), 2.0,
+                        rgba(0.1, 0.6, 0.2))
 
     model = f"{PATHS['vehicle']}/model"
     for name, shape, pose, color in parts:
