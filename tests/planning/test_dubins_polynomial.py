@@ -231,13 +231,16 @@ def test_c3_continuity_across_junctions(paper, name):
             assert abs(b.curvature - a.curvature) <= 2 * h * (abs(left.curvature_derivative) + 1e-3)
             return (b.heading - a.heading) / chord, (b.curvature - a.curvature) / chord
 
+        # the evaluated headings and curvatures carry about 1e-13 of round-off each, which the 4e-6 m
+        # chord turns into up to ~5e-8 (seen up to 2e-8 on this machine): the tolerances allow that,
+        # far below the 1e-3 jumps a curve that is not C3 at its junctions would show
         (_, fd1), (turn2, fd2) = across(2e-5), across(2e-6)
-        assert turn2 == pytest.approx(left.curvature, abs=1e-8)
+        assert turn2 == pytest.approx(left.curvature, abs=5e-8)
         # the central difference is kappa' + (kappa''_right - kappa''_left) h / 4 (the path is C3,
         # not C4): the Richardson extrapolation removes the O(h) term, leaving kappa' itself
         kappa_d = (10.0 * fd2 - fd1) / 9.0
-        assert kappa_d == pytest.approx(left.curvature_derivative, abs=1e-8)
-        assert kappa_d == pytest.approx(right.curvature_derivative, abs=1e-8)
+        assert kappa_d == pytest.approx(left.curvature_derivative, abs=5e-8)
+        assert kappa_d == pytest.approx(right.curvature_derivative, abs=5e-8)
 
 
 def test_repair_makes_the_optimum_c3():
