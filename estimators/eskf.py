@@ -41,6 +41,7 @@ import numpy as np
 
 from geometry import checks, linalg, quaternion, se23, so3
 
+from . import eskf_kernel
 from .config import EstimatorConfig, ProcessNoise, TerrainPlane
 from .error_state import (
     ACCEL_BIAS,
@@ -561,6 +562,8 @@ class EskfEstimator(StrapdownEstimator):
         super().__init__(config)
         c = self.config
         self._gqg = checks.readonly(input_noise_covariance(c.process_noise))
+        self._gravity = np.array(self._gravity, dtype=float)
+        self._series = eskf_kernel.pack()
         T = self.sample_period_s
         A0 = continuous_transition(np.zeros(3), np.zeros(3))
         Phi0, Phi0_half = _transitions(A0, T)
@@ -577,7 +580,10 @@ class EskfEstimator(StrapdownEstimator):
     # -- filter operations --
 
     def _predict(self, nominal, covariance, angular_velocity, specific_force, dt):
-        x, P = predict(nominal, covariance, angular_velocity, specific_force, self._gravity, dt, self._gqg)
+        # the compiled predict (estimators.eskf_kernel: the same arithmetic as predict, tested against it)
+        x, P = np.empty(16), np.empty((TANGENT_LENGTH, TANGENT_LENGTH))
+        eskf_kernel.predict(nominal, covariance, angular_velocity, specific_force, self._gravity, float(dt),
+                            self._gqg, *self._series, x, P)
         return x, P, True
 
     def _hold(self, covariance, dt):
@@ -585,10 +591,15 @@ class EskfEstimator(StrapdownEstimator):
         return hold_covariance(covariance, self._gqg, dt, cached)
 
     def _apply(self, nominal, covariance, meas: Measurement, source: int, gate: float):
-        res = correct_linear(nominal, covariance, meas.residual, meas.jacobian, meas.covariance, gate)
+        # the compiled correct_linear (estimators.eskf_kernel, tested against it); a rejection keeps the inputs
+        x, P = np.empty(16), np.empty((TANGENT_LENGTH, TANGENT_LENGTH))
+        outcome, nis, worst, row = eskf_kernel.correct(
+            nominal, covariance, np.asarray(meas.residual, dtype=float), np.asarray(meas.jacobian, dtype=float),
+            np.asarray(meas.covariance, dtype=float), float(gate), *self._series, x, P)
+        if outcome != Outcome.ACCEPTED:
+            x, P = nominal, covariance
         dim = meas.residual.shape[0]
-        return res.nominal, res.covariance, correction_report(source, res.outcome, dim, res.nis, gate,
-                                                              res.largest_residual, res.largest_residual_row)
+        return x, P, correction_report(source, outcome, dim, nis, gate, worst, row)
 
     def _correct_mocap(self, nominal, covariance, record, gate, mode="pose"):
         Sp, Sa = self._measurement_covariances_mocap(record)
