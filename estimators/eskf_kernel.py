@@ -79,7 +79,7 @@ def _polynomial(w0, w1, w2, c0, c1, c2, out):
 
 
 @njit(cache=True)
-def _to_matrix(q, out):
+def to_matrix(q, out):
     """The body-to-world matrix of ``q`` (raw Hamilton formula, :func:`geometry.quaternion.to_matrix`)."""
     a, b, c, d = q[0], q[1], q[2], q[3]
     aa, bb, cc, dd = a * a, b * b, c * c, d * d
@@ -90,7 +90,7 @@ def _to_matrix(q, out):
 
 
 @njit(cache=True)
-def _product(a, b, out):
+def product(a, b, out):
     aw, ax, ay, az = a[0], a[1], a[2], a[3]
     bw, bx, by, bz = b[0], b[1], b[2], b[3]
     out[0] = aw * bw - ax * bx - ay * by - az * bz
@@ -114,7 +114,7 @@ def _quaternion_exp(v0, v1, v2, exp_series_t2, out):
 
 
 @njit(cache=True)
-def _normalize(q):
+def normalize(q):
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     for i in range(4):
         q[i] = q[i] / n
@@ -169,7 +169,7 @@ def _nominal(x, w_m, f_m, g, dt, table, scalars, out):
     zero = np.zeros(3)
     wd, fd, gd = w * dt, f * dt, g * dt
     R0 = np.empty((3, 3))
-    _to_matrix(x[6:10], R0)
+    to_matrix(x[6:10], R0)
     R_l, N_l = np.empty((3, 3)), np.empty((3, 2))
     R_r, N_r = np.empty((3, 3)), np.empty((3, 2))
     _increment(zero, fd, wd, 0.0, dt, 0.0, 0.0, table, series_t2, R_l, N_l)
@@ -188,15 +188,15 @@ def _nominal(x, w_m, f_m, g, dt, table, scalars, out):
         out[3 + i] = P1[i, 0]
     dq = np.empty(4)
     _quaternion_exp(wd[0], wd[1], wd[2], scalars[1], dq)
-    _product(x[6:10], dq, out[6:10])
-    _normalize(out[6:10])
+    product(x[6:10], dq, out[6:10])
+    normalize(out[6:10])
     for i in range(10, 16):
         out[i] = x[i]
     return w, f
 
 
 @njit(cache=True)
-def _symmetrize(A):
+def symmetrize(A):
     n = A.shape[0]
     for i in range(n):
         for j in range(i + 1, n):
@@ -206,9 +206,9 @@ def _symmetrize(A):
 
 
 @njit(cache=True)
-def predict(x, P, w_m, f_m, g, dt, gqg, table, scalars, x_out, P_out):
-    """One ESKF prediction (:func:`estimators.eskf.predict`) into ``x_out`` (16) and ``P_out`` (15x15)."""
-    w, f = _nominal(x, w_m, f_m, g, dt, table, scalars, x_out)
+def transitions(w, f, dt, gqg):
+    """``(Phi(dt), Q_d)`` of the bias-corrected rates ``w``, ``f`` (:func:`estimators.eskf.continuous_transition`,
+    the third-order ``Phi`` and Simpson's :func:`estimators.eskf.discrete_process_covariance`)."""
     A = np.zeros((15, 15))
     for i in range(3):
         A[i, 3 + i] = 1.0
@@ -232,9 +232,17 @@ def predict(x, P, w_m, f_m, g, dt, gqg, table, scalars, x_out, P_out):
         Phi[i, i] += 1.0
         Half[i, i] += 1.0
     Qd = (dt / 6.0) * (gqg + 4.0 * (Half @ gqg @ Half.T) + Phi @ gqg @ Phi.T)
-    _symmetrize(Qd)
+    symmetrize(Qd)
+    return Phi, Qd
+
+
+@njit(cache=True)
+def predict(x, P, w_m, f_m, g, dt, gqg, table, scalars, x_out, P_out):
+    """One ESKF prediction (:func:`estimators.eskf.predict`) into ``x_out`` (16) and ``P_out`` (15x15)."""
+    w, f = _nominal(x, w_m, f_m, g, dt, table, scalars, x_out)
+    Phi, Qd = transitions(w, f, dt, gqg)
     P_out[:, :] = Phi @ P @ Phi.T + Qd
-    _symmetrize(P_out)
+    symmetrize(P_out)
 
 
 # --- correction ------------------------------------------------------------------------------------
@@ -256,7 +264,7 @@ def _q_matrix(rho, w, c1, c2, c3, out):
 
 
 @njit(cache=True)
-def _inject(x, delta, table, scalars, out):
+def inject(x, delta, table, scalars, out):
     """:func:`estimators.error_state.inject` into ``out`` (16)."""
     phi = delta[6:9]
     t2 = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2]
@@ -264,7 +272,7 @@ def _inject(x, delta, table, scalars, out):
     J = np.empty((3, 3))
     _polynomial(phi[0], phi[1], phi[2], 1.0, c1, c2, J)
     R = np.empty((3, 3))
-    _to_matrix(x[6:10], R)
+    to_matrix(x[6:10], R)
     tp = R @ (J @ np.ascontiguousarray(delta[0:3]))
     tv = R @ (J @ np.ascontiguousarray(delta[3:6]))
     dq = np.empty(4)
@@ -273,15 +281,15 @@ def _inject(x, delta, table, scalars, out):
     for i in range(3):
         out[i] = x[i] + tp[i]
         out[3 + i] = x[3 + i] + tv[i]
-    _product(x[6:10], dq, out[6:10])
+    product(x[6:10], dq, out[6:10])
     _canonical(out[6:10])
-    _normalize(out[6:10])
+    normalize(out[6:10])
     for i in range(10, 16):
         out[i] = x[i] + delta[i - 1]
 
 
 @njit(cache=True)
-def _reset_jacobian(delta, table, scalars):
+def reset_jacobian(delta, table, scalars):
     """``J_r(delta[0:9]) = J_l(-delta[0:9])`` of SE_2(3) (9x9, :func:`geometry.se23.right_jacobian`)."""
     w = -delta[6:9]
     t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
@@ -300,7 +308,7 @@ def _reset_jacobian(delta, table, scalars):
 
 
 @njit(cache=True)
-def _cholesky(S, threshold):
+def cholesky(S, threshold):
     """Lower Cholesky factor of ``S`` (m x m), or an empty array when a pivot is not above ``threshold``."""
     m = S.shape[0]
     L = np.zeros((m, m))
@@ -320,7 +328,7 @@ def _cholesky(S, threshold):
 
 
 @njit(cache=True)
-def _solve(L, B):
+def solve(L, B):
     """``L L^T X = B`` by forward and back substitution."""
     m, n = B.shape
     X = B.copy()
@@ -345,7 +353,7 @@ def correct(x, P, r, H, Rm, gate, table, scalars, x_out, P_out):
     Returns ``(outcome, nis, largest normalised residual, its row)``; on a rejection ``x_out`` and
     ``P_out`` are copies of ``x`` and ``P``.
     """
-    limit, max_att, eps = scalars[2], scalars[3], scalars[4]
+    limit, eps = scalars[2], scalars[4]
     x_out[:] = x
     P_out[:, :] = P
     m = r.shape[0]
@@ -360,7 +368,7 @@ def correct(x, P, r, H, Rm, gate, table, scalars, x_out, P_out):
                 return REJECTED_COVARIANCE, 0.0, 0.0, 0
     PHt = P @ H.T
     S = H @ PHt + Rm
-    _symmetrize(S)
+    symmetrize(S)
     B = np.empty((m, 16))
     B[:, :15] = PHt.T
     B[:, 15] = r
@@ -373,13 +381,30 @@ def correct(x, P, r, H, Rm, gate, table, scalars, x_out, P_out):
             if not math.isfinite(B[i, j]):
                 return REJECTED_FACTORIZATION, 0.0, 0.0, 0
         biggest = max(biggest, abs(S[i, i]))
-    L = _cholesky(S, m * eps * biggest)
+    L = cholesky(S, m * eps * biggest)
     if L.shape[0] == 0:
         return REJECTED_FACTORIZATION, 0.0, 0.0, 0
-    sol = _solve(L, B)
+    sol = solve(L, B)
+    nis, worst, row = innovation(S, sol, r)
+    if not gate_passes(nis, m, gate, limit):
+        return REJECTED_GATE, nis, worst, row
+    K = gain(sol, r, x, table, scalars, x_out)
+    F = -(K @ H)
+    for i in range(15):
+        F[i, i] += 1.0
+    Pp = F @ P @ F.T + K @ Rm @ K.T
+    symmetrize(Pp)
+    reset(K @ r, Pp, table, scalars, P_out)
+    return ACCEPTED, nis, worst, row
+
+
+@njit(cache=True)
+def innovation(S, sol, r):
+    """``(NIS, largest |r_i| / sqrt(S_ii), its row)`` from the solution ``sol = S^-1 [.. | r]`` (last column)."""
+    m = r.shape[0]
     nis = 0.0
     for i in range(m):
-        nis += r[i] * sol[i, 15]
+        nis += r[i] * sol[i, sol.shape[1] - 1]
     worst, row = 0.0, 0
     positive = True
     for i in range(m):
@@ -389,26 +414,36 @@ def correct(x, P, r, H, Rm, gate, table, scalars, x_out, P_out):
             z = abs(r[i]) / math.sqrt(S[i, i])
             if z > worst:
                 worst, row = z, i
-    if not (0.0 <= nis < limit and (gate <= 0.0 or nis <= gate * m)):
-        return REJECTED_GATE, nis, worst, row
+    return nis, worst, row
+
+
+@njit(cache=True)
+def gate_passes(nis, m, gate, limit):
+    """:func:`estimators.error_state.gate_passes`."""
+    return 0.0 <= nis < limit and (gate <= 0.0 or nis <= gate * m)
+
+
+@njit(cache=True)
+def gain(sol, r, x, table, scalars, x_out):
+    """The gain ``K = sol[:, :15]^T`` with the attitude trust region applied; injects ``K r`` into ``x_out``."""
     K = sol[:, :15].T.copy()
     delta = K @ r
     alpha = math.sqrt(delta[6] ** 2 + delta[7] ** 2 + delta[8] ** 2)
-    if alpha > max_att:
-        K[6:9, :] *= max_att / alpha
+    if alpha > scalars[3]:
+        K[6:9, :] *= scalars[3] / alpha
         delta = K @ r
-    _inject(x, delta, table, scalars, x_out)
-    F = -(K @ H)
-    for i in range(15):
-        F[i, i] += 1.0
-    Pp = F @ P @ F.T + K @ Rm @ K.T
-    _symmetrize(Pp)
-    J = _reset_jacobian(delta, table, scalars)
+    inject(x, delta, table, scalars, x_out)
+    return K
+
+
+@njit(cache=True)
+def reset(delta, Pp, table, scalars, P_out):
+    """``P_out = sym(J P J^T)``, ``J = blockdiag(J_r(delta[0:9]), I6)`` (:func:`estimators.eskf.conjugate_reset`)."""
+    J = reset_jacobian(delta, table, scalars)
     A = J @ np.ascontiguousarray(Pp[:9, :9]) @ J.T
     Bj = J @ np.ascontiguousarray(Pp[:9, 9:])
     P_out[:9, :9] = A
     P_out[:9, 9:] = Bj
     P_out[9:, :9] = Bj.T
     P_out[9:, 9:] = Pp[9:, 9:]
-    _symmetrize(P_out)
-    return ACCEPTED, nis, worst, row
+    symmetrize(P_out)

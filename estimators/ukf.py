@@ -39,7 +39,7 @@ import numpy as np
 from geometry import checks, linalg, quaternion
 
 from . import _manifold as M
-from . import eskf
+from . import eskf, eskf_kernel, ukf_kernel
 from .config import EstimatorConfig, TerrainPlane
 from .error_state import (
     ACCEL_BIAS,
@@ -256,9 +256,31 @@ class UkfEstimator(StrapdownEstimator):
     def __init__(self, config: EstimatorConfig | None = None):
         super().__init__(config)
         self._gqg = checks.readonly(eskf.input_noise_covariance(self.config.process_noise))
+        self._gravity = np.array(self._gravity, dtype=float)
+        self._series = eskf_kernel.pack()
+        self._weights = np.array([SIGMA_SCALE, SIGMA_WEIGHT, CENTRAL_COVARIANCE_WEIGHT, MEAN_ITERATIONS], dtype=float)
+
+    # The float hot path runs the compiled predict, sigma points and correction of estimators.ukf_kernel
+    # (the same arithmetic as predict, sigma_points and correct_unscented, tested against them).
 
     def _predict(self, nominal, covariance, angular_velocity, specific_force, dt):
-        return predict(nominal, covariance, angular_velocity, specific_force, self._gravity, dt, self._gqg)
+        x, P = np.empty(16), np.empty((TANGENT_LENGTH, TANGENT_LENGTH))
+        ok = ukf_kernel.predict(nominal, covariance, angular_velocity, specific_force, self._gravity, float(dt),
+                                self._gqg, self._weights, *self._series, x, P)
+        return (x, P, True) if ok else (nominal, covariance, False)
+
+    def _sigma_points(self, nominal, covariance):
+        chi = np.empty((SIGMA_COUNT, 16))
+        return chi, ukf_kernel.sigma_points(nominal, covariance, self._series[1][2], self._weights, chi)
+
+    def _unscented(self, nominal, covariance, Z, z, R, gate, chi):
+        x, P = np.empty(16), np.empty((TANGENT_LENGTH, TANGENT_LENGTH))
+        outcome, nis, worst, row = ukf_kernel.correct(
+            nominal, covariance, np.asarray(Z, dtype=float), np.asarray(z, dtype=float), np.asarray(R, dtype=float),
+            float(gate), chi, self._weights, *self._series, x, P)
+        if outcome != Outcome.ACCEPTED:
+            x, P = nominal, covariance
+        return eskf.LinearCorrection(x, P, outcome, nis, worst, row)
 
     def _hold(self, covariance, dt):
         return eskf.hold_covariance(covariance, self._gqg, dt)
@@ -272,7 +294,7 @@ class UkfEstimator(StrapdownEstimator):
         q = record.attitude
         if not (finite(record.position_world, q) and float(np.linalg.norm(q)) >= MINIMUM_SEED_QUATERNION_NORM):
             return nominal, covariance, correction_report(Source.MOCAP, Outcome.REJECTED_COVARIANCE, 6, 0.0, gate)
-        chi, _, ok = sigma_points(nominal, covariance)
+        chi, ok = self._sigma_points(nominal, covariance)
         if not ok:
             return nominal, covariance, correction_report(Source.MOCAP, Outcome.REJECTED_FACTORIZATION, 6, 0.0, gate)
         q_ref = nominal[ATTITUDE]
@@ -280,11 +302,11 @@ class UkfEstimator(StrapdownEstimator):
         z = np.concatenate([record.position_world,
                             quaternion.log(quaternion.product(quaternion.conjugate(q_ref), quaternion.normalize(q)))])
         R = _block(Sp, Sa)
-        res = correct_unscented(nominal, covariance, Z, z, R, gate, chi)
+        res = self._unscented(nominal, covariance, Z, z, R, gate, chi)
         return self._finish(nominal, covariance, res, Source.MOCAP, 6, gate)
 
     def _gps_correction(self, nominal, covariance, record, Sp, Sv, gate, mode):
-        chi, _, ok = sigma_points(nominal, covariance)
+        chi, ok = self._sigma_points(nominal, covariance)
         rows = {"joint": slice(0, 6), "position": slice(0, 3), "velocity": slice(3, 6)}[mode]
         dim = rows.stop - rows.start
         if not ok:
@@ -292,12 +314,12 @@ class UkfEstimator(StrapdownEstimator):
         Z = gps_sigma_measurements(chi)[:, rows]
         z = np.concatenate([record.position_world, record.velocity_world])[rows]
         R = _block(Sp, Sv)[rows, rows]
-        res = correct_unscented(nominal, covariance, Z, z, R, gate, chi)
+        res = self._unscented(nominal, covariance, Z, z, R, gate, chi)
         return self._finish(nominal, covariance, res, Source.GPS, dim, gate)
 
     def _correct_flow(self, nominal, covariance, record, gate, mode="flow"):
         Sv, sr = self._measurement_covariances_flow(record)
-        chi, _, ok = sigma_points(nominal, covariance)
+        chi, ok = self._sigma_points(nominal, covariance)
         if not ok:
             return nominal, covariance, correction_report(Source.OPTICAL_FLOW, Outcome.REJECTED_FACTORIZATION, 3, 0.0, gate)
         Z, usable = optical_flow_sigma_measurements(chi, self._plane)
@@ -305,7 +327,7 @@ class UkfEstimator(StrapdownEstimator):
             return nominal, covariance, correction_report(Source.OPTICAL_FLOW, Outcome.REJECTED_COVARIANCE, 3, 0.0, gate)
         z = np.array([record.velocity_body[0], record.velocity_body[1], record.ground_distance_m])
         R = eskf.optical_flow_covariance(Sv, sr)
-        res = correct_unscented(nominal, covariance, Z, z, R, gate, chi)
+        res = self._unscented(nominal, covariance, Z, z, R, gate, chi)
         return self._finish(nominal, covariance, res, Source.OPTICAL_FLOW, 3, gate)
 
     def _step(self, reset, imu, aiding):

@@ -25,6 +25,8 @@ from pydrake.systems.framework import UnrestrictedUpdateEvent, WitnessFunctionDi
 
 from geometry import checks
 
+from . import contact_kernel
+
 
 def contact_points(points_body, name: str = "points_body") -> np.ndarray:
     """``points_body`` as a read-only (n, 3) float array (m, FLU body frame)."""
@@ -105,6 +107,14 @@ def leg_forces_world(heights, velocities_world, params: LegContactParameters):
     return forces
 
 
+REACH_HORIZON_S = 0.25
+"""The longest integrator step the reach test covers (s): 50 missions' 5 ms steps; a simulation of contact
+events with a larger ``max_step_s`` must not give ``points_body`` (systems.simulation notes it)."""
+REACH_ACCELERATION_M_S2 = 50.0
+"""Bound of a contact point's vertical acceleration from forces and angular acceleration used by the reach
+test (m/s^2, about 5 g; the centripetal part is added from the state)."""
+
+
 class GroundContactEvents:
     """Touchdown and lift-off witness functions and counters for the contact points of a LeafSystem.
 
@@ -124,15 +134,27 @@ class GroundContactEvents:
     for the lowest point and for every other point already at or below the ground
     (two points crossing within one localisation), so the counts are the per-point
     witnesses' counts at a quarter of the witness evaluations in flight.
+
+    Given ``points_body`` (the same points, (n, 3) FLU body frame, m) of a system whose continuous state
+    starts with the rigid-body state, :meth:`active` offers no witness at all while no point can reach the
+    ground within :data:`REACH_HORIZON_S` (:func:`systems.contact_kernel.out_of_reach`, with
+    :data:`REACH_ACCELERATION_M_S2`): a witness that cannot trigger in the step is not evaluated, so high
+    flight costs no witness calls. The bound must cover the integrator's steps (``max_step_s`` at most
+    :data:`REACH_HORIZON_S`).
     """
 
-    def __init__(self, system, names, heights, ground_z_m: float = 0.0, declare_events: bool = True):
+    def __init__(self, system, names, heights, ground_z_m: float = 0.0, declare_events: bool = True,
+                 points_body=None):
         self.names = tuple(names)
         self.group = self.declare_counters(system, len(self.names))
         self.witnesses = []
         self.first_touchdown = None
         self._heights = heights
         self._ground = float(ground_z_m)
+        self._points = None if points_body is None else contact_points(points_body)
+        if self._points is not None and self._points.shape[0] != len(self.names):
+            raise ValueError(f"points_body must have one row per contact point ({len(self.names)}), "
+                             f"got {self._points.shape[0]}")
         if not declare_events:
             return
         n = len(self.names)
@@ -155,6 +177,10 @@ class GroundContactEvents:
     def active(self, context) -> list:
         """The witnesses that can trigger from the context's state (class docstring)."""
         if not self.witnesses:
+            return []
+        if self._points is not None and contact_kernel.out_of_reach(
+                context.get_continuous_state_vector().CopyToVector(), self._points, self._ground, REACH_HORIZON_S,
+                REACH_ACCELERATION_M_S2):
             return []
         heights = self._heights(context)
         ground = self._ground

@@ -23,7 +23,8 @@ def make_simulator(system, context=None, accuracy: float = DEFAULT_ACCURACY, max
     """A Simulator for ``system`` with an error-controlled ``integrator`` at ``accuracy`` and ``max_step_s``.
 
     Sets ``context.SetAccuracy`` and the integrator's target accuracy; ``context``
-    defaults to the system's default context. The simulator owns the context:
+    defaults to the system's default context. With contact events, ``max_step_s`` must stay at most
+    :data:`systems.contact.REACH_HORIZON_S` (0.25 s), the step their reach test covers. The simulator owns the context:
     read and change it through ``simulator.get_mutable_context()``.
     """
     accuracy = positive("accuracy", accuracy)

@@ -7,7 +7,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from geometry import quaternion
-from systems import contact
+from systems import contact, contact_kernel
 from systems import rigid_body as rb
 
 LEGS = contact.contact_points([(0.17, -0.17, -0.1), (-0.17, 0.17, -0.1), (0.17, 0.17, -0.1), (-0.17, -0.17, -0.1)])
@@ -40,18 +40,21 @@ def test_leg_force_law_never_pulls():
 class BouncingBody(LeafSystem):
     """A rigid body on four legs: the leg law plus the events, the smallest user of the module."""
 
-    def __init__(self, params, contact_params, z0):
+    def __init__(self, params, contact_params, z0, active=False, x0=None):
         super().__init__()
         self.params, self.contact_params = params, contact_params
-        self.DeclareContinuousState(BasicVector(rb.initial_state(position_world=(0, 0, z0)).tolist()), 3, 3, 7)
-        self.events = contact.GroundContactEvents(self, [f"leg{i}" for i in range(4)], self.heights)
+        x0 = rb.initial_state(position_world=(0, 0, z0)) if x0 is None else x0
+        self.DeclareContinuousState(BasicVector(list(x0)), 3, 3, 7)
+        self.events = contact.GroundContactEvents(self, [f"leg{i}" for i in range(4)], self.heights,
+                                                  points_body=LEGS if active else None)
+        self.active = active
 
     def heights(self, context):
         x = context.get_continuous_state_vector().CopyToVector()
         return contact.point_kinematics(quaternion.to_matrix(x[6:10]), x[0:3], x[3:6], x[10:13], LEGS)[0]
 
     def DoGetWitnessFunctions(self, context):
-        return self.events.witnesses
+        return self.events.active(context) if self.active else self.events.witnesses
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         x = context.get_continuous_state_vector().CopyToVector()
@@ -61,9 +64,9 @@ class BouncingBody(LeafSystem):
         derivatives.get_mutable_vector().SetFromVector(rb.state_derivative(x, F, M, self.params))
 
 
-def drop(damping, z0=1.1, t_end=3.0):
+def drop(damping, z0=1.1, t_end=3.0, active=False, x0=None):
     params = rb.RigidBodyParameters(2.0, np.diag([0.0217, 0.0217, 0.04]))
-    system = BouncingBody(params, contact.LegContactParameters(3000.0, damping, 25.0), z0)
+    system = BouncingBody(params, contact.LegContactParameters(3000.0, damping, 25.0), z0, active, x0)
     simulator = Simulator(system)
     context = simulator.get_mutable_context()
     context.SetAccuracy(1e-7)
@@ -93,6 +96,57 @@ def test_bounces_are_counted_and_localised():
     assert np.all(touchdowns >= 2)  # an underdamped gear bounces
     assert np.all((touchdowns - liftoffs >= 0) & (touchdowns - liftoffs <= 1))
     assert len(set(touchdowns.tolist())) == 1  # a level drop: the four legs together
+
+
+def test_reach_test_is_the_documented_bound():
+    rng = np.random.default_rng(4)
+    H, A = contact.REACH_HORIZON_S, contact.REACH_ACCELERATION_M_S2
+    verdicts = set()
+    for _ in range(500):
+        x = rb.initial_state(position_world=rng.normal(0, 1.5, 3), velocity_body=rng.normal(0, 3, 3),
+                             attitude=quaternion.exp(rng.normal(size=3)), angular_velocity_body=rng.normal(0, 2, 3))
+        h, vel = contact.point_kinematics(quaternion.to_matrix(x[6:10]), x[0:3], x[3:6], x[10:13], LEGS)
+        spin2 = float(x[10:13] @ x[10:13])
+        want = all(hi - 0.25 > max(0.0, -v[2]) * H + 0.5 * (A + spin2 * np.linalg.norm(r)) * H * H
+                   for hi, v, r in zip(h, vel, LEGS))
+        assert contact_kernel.out_of_reach(x, LEGS, 0.25, H, A) == want
+        verdicts.add(want)
+    assert verdicts == {True, False}
+
+
+def test_no_ballistic_point_reaches_the_ground_within_the_horizon_when_out_of_reach():
+    rng = np.random.default_rng(8)
+    t = np.linspace(0.0, contact.REACH_HORIZON_S, 201)
+    tested = 0
+    for _ in range(2000):
+        x = rb.initial_state(position_world=(0.0, 0.0, rng.uniform(0.0, 4.0)), velocity_body=rng.normal(0, 4, 3),
+                             attitude=quaternion.exp(rng.normal(size=3)))  # no spin: a ballistic fall
+        if not contact_kernel.out_of_reach(x, LEGS, 0.0, contact.REACH_HORIZON_S, contact.REACH_ACCELERATION_M_S2):
+            continue
+        tested += 1
+        h, vel = contact.point_kinematics(quaternion.to_matrix(x[6:10]), x[0:3], x[3:6], x[10:13], LEGS)
+        for hi, v in zip(h, vel):
+            assert np.all(hi + v[2] * t - 0.5 * 9.80665 * t * t > 0.0)
+    assert tested > 100
+
+
+def test_offering_no_witness_out_of_reach_finds_the_same_contacts():
+    x0 = rb.initial_state(position_world=(0.0, 0.0, 1.6), velocity_body=(0.3, -0.2, 0.5),
+                          attitude=quaternion.exp([0.05, -0.08, 0.3]), angular_velocity_body=(0.4, -0.3, 0.2))
+    full, full_context, _ = drop(damping=2.0, t_end=2.5, x0=x0)
+    lean, lean_context, _ = drop(damping=2.0, t_end=2.5, active=True, x0=x0)
+    for a, b in zip(full.events.counts(full_context), lean.events.counts(lean_context)):
+        assert a.tolist() == b.tolist()
+    assert full.events.counts(full_context)[0].sum() >= 8  # it bounced: every leg touched down at least twice
+    np.testing.assert_allclose(lean_context.get_continuous_state_vector().CopyToVector(),
+                               full_context.get_continuous_state_vector().CopyToVector(), atol=1e-6)
+    high = lean.CreateDefaultContext()
+    high.SetContinuousState(rb.initial_state(position_world=(0.0, 0.0, 3.0)))
+    assert lean.GetWitnessFunctions(high) == []  # 3 m up at rest: nothing can trigger in a step
+    high.SetContinuousState(x0)
+    assert lean.GetWitnessFunctions(high) == [lean.events.first_touchdown]  # 1.6 m: within reach
+    with pytest.raises(ValueError, match="points_body must have one row per contact point"):
+        contact.GroundContactEvents(LeafSystem(), ["a", "b"], lambda c: [0.0, 0.0], points_body=LEGS)
 
 
 def test_bad_points_and_parameters():

@@ -595,7 +595,7 @@ def QuadrotorPlant_(T):
             if self.contact_events:
                 self._events = gear_contact.GroundContactEvents(
                     self, [f"leg{i + 1}" for i in range(m)], self.leg_heights, params.ground_z_m,
-                    declare_events=T is float)
+                    declare_events=T is float, points_body=params.gear_points_m)
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.params, other.x0, other.contact_events, converter=converter)

@@ -406,11 +406,13 @@ def test_float_and_autodiff_agree_on_the_ground(gear_plant):
     u = [0.1, -0.2, 0.3, 0.8]
     ad = gear_plant.ToAutoDiffXd()
     # Only witnesses that can trigger: at rest the mains sit exactly on z = 0 (neither direction can
-    # trigger) and the tail wheel, 0.1 m up, offers its touchdown; airborne, one first-touchdown witness.
+    # trigger) and the tail wheel, 0.1 m up, offers its touchdown; airborne, one first-touchdown witness,
+    # and none at all out of reach of the ground (3 m up at rest: the reach bound is 1.6 m).
     events = gear_plant.contact_events
     assert gear_plant.GetWitnessFunctions(gear_plant.CreateDefaultContext()) == [events.witnesses[4]]  # tail
-    airborne = _context(gear_plant, rb.initial_state((0.0, 0.0, 3.0)), u)
+    airborne = _context(gear_plant, rb.initial_state((0.0, 0.0, 1.0)), u)
     assert gear_plant.GetWitnessFunctions(airborne) == [events.first_touchdown]
+    assert gear_plant.GetWitnessFunctions(_context(gear_plant, rb.initial_state((0.0, 0.0, 3.0)), u)) == []
     ctx = _context(ad, x, u)
     assert ctx.num_discrete_state_groups() == 1  # the counters exist in every instantiation
     assert len(ad.GetWitnessFunctions(ctx)) == 0  # events with Python callbacks are float-only

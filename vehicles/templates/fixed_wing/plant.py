@@ -125,7 +125,8 @@ def FixedWingPlant_(T):
                 self._height_key = None
                 self._height_value = None
                 self.contact_events = contact.GroundContactEvents(
-                    self, gear.wheel_names, self._witness_heights, 0.0, declare_events=T is float)
+                    self, gear.wheel_names, self._witness_heights, 0.0, declare_events=T is float,
+                    points_body=gear.points_body)
                 self._witnesses = list(self.contact_events.witnesses)
 
             state_only = {self.xc_ticket()}

@@ -1,0 +1,41 @@
+"""The contact events' reach test, compiled: can any contact point touch the ground within a horizon?
+
+:func:`out_of_reach` reads a rigid-body state (the 13 leading entries ``[p_world, v_body, q_wxyz,
+omega_body]``) and body points, and returns True when every point is surely above the ground for
+the next ``horizon_s``: with ``h_i`` the point's height above the ground and ``hdot_i`` its vertical
+world velocity (:func:`systems.contact.point_kinematics`),
+
+    h_i > max(0, -hdot_i) H + (A + |omega|^2 |r_i|) H^2 / 2   for every point i,
+
+where ``A`` bounds the vertical acceleration of a point from forces and angular acceleration and
+``|omega|^2 |r_i|`` its centripetal part. :class:`systems.contact.GroundContactEvents` then offers
+no witness for the step (none can trigger). Float only; numba nopython with an on-disk cache.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from .rigid_body_kernel import rotation
+
+
+@njit(cache=True)
+def out_of_reach(x, points, ground_z, horizon_s, acceleration_m_s2):
+    """True when no point of ``points`` ((n, 3), body FLU, m) can reach ``z = ground_z`` within ``horizon_s``."""
+    R = rotation(x)
+    pz = x[2]
+    u, v, w = x[3], x[4], x[5]
+    p, q, r = x[10], x[11], x[12]
+    spin2 = p * p + q * q + r * r
+    H = horizon_s
+    for i in range(points.shape[0]):
+        px, py, pzb = points[i, 0], points[i, 1], points[i, 2]
+        height = pz + R[2, 0] * px + R[2, 1] * py + R[2, 2] * pzb - ground_z
+        bx, by, bz = u + (q * pzb - r * py), v + (r * px - p * pzb), w + (p * py - q * px)
+        rate = R[2, 0] * bx + R[2, 1] * by + R[2, 2] * bz
+        reach = max(0.0, -rate) * H + 0.5 * (acceleration_m_s2 + spin2 * math.sqrt(px * px + py * py + pzb * pzb)) * H * H
+        if not height > reach:
+            return False
+    return True
