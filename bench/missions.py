@@ -10,7 +10,12 @@ same run (numba's one-time runtime initialisation, about 0.3 s per process, is d
 timer starts). When RotorPy is importable it also prints its 3 m box (SE(3) control, minimum snap,
 5 ms step) for scale; it is not a dependency. Nothing here asserts a time.
 
-    python bench/missions.py [--quick] [--only NAME] [--rounds N] [--baseline REV | --no-baseline]
+    python bench/missions.py [--quick] [--only NAME] [--rounds N] [--baseline-rounds N]
+                             [--baseline REV | --no-baseline] [--cold]
+
+``--cold`` measures the cold start instead: with an empty numba cache (``NUMBA_CACHE_DIR`` in a
+temporary folder) it flies one mission per vehicle and estimator twice in fresh processes and prints
+the wall seconds each first run (compiling the kernels it meets) adds over the second (loading them).
 
 Profile one mission with, e.g., ``pyinstrument bench/missions.py --worker . rdd2 eskf_gps 5``.
 """
@@ -27,7 +32,9 @@ import tempfile
 import time
 from pathlib import Path
 
-import _harness
+_PROCESS_START = time.perf_counter()
+
+import _harness  # noqa: E402
 
 _harness.drop_script_dir()
 
@@ -39,7 +46,7 @@ BASELINE = "8b671e0"
 def worker(tree: str, vehicle: str, name: str, duration_s: float) -> dict:
     """Fly one mission of the code in ``tree`` (this process's imports) and return its timings."""
     sys.path.insert(0, str(Path(tree).resolve()))
-    from diagrams import flight
+    from diagrams import flight  # noqa: E402 - the tree's own code
     from vehicles import missions
 
     mission = missions.mission(vehicle, name)
@@ -47,8 +54,9 @@ def worker(tree: str, vehicle: str, name: str, duration_s: float) -> dict:
     _warm_numba()
     start_cpu, start_wall = time.process_time(), time.perf_counter()
     flight.fly(mission, duration_s=duration)
-    return {"cpu_s": time.process_time() - start_cpu, "wall_s": time.perf_counter() - start_wall,
-            "simulated_s": duration}
+    end_wall = time.perf_counter()
+    return {"cpu_s": time.process_time() - start_cpu, "wall_s": end_wall - start_wall, "simulated_s": duration,
+            "process_s": end_wall - _PROCESS_START}
 
 
 def _warm_numba() -> None:
@@ -61,8 +69,8 @@ def _warm_numba() -> None:
     njit(lambda: 0)()
 
 
-def run(tree: Path, vehicle: str, name: str, duration_s: float) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(tree))
+def run(tree: Path, vehicle: str, name: str, duration_s: float, **environment) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(tree), **environment)
     out = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--worker", str(tree), vehicle, name,
                           str(duration_s)], capture_output=True, text=True, env=env, cwd=tree, check=False)
     if out.returncode != 0:
@@ -97,6 +105,24 @@ def rotorpy_box() -> str:
         return f"RotorPy: importable but its box could not run ({type(err).__name__}: {err})"
 
 
+COLD_MISSIONS = (("rdd2", "eskf_gps"), ("rdd2", "ukf_optical_flow"), ("rdd2", "truth"), ("cubs2", "pattern"))
+"""One mission per vehicle and estimator: together they meet every compiled kernel."""
+
+
+def cold_start(duration_s: float) -> None:
+    """Print what the first flights after an install (an empty numba cache) add over the next ones."""
+    total = 0.0
+    with tempfile.TemporaryDirectory(prefix="fd-numba-") as cache:
+        print(f"{'mission':<26} {'first s':>8} {'next s':>7} {'added s':>8}")
+        for vehicle, name in COLD_MISSIONS:
+            first, again = (run(ROOT, vehicle, name, duration_s, NUMBA_CACHE_DIR=cache) for _ in range(2))
+            added = first["process_s"] - again["process_s"]
+            total += added
+            print(f"{vehicle + '/' + name:<26} {first['process_s']:8.2f} {again['process_s']:7.2f} {added:8.2f}")
+    print(f"cold start: {total:.1f} s added in all (wall, whole processes; nothing is compiled on the next run "
+          f"when each 'added' is near 0 after the first mission of a kind)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="fly only the first 5 s of each mission")
@@ -104,6 +130,8 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3, help="runs per mission and tree (median; default 3)")
     parser.add_argument("--baseline", default=BASELINE, help="the commit to compare with (default %(default)s)")
     parser.add_argument("--no-baseline", action="store_true", help="measure this tree only")
+    parser.add_argument("--baseline-rounds", type=int, help="runs per mission of the baseline (default: --rounds)")
+    parser.add_argument("--cold", action="store_true", help="measure the cold start (see the module docstring)")
     parser.add_argument("--worker", nargs=4, metavar=("TREE", "VEHICLE", "MISSION", "DURATION"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
@@ -114,6 +142,9 @@ def main() -> None:
     from vehicles import missions, registry
 
     duration = 5.0 if args.quick else float("inf")
+    if args.cold:
+        cold_start(duration)
+        return
     selected = [(v, n) for v in registry.vehicles() for n in missions.missions(v) if not args.only or n == args.only]
     if not selected:
         raise SystemExit("no mission matched")
@@ -126,10 +157,12 @@ def main() -> None:
             trees["baseline"] = old
         try:
             times = {(label, v, n): [] for label in trees for v, n in selected}
-            for _ in range(args.rounds):  # interleaved: load drifts hit both trees alike
+            base_rounds = args.rounds if args.baseline_rounds is None else args.baseline_rounds
+            for r in range(max(args.rounds, base_rounds)):  # interleaved: load drifts hit both trees alike
                 for v, n in selected:
                     for label, tree in trees.items():
-                        times[(label, v, n)].append(run(tree, v, n, duration))
+                        if r < (args.rounds if label == "now" else base_rounds):
+                            times[(label, v, n)].append(run(tree, v, n, duration))
         finally:
             if "baseline" in trees:
                 subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(trees["baseline"])],

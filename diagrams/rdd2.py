@@ -13,9 +13,9 @@ One builder, :func:`build`, serves every ``multirotor`` mission of a registered 
 (RDD2's five in ``vehicles/rdd2/missions``), with that vehicle's parameters, controller and
 avionics (:mod:`vehicles.rdd2.avionics` for RDD2):
 the navigation source selects what the controller flies on (``truth``: the plant
-truth, the estimator runs unused; ``gps`` or ``optical_flow``: the estimate of the
-estimator aided by that sensor). Subsystems are named (``plant``, ``reference``,
-``controller``, ``truth``, ``imu``, ``gps``/``optical_flow``, ``estimator``). Every
+truth, the estimator runs unused on the IMU alone and no aiding sensor is built; ``gps`` or
+``optical_flow``: the estimate of the estimator aided by that sensor). Subsystems are named
+(``plant``, ``reference``, ``controller``, ``truth``, ``imu``, ``gps``/``optical_flow``, ``estimator``). Every
 mission takes off, flies the box, lands through the contact events and disarms.
 The diagram names in the issue map onto missions: ``TruthWaypointMission`` =
 ``truth``, ``WaypointMission`` = ``eskf_optical_flow``, ``GlobalWaypointMission`` =
@@ -68,7 +68,8 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
     truth = builder.AddNamedSystem("truth", TruthNavigation(period_s=None, gravity_m_s2=params.gravity_m_s2))
     aid = "optical_flow" if mission.navigation_source == "truth" else mission.navigation_source
     suite = vehicle.avionics.sensor_suite(mission, noise, seed)
-    sensors = add_sensors(builder, plant, suite, ("imu", aid))
+    # truth feedback: the estimator runs on the IMU alone, so no aiding sensor is built (nothing would read it)
+    sensors = add_sensors(builder, plant, suite, ("imu",) if mission.navigation_source == "truth" else ("imu", aid))
     start = [float(a + b) for a, b in zip(x0[:3], mission.initial_position_error_m)]
     config = vehicle.avionics.estimator_config(mission, suite, params.gravity_m_s2, start)
     estimator = builder.AddNamedSystem("estimator", StrapdownEstimatorSystem(BACKENDS[mission.estimator](config)))

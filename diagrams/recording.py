@@ -50,6 +50,8 @@ def record(simulator, probes, times, progress=None):
     data = np.empty((len(times), len(columns)))
     context = simulator.get_context()
     contexts = [p.port.get_system().GetMyContextFromRoot(context) for p in probes]
+    ends = np.cumsum([1] + [len(p.columns) for p in probes]).tolist()
+    slots = [(p.port, c, a, b) for p, c, a, b in zip(probes, contexts, ends[:-1], ends[1:])]
     every = max(1, len(times) // 100)
     interrupted = []
     held = threading.current_thread() is threading.main_thread()
@@ -59,10 +61,10 @@ def record(simulator, probes, times, progress=None):
             if t > context.get_time():
                 simulator.AdvanceTo(t)
             simulator.AdvancePendingEvents()
-            row = [t]
-            for p, c in zip(probes, contexts):
-                row.extend(p.port.Eval(c))
-            data[k] = row
+            row = data[k]
+            row[0] = t
+            for port, c, a, b in slots:
+                row[a:b] = port.Eval(c)
             if interrupted:
                 raise KeyboardInterrupt
             if progress is not None and (k % every == 0 or k == len(times) - 1):

@@ -371,22 +371,24 @@ def gps_prediction(nominal) -> np.ndarray:
     return np.concatenate([x[POSITION], x[VELOCITY]])
 
 
+def _body_residual(R, estimate, measured) -> np.ndarray:
+    """``R^T (m - estimate)``; NaN when the measurement is not finite."""
+    m = np.asarray(measured, dtype=float)
+    if not finite(m):
+        return _NAN3.copy()
+    return R.T @ (m - estimate)
+
+
 def gps_position_residual(nominal, position_world) -> np.ndarray:
     """``R_hat^T (p_m - p_hat)`` (body axes); NaN when the measurement is not finite."""
     x = np.asarray(nominal, dtype=float)
-    p = np.asarray(position_world, dtype=float)
-    if not finite(p):
-        return _NAN3.copy()
-    return _attitude_matrix(x).T @ (p - x[POSITION])
+    return _body_residual(_attitude_matrix(x), x[POSITION], position_world)
 
 
 def gps_velocity_residual(nominal, velocity_world) -> np.ndarray:
     """``R_hat^T (v_m - v_hat)`` (body axes); NaN when the measurement is not finite."""
     x = np.asarray(nominal, dtype=float)
-    v = np.asarray(velocity_world, dtype=float)
-    if not finite(v):
-        return _NAN3.copy()
-    return _attitude_matrix(x).T @ (v - x[VELOCITY])
+    return _body_residual(_attitude_matrix(x), x[VELOCITY], velocity_world)
 
 
 def gps_position_jacobian() -> np.ndarray:
@@ -420,17 +422,19 @@ def gps_measurement(nominal, position_world, velocity_world, position_covariance
     x = np.asarray(nominal, dtype=float)
     R = _attitude_matrix(x)
     if mode == "position":
-        return Measurement(gps_position_residual(x, position_world), _H_GPS_POSITION,
+        return Measurement(_body_residual(R, x[POSITION], position_world), _H_GPS_POSITION,
                            _rotate_covariance(R, position_covariance_world))
     if mode == "velocity":
-        return Measurement(gps_velocity_residual(x, velocity_world), _H_GPS_VELOCITY,
+        return Measurement(_body_residual(R, x[VELOCITY], velocity_world), _H_GPS_VELOCITY,
                            _rotate_covariance(R, velocity_covariance_world))
     if mode != "joint":
         raise ValueError(f"mode must be 'joint', 'position' or 'velocity', got {mode!r}")
     cov = np.zeros((6, 6))
     cov[:3, :3] = _rotate_covariance(R, position_covariance_world)
     cov[3:, 3:] = _rotate_covariance(R, velocity_covariance_world)
-    r = np.concatenate([gps_position_residual(x, position_world), gps_velocity_residual(x, velocity_world)])
+    r = np.empty(6)
+    r[:3] = _body_residual(R, x[POSITION], position_world)
+    r[3:] = _body_residual(R, x[VELOCITY], velocity_world)
     return Measurement(r, _H_GPS, cov)
 
 

@@ -137,9 +137,19 @@ def _default(kind, f: Field):
     return tuple([kind()] * f.size)
 
 
+_SCALARS = frozenset(name for name, _, f in _STATUS_FIELDS if f.size == 1)
+
+
 def _to_vector(self) -> np.ndarray:
-    """The packed :data:`ESTIMATOR_STATUS`."""
-    return np.array([float(v) for name, _, _ in _STATUS_FIELDS for v in np.ravel(getattr(self, name))])
+    """The packed :data:`ESTIMATOR_STATUS` (scalar fields as one entry, tuples entry by entry)."""
+    out = []
+    for name, _, _ in _STATUS_FIELDS:
+        v = getattr(self, name)
+        if name in _SCALARS:
+            out.append(v)
+        else:
+            out.extend(v)
+    return np.array(out, dtype=float)
 
 
 def _from_vector(cls, vector):
