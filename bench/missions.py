@@ -157,12 +157,18 @@ def main() -> None:
             trees["baseline"] = old
         try:
             times = {(label, v, n): [] for label in trees for v, n in selected}
+            missing = set()
             base_rounds = args.rounds if args.baseline_rounds is None else args.baseline_rounds
             for r in range(max(args.rounds, base_rounds)):  # interleaved: load drifts hit both trees alike
                 for v, n in selected:
                     for label, tree in trees.items():
-                        if r < (args.rounds if label == "now" else base_rounds):
-                            times[(label, v, n)].append(run(tree, v, n, duration))
+                        if r < (args.rounds if label == "now" else base_rounds) and (label, v, n) not in missing:
+                            try:
+                                times[(label, v, n)].append(run(tree, v, n, duration))
+                            except SystemExit:
+                                if label == "now":
+                                    raise
+                                missing.add((label, v, n))  # a mission the baseline does not have
         finally:
             if "baseline" in trees:
                 subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(trees["baseline"])],
@@ -175,9 +181,11 @@ def main() -> None:
         wall = statistics.median(r["wall_s"] for r in now)
         sim = now[0]["simulated_s"]
         line = f"{v + '/' + n:<26} {sim:6.1f} {cpu:7.2f} {wall:7.2f} {sim / cpu:6.2f}"
-        if not args.no_baseline:
+        if not args.no_baseline and times[("baseline", v, n)]:
             base = statistics.median(r["cpu_s"] for r in times[("baseline", v, n)])
             line += f" {sim / base:9.2f} {base / cpu:9.2f}"
+        elif not args.no_baseline:
+            line += f" {'-':>9} {'-':>9}"
         print(line)
     print(rotorpy_box())
 

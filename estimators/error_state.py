@@ -72,7 +72,7 @@ EXTENDED_POSE = se23.over(rotations.QUATERNION)
 def finite(*arrays) -> bool:
     """Every entry of every array below :data:`FINITE_LIMIT` in magnitude."""
     for a in arrays:
-        if not bool(np.all(np.abs(a) < FINITE_LIMIT)):
+        if not bool((np.abs(a) < FINITE_LIMIT).all()):
             return False
     return True
 
@@ -94,7 +94,7 @@ def nominal_vector(position_world, velocity_world, attitude, gyroscope_bias_body
 
 def nominal_finite(nominal) -> bool:
     """``nominalStateFinite``: every entry of p, v, q below 1e30 in magnitude."""
-    return bool(np.all(np.abs(nominal[:10]) < FINITE_LIMIT))
+    return bool((np.abs(nominal[:10]) < FINITE_LIMIT).all())
 
 
 def extended_pose(nominal) -> tuple:
@@ -144,11 +144,11 @@ def range_to_plane(position_world, attitude, normal_world=(0.0, 0.0, 1.0), offse
 def covariance_usable(R) -> bool:
     """Measurement covariance admission: every diagonal in (0, 1e30) and every entry below 1e30 in magnitude."""
     d = np.diagonal(R)
-    return bool(np.all(d > 0.0) and np.all(d < FINITE_LIMIT) and np.all(np.abs(R) < FINITE_LIMIT))
+    return bool((d > 0.0).all() and (d < FINITE_LIMIT).all() and (np.abs(R) < FINITE_LIMIT).all())
 
 
 def residual_finite(r) -> bool:
-    return bool(np.all(np.abs(r) < FINITE_LIMIT))
+    return bool((np.abs(r) < FINITE_LIMIT).all())
 
 
 def gate_passes(nis: float, dof: int, gate: float) -> bool:

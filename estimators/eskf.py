@@ -235,7 +235,7 @@ def limit_covariance(covariance, bounds) -> np.ndarray:
     P = np.asarray(covariance, dtype=float)
     b = np.asarray(bounds, dtype=float)
     d = np.diagonal(P)
-    if not np.any(d > b):
+    if not (d > b).any():
         return P
     D = np.sqrt(b / np.maximum(d, b))
     return linalg.symmetrize(P * np.outer(D, D))
@@ -264,7 +264,7 @@ largest normalised innovation ``|r_i| / sqrt(S_ii)`` with its row (0 when the in
 def largest_normalized_residual(residual, innovation_covariance):
     """``(max_i |r_i| / sqrt(S_ii), argmax)`` of an innovation and its covariance (``(0, 0)`` if ``S_ii <= 0``)."""
     d = np.diagonal(innovation_covariance)
-    if not np.all(d > 0.0):
+    if not (d > 0.0).all():
         return 0.0, 0
     z = np.abs(np.asarray(residual, dtype=float)) / np.sqrt(d)
     i = int(np.argmax(z))

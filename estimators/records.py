@@ -30,6 +30,7 @@ entry, and the correction method in each filter.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import KW_ONLY, dataclass, field, fields
 from enum import IntEnum
@@ -95,16 +96,15 @@ def _flags(record, *names):
         checks.store(record, n, flag)
 
 
+@functools.cache
+def _numeric_fields(cls) -> tuple:
+    return tuple(f.name for f in fields(cls) if f.name not in ("valid", "fresh", "position_valid", "velocity_valid"))
+
+
 def _non_finite(record) -> tuple:
     """Names of the numeric fields of ``record`` holding an entry not below 1e30 in magnitude (NaN, Inf)."""
-    out = []
-    for f in fields(record):
-        if f.name in ("valid", "fresh", "position_valid", "velocity_valid"):
-            continue
-        v = getattr(record, f.name)
-        if not bool(np.all(np.abs(v) < FINITE_LIMIT)):
-            out.append(f.name)
-    return tuple(out)
+    return tuple(name for name in _numeric_fields(type(record))
+                 if not bool((np.abs(getattr(record, name)) < FINITE_LIMIT).all()))
 
 
 def _zeros(n):
