@@ -29,7 +29,9 @@ group-affinity, so ``A`` depends on the state through ``omega`` and ``f``.
 functions: admission, stale timers, anchor latch, the recovery ladder
 (inflation, anchor exclusivity), initialisation with seeding, prediction or
 covariance hold, variance limits, at most one correction (mocap, GPS joint,
-GPS position, GPS velocity, optical flow), the rejection clock, publication.
+GPS position, GPS velocity, optical flow), the rejection clock, publication. Its float
+prediction and correction run the compiled :mod:`estimators.eskf_kernel` (the same
+arithmetic as :func:`predict` and :func:`correct_linear`, tested against them).
 """
 
 from __future__ import annotations

@@ -25,7 +25,8 @@ one Cholesky solve for ``K`` and the NIS, the gate, the 0.15 rad trust region,
 ``P <- sym(P - K P_xz^T - P_xz K^T + K S K^T)`` and the reset ``J_r P J_r^T``.
 
 The 31 points are propagated, measured and averaged as one batch
-(:mod:`estimators._manifold`). The attitude spread of the outer points is
+(:mod:`estimators._manifold`); :class:`UkfEstimator` runs the compiled
+:mod:`estimators.ukf_kernel` (the same arithmetic, tested against these functions). The attitude spread of the outer points is
 ``sqrt(15) sigma_att``; it must stay below pi (attitude variances below about
 0.66 rad^2) for the tangent mean to be meaningful.
 """
