@@ -18,7 +18,7 @@ from enum import IntEnum
 import numpy as np
 
 from geometry import quaternion
-from systems import avionics
+from systems import avionics, navigation_kernel
 from systems.layouts import Field, VectorLayout
 
 from .error_state import (
@@ -278,5 +278,7 @@ def navigation_estimate(nominal, angular_velocity_measured, specific_force_measu
                                             np.zeros(3), valid=False, sequence=sequence)
     R = quaternion.to_matrix(x[ATTITUDE])
     a = R @ f + np.asarray(gravity_world, dtype=float)
-    return avionics.navigation_estimate(timestamp_s, x[POSITION], x[VELOCITY], a, x[ATTITUDE], w,
-                                        valid=valid, sequence=sequence)
+    out = np.empty(avionics.NAVIGATION_ESTIMATE.size)  # avionics.navigation_estimate, compiled
+    navigation_kernel.record(float(timestamp_s), 1.0 if valid else 0.0, float(sequence), x[POSITION], x[VELOCITY], a,
+                             x[ATTITUDE], w, out)
+    return out

@@ -6,6 +6,8 @@ same arithmetic as the generic function (a test compares the two on random state
 the unit quaternion and its rows for the world velocity and acceleration, then the record's
 canonical quaternion (``w >= 0``), its raw Hamilton matrix, the B321 angles (Shoemake's
 extraction with the gimbal-lock rule of :mod:`geometry.euler`) and the world angular velocity.
+:func:`record` is the same record of :func:`systems.avionics.navigation_estimate` from its parts (the
+estimators publish through it).
 """
 
 from __future__ import annotations
@@ -38,6 +40,23 @@ def truth_navigation(t, x, f, gravity, sequence, out):
     out[10] = u10 * f[0] + u11 * f[1] + u12 * f[2]
     out[11] = u20 * f[0] + u21 * f[1] + u22 * f[2] - gravity
 
+    _attitude(w, a, b, c, x[10], x[11], x[12], out)
+
+
+@njit(cache=True)
+def record(t, valid, sequence, p, v, acceleration, q, omega, out):
+    """The 34-entry record of :func:`systems.avionics.navigation_estimate` (position, velocity and acceleration
+    in the world, quaternion ``q`` (normalised and made canonical here), body rates ``omega``) into ``out``."""
+    out[0], out[1], out[2] = t, valid, sequence
+    for i in range(3):
+        out[3 + i], out[6 + i], out[9 + i] = p[i], v[i], acceleration[i]
+    _attitude(q[0], q[1], q[2], q[3], omega[0], omega[1], omega[2], out)
+
+
+@njit(cache=True)
+def _attitude(w, a, b, c, p, q, r, out):
+    """Entries 12-33: the canonical unit quaternion, its raw Hamilton matrix, the B321 angles (roll, pitch,
+    yaw), the body rates ``(p, q, r)`` and their world components."""
     n = math.sqrt(w * w + a * a + b * b + c * c)
     w, a, b, c = w / n, a / n, b / n, c / n
     if w < 0:
@@ -60,7 +79,6 @@ def truth_navigation(t, x, f, gravity, sequence, out):
         pitch = math.atan2(-r20, c2)
         yaw = 0.0 * roll
     out[25], out[26], out[27] = roll, pitch, yaw
-    p, q, r = x[10], x[11], x[12]
     out[28], out[29], out[30] = p, q, r
     out[31] = r00 * p + r01 * q + r02 * r
     out[32] = r10 * p + r11 * q + r12 * r

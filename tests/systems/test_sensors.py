@@ -639,3 +639,20 @@ def test_compiled_truth_navigation_reproduces_the_generic_record():
         f = rng.normal(size=3) * 5
         navigation_kernel.truth_navigation(1.5, x, f, 9.80665, 7.0, out)
         np.testing.assert_allclose(out, truth_navigation(1.5, x, f, 9.80665, 7), rtol=1e-12, atol=1e-12)
+
+
+def test_compiled_navigation_record_reproduces_the_generic_record():
+    """systems.navigation_kernel.record against systems.avionics.navigation_estimate (non-unit quaternions of
+    both signs, the gimbal-lock branch of the B321 angles included)."""
+    from systems import navigation_kernel
+
+    rng = np.random.default_rng(6)
+    out = np.empty(avionics.NAVIGATION_ESTIMATE.size)
+    quaternions = [rng.normal(size=4) * rng.uniform(0.5, 2.0) for _ in range(300)]
+    quaternions.append(np.array([-np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0]))
+    for k, q in enumerate(quaternions):
+        p, v, a, w = (rng.normal(size=3) * 3 for _ in range(4))
+        valid = k % 2 == 0
+        navigation_kernel.record(2.5, 1.0 if valid else 0.0, float(k), p, v, a, q, w, out)
+        want = avionics.navigation_estimate(2.5, p, v, a, q, w, valid=valid, sequence=k)
+        np.testing.assert_allclose(out, want, rtol=1e-12, atol=1e-12)
