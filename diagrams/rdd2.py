@@ -13,9 +13,9 @@ One builder, :func:`build`, serves every ``multirotor`` mission of a registered 
 (RDD2's five in ``vehicles/rdd2/missions``), with that vehicle's parameters, controller and
 avionics (:mod:`vehicles.rdd2.avionics` for RDD2):
 the navigation source selects what the controller flies on (``truth``: the plant
-truth, the estimator runs unused on the IMU alone and no aiding sensor is built; ``gps`` or
-``optical_flow``: the estimate of the estimator aided by that sensor). Subsystems are named
-(``plant``, ``reference``, ``controller``, ``truth``, ``imu``, ``gps``/``optical_flow``, ``estimator``). Every
+truth, the estimator runs unused; ``gps`` or ``optical_flow``: the estimate of the
+estimator aided by that sensor). Subsystems are named (``plant``, ``reference``,
+``controller``, ``truth``, ``imu``, ``gps``/``optical_flow``, ``estimator``). Every
 mission takes off, flies the box, lands through the contact events and disarms.
 The diagram names in the issue map onto missions: ``TruthWaypointMission`` =
 ``truth``, ``WaypointMission`` = ``eskf_optical_flow``, ``GlobalWaypointMission`` =
