@@ -78,7 +78,8 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
     truth = builder.AddNamedSystem("truth", TruthNavigation(period_s=None, gravity_m_s2=params.gravity_m_s2))
     aid = "optical_flow" if mission.navigation_source == "truth" else mission.navigation_source
     suite = vehicle.avionics.sensor_suite(mission, noise, seed)
-    sensors = add_sensors(builder, plant, suite, ("imu", aid))
+    # truth feedback: the estimator runs on the IMU alone, so no aiding sensor is built (nothing would read it)
+    sensors = add_sensors(builder, plant, suite, ("imu",) if mission.navigation_source == "truth" else ("imu", aid))
     start = [float(a + b) for a, b in zip(x0[:3], mission.initial_position_error_m)]
     config = vehicle.avionics.estimator_config(mission, suite, params.gravity_m_s2, start, attitude)
     estimator = builder.AddNamedSystem("estimator", StrapdownEstimatorSystem(BACKENDS[mission.estimator](config)))

@@ -29,7 +29,9 @@ group-affinity, so ``A`` depends on the state through ``omega`` and ``f``.
 functions: admission, stale timers, anchor latch, the recovery ladder
 (inflation, anchor exclusivity), initialisation with seeding, prediction or
 covariance hold, variance limits, at most one correction (mocap, GPS joint,
-GPS position, GPS velocity, optical flow), the rejection clock, publication.
+GPS position, GPS velocity, optical flow), the rejection clock, publication. Its float
+prediction and correction run the compiled :mod:`estimators.eskf_kernel` (the same
+arithmetic as :func:`predict` and :func:`correct_linear`, tested against them).
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ import numpy as np
 
 from geometry import checks, linalg, quaternion, se23, so3
 
+from . import eskf_kernel
 from .config import EstimatorConfig, ProcessNoise, TerrainPlane
 from .error_state import (
     ACCEL_BIAS,
@@ -234,7 +237,7 @@ def limit_covariance(covariance, bounds) -> np.ndarray:
     P = np.asarray(covariance, dtype=float)
     b = np.asarray(bounds, dtype=float)
     d = np.diagonal(P)
-    if not np.any(d > b):
+    if not (d > b).any():
         return P
     D = np.sqrt(b / np.maximum(d, b))
     return linalg.symmetrize(P * np.outer(D, D))
@@ -263,7 +266,7 @@ largest normalised innovation ``|r_i| / sqrt(S_ii)`` with its row (0 when the in
 def largest_normalized_residual(residual, innovation_covariance):
     """``(max_i |r_i| / sqrt(S_ii), argmax)`` of an innovation and its covariance (``(0, 0)`` if ``S_ii <= 0``)."""
     d = np.diagonal(innovation_covariance)
-    if not np.all(d > 0.0):
+    if not (d > 0.0).all():
         return 0.0, 0
     z = np.abs(np.asarray(residual, dtype=float)) / np.sqrt(d)
     i = int(np.argmax(z))
@@ -370,22 +373,24 @@ def gps_prediction(nominal) -> np.ndarray:
     return np.concatenate([x[POSITION], x[VELOCITY]])
 
 
+def _body_residual(R, estimate, measured) -> np.ndarray:
+    """``R^T (m - estimate)``; NaN when the measurement is not finite."""
+    m = np.asarray(measured, dtype=float)
+    if not finite(m):
+        return _NAN3.copy()
+    return R.T @ (m - estimate)
+
+
 def gps_position_residual(nominal, position_world) -> np.ndarray:
     """``R_hat^T (p_m - p_hat)`` (body axes); NaN when the measurement is not finite."""
     x = np.asarray(nominal, dtype=float)
-    p = np.asarray(position_world, dtype=float)
-    if not finite(p):
-        return _NAN3.copy()
-    return _attitude_matrix(x).T @ (p - x[POSITION])
+    return _body_residual(_attitude_matrix(x), x[POSITION], position_world)
 
 
 def gps_velocity_residual(nominal, velocity_world) -> np.ndarray:
     """``R_hat^T (v_m - v_hat)`` (body axes); NaN when the measurement is not finite."""
     x = np.asarray(nominal, dtype=float)
-    v = np.asarray(velocity_world, dtype=float)
-    if not finite(v):
-        return _NAN3.copy()
-    return _attitude_matrix(x).T @ (v - x[VELOCITY])
+    return _body_residual(_attitude_matrix(x), x[VELOCITY], velocity_world)
 
 
 def gps_position_jacobian() -> np.ndarray:
@@ -419,17 +424,19 @@ def gps_measurement(nominal, position_world, velocity_world, position_covariance
     x = np.asarray(nominal, dtype=float)
     R = _attitude_matrix(x)
     if mode == "position":
-        return Measurement(gps_position_residual(x, position_world), _H_GPS_POSITION,
+        return Measurement(_body_residual(R, x[POSITION], position_world), _H_GPS_POSITION,
                            _rotate_covariance(R, position_covariance_world))
     if mode == "velocity":
-        return Measurement(gps_velocity_residual(x, velocity_world), _H_GPS_VELOCITY,
+        return Measurement(_body_residual(R, x[VELOCITY], velocity_world), _H_GPS_VELOCITY,
                            _rotate_covariance(R, velocity_covariance_world))
     if mode != "joint":
         raise ValueError(f"mode must be 'joint', 'position' or 'velocity', got {mode!r}")
     cov = np.zeros((6, 6))
     cov[:3, :3] = _rotate_covariance(R, position_covariance_world)
     cov[3:, 3:] = _rotate_covariance(R, velocity_covariance_world)
-    r = np.concatenate([gps_position_residual(x, position_world), gps_velocity_residual(x, velocity_world)])
+    r = np.empty(6)
+    r[:3] = _body_residual(R, x[POSITION], position_world)
+    r[3:] = _body_residual(R, x[VELOCITY], velocity_world)
     return Measurement(r, _H_GPS, cov)
 
 
@@ -561,6 +568,8 @@ class EskfEstimator(StrapdownEstimator):
         super().__init__(config)
         c = self.config
         self._gqg = checks.readonly(input_noise_covariance(c.process_noise))
+        self._gravity = np.array(self._gravity, dtype=float)
+        self._series = eskf_kernel.pack()
         T = self.sample_period_s
         A0 = continuous_transition(np.zeros(3), np.zeros(3))
         Phi0, Phi0_half = _transitions(A0, T)
@@ -577,7 +586,10 @@ class EskfEstimator(StrapdownEstimator):
     # -- filter operations --
 
     def _predict(self, nominal, covariance, angular_velocity, specific_force, dt):
-        x, P = predict(nominal, covariance, angular_velocity, specific_force, self._gravity, dt, self._gqg)
+        # the compiled predict (estimators.eskf_kernel: the same arithmetic as predict, tested against it)
+        x, P = np.empty(16), np.empty((TANGENT_LENGTH, TANGENT_LENGTH))
+        eskf_kernel.predict(nominal, covariance, angular_velocity, specific_force, self._gravity, float(dt),
+                            self._gqg, *self._series, x, P)
         return x, P, True
 
     def _hold(self, covariance, dt):
@@ -585,10 +597,15 @@ class EskfEstimator(StrapdownEstimator):
         return hold_covariance(covariance, self._gqg, dt, cached)
 
     def _apply(self, nominal, covariance, meas: Measurement, source: int, gate: float):
-        res = correct_linear(nominal, covariance, meas.residual, meas.jacobian, meas.covariance, gate)
+        # the compiled correct_linear (estimators.eskf_kernel, tested against it); a rejection keeps the inputs
+        x, P = np.empty(16), np.empty((TANGENT_LENGTH, TANGENT_LENGTH))
+        outcome, nis, worst, row = eskf_kernel.correct(
+            nominal, covariance, np.asarray(meas.residual, dtype=float), np.asarray(meas.jacobian, dtype=float),
+            np.asarray(meas.covariance, dtype=float), float(gate), *self._series, x, P)
+        if outcome != Outcome.ACCEPTED:
+            x, P = nominal, covariance
         dim = meas.residual.shape[0]
-        return res.nominal, res.covariance, correction_report(source, res.outcome, dim, res.nis, gate,
-                                                              res.largest_residual, res.largest_residual_row)
+        return x, P, correction_report(source, outcome, dim, nis, gate, worst, row)
 
     def _correct_mocap(self, nominal, covariance, record, gate, mode="pose"):
         Sp, Sa = self._measurement_covariances_mocap(record)
