@@ -1,4 +1,8 @@
-"""The contact events' reach test, compiled: can any contact point touch the ground within a horizon?
+"""The contact events' compiled float helpers: the contact points' heights, and the reach test (can any
+contact point touch the ground within a horizon?).
+
+:func:`point_heights` gives ``h_i = p_z + (R r_i)_z`` (the heights of
+:func:`systems.contact.point_kinematics`) from the state's quaternion directly, for the witnesses.
 
 :func:`out_of_reach` reads a rigid-body state (the 13 leading entries ``[p_world, v_body, q_wxyz,
 omega_body]``) and body points, and returns True when every point is surely above the ground for
@@ -16,9 +20,25 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from .rigid_body_kernel import rotation
+
+
+@njit(cache=True)
+def point_heights(x, points, out=None):
+    """The heights ``p_z + (R r_i)_z`` (m, world z) of ``points`` ((n, 3), body FLU, m) at the rigid-body state
+    ``x`` (``[p_world, v_body, q_wxyz, ...]``) into ``out``; returns it."""
+    if out is None:
+        out = np.empty(points.shape[0])
+    qw, qx, qy, qz = x[6], x[7], x[8], x[9]
+    r20 = 2 * (qx * qz - qw * qy)
+    r21 = 2 * (qy * qz + qw * qx)
+    r22 = qw * qw - qx * qx - qy * qy + qz * qz
+    for i in range(points.shape[0]):
+        out[i] = x[2] + r20 * points[i, 0] + r21 * points[i, 1] + r22 * points[i, 2]
+    return out
 
 
 @njit(cache=True)

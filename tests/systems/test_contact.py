@@ -28,6 +28,16 @@ def test_point_kinematics_and_body_wrench_against_numpy():
     np.testing.assert_allclose(M, sum(np.cross(r, R.T @ f) for r, f in zip(LEGS, forces)), atol=1e-14)
 
 
+def test_compiled_point_heights_are_the_generic_heights():
+    rng = np.random.default_rng(3)
+    points = rng.normal(size=(5, 3))
+    for _ in range(50):
+        x = np.zeros(13)
+        x[0:3], x[6:10] = rng.normal(scale=10.0, size=3), quaternion.exp(rng.normal(size=3))
+        h, _ = contact.point_kinematics(quaternion.to_matrix(x[6:10]), x[0:3], (0.0,) * 3, (0.0,) * 3, points)
+        np.testing.assert_allclose(contact_kernel.point_heights(x, points), h, rtol=1e-12, atol=1e-12)
+
+
 def test_leg_force_law_never_pulls():
     params = contact.LegContactParameters(3000.0, 150.0, 25.0)
     forces = contact.leg_forces_world([0.1, -0.01, -0.01, -0.001], [(1, 2, -1), (1, 2, -1), (0.5, 0, 2.0), (0, 0, 0)], params)

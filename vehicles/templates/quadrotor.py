@@ -30,6 +30,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from geometry import quaternion
 from geometry.checks import nonnegative, positive, real
 from systems import contact as gear_contact
+from systems import contact_kernel
 from systems import rigid_body as rb
 from systems import rigid_body_kernel
 from systems.avionics import rotor_command_layout
@@ -466,7 +467,7 @@ def _compiled_loads(x: np.ndarray, kernel, wind=STILL_AIR) -> Loads:
     scalars, rotor_moment, gear, _ = kernel
     force, moment, leg_forces = np.empty(3), np.empty(3), np.empty((gear.shape[0], 3))
     R = quadrotor_kernel.loads(x, wind, scalars, rotor_moment, gear, force, moment, leg_forces)
-    heights = quadrotor_kernel.gear_heights(x, gear, np.empty(gear.shape[0]))
+    heights = contact_kernel.point_heights(x, gear, np.empty(gear.shape[0]))
     return Loads(x.tolist(), R.tolist(), heights.tolist(), [tuple(f) for f in leg_forces.tolist()], force.tolist(),
                  moment.tolist())
 
@@ -646,7 +647,7 @@ def QuadrotorPlant_(T):
 
         def _calc_heights(self, context, value):
             x = context.get_continuous_state_vector().CopyToVector()
-            value.set_value(quadrotor_kernel.gear_heights(x, self._kernel[2]).tolist())
+            value.set_value(contact_kernel.point_heights(x, self._kernel[2]).tolist())
 
         def leg_heights(self, context) -> list:
             """Gear-point heights (m, world z) at the context's state (cached: the witnesses share them)."""

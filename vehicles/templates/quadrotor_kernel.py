@@ -135,17 +135,3 @@ def derivative(x, command, wind, s, rotor_moment, gear, rb, out):
         e = wc - x[13 + i] * omega_max
         root = math.sqrt(e * e + s2)
         out[13 + i] = (a + b * e / root) * e / omega_max
-
-
-@njit(cache=True)
-def gear_heights(x, gear, out=None):
-    """The gear points' heights ``p_z + (R r_i)_z`` (m, world z) at state ``x`` into ``out`` (m); returns it."""
-    if out is None:
-        out = np.empty(gear.shape[0])
-    qw, qx, qy, qz = x[6], x[7], x[8], x[9]
-    r20 = 2 * (qx * qz - qw * qy)
-    r21 = 2 * (qy * qz + qw * qx)
-    r22 = qw * qw - qx * qx - qy * qy + qz * qz
-    for i in range(gear.shape[0]):
-        out[i] = x[2] + r20 * gear[i, 0] + r21 * gear[i, 1] + r22 * gear[i, 2]
-    return out

@@ -12,6 +12,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from systems import contact_kernel
 from vehicles.rdd2.params import RDD2
 from vehicles.templates import quadrotor as qt
 from vehicles.templates import quadrotor_kernel as kernel
@@ -47,7 +48,7 @@ def test_kernels_reproduce_the_generic_functions(params):
         kernel.derivative(x, u, wind, *packed, out)
         np.testing.assert_allclose(out, want, rtol=1e-12, atol=1e-12 * np.max(np.abs(want)))
         ld = qt.loads(x, params, wind)
-        np.testing.assert_allclose(kernel.gear_heights(x, packed[2]), ld.heights, rtol=1e-13, atol=1e-15)
+        np.testing.assert_allclose(contact_kernel.point_heights(x, packed[2]), ld.heights, rtol=1e-13, atol=1e-15)
         compiled = qt._compiled_loads(x, packed, wind)
         np.testing.assert_allclose(compiled.force_body, ld.force_body, rtol=1e-12, atol=1e-9)
         np.testing.assert_allclose(compiled.moment_body, ld.moment_body, rtol=1e-12, atol=1e-9)

@@ -10,6 +10,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from geometry import quaternion
 from geometry._scalar import unit_quaternion, vector
 from systems import contact
+from systems import contact_kernel
 from systems import rigid_body as rb
 from systems import rigid_body_kernel
 from systems.wind import WIND_WORLD
@@ -136,6 +137,7 @@ def FixedWingPlant_(T):
             if self.params.has_gear:
                 self._height_key = None
                 self._height_value = None
+                self._gear_points = np.array(gear.points_body, dtype=float)  # contiguous float for the kernel
                 self.contact_events = contact.GroundContactEvents(
                     self, gear.wheel_names, self._witness_heights, 0.0, declare_events=T is float,
                     points_body=gear.points_body)
@@ -166,9 +168,9 @@ def FixedWingPlant_(T):
             s = context.get_continuous_state_vector().CopyToVector()
             key = (s[2], s[6], s[7], s[8], s[9])
             if key != self._height_key:
-                heights, _ = contact.point_kinematics(
-                    quaternion.to_matrix(s[6:10]), s[0:3].tolist(), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
-                    self.params.gear.points_body)
+                heights = contact_kernel.point_heights(s, self._gear_points).tolist() if T is float else \
+                    contact.point_kinematics(quaternion.to_matrix(s[6:10]), s[0:3].tolist(), (0.0, 0.0, 0.0),
+                                             (0.0, 0.0, 0.0), self.params.gear.points_body)[0]
                 self._height_key, self._height_value = key, heights
             return self._height_value
 
