@@ -143,7 +143,7 @@ PATH_FOLLOWING = PathFollowingParameters(
     bank_trim_gain_1_s=2.0,
     bank_trim_limit_rad=0.2,
     turn_yaw_gain_s=2.0,
-    gravity_m_s2=9.81,
+    gravity_m_s2=VEHICLE.gravity_m_s2,
 )
 """The CUBS2 path follower: k_chi 1.6 1/s and d_ct 6 m give, at 4.5 m/s, a cross-track natural frequency
 sqrt(1.6 x 4.5 / 6) = 1.10 rad/s with damping 0.73, below the bank loop's measured response (bank trim
