@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.framework import UnrestrictedUpdateEvent, WitnessFunctionDirection
+from pydrake.systems.framework import EventStatus, UnrestrictedUpdateEvent, WitnessFunctionDirection
 
 from geometry import checks
 
@@ -107,6 +107,11 @@ def leg_forces_world(heights, velocities_world, params: LegContactParameters):
     return forces
 
 
+def _refresh_witnesses(context, state) -> EventStatus:
+    """An unrestricted update that changes nothing: after it Drake asks again which witnesses are active."""
+    return EventStatus.Succeeded()
+
+
 REACH_HORIZON_S = 0.25
 """The longest integrator step the reach test covers (s): 50 missions' 5 ms steps; a simulation of contact
 events with a larger ``max_step_s`` must not give ``points_body`` (systems.simulation notes it)."""
@@ -128,12 +133,19 @@ class GroundContactEvents:
 
     :meth:`active` offers, of the ``2 n`` per-point witnesses, only those that can
     trigger (a touchdown witness from a point above ground, a lift-off witness from
-    one below: Drake's own trigger rule), and while every point is above ground one
+    one below: Drake's own trigger rule); while every point is above ground, one
     :attr:`first_touchdown` witness instead of ``n``: ``min_i h_i - ground``, continuous,
-    crossing zero exactly when the first point touches. Its event counts a touchdown
-    for the lowest point and for every other point already at or below the ground
+    crossing zero exactly when the first point touches; and while every point is below
+    it (resting on the gear), one :attr:`first_liftoff` witness: ``max_i h_i - ground``,
+    crossing zero when the first point leaves. Their events count a touchdown (lift-off)
+    for the lowest (highest) point and for every other point already across the ground
     (two points crossing within one localisation), so the counts are the per-point
-    witnesses' counts at a quarter of the witness evaluations in flight.
+    witnesses' counts at a quarter of the witness evaluations in flight and at rest.
+
+    Drake asks for the active witnesses only after an unrestricted update and at the start
+    of each ``AdvanceTo``; the counters therefore declare a periodic unrestricted update every
+    :data:`REACH_HORIZON_S` (it changes nothing), so that the offered set is never older than
+    the horizon it was chosen for, however long a caller's ``AdvanceTo`` is.
 
     Given ``points_body`` (the same points, (n, 3) FLU body frame, m) of a system whose continuous state
     starts with the rigid-body state, :meth:`active` offers no witness at all while no point can reach the
@@ -149,6 +161,7 @@ class GroundContactEvents:
         self.group = self.declare_counters(system, len(self.names))
         self.witnesses = []
         self.first_touchdown = None
+        self.first_liftoff = None
         self._heights = heights
         self._ground = float(ground_z_m)
         self._points = None if points_body is None else contact_points(points_body)
@@ -169,23 +182,45 @@ class GroundContactEvents:
                         f"{name} {kind}", direction, lambda context, i=i: heights(context)[i] - ground_z_m, event
                     )
                 )
+        if self._points is None:
+            def lowest(context):
+                return min(heights(context)) - ground_z_m
+
+            def highest(context):
+                return max(heights(context)) - ground_z_m
+        else:  # straight from the state (one compiled call, no list of heights)
+            points, extreme = self._points, contact_kernel.extreme_height
+
+            def lowest(context):
+                return extreme(context.get_continuous_state_vector().CopyToVector(), points, False) - ground_z_m
+
+            def highest(context):
+                return extreme(context.get_continuous_state_vector().CopyToVector(), points, True) - ground_z_m
         self.first_touchdown = system.MakeWitnessFunction(
-            "first touchdown", WitnessFunctionDirection.kPositiveThenNonPositive,
-            lambda context: min(heights(context)) - ground_z_m,
-            UnrestrictedUpdateEvent(lambda context, e, state: self._count_first(context, state)))
+            "first touchdown", WitnessFunctionDirection.kPositiveThenNonPositive, lowest,
+            UnrestrictedUpdateEvent(lambda context, e, state: self._count_first(context, state, touchdown=True)))
+        self.first_liftoff = system.MakeWitnessFunction(
+            "first lift-off", WitnessFunctionDirection.kNegativeThenNonNegative, highest,
+            UnrestrictedUpdateEvent(lambda context, e, state: self._count_first(context, state, touchdown=False)))
+        self._by_phase = {contact_kernel.OUT_OF_REACH: [], contact_kernel.ALL_ABOVE: [self.first_touchdown],
+                          contact_kernel.ALL_BELOW: [self.first_liftoff]}
+        system.DeclarePeriodicUnrestrictedUpdateEvent(REACH_HORIZON_S, 0.0, _refresh_witnesses)
 
     def active(self, context) -> list:
         """The witnesses that can trigger from the context's state (class docstring)."""
         if not self.witnesses:
             return []
-        if self._points is not None and contact_kernel.out_of_reach(
-                context.get_continuous_state_vector().CopyToVector(), self._points, self._ground, REACH_HORIZON_S,
-                REACH_ACCELERATION_M_S2):
-            return []
-        heights = self._heights(context)
         ground = self._ground
+        if self._points is not None:
+            phase = contact_kernel.contact_phase(context.get_continuous_state_vector().CopyToVector(), self._points,
+                                                 ground, REACH_HORIZON_S, REACH_ACCELERATION_M_S2)
+            if phase != contact_kernel.MIXED:
+                return self._by_phase[phase]
+        heights = self._heights(context)
         if min(heights) > ground:
             return [self.first_touchdown]
+        if max(heights) < ground:
+            return [self.first_liftoff]
         out = []
         for i, h in enumerate(heights):
             if h > ground:
@@ -194,12 +229,21 @@ class GroundContactEvents:
                 out.append(self.witnesses[2 * i + 1])
         return out
 
-    def _count_first(self, context, state) -> None:
+    def _count_first(self, context, state, touchdown: bool) -> None:
+        """Count the crossing of the first point (lowest for a touchdown, highest for a lift-off) and of every
+        other point already across the ground; lift-offs are counted in the second half of the counters."""
         heights = self._heights(context)
-        lowest = min(range(len(heights)), key=heights.__getitem__)
-        for i, h in enumerate(heights):
-            if i == lowest or h <= self._ground:
-                self._count(state, i)
+        ground = self._ground
+        n = len(heights)
+        if touchdown:
+            first = min(range(n), key=heights.__getitem__)
+            crossed = [i == first or h <= ground for i, h in enumerate(heights)]
+        else:
+            first = max(range(n), key=heights.__getitem__)
+            crossed = [i == first or h >= ground for i, h in enumerate(heights)]
+        for i in range(n):
+            if crossed[i]:
+                self._count(state, i if touchdown else n + i)
 
     @staticmethod
     def declare_counters(system, n: int) -> int:

@@ -1,5 +1,5 @@
-"""The contact events' compiled float helpers: the contact points' heights, and the reach test (can any
-contact point touch the ground within a horizon?).
+"""The contact events' compiled float helpers: the contact points' heights (each, lowest, highest), and the
+reach test (can any contact point touch the ground within a horizon?) with the phase it decides.
 
 :func:`point_heights` gives ``h_i = p_z + (R r_i)_z`` (the heights of
 :func:`systems.contact.point_kinematics`) from the state's quaternion directly, for the witnesses.
@@ -39,6 +39,40 @@ def point_heights(x, points, out=None):
     for i in range(points.shape[0]):
         out[i] = x[2] + r20 * points[i, 0] + r21 * points[i, 1] + r22 * points[i, 2]
     return out
+
+
+@njit(cache=True)
+def extreme_height(x, points, highest):
+    """The lowest (``highest`` False) or highest height of :func:`point_heights` (m, world z), allocation-free."""
+    qw, qx, qy, qz = x[6], x[7], x[8], x[9]
+    r20 = 2 * (qx * qz - qw * qy)
+    r21 = 2 * (qy * qz + qw * qx)
+    r22 = qw * qw - qx * qx - qy * qy + qz * qz
+    best = x[2] + r20 * points[0, 0] + r21 * points[0, 1] + r22 * points[0, 2]
+    for i in range(1, points.shape[0]):
+        h = x[2] + r20 * points[i, 0] + r21 * points[i, 1] + r22 * points[i, 2]
+        if (h > best) if highest else (h < best):
+            best = h
+    return best
+
+
+OUT_OF_REACH, ALL_ABOVE, ALL_BELOW, MIXED = 0, 1, 2, 3
+"""The phases :func:`contact_phase` returns: no point can reach the ground within the horizon; every point above
+the ground; every point below it; anything else (some points across, or one exactly on it)."""
+
+
+@njit(cache=True)
+def contact_phase(x, points, ground_z, horizon_s, acceleration_m_s2):
+    """The phase (:data:`OUT_OF_REACH`, :data:`ALL_ABOVE`, :data:`ALL_BELOW` or :data:`MIXED`) of ``points``
+    against ``z = ground_z`` at the rigid-body state ``x`` (the reach test of :func:`out_of_reach` first)."""
+    if out_of_reach(x, points, ground_z, horizon_s, acceleration_m_s2):
+        return OUT_OF_REACH
+    lowest = extreme_height(x, points, False)
+    if lowest > ground_z:
+        return ALL_ABOVE
+    if extreme_height(x, points, True) < ground_z:
+        return ALL_BELOW
+    return MIXED
 
 
 @njit(cache=True)

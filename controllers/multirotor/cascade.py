@@ -84,15 +84,15 @@ class CascadedController(LeafSystem):
     world ENU, m, m/s, m/s^2, heading quaternion), ``navigation_estimate``
     (:data:`systems.avionics.NAVIGATION_ESTIMATE`: position, velocity, attitude and the
     body rate are read) and ``armed`` (:data:`~controllers.multirotor.rate_loop.ARMED`;
-    unconnected = armed). Discrete state (zero at start), three groups: the
+    unconnected = armed). Discrete state (zero at start), one group of three blocks: the
     :data:`~controllers.multirotor.log_linear.LOG_LINEAR_STATUS` record (26), the limited
-    body moment (3, N m) and the rotor commands (n). One periodic update at the rate
+    body moment (3, N m) and the rotor commands (n), updated in place by the compiled
+    :func:`~controllers.multirotor.cascade_kernel.tick`. One periodic update at the rate
     period (first at t = 0) runs the tasks in order. Outputs: ``rotor_command`` (n,
     normalised [0, 1], command order) is the held command when armed and 0 otherwise
     (the gate follows ``armed`` continuously, as the reference's rate task; the only
     feedthrough); ``log_linear_status`` (thrust N, body-rate command rad/s, the law's
-    parts, the integral) and ``body_moment`` (N m, FLU) are state output ports of
-    their groups.
+    parts, the integral) and ``body_moment`` (N m, FLU) are the state's blocks.
 
     Disarmed, the integral is reset on every guidance tick (``resetIntegral = not
     armed``); the law and the allocation keep running. Only the mission mode of the
@@ -119,56 +119,54 @@ class CascadedController(LeafSystem):
         self.guidance_period_s = log_linear.sample_period_s
         self.ratio = guidance_ratio(self.guidance_period_s, self.rate_period_s)
         n = allocation.rotor_count
-        self._n = n
         self.rotor_command_layout = rotor_command_layout(n)
 
         self.flat_reference_port = FLAT_REFERENCE.declare_input(self)
         self.navigation_estimate_port = NAVIGATION_ESTIMATE.declare_input(self)
         self.armed_port = ARMED.declare_input(self)
-        self._status_group = self.DeclareDiscreteState(BasicVector(np.zeros(LOG_LINEAR_STATUS.size)))
-        self._moment_group = self.DeclareDiscreteState(BasicVector(np.zeros(3)))
-        self._command_group = self.DeclareDiscreteState(BasicVector(np.zeros(n)))
+        moment_at = cascade_kernel.STATUS_SIZE
+        command_at = moment_at + BODY_MOMENT.size
+        self._status = slice(0, moment_at)
+        self._moment = slice(moment_at, command_at)
+        self._command = slice(command_at, command_at + n)
+        self._state_group = self.DeclareDiscreteState(BasicVector(np.zeros(command_at + n)))
         self.DeclarePeriodicDiscreteUpdateEvent(self.rate_period_s, 0.0, self._update)
+        state = self.discrete_state_ticket(self._state_group)
         self.rotor_command_port = self.rotor_command_layout.declare_output(
-            self, self._calc_rotor_command, "rotor_command",
-            {self.discrete_state_ticket(self._command_group), self.armed_port.ticket()})
-        self.log_linear_status_port = LOG_LINEAR_STATUS.declare_state_output(self, self._status_group)
-        self.body_moment_port = BODY_MOMENT.declare_state_output(self, self._moment_group)
+            self, self._calc_rotor_command, "rotor_command", {state, self.armed_port.ticket()})
+        self.log_linear_status_port = LOG_LINEAR_STATUS.declare_output(
+            self, self._state_block(self._status), LOG_LINEAR_STATUS.name, {state})
+        self.body_moment_port = BODY_MOMENT.declare_output(self, self._state_block(self._moment), BODY_MOMENT.name,
+                                                           {state})
 
         nav = NAVIGATION_ESTIMATE
-        self._p, self._v = nav.slice("position_world"), nav.slice("velocity_world")
-        self._q, self._w = nav.slice("attitude"), nav.slice("angular_velocity_body")
-        self._i = LOG_LINEAR_STATUS.slice("position_integral")
-        (self._gain, self._law, self._rate, self._rows, self._inverse, self._range,
-         *self._tables) = cascade_kernel.pack(log_linear, rate_loop, allocation)
-        self._status = np.zeros(LOG_LINEAR_STATUS.size)
-        self._moment = np.zeros(3)
-        self._command = np.zeros(n)
+        self._kernel_arguments = (
+            nav.slice("position_world").start, nav.slice("velocity_world").start, nav.slice("attitude").start,
+            nav.slice("angular_velocity_body").start, LOG_LINEAR_STATUS.slice("position_integral").start,
+            *cascade_kernel.pack(log_linear, rate_loop, allocation))
+        self._disarmed = np.zeros(n)
 
     def is_guidance_tick(self, time_s: float) -> bool:
         """Whether the base tick at ``time_s`` is also a guidance tick (phase 0: t = 0, N h, 2 N h, ...)."""
         return round(time_s / self.rate_period_s) % self.ratio == 0
 
     def _update(self, context, discrete_state):
-        held = context.get_discrete_state(self._status_group).get_value()
-        nav = self.navigation_estimate_port.Eval(context)
+        # The update buffer holds the current discrete state on entry (Drake copies it in): the law reads its
+        # integral there, and with hold_guidance the held status between guidance ticks.
         guidance = self.is_guidance_tick(context.get_time())
-        status = self._status
-        if guidance or not self.hold_guidance:
-            dt = self.guidance_period_s if guidance else 0.0
-            reset = guidance and not armed_value(self.armed_port, context)
-            cascade_kernel.law(nav[self._p], nav[self._v], nav[self._q], self.flat_reference_port.Eval(context),
-                               held[self._i], dt, reset, self._gain, self._law, *self._tables, status)
-        else:
-            status[:] = held
-        cascade_kernel.rate_and_allocation(status[0], status[1:4], nav[self._w], self._rate, self._rows,
-                                           self._inverse, self._range, self._moment, self._command)
-        discrete_state.get_mutable_value(self._status_group)[:] = status
-        discrete_state.get_mutable_value(self._moment_group)[:] = self._moment
-        discrete_state.get_mutable_value(self._command_group)[:] = self._command
+        cascade_kernel.tick(
+            self.navigation_estimate_port.Eval(context), self.flat_reference_port.Eval(context),
+            discrete_state.get_mutable_value(self._state_group), guidance or not self.hold_guidance,
+            self.guidance_period_s if guidance else 0.0, guidance and not armed_value(self.armed_port, context),
+            *self._kernel_arguments)
+
+    def _state_block(self, block: slice):
+        def calc(context, output):
+            output.SetFromVector(context.get_discrete_state(self._state_group).get_value()[block])
+        return calc
 
     def _calc_rotor_command(self, context, output):
         if armed_value(self.armed_port, context):
-            output.SetFromVector(context.get_discrete_state(self._command_group).get_value())
+            output.SetFromVector(context.get_discrete_state(self._state_group).get_value()[self._command])
         else:
-            output.SetFromVector(np.zeros(self._n))
+            output.SetFromVector(self._disarmed)

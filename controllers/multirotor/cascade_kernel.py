@@ -288,3 +288,19 @@ def rate_and_allocation(thrust, rate_command, rate_measured, rate, rows, inv, co
         f = rows[i, 0] * thrust + rows[i, 1] * moment[0] + rows[i, 2] * moment[1] + rows[i, 3] * moment[2]
         u = math.sqrt(f * inv[i]) if f > 0.0 else 0.0
         command[i] = lo if u < lo else (hi if u > hi else u)
+
+
+@njit(cache=True)
+def tick(nav, ref, state, run_law, integrate_dt, reset, p_at, v_at, q_at, w_at, i_at, K, prm, rate, rows, inv,
+         command_range, table, terms, powers, counts):
+    """One base tick of the cascade in place on ``state`` = [status (:data:`STATUS_SIZE`), limited body moment (3),
+    rotor commands (n)]: when ``run_law``, :func:`law` on the navigation record ``nav`` (position, velocity and
+    attitude at the offsets ``p_at``, ``v_at``, ``q_at``) and the reference ``ref`` into the status, whose
+    integral (at ``i_at``) holds the previous tick's on entry; then :func:`rate_and_allocation` with the body
+    rate at ``w_at``. The parameters after ``i_at`` are :func:`pack`'s, in its order."""
+    status = state[:STATUS_SIZE]
+    if run_law:
+        law(nav[p_at:p_at + 3], nav[v_at:v_at + 3], nav[q_at:q_at + 4], ref, status[i_at:i_at + 3].copy(),
+            integrate_dt, reset, K, prm, table, terms, powers, counts, status)
+    rate_and_allocation(status[0], status[1:4], nav[w_at:w_at + 3], rate, rows, inv, command_range,
+                        state[STATUS_SIZE:STATUS_SIZE + 3], state[STATUS_SIZE + 3:])

@@ -36,6 +36,30 @@ def test_compiled_point_heights_are_the_generic_heights():
         x[0:3], x[6:10] = rng.normal(scale=10.0, size=3), quaternion.exp(rng.normal(size=3))
         h, _ = contact.point_kinematics(quaternion.to_matrix(x[6:10]), x[0:3], (0.0,) * 3, (0.0,) * 3, points)
         np.testing.assert_allclose(contact_kernel.point_heights(x, points), h, rtol=1e-12, atol=1e-12)
+        assert contact_kernel.extreme_height(x, points, False) == pytest.approx(min(h), rel=1e-12, abs=1e-12)
+        assert contact_kernel.extreme_height(x, points, True) == pytest.approx(max(h), rel=1e-12, abs=1e-12)
+
+
+def test_contact_phase_classifies_by_the_generic_heights():
+    rng = np.random.default_rng(5)
+    H, A = contact.REACH_HORIZON_S, contact.REACH_ACCELERATION_M_S2
+    seen = set()
+    for _ in range(400):
+        x = rb.initial_state(position_world=(0.0, 0.0, rng.uniform(-0.3, 2.5)), velocity_body=rng.normal(0, 1, 3),
+                             attitude=quaternion.exp(rng.normal(scale=0.3, size=3)))
+        h, _ = contact.point_kinematics(quaternion.to_matrix(x[6:10]), x[0:3], (0.0,) * 3, (0.0,) * 3, LEGS)
+        if contact_kernel.out_of_reach(x, LEGS, 0.0, H, A):
+            want = contact_kernel.OUT_OF_REACH
+        elif min(h) > 0.0:
+            want = contact_kernel.ALL_ABOVE
+        elif max(h) < 0.0:
+            want = contact_kernel.ALL_BELOW
+        else:
+            want = contact_kernel.MIXED
+        assert contact_kernel.contact_phase(x, LEGS, 0.0, H, A) == want
+        seen.add(want)
+    assert seen == {contact_kernel.OUT_OF_REACH, contact_kernel.ALL_ABOVE, contact_kernel.ALL_BELOW,
+                    contact_kernel.MIXED}
 
 
 def test_leg_force_law_never_pulls():
@@ -157,6 +181,26 @@ def test_offering_no_witness_out_of_reach_finds_the_same_contacts():
     assert lean.GetWitnessFunctions(high) == [lean.events.first_touchdown]  # 1.6 m: within reach
     with pytest.raises(ValueError, match="points_body must have one row per contact point"):
         contact.GroundContactEvents(LeafSystem(), ["a", "b"], lambda c: [0.0, 0.0], points_body=LEGS)
+
+
+def test_a_level_bounce_from_out_of_reach_in_one_advance_finds_every_contact():
+    # Dropped from 3 m (out of reach: no witness offered at the start) in a single AdvanceTo, the lean
+    # events must still be re-asked within the reach horizon (their periodic refresh) and then count,
+    # with the first-touchdown and first-lift-off witnesses of a level body, what the 2 n per-leg
+    # witnesses count.
+    full, full_context, _ = drop(damping=2.0, z0=3.0, t_end=2.5)
+    lean, lean_context, lowest = drop(damping=2.0, z0=3.0, t_end=2.5, active=True)
+    full_counts, lean_counts = full.events.counts(full_context), lean.events.counts(lean_context)
+    assert full_counts[0].sum() >= 8 and full_counts[1].sum() >= 4  # it bounced: touchdowns and lift-offs
+    for a, b in zip(full_counts, lean_counts):
+        assert a.tolist() == b.tolist()
+    # never fell through the ground: the deepest penetration is the impact's, v sqrt(m / 4 k) = 0.097 m at 7.5 m/s
+    assert -0.15 < lowest < -0.05
+    np.testing.assert_allclose(lean_context.get_continuous_state_vector().CopyToVector(),
+                               full_context.get_continuous_state_vector().CopyToVector(), atol=1e-6)
+    resting = lean.CreateDefaultContext()
+    resting.SetContinuousState(rb.initial_state(position_world=(0.0, 0.0, 0.099)))  # every leg 1 mm in
+    assert lean.GetWitnessFunctions(resting) == [lean.events.first_liftoff]
 
 
 def test_bad_points_and_parameters():

@@ -11,9 +11,15 @@ import numpy as np
 import pytest
 
 from controllers.multirotor import cascade_kernel as kernel
-from controllers.multirotor.log_linear import flat_reference, log_linear_law, status_list
+from controllers.multirotor.log_linear import LOG_LINEAR_STATUS, flat_reference, log_linear_law, status_list
+from systems.avionics import NAVIGATION_ESTIMATE, navigation_estimate
 from vehicles.rdd2 import gains
 from vehicles.rdd2.params import RDD2
+
+
+OFFSETS = tuple(NAVIGATION_ESTIMATE.slice(name).start
+                for name in ("position_world", "velocity_world", "attitude", "angular_velocity_body")) + (
+    LOG_LINEAR_STATUS.slice("position_integral").start,)
 
 
 def unit(v):
@@ -44,6 +50,19 @@ def test_the_kernel_reproduces_the_generic_tick(reference_gains):
         kernel.rate_and_allocation(status[0], status[1:4], w, rate, rows, inverse, command_range, moment, command)
         np.testing.assert_allclose(moment, want_moment, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(command, alloc.commands(want.thrust_n, want_moment), rtol=1e-12, atol=1e-12)
+        # the fused tick on a navigation record and an update buffer holding the previous integral
+        nav = navigation_estimate(0.0, p, v, rng.normal(size=3), q, w)
+        held = np.full(26 + 3 + 4, np.nan)
+        held[23:26] = integral
+        kernel.tick(nav, ref, held, True, 0.0 if dt is None else dt, reset, *OFFSETS,
+                    gain, law, rate, rows, inverse, command_range, *tables)
+        np.testing.assert_allclose(held[:26], status_list(want), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(held[26:29], want_moment, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(held[29:], command, rtol=1e-12, atol=1e-12)
+        kernel.tick(nav, ref, held, False, 0.0, False, *OFFSETS, gain, law, rate, rows, inverse, command_range,
+                    *tables)  # between guidance ticks of hold_guidance: the held status, a fresh rate loop
+        np.testing.assert_allclose(held[:26], status_list(want), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(held[26:29], want_moment, rtol=1e-12, atol=1e-12)
         branches.add(("saturated", bool(np.any((command == 0.0) | (command == 1.0)))))
         branches.add(("limited", bool(np.any(np.abs(moment) >= np.array(rate_p.moment_limit_n_m) - 1e-15))))
     assert branches == {("saturated", True), ("saturated", False), ("limited", True), ("limited", False)}
