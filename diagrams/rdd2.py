@@ -40,14 +40,31 @@ from estimators.system import StrapdownEstimatorSystem
 from planning.waypoints import WaypointTrajectory
 from systems import avionics, rigid_body
 from systems.sensor_systems import add_sensors
-from systems.truth_navigation import TruthNavigation
+from systems.truth_navigation import TruthNavigation, truth_navigation_rows
+from systems.wind import WIND_WORLD
 from vehicles.missions import MultirotorMission, plant_parameters
 from vehicles.templates import quadrotor
 
 from .mission_diagram import MissionDiagram
-from .recording import Probe
+from .recording import Derived, Probe
 from .wind import add_wind, wind_probes
 from .reference_source import WAYPOINT_MISSION_STATUS, WaypointReferenceSource
+
+def _derived_truth(plant, truth, windy: bool) -> Derived:
+    """The ``truth`` columns derived after the run (lean logging): the record :class:`TruthNavigation` would give,
+    from the logged plant state, rotor speeds and (``windy``) wind, with the same compiled arithmetic."""
+    state = tuple(rigid_body.STATE.columns("plant.state"))
+    speeds = tuple(plant.rotor_speed_layout.columns("plant.rotor_speed"))
+    wind = tuple(WIND_WORLD.columns("wind.wind_world")) if windy else ()
+    n, m = len(state), len(speeds)
+
+    def compute(block):
+        forces = plant.specific_force_rows(block[:, 1:1 + n], block[:, 1 + n:1 + n + m],
+                                           block[:, 1 + n + m:] if windy else None)
+        return truth_navigation_rows(block[:, 0], block[:, 1:1 + n], forces, truth.gravity_m_s2)
+
+    return Derived.of("truth", avionics.NAVIGATION_ESTIMATE, ("time_s",) + state + speeds + wind, compute)
+
 
 def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | None = None) -> MissionDiagram:
     """Assemble ``mission`` for ``vehicle`` (a registered multirotor) as one Drake Diagram (module docstring).
@@ -104,7 +121,7 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
     estimate = avionics.NAVIGATION_ESTIMATE
     probes = [
         Probe.of("plant.state", plant.GetOutputPort("state"), rigid_body.STATE),
-        Probe.of("truth", truth.navigation_estimate_port, estimate),
+        _derived_truth(plant, truth, wind is not None),
         Probe.of("estimator", estimator.GetOutputPort("navigation_estimate"), estimate),
         Probe.of("estimator_status", estimator.GetOutputPort("estimator_status"), ESTIMATOR_STATUS),
         Probe.of("estimator_covariance", estimator.GetOutputPort("navigation_covariance_local"),
@@ -116,6 +133,7 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
     ]
     if mission.navigation_source != "truth":
         probes.append(Probe.of(aid, sensors[aid].GetOutputPort(layout.name), layout))
+    probes.append(Probe.of("plant.rotor_speed", plant.rotor_speed_port, plant.rotor_speed_layout))
     systems = {"plant": plant, "reference": reference, "controller": controller, "truth": truth,
                "estimator": estimator, **sensors}
     if wind is not None:

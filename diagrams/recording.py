@@ -5,6 +5,11 @@ pending there (``Simulator.AdvancePendingEvents``), so a row shows the state
 *after* the discrete updates of that instant (a ``VectorLogSink`` sampled at a
 coinciding period would show the pre-update values; architecture.md §7). The
 recorded ports are named by their layouts' columns with a prefix.
+
+Lean logging: a :class:`Derived` entry among the probes is not evaluated during the run; its
+columns are computed after it, row by row, from recorded columns (the truth navigation record
+from the logged plant state, rotor speeds and wind, say, instead of a per-row evaluation of the
+truth chain), with the same arithmetic as the port it stands for, so the table is the same.
 """
 
 from __future__ import annotations
@@ -13,6 +18,7 @@ import math
 import signal
 import threading
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -32,6 +38,20 @@ class Probe:
         return cls(prefix, port, tuple(layout.columns(prefix)))
 
 
+@dataclass(frozen=True)
+class Derived:
+    """Columns computed after the run from recorded ones: ``compute(inputs)`` maps the ``(rows, len(inputs))``
+    block of the recorded columns named ``inputs`` to the ``(rows, len(columns))`` block of ``columns``."""
+
+    columns: tuple[str, ...]
+    inputs: tuple[str, ...]
+    compute: Callable[[np.ndarray], np.ndarray]
+
+    @classmethod
+    def of(cls, prefix: str, layout, inputs, compute) -> "Derived":
+        return cls(tuple(layout.columns(prefix)), tuple(inputs), compute)
+
+
 def output_times(duration_s: float, step_s: float) -> np.ndarray:
     """``0, step, 2 step, ..., duration`` computed as ``k * step`` (no accumulated rounding)."""
     n = int(math.floor(duration_s / step_s + 1e-9))
@@ -39,7 +59,8 @@ def output_times(duration_s: float, step_s: float) -> np.ndarray:
 
 
 def record(simulator, probes, times, progress=None):
-    """``(columns, data)``: ``time_s`` and every probe's columns at each time (post-event).
+    """``(columns, data)``: ``time_s`` and every probe's columns at each time (post-event); a :class:`Derived`
+    entry's columns are computed after the run.
 
     ``progress(fraction)``, when given, is called about a hundred times. A Ctrl-C (SIGINT, main
     thread) during the run is held until the current row is recorded and then raised here as
@@ -49,9 +70,9 @@ def record(simulator, probes, times, progress=None):
     columns = ("time_s",) + tuple(c for p in probes for c in p.columns)
     data = np.empty((len(times), len(columns)))
     context = simulator.get_context()
-    contexts = [p.port.get_system().GetMyContextFromRoot(context) for p in probes]
     ends = np.cumsum([1] + [len(p.columns) for p in probes]).tolist()
-    slots = [(p.port, c, a, b) for p, c, a, b in zip(probes, contexts, ends[:-1], ends[1:])]
+    slots = [(p.port, p.port.get_system().GetMyContextFromRoot(context), a, b)
+             for p, a, b in zip(probes, ends[:-1], ends[1:]) if isinstance(p, Probe)]
     every = max(1, len(times) // 100)
     interrupted = []
     held = threading.current_thread() is threading.main_thread()
@@ -72,4 +93,7 @@ def record(simulator, probes, times, progress=None):
     finally:
         if held:
             signal.signal(signal.SIGINT, previous)
+    for p, a, b in zip(probes, ends[:-1], ends[1:]):
+        if isinstance(p, Derived):
+            data[:, a:b] = p.compute(data[:, [columns.index(c) for c in p.inputs]])
     return columns, data

@@ -38,6 +38,17 @@ def truth_navigation(t: float, truth, specific_force_body, gravity_m_s2: float =
     return navigation_estimate(t, x[0:3], vel, acc, q, x[10:13], valid=True, sequence=sequence)
 
 
+def truth_navigation_rows(times, states, specific_forces, gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> np.ndarray:
+    """The continuous truth record (``sequence`` 0) of each row: ``(N, 34)`` from times ``(N,)``, rigid-body states
+    ``(N, 13)`` and specific forces ``(N, 3)`` (the compiled record of :class:`TruthNavigation` with ``period_s=None``,
+    for recordings that derive the truth after the run: :class:`diagrams.recording.Derived`)."""
+    times, states, forces = (np.ascontiguousarray(a, dtype=float) for a in (times, states, specific_forces))
+    out = np.empty((len(times), NAVIGATION_ESTIMATE.size))
+    for k in range(len(times)):
+        navigation_kernel.truth_navigation(times[k], states[k], forces[k], gravity_m_s2, 0.0, out[k])
+    return out
+
+
 class TruthNavigation(LeafSystem):
     """The plant truth as a navigation record, for truth-feedback missions (rdd2.md §3.3)::
 

@@ -167,6 +167,6 @@ class CascadedController(LeafSystem):
 
     def _calc_rotor_command(self, context, output):
         if armed_value(self.armed_port, context):
-            output.SetFromVector(context.get_discrete_state(self._state_group).get_value()[self._command])
+            output.SetFromVector(context.get_discrete_state_vector().get_value()[self._command])  # the one group
         else:
             output.SetFromVector(self._disarmed)

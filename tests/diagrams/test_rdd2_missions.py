@@ -109,3 +109,21 @@ def test_a_mission_file_raises_the_gps_noise_for_the_sensor_and_the_filter(tmp_p
     rows = trace.time_s > 1.0
     error = trace.columns_with_prefix("gps.position_world")[rows] - trace.columns_with_prefix("plant.state.position_world")[rows]
     assert np.var(error[:, 0]) == pytest.approx(1.0, rel=0.3)
+
+
+@pytest.mark.parametrize("name", ["truth", "eskf_gps_wind"])
+def test_the_truth_derived_after_the_run_is_the_truth_port(name):
+    # Lean logging: the truth columns come from the logged plant state, rotor speeds and wind after the
+    # run; evaluated live on the TruthNavigation port (the same kernel) they must be the same numbers.
+    from diagrams.recording import Probe, output_times, record
+    from systems.avionics import NAVIGATION_ESTIMATE
+    from systems.simulation import make_simulator
+
+    mission = flight.shortened(missions.mission("rdd2", name), 2.0)
+    built = flight.build(mission)
+    live = Probe.of("live", built["truth"].navigation_estimate_port, NAVIGATION_ESTIMATE)
+    columns, data = record(make_simulator(built.diagram, accuracy=flight.MISSION_ACCURACY),
+                           list(built.probes) + [live], output_times(mission.duration_s, mission.output_step_s))
+    derived = data[:, [columns.index(c) for c in NAVIGATION_ESTIMATE.columns("truth")]]
+    np.testing.assert_allclose(derived, data[:, [columns.index(c) for c in live.columns]], rtol=1e-14, atol=1e-14)
+    assert np.ptp(derived[:, NAVIGATION_ESTIMATE.slice("acceleration_world")], axis=0).max() > 0.1  # it moved

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from diagrams.recording import Probe, output_times, record
+from diagrams.recording import Derived, Probe, output_times, record
 from systems.layouts import Field, VectorLayout
 from systems.simulation import make_simulator
 
@@ -82,3 +82,13 @@ def test_a_sigint_during_the_run_is_raised_as_keyboard_interrupt_after_the_row()
         record(simulator, [Probe.of("c", system.port, CLOCK)], output_times(1.0, 0.001), progress)
     assert signal.getsignal(signal.SIGINT) is previous  # the handler is restored
     assert 3 <= len(rows) <= 4  # raised at the next row, not at the end of the run
+
+
+def test_derived_columns_are_computed_from_recorded_ones_in_their_place():
+    system = ClockAndCounter()
+    elapsed = VectorLayout("elapsed", [Field("since_tick", 1, "s", "time since the last tick")])
+    # the time since the last 0.25 s tick, from the recorded clock: x - 0.25 (count - 1)
+    since = Derived.of("d", elapsed, ("c.x", "c.count"), lambda block: (block[:, 0] - 0.25 * (block[:, 1] - 1))[:, None])
+    columns, data = record(make_simulator(system), [since, Probe.of("c", system.port, CLOCK)], output_times(1.0, 0.1))
+    assert columns == ("time_s", "d.since_tick", "c.x", "c.count")  # in the probes' order
+    np.testing.assert_allclose(data[:, 1], np.mod(data[:, 0] + 1e-12, 0.25) - 1e-12, atol=1e-9)

@@ -600,7 +600,7 @@ def QuadrotorPlant_(T):
             if T is float:
                 self._kernel = quadrotor_kernel.pack(params, AIRSPEED_REGULARISATION_M2_S2)
                 self._derivative = np.empty(STATE_SIZE + n)
-                self._wrench_buffers = (np.empty(3), np.empty(3), np.empty((m, 3)))
+                self._specific_force = np.empty(3)
                 self._heights = self.DeclareCacheEntry(
                     "gear heights", ValueProducer(allocate=lambda: AbstractValue.Make(None),
                                                   calc=self._calc_heights), {self.xc_ticket()})
@@ -657,10 +657,13 @@ def QuadrotorPlant_(T):
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             if T is float:
+                wind = self.wind_world_port
+                out = self._derivative
                 quadrotor_kernel.derivative(context.get_continuous_state_vector().CopyToVector(),
-                                            self.rotor_command_port.Eval(context), self._wind(context), *self._kernel,
-                                            self._derivative)
-                derivatives.SetFromVector(self._derivative)
+                                            self.rotor_command_port.Eval(context),
+                                            wind.Eval(context) if wind.HasValue(context) else STILL_AIR,
+                                            *self._kernel, out)
+                derivatives.SetFromVector(out)
                 return
             ld = self._loads.Eval(context)
             u = self.rotor_command_port.Eval(context).tolist()
@@ -688,12 +691,29 @@ def QuadrotorPlant_(T):
             inv_m = self.params._hot.inv_mass
             if T is float:
                 scalars, rotor_moment, gear, _ = self._kernel
-                force, moment, legs = self._wrench_buffers
-                quadrotor_kernel.loads(context.get_continuous_state_vector().CopyToVector(), self._wind(context),
-                                       scalars, rotor_moment, gear, force, moment, legs)
-                output.SetFromVector(force * inv_m)
+                out = self._specific_force
+                quadrotor_kernel.specific_force(context.get_continuous_state_vector().CopyToVector(),
+                                                self._wind(context), scalars, rotor_moment, gear, inv_m, out)
+                output.SetFromVector(out)
                 return
             output.SetFromVector(np.array([f * inv_m for f in self._loads.Eval(context).force_body]))
+
+        def specific_force_rows(self, states, rotor_speeds_rad_s, winds_world=None) -> np.ndarray:
+            """The ``specific_force_body`` output (m/s^2, FLU) of each row, ``(N, 3)``, from rigid-body states
+            ``(N, 13)``, rotor speeds ``(N, n)`` (rad/s, the ``rotor_speed`` output) and ENU winds ``(N, 3)``
+            (None: still air); float only (the compiled kernel of the output port)."""
+            if T is not float:
+                raise ValueError("specific_force_rows needs the float plant")
+            scalars, rotor_moment, gear, _ = self._kernel
+            x = np.empty(STATE_SIZE + self.params.rotor_count)
+            out = np.empty((len(states), 3))
+            for k in range(len(states)):
+                x[:STATE_SIZE] = states[k]
+                x[STATE_SIZE:] = rotor_speeds_rad_s[k] / self.params.max_rotor_speed_rad_s
+                wind = STILL_AIR if winds_world is None else np.ascontiguousarray(winds_world[k], dtype=float)
+                quadrotor_kernel.specific_force(x, wind, scalars, rotor_moment, gear, self.params._hot.inv_mass,
+                                                out[k])
+            return out
 
         def _calc_world_velocity(self, context, output):
             x = context.get_continuous_state_vector().CopyToVector()

@@ -112,6 +112,17 @@ def loads(x, wind, s, rotor_moment, gear, force, moment, leg_forces):
 
 
 @njit(cache=True)
+def specific_force(x, wind, s, rotor_moment, gear, inv_mass, out):
+    """The specific force ``F / m`` (3, m/s^2, FLU: the non-gravity body force of :func:`loads` over the mass)
+    at state ``x`` in the ENU ``wind`` into ``out``."""
+    force = np.empty(3)
+    moment = np.empty(3)
+    leg_forces = np.empty((gear.shape[0], 3))
+    loads(x, wind, s, rotor_moment, gear, force, moment, leg_forces)
+    out[0], out[1], out[2] = force[0] * inv_mass, force[1] * inv_mass, force[2] * inv_mass
+
+
+@njit(cache=True)
 def derivative(x, command, wind, s, rotor_moment, gear, rb, out):
     """The (13 + n) time derivative of the plant state ``x`` under the normalised ``command`` (n) in the ENU
     ``wind`` (3, m/s) into ``out``."""

@@ -54,6 +54,9 @@ def test_kernels_reproduce_the_generic_functions(params):
         np.testing.assert_allclose(compiled.moment_body, ld.moment_body, rtol=1e-12, atol=1e-9)
         np.testing.assert_allclose(np.array(compiled.leg_forces_world), np.array(ld.leg_forces_world), rtol=1e-12,
                                    atol=1e-9)
+        f = np.empty(3)
+        kernel.specific_force(x, wind, packed[0], packed[1], packed[2], 1.0 / params.mass_kg, f)
+        np.testing.assert_allclose(f, np.array(ld.force_body) / params.mass_kg, rtol=1e-12, atol=1e-9)
         touching += any(h < params.ground_z_m for h in ld.heights)
     assert touching > 50  # the contact branch was exercised
 
