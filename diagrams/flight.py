@@ -57,5 +57,5 @@ def fly(mission, duration_s: float | None = None, noise: bool = True, seed: int 
     simulator = make_simulator(built.diagram, accuracy=MISSION_ACCURACY)
     times = output_times(mission.duration_s, mission.output_step_s)
     start = time.perf_counter()
-    columns, data = record(simulator, built.probes, times, progress)
+    columns, data = record(simulator, built.probes, times, progress, built.event_grid_s)
     return Flown(built, columns, data, time.perf_counter() - start)

@@ -39,6 +39,9 @@ class MissionDiagram:
     """The estimator configuration the filter was told (None: no estimator)."""
     settings: MappingProxyType = field(default_factory=lambda: MappingProxyType({}), repr=False)
     """Builder-specific parameters actually used (e.g. CUBS2's outer-loop parameters)."""
+    event_grid_s: float | None = None
+    """The base tick every periodic event of the diagram lies on (s), or None: lets
+    :func:`diagrams.recording.record` read the rows without zero-length steps."""
 
     def __post_init__(self):
         object.__setattr__(self, "systems", MappingProxyType(dict(self.systems)))

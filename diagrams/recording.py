@@ -1,10 +1,21 @@
 """Recording a simulated diagram on a fixed output grid, post-event, into a :class:`qualification`-free table.
 
-At each output time the simulator advances to it and dispatches the events
-pending there (``Simulator.AdvancePendingEvents``), so a row shows the state
-*after* the discrete updates of that instant (a ``VectorLogSink`` sampled at a
-coinciding period would show the pre-update values; architecture.md §7). The
-recorded ports are named by their layouts' columns with a prefix.
+A row shows the state *after* the discrete updates of its instant (a ``VectorLogSink`` sampled at a
+coinciding period would show the pre-update values; architecture.md §7). The recorded ports are named
+by their layouts' columns with a prefix.
+
+Two ways to get there. In general, at each output time the simulator advances to it and dispatches
+the events pending there (``Simulator.AdvancePendingEvents``), and every probe is read. That call is
+``AdvanceTo(now)``: after the events Drake takes a zero-length integrator step, which costs a full set
+of derivative and witness evaluations per row (a fifth of the work of a 1 kHz diagram logged every
+5 ms). When every probe states its timing and the diagram's events all lie on a known grid
+(``event_grid_s``: every periodic event at an integer multiple of it), the rows are read without it: a
+:data:`CONTINUOUS` probe (a function of the continuous state and time only, which no event changes) at
+the end of ``AdvanceTo(t)``, before the events of ``t``; a :data:`HELD` probe (a function of discrete
+state only, constant between events) at the end of ``AdvanceTo`` the next grid instant, after the
+events of ``t`` and before those of the next instant: the same post-event values, and no zero-length
+steps. The last row is read after ``AdvancePendingEvents`` (the simulation ends at the last output
+time, post-event).
 
 Lean logging: a :class:`Derived` entry among the probes is not evaluated during the run; its
 columns are computed after it, row by row, from recorded columns (the truth navigation record
@@ -22,20 +33,27 @@ from typing import Callable
 
 import numpy as np
 
+POST_EVENT, CONTINUOUS, HELD = "post_event", "continuous", "held"
+"""A probe's timing: read after the events of its instant (any port); a function of the continuous state and
+time only; a function of discrete state only (module docstring)."""
+
 
 @dataclass(frozen=True)
 class Probe:
-    """One recorded output port: ``prefix`` + the port's layout column names."""
+    """One recorded output port: ``prefix`` + the port's layout column names, and its ``timing``."""
 
     prefix: str
     port: object
     columns: tuple[str, ...]
+    timing: str = POST_EVENT
 
     @classmethod
-    def of(cls, prefix: str, port, layout) -> "Probe":
+    def of(cls, prefix: str, port, layout, timing: str = POST_EVENT) -> "Probe":
         if port.size() != layout.size:
             raise ValueError(f"probe {prefix}: port {port.get_name()} has {port.size()} entries, layout {layout.name} {layout.size}")
-        return cls(prefix, port, tuple(layout.columns(prefix)))
+        if timing not in (POST_EVENT, CONTINUOUS, HELD):
+            raise ValueError(f"probe {prefix}: timing must be {POST_EVENT}, {CONTINUOUS} or {HELD}, got {timing!r}")
+        return cls(prefix, port, tuple(layout.columns(prefix)), timing)
 
 
 @dataclass(frozen=True)
@@ -58,9 +76,14 @@ def output_times(duration_s: float, step_s: float) -> np.ndarray:
     return np.arange(n + 1) * step_s
 
 
-def record(simulator, probes, times, progress=None):
+def record(simulator, probes, times, progress=None, event_grid_s: float | None = None):
     """``(columns, data)``: ``time_s`` and every probe's columns at each time (post-event); a :class:`Derived`
     entry's columns are computed after the run.
+
+    ``event_grid_s``: every periodic event of the diagram lies on ``n * event_grid_s`` (the base tick); with
+    it, and every probe :data:`CONTINUOUS` or :data:`HELD`, and output times on the grid at least one grid
+    step apart, the rows are read without zero-length steps (module docstring); otherwise after
+    ``AdvancePendingEvents``.
 
     ``progress(fraction)``, when given, is called about a hundred times. A Ctrl-C (SIGINT, main
     thread) during the run is held until the current row is recorded and then raised here as
@@ -71,24 +94,33 @@ def record(simulator, probes, times, progress=None):
     data = np.empty((len(times), len(columns)))
     context = simulator.get_context()
     ends = np.cumsum([1] + [len(p.columns) for p in probes]).tolist()
-    slots = [(p.port, p.port.get_system().GetMyContextFromRoot(context), a, b)
-             for p, a, b in zip(probes, ends[:-1], ends[1:]) if isinstance(p, Probe)]
+    read = [p for p in zip(probes, ends[:-1], ends[1:]) if isinstance(p[0], Probe)]
+    slots = {timing: [(p.port, p.port.get_system().GetMyContextFromRoot(context), a, b) for p, a, b in read
+                      if timing is None or p.timing == timing] for timing in (None, CONTINUOUS, HELD)}
+    grid = _grid_ticks(times, event_grid_s) if all(p.timing != POST_EVENT for p, _, _ in read) else None
     every = max(1, len(times) // 100)
     interrupted = []
     held = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, lambda *_: interrupted.append(True)) if held else None
+    last = len(times) - 1
     try:
         for k, t in enumerate(times):
-            if t > context.get_time():
-                simulator.AdvanceTo(t)
-            simulator.AdvancePendingEvents()
             row = data[k]
             row[0] = t
-            for port, c, a, b in slots:
-                row[a:b] = port.Eval(c)
+            if grid is not None and k < last:
+                if t > context.get_time():
+                    simulator.AdvanceTo(grid[k] * event_grid_s)
+                _read(row, slots[CONTINUOUS])
+                simulator.AdvanceTo((grid[k] + 1) * event_grid_s)
+                _read(row, slots[HELD])
+            else:
+                if t > context.get_time():
+                    simulator.AdvanceTo(t if grid is None else grid[k] * event_grid_s)
+                simulator.AdvancePendingEvents()
+                _read(row, slots[None])
             if interrupted:
                 raise KeyboardInterrupt
-            if progress is not None and (k % every == 0 or k == len(times) - 1):
+            if progress is not None and (k % every == 0 or k == last):
                 progress((k + 1) / len(times))
     finally:
         if held:
@@ -97,3 +129,30 @@ def record(simulator, probes, times, progress=None):
         if isinstance(p, Derived):
             data[:, a:b] = p.compute(data[:, [columns.index(c) for c in p.inputs]])
     return columns, data
+
+
+def event_grid(base_s: float, periods) -> float | None:
+    """``base_s`` when every period (s) of the diagram's periodic events (all at offset 0) is a whole multiple of
+    it, else None: the ``event_grid_s`` of :func:`record`."""
+    for period in periods:
+        n = round(period / base_s)
+        if n < 1 or abs(n * base_s - period) > 1e-9 * period:
+            return None
+    return float(base_s)
+
+
+def _read(row, slots) -> None:
+    for port, c, a, b in slots:
+        row[a:b] = port.Eval(c)
+
+
+def _grid_ticks(times, event_grid_s):
+    """The output times as whole grid ticks (ints), or None when they are not all on the grid and at least one
+    tick apart (the held probes are read one tick after each output time)."""
+    if event_grid_s is None or len(times) < 2:
+        return None
+    ticks = np.rint(np.asarray(times) / event_grid_s)
+    if np.any(np.abs(ticks * event_grid_s - times) > 1e-9 * max(1.0, float(np.max(np.abs(times))))) or np.any(
+            np.diff(ticks) < 1):
+        return None
+    return ticks.astype(np.int64).tolist()
