@@ -9,6 +9,7 @@ its instant: :func:`diagrams.recording.record`) and returns a :class:`Flown`.
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager
 from dataclasses import replace
 from typing import NamedTuple
 
@@ -50,7 +51,17 @@ def shortened(mission, duration_s: float):
 
 def fly(mission, duration_s: float | None = None, noise: bool = True, seed: int | None = None,
         progress=None) -> Flown:
-    """Simulate ``mission`` (or its first ``duration_s``); ``progress(fraction)`` is called about 100 times."""
+    """Simulate ``mission`` (or its first ``duration_s``); ``progress(fraction)`` is called about 100 times.
+
+    Inside :func:`served`, a flight it holds for this mission object (whole, same ``noise`` and ``seed``) is taken
+    from there: the diagram is built here, the table comes from where it was flown."""
+    if duration_s is None and _SERVED:
+        table = _SERVED[-1].get((id(mission), noise, seed))
+        if table is not None:
+            columns, data, wall_s = table()
+            if progress is not None:
+                progress(1.0)
+            return Flown(build(mission, noise, seed), columns, data, wall_s)
     if duration_s is not None:
         mission = shortened(mission, duration_s)
     built = build(mission, noise, seed)
@@ -59,3 +70,24 @@ def fly(mission, duration_s: float | None = None, noise: bool = True, seed: int 
     start = time.perf_counter()
     columns, data = record(simulator, built.probes, times, progress, built.event_grid_s)
     return Flown(built, columns, data, time.perf_counter() - start)
+
+
+def fly_table(mission, noise: bool = True, seed: int | None = None) -> tuple:
+    """``(columns, data, wall_s)`` of :func:`fly`: plain data, for a flight in another process."""
+    flown = fly(mission, noise=noise, seed=seed)
+    return flown.columns, flown.data, flown.wall_s
+
+
+_SERVED: list = []
+
+
+@contextmanager
+def served(tables: dict):
+    """Within the block, :func:`fly` of a mission object ``m`` with ``(noise, seed)`` returns the table
+    ``tables[(id(m), noise, seed)]()`` (a callable giving :func:`fly_table`'s triple, e.g. a future's result)
+    instead of flying it: flights made elsewhere (in parallel) reach code that calls :func:`fly`."""
+    _SERVED.append(dict(tables))
+    try:
+        yield
+    finally:
+        _SERVED.pop()

@@ -32,6 +32,7 @@ def _parser() -> argparse.ArgumentParser:
     qualify.add_argument("--out", default="artifacts", help="artifact root (default: %(default)s)")
     qualify.add_argument("--no-noise", action="store_true", help="fly every mission without sensor noise (diagnostic)")
     qualify.add_argument("--seed", type=int, help="override every mission's noise seed")
+    qualify.add_argument("--workers", type=int, help="processes flying the missions (default: the CPUs available)")
     plots = sub.add_parser("plots", help="the planning gallery: CSV data and PNG figures")
     plots.add_argument("--out", default="artifacts/planning", help="output folder (default: %(default)s)")
     compare = sub.add_parser(
@@ -133,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
             from . import qualify
 
             options = qualify.Options(noise=not args.no_noise, seed=args.seed)
-            return qualify.run(args.vehicle, args.mission, args.out, options)
+            return qualify.run(args.vehicle, args.mission, args.out, options, workers=args.workers)
         if args.command == "plots":
             from . import planning_plots
 

@@ -38,7 +38,8 @@ from pathlib import Path
 from vehicles import missions as mission_files
 from vehicles import registry
 
-from . import artifacts, reports
+from . import artifacts, parallel_flights, reports
+from .campaign.executors import available_cpus
 from .reports import console_table
 
 
@@ -97,7 +98,15 @@ def _ignored_options(v: str, options: Options) -> str | None:
             f"no sensors)")
 
 
-def run(vehicle: str, mission: str | None, out, options: Options, stream=None) -> int:
+def _flight_options(vehicle, options: Options) -> tuple:
+    """The ``(noise, seed)`` the criteria fly ``vehicle``'s missions with: the options, or the missions' own for a
+    vehicle without sensor noise (the options are ignored for it)."""
+    return (options.noise, options.seed) if vehicle.avionics is not None else (True, None)
+
+
+def run(vehicle: str, mission: str | None, out, options: Options, stream=None, workers: int | None = None) -> int:
+    """Qualify ``vehicle`` (or all); the missions fly in ``workers`` processes (default: the CPUs available,
+    :mod:`qualification.parallel_flights`; 1: in this process, one after the other)."""
     known = registry.vehicles()
     if vehicle != "all" and vehicle not in known:
         raise ValueError(f"vehicle must be one of {', '.join(known)} or all, got {vehicle!r}")
@@ -112,28 +121,38 @@ def run(vehicle: str, mission: str | None, out, options: Options, stream=None) -
     targets = {v: artifacts.under(out, "vehicles", v) for v in vehicles}
     for v in vehicles:
         artifacts.check_replaceable(targets[v], selections[v])
+    workers = available_cpus() if workers is None else workers
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"--workers must be an integer >= 1, got {workers!r}")
     progress = Progress()
     all_checks = []
-    for v in vehicles:
-        start = time.perf_counter()
-        print(f"qualifying {v}: {', '.join(selections[v])}", file=stream, flush=True)
-        note = _ignored_options(v, options) if known[v].avionics is None else None
-        if note:
-            print(note, file=sys.stderr, flush=True)
-        criteria = registry.resolve(known[v].criteria)
-        target = targets[v]
-        with artifacts.staged(target) as stage:
-            checks = criteria(known[v], selections[v], stage, options, progress)
-            written = set(artifacts.entries(stage))
-            kept = {name: reports.earlier_entry(target / name) for name in artifacts.entries(target)
-                    if name not in written}
-            reports.note_not_rewritten(stage, kept)
-            artifacts.commit(stage, target)
-        print(console_table(checks), file=stream)
-        if kept:
-            print(f"{v}: not rewritten by this run (from earlier runs, not covered by this summary): "
-                  f"{', '.join(kept)}", file=stream)
-        print(f"{v}: {'PASS' if all(c.passed for c in checks) else 'FAIL'} in {time.perf_counter() - start:.1f} s, "
-              f"reports in {target}", file=stream, flush=True)
-        all_checks += checks
+    jobs = [(m, *_flight_options(known[v], options)) for v in vehicles for m in selections[v].values()]
+    with parallel_flights.flying(jobs, workers):
+        for v in vehicles:
+            all_checks += _qualify_vehicle(v, known[v], selections[v], targets[v], options, progress, stream)
     return 0 if all(c.passed for c in all_checks) else 1
+
+
+def _qualify_vehicle(v: str, vehicle, selection: dict, target, options: Options, progress, stream) -> list:
+    """Run ``vehicle``'s criteria on ``selection`` into a staging folder, commit it over ``target`` and print the
+    table; returns the checks."""
+    start = time.perf_counter()
+    print(f"qualifying {v}: {', '.join(selection)}", file=stream, flush=True)
+    note = _ignored_options(v, options) if vehicle.avionics is None else None
+    if note:
+        print(note, file=sys.stderr, flush=True)
+    criteria = registry.resolve(vehicle.criteria)
+    with artifacts.staged(target) as stage:
+        checks = criteria(vehicle, selection, stage, options, progress)
+        written = set(artifacts.entries(stage))
+        kept = {name: reports.earlier_entry(target / name) for name in artifacts.entries(target)
+                if name not in written}
+        reports.note_not_rewritten(stage, kept)
+        artifacts.commit(stage, target)
+    print(console_table(checks), file=stream)
+    if kept:
+        print(f"{v}: not rewritten by this run (from earlier runs, not covered by this summary): "
+              f"{', '.join(kept)}", file=stream)
+    print(f"{v}: {'PASS' if all(c.passed for c in checks) else 'FAIL'} in {time.perf_counter() - start:.1f} s, "
+          f"reports in {target}", file=stream, flush=True)
+    return checks

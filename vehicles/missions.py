@@ -103,6 +103,7 @@ unreadable or non-UTF-8 file is an error naming the file.
 
 from __future__ import annotations
 
+import copyreg
 import dataclasses
 import difflib
 import math
@@ -254,6 +255,15 @@ class FixedWingMission:
     source: str = ""
     wind: WindConfig | None = None
     """The ``[wind]`` table (:class:`systems.wind_model.WindConfig`); None: still air, no wind system."""
+
+
+def _read_only(mapping: dict) -> MappingProxyType:
+    return MappingProxyType(mapping)
+
+
+# Missions travel to other processes (parallel qualification flights): their read-only tables pickle as plain
+# dicts and come back read-only.
+copyreg.pickle(MappingProxyType, lambda proxy: (_read_only, (dict(proxy),)))
 
 
 def _frozen(value):

@@ -51,7 +51,7 @@ def lost(task: dict, err: BaseException) -> dict:
     return row
 
 
-def _ignore_interrupts() -> None:
+def ignore_interrupts() -> None:
     """Workers leave Ctrl-C to the driver: a SIGINT inside a Drake callback would otherwise end a run as an
     error row, which --resume would then keep as finished."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -69,7 +69,7 @@ class LocalPool:
     def _start(self) -> ProcessPoolExecutor:
         method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
         return ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context(method),
-                                   initializer=_ignore_interrupts)
+                                   initializer=ignore_interrupts)
 
     def rows(self, tasks):
         """The rows of ``tasks`` as they complete. A worker that dies breaks the whole pool: the runs it took
