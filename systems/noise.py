@@ -70,7 +70,6 @@ MAX_INDEX = (1 << INDEX_BITS) - 1
 _CHANNEL_SHIFT = 64 - CHANNEL_BITS
 _UNIT = 2.0**-53
 _TWO_PI = 2.0 * math.pi
-_STEP = 2 * GOLDEN  # counter + 2 (next index), pre-multiplied
 
 
 def mix64(z: int) -> int:
@@ -175,27 +174,15 @@ class NormalSource:
         if len(set(self.channels)) != len(self.channels):
             raise ValueError(f"channels must be distinct, got {list(self.channels)}")
         self.enabled = bool(enabled)
-        self._bases = tuple(channel_base(key, c) for c in self.channels)
+        self._bases = np.array([channel_base(key, c) for c in self.channels], dtype=np.uint64)
         self._zeros = [0.0] * len(self.channels)
 
     def draw(self, index: int) -> list:
-        """The deviates of sample ``index`` (a non-negative int below 2^47; not checked here)."""
+        """The deviates of sample ``index`` (a non-negative int below 2^47; not checked here), through the
+        compiled :func:`systems.noise_kernel.normals` (the same numbers bit for bit)."""
         if not self.enabled:
             return self._zeros[:]
-        step = index * _STEP
-        out = []
-        log, sqrt, cos = math.log, math.sqrt, math.cos
-        for b in self._bases:
-            z = (b + step) & MASK64
-            z = ((z ^ (z >> 30)) * MIX1) & MASK64
-            z = ((z ^ (z >> 27)) * MIX2) & MASK64
-            z ^= z >> 31
-            y = (b + step + GOLDEN) & MASK64
-            y = ((y ^ (y >> 30)) * MIX1) & MASK64
-            y = ((y ^ (y >> 27)) * MIX2) & MASK64
-            y ^= y >> 31
-            out.append(sqrt(-2.0 * log(((z >> 11) + 0.5) * _UNIT)) * cos(_TWO_PI * (((y >> 11) + 0.5) * _UNIT)))
-        return out
+        return _compiled_normals(self._bases, index, np.empty(len(self._bases))).tolist()
 
 
 # --- covariances ----------------------------------------------------------------------------
@@ -258,3 +245,6 @@ def white_noise_covariance(density, dt: float) -> np.ndarray:
 def random_walk_covariance(density, dt: float) -> np.ndarray:
     """``Q dt``: the covariance of one step of a random walk of spectral density ``Q`` stepped every ``dt``."""
     return checks.readonly(np.asarray(density, dtype=float) * checks.positive("dt", dt, "s"))
+
+
+from .noise_kernel import normals as _compiled_normals  # noqa: E402 - the kernel reads the constants above

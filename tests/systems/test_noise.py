@@ -175,3 +175,14 @@ def test_bad_covariances_name_the_field_and_value(value, message):
 def test_bad_generator_arguments_name_the_argument_and_value(call, message):
     with pytest.raises(ValueError, match=message):
         call()
+
+
+def test_the_compiled_draws_are_the_definition_bit_for_bit():
+    # NormalSource.draw runs systems.noise_kernel.normals: the same integers and the same libm calls as
+    # standard_normal, so every deviate is identical (indices up to the 2^47 limit, every channel range).
+    rng = np.random.default_rng(2)
+    channels = (0, 1, 9, 21, 1000, noise.MAX_CHANNEL)
+    for seed in (0, RDD2_SEED, noise.MASK64):
+        source = noise.NormalSource(seed, channels)
+        for k in [0, 1, 2, noise.MAX_INDEX] + rng.integers(0, noise.MAX_INDEX, 300).tolist():
+            assert source.draw(k) == [noise.standard_normal(seed, c, k) for c in channels]
