@@ -51,7 +51,8 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from geometry import checks
 from geometry.checks import FINITE, POSITIVE
@@ -226,9 +227,16 @@ class MissionLogic(LeafSystem):
                               tick_z=0.0, started=0)
         self._state_index = self.DeclareDiscreteState(BasicVector(initial))
         self.DeclarePeriodicDiscreteUpdateEvent(params.sample_period_s, 0.0, self._update)
-        self.pilot_command_port = PILOT_COMMAND.declare_output(self, self._calc_pilot_command, "pilot_command")
-        self.armed_port = ARMED.declare_output(self, self._calc_armed, "armed")
-        self.mission_status_port = LAP_MISSION_STATUS.declare_output(self, self._calc_status, "mission_status")
+        # The tick memory and the overrides, computed once per change of what they read (the three inputs and
+        # the memory) and shared by the three outputs, which therefore declare the same prerequisites.
+        reads = {self.xd_ticket(), *(self.input_port_ticket(port.get_index()) for port in
+                                     (self.command_port, self.outer_loop_status_port, self.vehicle_state_port))}
+        self._overrides_cache = self.DeclareCacheEntry(
+            "tick memory and overrides", ValueProducer(allocate=lambda: AbstractValue.Make(None),
+                                                       calc=self._calc_overrides), reads)
+        self.pilot_command_port = PILOT_COMMAND.declare_output(self, self._calc_pilot_command, "pilot_command", reads)
+        self.armed_port = ARMED.declare_output(self, self._calc_armed, "armed", reads)
+        self.mission_status_port = LAP_MISSION_STATUS.declare_output(self, self._calc_status, "mission_status", reads)
 
     def _memory(self, x) -> LapMemory:
         return LapMemory(int(round(x[0])), int(round(x[1])), x[2] > 0.5)
@@ -241,10 +249,13 @@ class MissionLogic(LeafSystem):
             return memory
         return lap_step(self.params, memory, self.outer_loop_status_port.Eval(context)[_WAYPOINT], x[3])
 
-    def _overrides(self, context) -> tuple[LapMemory, Overrides]:
+    def _calc_overrides(self, context, value):
         memory = self.tick_memory(context)
         z = self.vehicle_state_port.Eval(context)[_Z]
-        return memory, overrides(self.params, memory.landing, self.command_port.Eval(context), z)
+        value.set_value((memory, overrides(self.params, memory.landing, self.command_port.Eval(context), z)))
+
+    def _overrides(self, context) -> tuple[LapMemory, Overrides]:
+        return self._overrides_cache.Eval(context)
 
     def _update(self, context, discrete_state):
         memory = self.tick_memory(context)  # commits the previous tick (pre-event waypoint, its stored z)

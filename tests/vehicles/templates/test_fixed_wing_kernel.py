@@ -34,3 +34,26 @@ def test_kernel_reproduces_the_generic_wrench(params):
         np.testing.assert_allclose(moment, want_m, rtol=1e-12, atol=1e-12 * scale)
         on_ground += z < 0.1
     assert on_ground > 100
+
+
+def test_derivative_kernel_reproduces_the_generic_vector_field():
+    """The plant's one-call kernel (wrench + rigid body, flat parameters) against the generic
+    ``rigid_body.state_derivative`` of the generic wrench, airborne and on the gear, in still air and wind."""
+    from systems import rigid_body as rb
+
+    params = cubs2.CUBS2
+    packed = kernel.pack_derivative(params)
+    rng = np.random.default_rng(7)
+    out = np.empty(13)
+    for k in range(300):
+        q = rng.normal(size=4) * 0.1 + np.array([1.0, 0.0, 0.0, 0.0])
+        q *= rng.uniform(0.98, 1.02) / np.linalg.norm(q)  # off the unit sphere: the norm-gain term counts
+        z = rng.uniform(-0.02, 0.15) if k % 2 else rng.uniform(1.0, 10.0)
+        x = np.concatenate([rng.normal(size=2), [z], rng.uniform(0.2, 8.0) * rng.normal(size=3), q,
+                            rng.normal(size=3)])
+        u = rng.uniform(-1.3, 1.3, size=4)
+        wind = np.zeros(3) if k % 3 == 0 else rng.normal(size=3) * 2.0
+        force, moment, *_ = dynamics._wrench(x.tolist(), u.tolist(), params, wind.tolist())
+        want = rb.state_derivative(x, force, moment, params.mass.rigid_body)
+        kernel.derivative(x, u, wind, packed, out)
+        np.testing.assert_allclose(out, want, rtol=1e-12, atol=1e-12 * max(1.0, float(np.max(np.abs(want)))))

@@ -143,3 +143,31 @@ def wrench(x, controls, wind, aero, limits, gear, points, gains, force, moment):
     moment[0] = moment[0] + ground_gain * gmx
     moment[1] = moment[1] + ground_gain * gmy
     moment[2] = moment[2] + ground_gain * gmz
+
+
+
+_AERO, _LIMITS, _GEAR, _GAINS, _RIGID_BODY = 33, 4, 9, 3, rigid_body_kernel.SIZE
+_POINTS = _AERO + _LIMITS + _GEAR + _GAINS + _RIGID_BODY
+
+
+def pack_derivative(params) -> np.ndarray:
+    """One flat array for :func:`derivative`: :func:`pack`'s arrays (the points row-major), then
+    :func:`systems.rigid_body_kernel.pack` of the mass properties (one array: a fast compiled call)."""
+    aero, limits, gear, points, gains = pack(params)
+    rb = rigid_body_kernel.pack(params.mass.rigid_body)
+    assert (aero.size, limits.size, gear.size, gains.size, rb.size) == (_AERO, _LIMITS, _GEAR, _GAINS, _RIGID_BODY)
+    return np.concatenate([aero, limits, gear, gains, rb, points.ravel()])
+
+
+@njit(cache=True)
+def derivative(x, controls, wind, packed, out):
+    """The 13 state derivatives into ``out``: :func:`wrench` then :func:`systems.rigid_body_kernel.derivative`
+    with the parameters of :func:`pack_derivative` (the plant's ``DoCalcTimeDerivatives``, one call)."""
+    a = _AERO
+    b = a + _LIMITS
+    g = b + _GEAR
+    n = g + _GAINS
+    points = packed[_POINTS:].reshape((-1, 3))
+    force, moment = np.empty(3), np.empty(3)
+    wrench(x, controls, wind, packed[:a], packed[a:b], packed[b:g], points, packed[g:n], force, moment)
+    rigid_body_kernel.derivative(x, force, moment, packed[n:_POINTS], rigid_body_kernel.rotation(x), out)

@@ -12,7 +12,6 @@ from geometry._scalar import unit_quaternion, vector
 from systems import contact
 from systems import contact_kernel
 from systems import rigid_body as rb
-from systems import rigid_body_kernel
 from systems.wind import WIND_WORLD
 
 from . import kernel
@@ -115,8 +114,7 @@ def FixedWingPlant_(T):
             self.params = check_parameters(params)
             if T is float:
                 self._kernel = kernel.pack(self.params)
-                self._rigid_body = rigid_body_kernel.pack(self.params.mass.rigid_body)
-                self._derivative = np.empty(rb.STATE_SIZE)
+                self._packed = kernel.pack_derivative(self.params)
                 self._force, self._moment = np.empty(3), np.empty(3)
             if x0 is None:
                 x0 = rb.initial_state()
@@ -191,14 +189,12 @@ def FixedWingPlant_(T):
             return s, _wrench(s, c, self.params, self._wind_list(context))
 
         def DoCalcTimeDerivatives(self, context, derivatives):
-            x = context.get_continuous_state_vector().CopyToVector()
-            if T is float:  # the compiled wrench and rigid body (the same arithmetic as the generic path)
-                kernel.wrench(x, self.controls_port.Eval(context), self._wind(context), *self._kernel, self._force,
-                              self._moment)
-                rigid_body_kernel.derivative(x, self._force, self._moment, self._rigid_body,
-                                             rigid_body_kernel.rotation(x), self._derivative)
-                derivatives.get_mutable_vector().SetFromVector(self._derivative)
+            if T is float:  # the compiled wrench and rigid body (the same arithmetic as the generic path),
+                # read from and written into the BasicVector views (no copies)
+                kernel.derivative(context.get_continuous_state_vector().get_value(), self.controls_port.Eval(context),
+                                  self._wind(context), self._packed, derivatives.get_mutable_vector().get_mutable_value())
                 return
+            x = context.get_continuous_state_vector().CopyToVector()
             force, moment, *_ = _wrench(x.tolist(), self.controls_port.Eval(context).tolist(), self.params,
                                         self._wind_list(context))
             derivatives.get_mutable_vector().SetFromVector(
@@ -214,8 +210,13 @@ def FixedWingPlant_(T):
             output.SetFromVector(np.array([vt, alpha, beta, da, de, dr, thr]))
 
         def _calc_specific_force(self, context, output):
-            _, (force, *_) = self._evaluate(context)
             inv_m = self.params._gains[2]
+            if T is float:  # the compiled wrench (the same arithmetic as the generic path)
+                kernel.wrench(context.get_continuous_state_vector().get_value(), self.controls_port.Eval(context),
+                              self._wind(context), *self._kernel, self._force, self._moment)
+                output.SetFromVector(self._force * inv_m)
+                return
+            _, (force, *_) = self._evaluate(context)
             output.SetFromVector(np.array([force[0] * inv_m, force[1] * inv_m, force[2] * inv_m]))
 
         def _calc_world_velocity(self, context, output):
