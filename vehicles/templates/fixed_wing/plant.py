@@ -162,15 +162,18 @@ def FixedWingPlant_(T):
             return self.contact_events.active(context) if self._witnesses else []
 
         def _witness_heights(self, context):
-            # The 2 n witnesses of one step all read the same state: compute the heights once.
+            # The 2 n witnesses of one step all read the same state: compute the heights once. (The state's bytes
+            # as the key: cheaper here than a Drake cache entry, whose Eval of a Python value costs more.)
+            if T is float:
+                s = context.get_continuous_state_vector().get_value()
+                key = s.tobytes()
+                if key != self._height_key:
+                    self._height_key = key
+                    self._height_value = contact_kernel.point_heights(s, self._gear_points).tolist()
+                return self._height_value
             s = context.get_continuous_state_vector().CopyToVector()
-            key = (s[2], s[6], s[7], s[8], s[9])
-            if key != self._height_key:
-                heights = contact_kernel.point_heights(s, self._gear_points).tolist() if T is float else \
-                    contact.point_kinematics(quaternion.to_matrix(s[6:10]), s[0:3].tolist(), (0.0, 0.0, 0.0),
-                                             (0.0, 0.0, 0.0), self.params.gear.points_body)[0]
-                self._height_key, self._height_value = key, heights
-            return self._height_value
+            return contact.point_kinematics(quaternion.to_matrix(s[6:10]), s[0:3].tolist(), (0.0, 0.0, 0.0),
+                                            (0.0, 0.0, 0.0), self.params.gear.points_body)[0]
 
         # -- dynamics --
         def _wind(self, context):
@@ -192,7 +195,8 @@ def FixedWingPlant_(T):
             if T is float:  # the compiled wrench and rigid body (the same arithmetic as the generic path),
                 # read from and written into the BasicVector views (no copies)
                 kernel.derivative(context.get_continuous_state_vector().get_value(), self.controls_port.Eval(context),
-                                  self._wind(context), self._packed, derivatives.get_mutable_vector().get_mutable_value())
+                                  self._wind(context), self._packed,
+                                  derivatives.get_mutable_vector().get_mutable_value())
                 return
             x = context.get_continuous_state_vector().CopyToVector()
             force, moment, *_ = _wrench(x.tolist(), self.controls_port.Eval(context).tolist(), self.params,
