@@ -280,11 +280,19 @@ def measurement_from_navigation(nav, previous: Measurement) -> Measurement:
     An invalid sample (``valid < 0.5``) repeats ``previous``, which the estimator's freshness test
     reads as a repeated packet (prediction only).
     """
-    n = NAVIGATION_ESTIMATE.unpack(nav)
-    if n.valid < 0.5:
+    if np.shape(nav) != (NAVIGATION_ESTIMATE.size,):
+        raise ValueError(f"layout {NAVIGATION_ESTIMATE.name}: expected a vector of {NAVIGATION_ESTIMATE.size}, "
+                         f"got shape {np.shape(nav)}")
+    v = nav.tolist() if isinstance(nav, np.ndarray) else list(nav)
+    if v[_NAV_VALID] < 0.5:
         return previous
-    return Measurement(tuple(n.position_world.tolist()), tuple(n.euler_rpy.tolist()),
-                       tuple(n.velocity_world.tolist()), tuple(n.angular_velocity_body.tolist()))
+    p, e, w, b = _NAV_FIELDS
+    return Measurement(tuple(v[p]), tuple(v[e]), tuple(v[w]), tuple(v[b]))
+
+
+_NAV_VALID = NAVIGATION_ESTIMATE.slice("valid").start
+_NAV_FIELDS = tuple(NAVIGATION_ESTIMATE.slice(name) for name in
+                    ("position_world", "euler_rpy", "velocity_world", "angular_velocity_body"))
 
 
 # --- port layouts and the Drake system -------------------------------------------------------
@@ -367,21 +375,20 @@ def pack_state(state: OuterLoopState, params: OuterLoopParameters) -> np.ndarray
     e, o = state.estimator, state.outputs
     f = e.estimate
     t, k = state.tecs, state.takeoff
-    return np.concatenate([
-        o.command, o.setpoints, o.tecs,
-        [*f.position_m, *f.euler_rad, *f.velocity_m_s, f.speed, f.flight_path_angle, f.acceleration_m_s2,
-         *f.euler_rate_rad_s],
-        [state.waypoint, int(k.phase), k.blend, o.course_error, o.roll_command, o.roll_command_preview,
-         o.tecs.pitch_preview, o.tecs_pitch, o.tecs_thrust, e.measurement_weight,
-         params.stabilizer_command_us],
-        [*e.previous.position_m, *e.previous.euler_rad, *e.previous.velocity_m_s, *e.previous.rate_rad_s,
-         *t.thrust, *t.pitch, state.path_index, state.bank_trim, k.pitch_command, *k.gamma, k.runway_heading],
-    ]).astype(float)
+    return np.array([
+        *o.command, *o.setpoints, *o.tecs,
+        *f.position_m, *f.euler_rad, *f.velocity_m_s, f.speed, f.flight_path_angle, f.acceleration_m_s2,
+        *f.euler_rate_rad_s,
+        state.waypoint, int(k.phase), k.blend, o.course_error, o.roll_command, o.roll_command_preview,
+        o.tecs.pitch_preview, o.tecs_pitch, o.tecs_thrust, e.measurement_weight, params.stabilizer_command_us,
+        *e.previous.position_m, *e.previous.euler_rad, *e.previous.velocity_m_s, *e.previous.rate_rad_s,
+        *t.thrust, *t.pitch, state.path_index, state.bank_trim, k.pitch_command, *k.gamma, k.runway_heading,
+    ], dtype=float)
 
 
 def unpack_state(x) -> OuterLoopState:
     """The inverse of :func:`pack_state`."""
-    v = np.asarray(x, dtype=float).tolist()
+    v = x if isinstance(x, list) else np.asarray(x, dtype=float).tolist()
     c, s, tc, f, st, m = (v[sl] for sl in _SLICES)
     estimate = FlightState(tuple(f[0:3]), tuple(f[3:6]), tuple(f[6:9]), f[9], f[10], f[11], tuple(f[12:15]))
     previous = Measurement(tuple(m[0:3]), tuple(m[3:6]), tuple(m[6:9]), tuple(m[9:12]))
@@ -464,7 +471,9 @@ class OuterLoop(LeafSystem):
         self.command_port, self.setpoints_port, self.tecs_commands_port, self.estimate_port, self.status_port = ports
 
     def _update(self, context, discrete_state):
-        x = np.concatenate([context.get_discrete_state(index).get_value() for index in self._groups])
+        x = []
+        for index in self._groups:
+            x += context.get_discrete_state(index).get_value().tolist()
         state = unpack_state(x)
         measurement = measurement_from_navigation(self.navigation_estimate_port.Eval(context), state.estimator.previous)
         new = pack_state(outer_loop_tick(self.params, state, measurement), self.params)
