@@ -182,16 +182,24 @@ class PlannedRoute:
         idx = np.maximum(idx, 0)
         return np.where(idx >= n, c0 + (idx - c0) % (n - c0), idx)
 
+    def _wrap_index(self, i: int) -> int:
+        """:meth:`_wrap` of one index."""
+        c0, n = self.cycle_start, self.size
+        i = max(i, 0)
+        return c0 + (i - c0) % (n - c0) if i >= n else i
+
     def project(self, x_m: float, y_m: float, hint: int = -1, back: int = 20, ahead: int = 80) -> RoutePoint:
         """The reference point nearest ``(x, y)``: among all samples when ``hint < 0``, else in
         ``[hint - back, hint + ahead]`` (wrapping into the cycle); refined on the chord to the next sample."""
-        if hint < 0:
-            idx = np.arange(self.size)
+        lo, hi = hint - back, hint + ahead + 1
+        if hint >= 0 and lo >= 0 and hi <= self.size:  # a window inside the samples: slices, no index array
+            d2 = (self.x[lo:hi] - x_m) ** 2 + (self.y[lo:hi] - y_m) ** 2
+            i = lo + int(np.argmin(d2))
         else:
-            idx = self._wrap(np.arange(hint - back, hint + ahead + 1))
-        d2 = (self.x[idx] - x_m) ** 2 + (self.y[idx] - y_m) ** 2
-        i = int(idx[int(np.argmin(d2))])
-        j = int(self._wrap(np.array([i + 1]))[0])
+            idx = np.arange(self.size) if hint < 0 else self._wrap(np.arange(lo, hi))
+            d2 = (self.x[idx] - x_m) ** 2 + (self.y[idx] - y_m) ** 2
+            i = int(idx[int(np.argmin(d2))])
+        j = self._wrap_index(i + 1)
         x0, y0 = self.x[i], self.y[i]
         dx, dy = self.x[j] - x0, self.y[j] - y0
         chord2 = dx * dx + dy * dy
@@ -207,7 +215,7 @@ class PlannedRoute:
     def curvature_ahead(self, index: int, distance_m: float) -> float:
         """The curvature (1/m) ``distance_m`` ahead of sample ``index`` along the path (wrapping)."""
         k = int(round(max(float(distance_m), 0.0) / self.spacing_m))
-        return float(self.curvature[int(self._wrap(np.array([index + k]))[0])])
+        return float(self.curvature[self._wrap_index(index + k)])
 
     def closed_path_xy(self) -> np.ndarray:
         """``(N, 2)`` the sampled path (entry and one lap), for plots."""

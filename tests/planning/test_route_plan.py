@@ -141,6 +141,25 @@ def test_projection_measures_the_signed_distance(pattern):
     assert straight.curvature_ahead(r.index, 5.0) == 0.0
 
 
+def test_windowed_projection_is_the_nearest_sample_of_the_wrapped_window(pattern):
+    """The window search (slices inside the samples, an index array across the wrap) against a brute
+    force over the window's wrapped indices, at hints on both sides of the cycle's end."""
+    p = pattern
+    rng = np.random.default_rng(3)
+    c0, n = p.cycle_start, p.size
+    for hint in (0, 5, 21, n // 2, n - 81, n - 80, n - 30, n - 1):
+        window = [max(i, 0) for i in range(hint - 20, hint + 81)]
+        window = [i if i < n else c0 + (i - c0) % (n - c0) for i in window]
+        for _ in range(5):
+            k = window[rng.integers(len(window))]
+            x, y = p.x[k] + rng.normal(scale=0.3), p.y[k] + rng.normal(scale=0.3)
+            d2 = [(p.x[i] - x) ** 2 + (p.y[i] - y) ** 2 for i in window]
+            want = window[int(np.argmin(d2))]
+            assert p.project(x, y, hint).index == want
+    for i in (-3, 0, c0, n - 1, n, n + 7, 3 * n):
+        assert p._wrap_index(i) == int(p._wrap(np.array([i]))[0])
+
+
 def test_a_corner_below_the_minimum_radius_is_refused_naming_the_leg():
     square = [(0, 0, 3), (20, 0, 3), (20, 20, 3), (0, 20, 3), (0, 0, 3)]
     with pytest.raises(ValueError, match=r"route leg on segments 1 -> 2 .*cannot be flown at 4.5 m/s .*"
