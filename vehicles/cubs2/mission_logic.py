@@ -150,15 +150,29 @@ class Overrides(NamedTuple):
     """1 on the ground, 2 in the air, 3 landing (pattern); always 1 for the lap counter."""
 
 
+def pilot_stick(params: MissionLogicParameters, landing: bool, command) -> tuple:
+    """The sticks the stabilizer receives: the landing stick once landing (pattern), else ``command``; pure."""
+    if params.kind == "pattern" and landing:
+        return params.landing_stick
+    return tuple(command.tolist()) if isinstance(command, np.ndarray) else tuple(float(c) for c in command)
+
+
+def armed_level(params: MissionLogicParameters, landing: bool, z_m: float) -> float:
+    """1.0 armed, 0.0 once landing (pattern) below ``disarm_altitude_m``; pure."""
+    return 0.0 if (params.kind == "pattern" and landing and float(z_m) < params.disarm_altitude_m) else 1.0
+
+
+def mission_phase(params: MissionLogicParameters, landing: bool, z_m: float) -> int:
+    """1 on the ground, 2 in the air, 3 landing (pattern); always 1 for the lap counter; pure."""
+    if params.kind != "pattern":
+        return 1
+    return 3 if landing else (2 if float(z_m) > params.phase_altitude_m else 1)
+
+
 def overrides(params: MissionLogicParameters, landing: bool, command, z_m: float) -> Overrides:
     """The stick selection, the armed level and the phase for ``landing`` at plant height ``z_m``; pure."""
-    if params.kind != "pattern":
-        return Overrides(tuple(float(c) for c in command), 1.0, 1)
-    z = float(z_m)
-    stick = params.landing_stick if landing else tuple(float(c) for c in command)
-    armed = 0.0 if (landing and z < params.disarm_altitude_m) else 1.0
-    phase = 3 if landing else (2 if z > params.phase_altitude_m else 1)
-    return Overrides(stick, armed, phase)
+    return Overrides(pilot_stick(params, landing, command), armed_level(params, landing, z_m),
+                     mission_phase(params, landing, z_m))
 
 
 LAP_MISSION_STATUS = VectorLayout("lap_mission_status", [
@@ -208,9 +222,11 @@ class MissionLogic(LeafSystem):
     read). Outputs: ``pilot_command`` (the stick selection, for the stabilizer), ``armed``
     (:data:`ARMED`, for the stabilizer's ``armed`` input) and ``mission_status``
     (:data:`LAP_MISSION_STATUS`). Every output feeds through from ``outer_loop_status`` (the
-    current tick's waypoint), ``command`` and ``vehicle_state`` (the continuous z of the
-    overrides); connect them to state outputs (the outer loop's, the plant's), as the mission
-    diagram does, and no algebraic loop forms.
+    current tick's waypoint); ``pilot_command`` also from ``command``, ``armed`` and
+    ``mission_status`` from ``vehicle_state`` (the continuous z of the overrides), each declaring
+    only what it reads (so Drake recomputes the sticks at the ticks, not as the plant moves);
+    connect them to state outputs (the outer loop's, the plant's), as the mission diagram does,
+    and no algebraic loop forms.
 
     Timing: one periodic discrete update every ``params.sample_period_s`` at offset 0 (the outer
     loop's schedule) commits the previous tick and samples z. Before the first tick the outputs
@@ -227,49 +243,48 @@ class MissionLogic(LeafSystem):
                               tick_z=0.0, started=0)
         self._state_index = self.DeclareDiscreteState(BasicVector(initial))
         self.DeclarePeriodicDiscreteUpdateEvent(params.sample_period_s, 0.0, self._update)
-        # The tick memory and the overrides, computed once per change of what they read (the three inputs and
-        # the memory) and shared by the three outputs, which therefore declare the same prerequisites.
-        reads = {self.xd_ticket(), *(self.input_port_ticket(port.get_index()) for port in
-                                     (self.command_port, self.outer_loop_status_port, self.vehicle_state_port))}
-        self._overrides_cache = self.DeclareCacheEntry(
-            "tick memory and overrides", ValueProducer(allocate=lambda: AbstractValue.Make(None),
-                                                       calc=self._calc_overrides), reads)
-        self.pilot_command_port = PILOT_COMMAND.declare_output(self, self._calc_pilot_command, "pilot_command", reads)
-        self.armed_port = ARMED.declare_output(self, self._calc_armed, "armed", reads)
-        self.mission_status_port = LAP_MISSION_STATUS.declare_output(self, self._calc_status, "mission_status", reads)
-
-    def _memory(self, x) -> LapMemory:
-        return LapMemory(int(round(x[0])), int(round(x[1])), x[2] > 0.5)
+        # The tick memory changes only at the ticks (this system's and the outer loop's discrete state): one cache
+        # entry. Each output declares what it reads, so the sticks are not recomputed as the plant moves.
+        memory = {self.xd_ticket(), self.input_port_ticket(self.outer_loop_status_port.get_index())}
+        command = {self.input_port_ticket(self.command_port.get_index())}
+        z = {self.input_port_ticket(self.vehicle_state_port.get_index())}
+        self._memory_cache = self.DeclareCacheEntry(
+            "tick memory", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_memory), memory)
+        self.pilot_command_port = PILOT_COMMAND.declare_output(self, self._calc_pilot_command, "pilot_command",
+                                                               memory | command)
+        self.armed_port = ARMED.declare_output(self, self._calc_armed, "armed", memory | z)
+        self.mission_status_port = LAP_MISSION_STATUS.declare_output(self, self._calc_status, "mission_status",
+                                                                     memory | z)
 
     def tick_memory(self, context) -> LapMemory:
         """The memory after the latest tick (the reference's values at this instant); ``context`` is this system's."""
-        x = context.get_discrete_state(self._state_index).get_value()
-        memory = self._memory(x)
+        x = context.get_discrete_state(self._state_index).get_value().tolist()
+        memory = LapMemory(int(round(x[0])), int(round(x[1])), x[2] > 0.5)
         if x[4] < 0.5:
             return memory
         return lap_step(self.params, memory, self.outer_loop_status_port.Eval(context)[_WAYPOINT], x[3])
 
-    def _calc_overrides(self, context, value):
-        memory = self.tick_memory(context)
-        z = self.vehicle_state_port.Eval(context)[_Z]
-        value.set_value((memory, overrides(self.params, memory.landing, self.command_port.Eval(context), z)))
+    def _calc_memory(self, context, value):
+        value.set_value(self.tick_memory(context))
 
-    def _overrides(self, context) -> tuple[LapMemory, Overrides]:
-        return self._overrides_cache.Eval(context)
+    def _z(self, context) -> float:
+        return self.vehicle_state_port.Eval(context)[_Z]
 
     def _update(self, context, discrete_state):
-        memory = self.tick_memory(context)  # commits the previous tick (pre-event waypoint, its stored z)
+        memory = self._memory_cache.Eval(context)  # commits the previous tick (pre-event waypoint, its stored z)
         z = float(self.vehicle_state_port.Eval(context)[_Z])
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(
             np.array([memory.lap_count, memory.previous_waypoint, float(memory.landing), z, 1.0]))
 
     def _calc_pilot_command(self, context, output):
-        output.SetFromVector(np.array(self._overrides(context)[1].pilot_command))
+        output.SetFromVector(np.array(pilot_stick(self.params, self._memory_cache.Eval(context).landing,
+                                                  self.command_port.Eval(context))))
 
     def _calc_armed(self, context, output):
-        output.SetFromVector(np.array([self._overrides(context)[1].armed]))
+        output.SetAtIndex(0, armed_level(self.params, self._memory_cache.Eval(context).landing, self._z(context)))
 
     def _calc_status(self, context, output):
-        memory, o = self._overrides(context)
-        output.SetFromVector(np.array([memory.lap_count, float(memory.landing), o.armed, o.mission_phase,
-                                       memory.previous_waypoint], dtype=float))
+        memory, z = self._memory_cache.Eval(context), self._z(context)
+        landing = memory.landing
+        output.SetFromVector(np.array([memory.lap_count, float(landing), armed_level(self.params, landing, z),
+                                       mission_phase(self.params, landing, z), memory.previous_waypoint], dtype=float))
