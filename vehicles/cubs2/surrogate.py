@@ -127,7 +127,7 @@ class SurrogateOutput(NamedTuple):
 def tilt_rate_setpoint(up_body, roll_sp: float, pitch_sp: float, roll_gain: float, pitch_gain: float,
                        max_roll_rate: float, max_pitch_rate: float) -> tuple[float, float]:
     """``(p_sp, q_up_sp)`` driving world-up in body axes toward B321 ``(roll_sp, pitch_sp)`` (item 4)."""
-    ux, uy, uz = (float(c) for c in up_body)
+    ux, uy, uz = map(float, up_body)
     cp = math.cos(pitch_sp)
     dx, dy, dz = -math.sin(pitch_sp), cp * math.sin(roll_sp), cp * math.cos(roll_sp)
     e1 = uy * dz - uz * dy
@@ -139,8 +139,8 @@ def tilt_rate_setpoint(up_body, roll_sp: float, pitch_sp: float, roll_gain: floa
 def surrogate_law(params: SurrogateParameters, pilot_command, armed: float, gyro, up_body,
                   airspeed_m_s: float) -> SurrogateOutput:
     """The surrogate's map (module docstring) from sticks, armed level, FLU gyro (rad/s), up_body, V (m/s)."""
-    s1, s2, s3, s4 = (float(c) for c in pilot_command)
-    wx, wy, wz = (float(c) for c in gyro)
+    s1, s2, s3, s4 = map(float, pilot_command)
+    wx, wy, wz = map(float, gyro)
     v = float(airspeed_m_s)
     p = params
     a = clip(float(armed), 0.0, 1.0)
