@@ -5,6 +5,9 @@ thrust and landing gear into the total body wrench, in one nopython kernel (numb
 arithmetic (a test compares the two on random states and controls, airborne and on the gear, to
 1e-12); the generic functions stay the definition and the AutoDiffXd path. :func:`pack` turns a
 :class:`~vehicles.templates.fixed_wing.parameters.FixedWingParameters` into its arrays once.
+:func:`derivative` is the plant's whole float vector field in one call (:func:`wrench`, then
+:func:`systems.rigid_body_kernel.derivative`) on the single array of :func:`pack_derivative`: one
+array argument instead of six, since each argument costs the compiled call's dispatch time.
 """
 
 from __future__ import annotations

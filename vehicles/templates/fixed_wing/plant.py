@@ -99,11 +99,14 @@ def FixedWingPlant_(T):
         aileron rolls right, positive rudder yaws the nose left, aerodynamically and on the tail
         wheel (see the module docstring).
 
-        Hot path: one ``tolist()`` of the state and input, plain-float arithmetic on
-        parameters cached as tuples, ``R(q)`` computed once per call for the gear (the rigid-body
-        field evaluates its own), and the gear skipped while ``p_z`` exceeds the farthest wheel's
-        distance from the centre of mass. Measured per ``CalcTimeDerivatives`` (this machine,
-        pydrake 1.51.1): about 15 us in the air (with or without the gear), 24 us on three wheels.
+        Hot path (float): one compiled call per derivative, :func:`~vehicles.templates.fixed_wing.kernel.derivative`
+        (the generic wrench and rigid-body field's arithmetic, tested against them to 1e-12), reading the
+        state and writing the derivatives through the BasicVector views (no copies) with the parameters
+        packed into one array once; the gear skipped while ``p_z`` exceeds the farthest wheel's distance
+        from the centre of mass; ``specific_force_body`` by the compiled wrench; the witnesses' wheel
+        heights computed once per state. Measured per ``DoCalcTimeDerivatives`` inside a mission
+        (this machine, pydrake 1.51.1): about 8-10 us, most of it pybind port and vector access.
+        The generic (AutoDiffXd) path is plain-float arithmetic on parameters cached as tuples.
 
         At exactly zero airspeed the values are regular (eps) but the AutoDiffXd derivatives of
         ``sqrt(U^2 + V^2 + W^2)`` are not: do not linearise at rest.
