@@ -273,8 +273,8 @@ class MissionLogic(LeafSystem):
     def _update(self, context, discrete_state):
         memory = self._memory_cache.Eval(context)  # commits the previous tick (pre-event waypoint, its stored z)
         z = float(self.vehicle_state_port.Eval(context)[_Z])
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(
-            np.array([memory.lap_count, memory.previous_waypoint, float(memory.landing), z, 1.0]))
+        discrete_state.set_value(self._state_index, np.array([memory.lap_count, memory.previous_waypoint,
+                                                              float(memory.landing), z, 1.0]))
 
     def _calc_pilot_command(self, context, output):
         output.SetFromVector(np.array(pilot_stick(self.params, self._memory_cache.Eval(context).landing,

@@ -478,5 +478,5 @@ class OuterLoop(LeafSystem):
         measurement = measurement_from_navigation(self.navigation_estimate_port.Eval(context), state.estimator.previous)
         new = pack_state(outer_loop_tick(self.params, state, measurement), self.params)
         for index, sl in zip(self._groups, _SLICES):
-            discrete_state.get_mutable_vector(index).SetFromVector(new[sl])
+            discrete_state.set_value(index, new[sl])
 

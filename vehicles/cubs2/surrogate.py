@@ -241,6 +241,5 @@ class OnboardStabilizerSurrogate(LeafSystem):
         armed = self.armed_port.Eval(context)[0] if self.armed_port.HasValue(context) else 1.0
         gyro, up, airspeed = vehicle_signals(self.vehicle_state_port.Eval(context))
         out = surrogate_law(self.params, self.pilot_command_port.Eval(context).tolist(), armed, gyro, up, airspeed)
-        discrete_state.get_mutable_vector(self._controls_index).SetFromVector(np.array(out.controls))
-        discrete_state.get_mutable_vector(self._attitude_command_index).SetFromVector(
-            np.array([out.roll_setpoint, out.pitch_setpoint]))
+        discrete_state.set_value(self._controls_index, np.array(out.controls))
+        discrete_state.set_value(self._attitude_command_index, np.array([out.roll_setpoint, out.pitch_setpoint]))
