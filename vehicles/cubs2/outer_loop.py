@@ -465,6 +465,7 @@ class OuterLoop(LeafSystem):
         self.navigation_estimate_port = NAVIGATION_ESTIMATE.declare_input(self)
         x0 = pack_state(initial_state(), params)
         self._groups = tuple(self.DeclareDiscreteState(BasicVector(x0[sl])) for sl in _SLICES)
+        assert [int(index) for index in self._groups] == list(range(len(_SLICES)))
         self.DeclarePeriodicDiscreteUpdateEvent(params.sample_period_s, 0.0, self._update)
         ports = [layout.declare_state_output(self, index, name)
                  for layout, name, index in zip(_OUTPUT_LAYOUTS, _OUTPUT_NAMES, self._groups)]
@@ -472,8 +473,8 @@ class OuterLoop(LeafSystem):
 
     def _update(self, context, discrete_state):
         x = []
-        for index in self._groups:
-            x += context.get_discrete_state(index).get_value().tolist()
+        for group in context.get_discrete_state().get_data():  # the groups in _SLICES order (the only ones)
+            x += group.get_value().tolist()
         state = unpack_state(x)
         measurement = measurement_from_navigation(self.navigation_estimate_port.Eval(context), state.estimator.previous)
         new = pack_state(outer_loop_tick(self.params, state, measurement), self.params)
