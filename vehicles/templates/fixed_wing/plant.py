@@ -101,11 +101,11 @@ def FixedWingPlant_(T):
 
         Hot path (float): one compiled call per derivative, :func:`~vehicles.templates.fixed_wing.kernel.derivative`
         (the generic wrench and rigid-body field's arithmetic, tested against them to 1e-12), reading the
-        state and writing the derivatives through the BasicVector views (no copies) with the parameters
-        packed into one array once; the gear skipped while ``p_z`` exceeds the farthest wheel's distance
-        from the centre of mass; ``specific_force_body`` by the compiled wrench; the witnesses' wheel
-        heights computed once per state. Measured per ``DoCalcTimeDerivatives`` inside a mission
-        (this machine, pydrake 1.51.1): about 8-10 us, most of it pybind port and vector access.
+        state through its BasicVector view (no copy), with the parameters packed into one array once;
+        the gear skipped while ``p_z`` exceeds the farthest wheel's distance from the centre of mass;
+        ``specific_force_body`` by the compiled wrench; the witnesses' wheel heights computed once per
+        state. Measured per ``DoCalcTimeDerivatives`` inside a mission (this machine, pydrake 1.51.1):
+        about 8-9 us, most of it pybind port and vector access.
         The generic (AutoDiffXd) path is plain-float arithmetic on parameters cached as tuples.
 
         At exactly zero airspeed the values are regular (eps) but the AutoDiffXd derivatives of
@@ -118,6 +118,7 @@ def FixedWingPlant_(T):
             if T is float:
                 self._kernel = kernel.pack(self.params)
                 self._packed = kernel.pack_derivative(self.params)
+                self._derivative = np.empty(rb.STATE_SIZE)
                 self._force, self._moment = np.empty(3), np.empty(3)
             if x0 is None:
                 x0 = rb.initial_state()
@@ -196,10 +197,10 @@ def FixedWingPlant_(T):
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             if T is float:  # the compiled wrench and rigid body (the same arithmetic as the generic path),
-                # read from and written into the BasicVector views (no copies)
+                # reading the state through its BasicVector view (no copy)
                 kernel.derivative(context.get_continuous_state_vector().get_value(), self.controls_port.Eval(context),
-                                  self._wind(context), self._packed,
-                                  derivatives.get_mutable_vector().get_mutable_value())
+                                  self._wind(context), self._packed, self._derivative)
+                derivatives.SetFromVector(self._derivative)  # one call: cheaper than writing through a view
                 return
             x = context.get_continuous_state_vector().CopyToVector()
             force, moment, *_ = _wrench(x.tolist(), self.controls_port.Eval(context).tolist(), self.params,
