@@ -327,6 +327,23 @@ def test_mission_logic_gate_uses_z_at_the_tick_instant():
     assert rows[wrap:wrap + 6, 0].max() == 0
 
 
+def test_mission_logic_outputs_feed_through_only_from_what_they_read():
+    """Drake derives feedthrough from the declared prerequisites: the sticks do not depend on the plant
+    state (so they are not recomputed as it moves), the armed level and the status not on the sticks,
+    and every output on the outer loop's status (the current tick's waypoint)."""
+    logic = ml.MissionLogic(ml.MissionLogicParameters.pattern())
+    inputs = {p: p.get_index() for p in (logic.command_port, logic.outer_loop_status_port, logic.vehicle_state_port)}
+    expected = {
+        logic.pilot_command_port: {logic.command_port, logic.outer_loop_status_port},
+        logic.armed_port: {logic.outer_loop_status_port, logic.vehicle_state_port},
+        logic.mission_status_port: {logic.outer_loop_status_port, logic.vehicle_state_port},
+    }
+    for output, reads in expected.items():
+        for port, index in inputs.items():
+            assert logic.HasDirectFeedthrough(index, output.get_index()) == (port in reads), \
+                (output.get_name(), port.get_name())
+
+
 def test_lap_mission_status_layout_keeps_the_mission_status_port_name():
     logic = ml.MissionLogic(ml.MissionLogicParameters.laps())
     assert ml.LAP_MISSION_STATUS.name == "lap_mission_status"
