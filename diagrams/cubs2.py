@@ -47,10 +47,14 @@ Exported diagram outputs: ``state`` (plant), ``controls`` (surrogate), ``stick_c
 simulates it on the mission's output grid and records every probe, named
 ``<system>.<port>.<field>.<label>``.
 
-Cost (this machine, recording included): the altitude and heading holds run at about 20x real
-time, the mission at about 12x, the pattern (14 s at rest on the gear after the landing) and the
-takeoff at about 8-9x (the gear's contact steps); the five scenarios (159 simulated seconds) take
-about 15 s.
+Cost (this machine, one core, recording included; ``bench/missions.py --worker . cubs2 NAME``): the
+mission at about 14-16x real time and the pattern at about 13-15x (the best of three runs on a shared
+machine, 1.6x the commit before this work in the same runs). In flight a simulated second costs about
+35 ms: the 200 Hz stabilizer hold bounds the steps (about 250 per second, 3 derivatives each), plus
+the 50 Hz outer loop (about 130 us per tick). On the gear the explicit RK3 is held at about 0.65 ms
+steps by the stiff tail-wheel damping (about 1500 steps and 5600 derivatives per second at rest,
+about 140 ms per simulated second), so the pattern's 14 s at rest after the landing is half its cost.
+`qualify cubs2` (six scenarios, all reports) takes about 65 s.
 
 These closed loops verify the open outer loop through an approximate surrogate; they do not
 qualify the real stabilizer.
