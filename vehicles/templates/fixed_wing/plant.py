@@ -12,7 +12,6 @@ from geometry._scalar import unit_quaternion, vector
 from systems import contact
 from systems import contact_kernel
 from systems import rigid_body as rb
-from systems import rigid_body_kernel
 from systems.wind import WIND_WORLD
 
 from . import kernel
@@ -100,11 +99,14 @@ def FixedWingPlant_(T):
         aileron rolls right, positive rudder yaws the nose left, aerodynamically and on the tail
         wheel (see the module docstring).
 
-        Hot path: one ``tolist()`` of the state and input, plain-float arithmetic on
-        parameters cached as tuples, ``R(q)`` computed once per call for the gear (the rigid-body
-        field evaluates its own), and the gear skipped while ``p_z`` exceeds the farthest wheel's
-        distance from the centre of mass. Measured per ``CalcTimeDerivatives`` (this machine,
-        pydrake 1.51.1): about 15 us in the air (with or without the gear), 24 us on three wheels.
+        Hot path (float): one compiled call per derivative, :func:`~vehicles.templates.fixed_wing.kernel.derivative`
+        (the generic wrench and rigid-body field's arithmetic, tested against them to 1e-12), reading the
+        state through its BasicVector view (no copy), with the parameters packed into one array once;
+        the gear skipped while ``p_z`` exceeds the farthest wheel's distance from the centre of mass;
+        ``specific_force_body`` by the compiled wrench; the witnesses' wheel heights computed once per
+        state. Measured per ``DoCalcTimeDerivatives`` inside a mission (this machine, pydrake 1.51.1):
+        about 8-9 us, most of it pybind port and vector access.
+        The generic (AutoDiffXd) path is plain-float arithmetic on parameters cached as tuples.
 
         At exactly zero airspeed the values are regular (eps) but the AutoDiffXd derivatives of
         ``sqrt(U^2 + V^2 + W^2)`` are not: do not linearise at rest.
@@ -115,7 +117,7 @@ def FixedWingPlant_(T):
             self.params = check_parameters(params)
             if T is float:
                 self._kernel = kernel.pack(self.params)
-                self._rigid_body = rigid_body_kernel.pack(self.params.mass.rigid_body)
+                self._packed = kernel.pack_derivative(self.params)
                 self._derivative = np.empty(rb.STATE_SIZE)
                 self._force, self._moment = np.empty(3), np.empty(3)
             if x0 is None:
@@ -164,15 +166,18 @@ def FixedWingPlant_(T):
             return self.contact_events.active(context) if self._witnesses else []
 
         def _witness_heights(self, context):
-            # The 2 n witnesses of one step all read the same state: compute the heights once.
+            # The 2 n witnesses of one step all read the same state: compute the heights once. (The state's bytes
+            # as the key: cheaper here than a Drake cache entry, whose Eval of a Python value costs more.)
+            if T is float:
+                s = context.get_continuous_state_vector().get_value()
+                key = s.tobytes()
+                if key != self._height_key:
+                    self._height_key = key
+                    self._height_value = contact_kernel.point_heights(s, self._gear_points).tolist()
+                return self._height_value
             s = context.get_continuous_state_vector().CopyToVector()
-            key = (s[2], s[6], s[7], s[8], s[9])
-            if key != self._height_key:
-                heights = contact_kernel.point_heights(s, self._gear_points).tolist() if T is float else \
-                    contact.point_kinematics(quaternion.to_matrix(s[6:10]), s[0:3].tolist(), (0.0, 0.0, 0.0),
-                                             (0.0, 0.0, 0.0), self.params.gear.points_body)[0]
-                self._height_key, self._height_value = key, heights
-            return self._height_value
+            return contact.point_kinematics(quaternion.to_matrix(s[6:10]), s[0:3].tolist(), (0.0, 0.0, 0.0),
+                                            (0.0, 0.0, 0.0), self.params.gear.points_body)[0]
 
         # -- dynamics --
         def _wind(self, context):
@@ -191,14 +196,13 @@ def FixedWingPlant_(T):
             return s, _wrench(s, c, self.params, self._wind_list(context))
 
         def DoCalcTimeDerivatives(self, context, derivatives):
-            x = context.get_continuous_state_vector().CopyToVector()
-            if T is float:  # the compiled wrench and rigid body (the same arithmetic as the generic path)
-                kernel.wrench(x, self.controls_port.Eval(context), self._wind(context), *self._kernel, self._force,
-                              self._moment)
-                rigid_body_kernel.derivative(x, self._force, self._moment, self._rigid_body,
-                                             rigid_body_kernel.rotation(x), self._derivative)
-                derivatives.get_mutable_vector().SetFromVector(self._derivative)
+            if T is float:  # the compiled wrench and rigid body (the same arithmetic as the generic path),
+                # reading the state through its BasicVector view (no copy)
+                kernel.derivative(context.get_continuous_state_vector().get_value(), self.controls_port.Eval(context),
+                                  self._wind(context), self._packed, self._derivative)
+                derivatives.SetFromVector(self._derivative)  # one call: cheaper than writing through a view
                 return
+            x = context.get_continuous_state_vector().CopyToVector()
             force, moment, *_ = _wrench(x.tolist(), self.controls_port.Eval(context).tolist(), self.params,
                                         self._wind_list(context))
             derivatives.get_mutable_vector().SetFromVector(
@@ -214,8 +218,13 @@ def FixedWingPlant_(T):
             output.SetFromVector(np.array([vt, alpha, beta, da, de, dr, thr]))
 
         def _calc_specific_force(self, context, output):
-            _, (force, *_) = self._evaluate(context)
             inv_m = self.params._gains[2]
+            if T is float:  # the compiled wrench (the same arithmetic as the generic path)
+                kernel.wrench(context.get_continuous_state_vector().get_value(), self.controls_port.Eval(context),
+                              self._wind(context), *self._kernel, self._force, self._moment)
+                output.SetFromVector(self._force * inv_m)
+                return
+            _, (force, *_) = self._evaluate(context)
             output.SetFromVector(np.array([force[0] * inv_m, force[1] * inv_m, force[2] * inv_m]))
 
         def _calc_world_velocity(self, context, output):
