@@ -67,6 +67,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from controllers.fixed_wing import guidance as gd
 from systems import rigid_body as rb
+from systems.contact import REACH_HORIZON_S
 from systems.avionics import NAVIGATION_ESTIMATE
 from systems.truth_navigation import TruthNavigation
 from vehicles.cubs2 import gains
@@ -77,7 +78,7 @@ from vehicles.missions import FixedWingMission
 from vehicles.templates.fixed_wing import AIR_DATA, CONTROLS, FixedWingPlant
 
 from .mission_diagram import MissionDiagram
-from .recording import Probe
+from .recording import Probe, event_grid
 from .wind import add_wind, wind_probes
 
 
@@ -167,5 +168,10 @@ def build(mission: FixedWingMission, vehicle, noise: bool = True, seed: int | No
         probes.extend(wind_probes(wind))
         systems["wind"] = wind
     exported = ("state", "controls", "stick_command", "outer_loop_status")
+    periods = [params.sample_period_s, surrogate.params.sample_period_s, REACH_HORIZON_S]
+    if logic is not None:
+        periods.append(logic_params.sample_period_s)
+    if wind is not None:
+        periods.append(wind.config.sample_period_s)
     return MissionDiagram(mission, vehicle, diagram, systems, exported, tuple(probes), x0,
-                          settings={"outer_loop": params})
+                          settings={"outer_loop": params}, event_grid_s=event_grid(min(periods), periods))

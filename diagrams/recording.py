@@ -80,10 +80,11 @@ def record(simulator, probes, times, progress=None, event_grid_s: float | None =
     """``(columns, data)``: ``time_s`` and every probe's columns at each time (post-event); a :class:`Derived`
     entry's columns are computed after the run.
 
-    ``event_grid_s``: every periodic event of the diagram lies on ``n * event_grid_s`` (the base tick); with
-    it, and every probe :data:`CONTINUOUS` or :data:`HELD`, and output times on the grid at least one grid
-    step apart, the rows are read without zero-length steps (module docstring); otherwise after
-    ``AdvancePendingEvents``.
+    ``event_grid_s``: every periodic event of the diagram lies on ``n * event_grid_s`` (the base tick). With
+    it and output times on the grid at least one grid step apart, the simulator stops at the grid instants
+    as Drake computes them (``n * event_grid_s``: an output time ``k * step`` an ulp past an event would cost
+    a step of 1e-15 s), and when every probe is :data:`CONTINUOUS` or :data:`HELD` the rows are read without
+    zero-length steps (module docstring); otherwise after ``AdvancePendingEvents``.
 
     ``progress(fraction)``, when given, is called about a hundred times. A Ctrl-C (SIGINT, main
     thread) during the run is held until the current row is recorded and then raised here as
@@ -97,7 +98,8 @@ def record(simulator, probes, times, progress=None, event_grid_s: float | None =
     read = [p for p in zip(probes, ends[:-1], ends[1:]) if isinstance(p[0], Probe)]
     slots = {timing: [(p.port, p.port.get_system().GetMyContextFromRoot(context), a, b) for p, a, b in read
                       if timing is None or p.timing == timing] for timing in (None, CONTINUOUS, HELD)}
-    grid = _grid_ticks(times, event_grid_s) if all(p.timing != POST_EVENT for p, _, _ in read) else None
+    grid = _grid_ticks(times, event_grid_s)  # output times as grid ticks: AdvanceTo lands exactly on the events
+    fast = grid is not None and all(p.timing != POST_EVENT for p, _, _ in read)
     every = max(1, len(times) // 100)
     interrupted = []
     held = threading.current_thread() is threading.main_thread()
@@ -107,7 +109,7 @@ def record(simulator, probes, times, progress=None, event_grid_s: float | None =
         for k, t in enumerate(times):
             row = data[k]
             row[0] = t
-            if grid is not None and k < last:
+            if fast and k < last:
                 if t > context.get_time():
                     simulator.AdvanceTo(grid[k] * event_grid_s)
                 _read(row, slots[CONTINUOUS])

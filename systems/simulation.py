@@ -12,10 +12,13 @@ from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from geometry.checks import positive
 
 DEFAULT_ACCURACY = 1e-6
-DEFAULT_MAX_STEP_S = 5e-3
-"""The 5 ms mission log step. Error control, not this bound, resolves the gear's fast modes (RDD2
-legs 1.3 ms, CUBS2 wheels 0.26 ms): the RDD2 1 m landing settles to the same static deflection
-(to 4e-16 m) with a 1 ms or a 5 ms bound, and runs 3x faster with 5 ms (bench/plants.py)."""
+DEFAULT_MAX_STEP_S = 5e-3 * (1.0 + 1e-9)
+"""The 5 ms mission log step (and a part in 1e9 more). Error control, not this bound, resolves the gear's
+fast modes (RDD2 legs 1.3 ms, CUBS2 wheels 0.26 ms): the RDD2 1 m landing settles to the same static
+deflection (to 4e-16 m) with a 1 ms or a 5 ms bound, and runs 3x faster with 5 ms (bench/plants.py). The
+extra part in 1e9: a step to an event 5 ms away (the CUBS2 stabilizer period) whose time rounds an ulp past
+``t0 + 5 ms`` would otherwise be split into 5 ms and a 1e-15 s remainder, a full step of derivative
+evaluations for nothing (about 20 such steps per simulated second on CUBS2)."""
 
 
 def make_simulator(system, context=None, accuracy: float = DEFAULT_ACCURACY, max_step_s: float = DEFAULT_MAX_STEP_S,
