@@ -47,7 +47,7 @@ from vehicles.missions import MultirotorMission, plant_parameters
 from vehicles.templates import quadrotor
 
 from .mission_diagram import MissionDiagram
-from .recording import CONTINUOUS, HELD, Derived, Probe, event_grid
+from .recording import Derived, Probe, event_grid
 from .wind import add_wind, wind_probes
 from .reference_source import WAYPOINT_MISSION_STATUS, WaypointReferenceSource
 
@@ -120,24 +120,21 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
     diagram.set_name(f"{vehicle.name}_{mission.name}")
 
     estimate = avionics.NAVIGATION_ESTIMATE
-    # the timing of each probe (diagrams.recording): the plant's outputs are functions of its continuous state;
-    # the estimator, reference, controller (its gate follows the reference's armed state) and sensors hold
-    # discrete state between their events
     probes = [
-        Probe.of("plant.state", plant.GetOutputPort("state"), rigid_body.STATE, CONTINUOUS),
+        Probe.of("plant.state", plant.GetOutputPort("state"), rigid_body.STATE),
         _derived_truth(plant, truth, wind is not None),
-        Probe.of("estimator", estimator.GetOutputPort("navigation_estimate"), estimate, HELD),
-        Probe.of("estimator_status", estimator.GetOutputPort("estimator_status"), ESTIMATOR_STATUS, HELD),
+        Probe.of("estimator", estimator.GetOutputPort("navigation_estimate"), estimate),
+        Probe.of("estimator_status", estimator.GetOutputPort("estimator_status"), ESTIMATOR_STATUS),
         Probe.of("estimator_covariance", estimator.GetOutputPort("navigation_covariance_local"),
-                 NAVIGATION_COVARIANCE_LOCAL, HELD),
-        Probe.of("reference", reference.flat_reference_port, avionics.FLAT_REFERENCE, HELD),
-        Probe.of("mission", reference.mission_status_port, WAYPOINT_MISSION_STATUS, HELD),
-        Probe.of("controller", controller.rotor_command_port, controller.rotor_command_layout, HELD),
-        Probe.of("imu", sensors["imu"].GetOutputPort(avionics.IMU_SAMPLE.name), avionics.IMU_SAMPLE, HELD),
+                 NAVIGATION_COVARIANCE_LOCAL),
+        Probe.of("reference", reference.flat_reference_port, avionics.FLAT_REFERENCE),
+        Probe.of("mission", reference.mission_status_port, WAYPOINT_MISSION_STATUS),
+        Probe.of("controller", controller.rotor_command_port, controller.rotor_command_layout),
+        Probe.of("imu", sensors["imu"].GetOutputPort(avionics.IMU_SAMPLE.name), avionics.IMU_SAMPLE),
     ]
     if mission.navigation_source != "truth":
-        probes.append(Probe.of(aid, sensors[aid].GetOutputPort(layout.name), layout, HELD))
-    probes.append(Probe.of("plant.rotor_speed", plant.rotor_speed_port, plant.rotor_speed_layout, CONTINUOUS))
+        probes.append(Probe.of(aid, sensors[aid].GetOutputPort(layout.name), layout))
+    probes.append(Probe.of("plant.rotor_speed", plant.rotor_speed_port, plant.rotor_speed_layout))
     periods = [controller.guidance_period_s, reference.period_s, estimator.period_s, REACH_HORIZON_S,
                *(sensor.period_s for sensor in sensors.values())]
     systems = {"plant": plant, "reference": reference, "controller": controller, "truth": truth,

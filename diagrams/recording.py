@@ -8,14 +8,15 @@ Two ways to get there. In general, at each output time the simulator advances to
 the events pending there (``Simulator.AdvancePendingEvents``), and every probe is read. That call is
 ``AdvanceTo(now)``: after the events Drake takes a zero-length integrator step, which costs a full set
 of derivative and witness evaluations per row (a fifth of the work of a 1 kHz diagram logged every
-5 ms). When every probe states its timing and the diagram's events all lie on a known grid
-(``event_grid_s``: every periodic event at an integer multiple of it), the rows are read without it: a
-:data:`CONTINUOUS` probe (a function of the continuous state and time only, which no event changes) at
-the end of ``AdvanceTo(t)``, before the events of ``t``; a :data:`HELD` probe (a function of discrete
-state only, constant between events) at the end of ``AdvanceTo`` the next grid instant, after the
-events of ``t`` and before those of the next instant: the same post-event values, and no zero-length
-steps. The last row is read after ``AdvancePendingEvents`` (the simulation ends at the last output
-time, post-event).
+5 ms). When the diagram's events all lie on a known grid (``event_grid_s``: every periodic event at an
+integer multiple of it, and no event at those instants changes the continuous state), the rows are read
+without it: the continuous state ``x(t)`` is kept at the end of ``AdvanceTo(t)``; ``AdvanceTo`` the next
+grid instant dispatches the events of ``t`` (and integrates to the next instant, before its events);
+there the context is set back to ``(t, x(t))``, which with the discrete state after the events of
+``t`` is exactly the post-event context of ``t``, every probe is read, and the context is restored
+(nothing of it is kept by the integrator between steps): the same table bit for bit, and no
+zero-length steps. The last row is read after ``AdvancePendingEvents`` (the simulation ends at the last
+output time, post-event).
 
 Lean logging: a :class:`Derived` entry among the probes is not evaluated during the run; its
 columns are computed after it, row by row, from recorded columns (the truth navigation record
@@ -33,27 +34,19 @@ from typing import Callable
 
 import numpy as np
 
-POST_EVENT, CONTINUOUS, HELD = "post_event", "continuous", "held"
-"""A probe's timing: read after the events of its instant (any port); a function of the continuous state and
-time only; a function of discrete state only (module docstring)."""
-
-
 @dataclass(frozen=True)
 class Probe:
-    """One recorded output port: ``prefix`` + the port's layout column names, and its ``timing``."""
+    """One recorded output port: ``prefix`` + the port's layout column names."""
 
     prefix: str
     port: object
     columns: tuple[str, ...]
-    timing: str = POST_EVENT
 
     @classmethod
-    def of(cls, prefix: str, port, layout, timing: str = POST_EVENT) -> "Probe":
+    def of(cls, prefix: str, port, layout) -> "Probe":
         if port.size() != layout.size:
             raise ValueError(f"probe {prefix}: port {port.get_name()} has {port.size()} entries, layout {layout.name} {layout.size}")
-        if timing not in (POST_EVENT, CONTINUOUS, HELD):
-            raise ValueError(f"probe {prefix}: timing must be {POST_EVENT}, {CONTINUOUS} or {HELD}, got {timing!r}")
-        return cls(prefix, port, tuple(layout.columns(prefix)), timing)
+        return cls(prefix, port, tuple(layout.columns(prefix)))
 
 
 @dataclass(frozen=True)
@@ -80,10 +73,10 @@ def record(simulator, probes, times, progress=None, event_grid_s: float | None =
     """``(columns, data)``: ``time_s`` and every probe's columns at each time (post-event); a :class:`Derived`
     entry's columns are computed after the run.
 
-    ``event_grid_s``: every periodic event of the diagram lies on ``n * event_grid_s`` (the base tick). With
-    it and output times on the grid at least one grid step apart, the simulator stops at the grid instants
-    as Drake computes them (``n * event_grid_s``: an output time ``k * step`` an ulp past an event would cost
-    a step of 1e-15 s), and when every probe is :data:`CONTINUOUS` or :data:`HELD` the rows are read without
+    ``event_grid_s``: every periodic event of the diagram lies on ``n * event_grid_s`` (the base tick) and no
+    event there changes the continuous state. With it and output times on the grid at least one grid step
+    apart, the simulator stops at the grid instants as Drake computes them (``n * event_grid_s``: an output
+    time ``k * step`` an ulp past an event would cost a step of 1e-15 s) and the rows are read without
     zero-length steps (module docstring); otherwise after ``AdvancePendingEvents``.
 
     ``progress(fraction)``, when given, is called about a hundred times. A Ctrl-C (SIGINT, main
@@ -95,11 +88,10 @@ def record(simulator, probes, times, progress=None, event_grid_s: float | None =
     data = np.empty((len(times), len(columns)))
     context = simulator.get_context()
     ends = np.cumsum([1] + [len(p.columns) for p in probes]).tolist()
-    read = [p for p in zip(probes, ends[:-1], ends[1:]) if isinstance(p[0], Probe)]
-    slots = {timing: [(p.port, p.port.get_system().GetMyContextFromRoot(context), a, b) for p, a, b in read
-                      if timing is None or p.timing == timing] for timing in (None, CONTINUOUS, HELD)}
+    slots = [(p.port, p.port.get_system().GetMyContextFromRoot(context), a, b)
+             for p, a, b in zip(probes, ends[:-1], ends[1:]) if isinstance(p, Probe)]
     grid = _grid_ticks(times, event_grid_s)  # output times as grid ticks: AdvanceTo lands exactly on the events
-    fast = grid is not None and all(p.timing != POST_EVENT for p, _, _ in read)
+    mutable = simulator.get_mutable_context()
     every = max(1, len(times) // 100)
     interrupted = []
     held = threading.current_thread() is threading.main_thread()
@@ -109,17 +101,20 @@ def record(simulator, probes, times, progress=None, event_grid_s: float | None =
         for k, t in enumerate(times):
             row = data[k]
             row[0] = t
-            if fast and k < last:
+            if grid is not None and k < last:
                 if t > context.get_time():
                     simulator.AdvanceTo(grid[k] * event_grid_s)
-                _read(row, slots[CONTINUOUS])
-                simulator.AdvanceTo((grid[k] + 1) * event_grid_s)
-                _read(row, slots[HELD])
+                x = context.get_continuous_state_vector().CopyToVector()
+                simulator.AdvanceTo((grid[k] + 1) * event_grid_s)  # the events of t, then on to the next instant
+                now, ahead = context.get_time(), context.get_continuous_state_vector().CopyToVector()
+                mutable.SetTimeAndContinuousState(grid[k] * event_grid_s, x)  # the post-event context of t
+                _read(row, slots)
+                mutable.SetTimeAndContinuousState(now, ahead)
             else:
                 if t > context.get_time():
                     simulator.AdvanceTo(t if grid is None else grid[k] * event_grid_s)
                 simulator.AdvancePendingEvents()
-                _read(row, slots[None])
+                _read(row, slots)
             if interrupted:
                 raise KeyboardInterrupt
             if progress is not None and (k % every == 0 or k == last):

@@ -131,7 +131,7 @@ def test_the_truth_derived_after_the_run_is_the_truth_port(name):
 
 @pytest.mark.parametrize("name", ["eskf_gps", "ukf_optical_flow"])
 def test_rows_read_on_the_event_grid_are_the_post_event_rows(name):
-    # The RDD2 events lie on the 1 ms rate tick and every probe states its timing, so the rows are read without
+    # The RDD2 events lie on the 1 ms rate tick, so the rows are read without
     # AdvancePendingEvents' zero-length steps: the same table as the post-event reading, for fewer derivatives.
     from diagrams.recording import output_times, record
     from systems.simulation import make_simulator

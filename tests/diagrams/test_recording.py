@@ -109,19 +109,21 @@ class ClockAndCounterPorts(ClockAndCounter):
 
 @pytest.mark.parametrize("grid, fast", [(0.25, True), (0.125, None), (0.3, False), (None, False)])
 def test_rows_on_the_event_grid_are_the_post_event_rows_without_zero_length_steps(grid, fast):
-    from diagrams.recording import CONTINUOUS, HELD, event_grid
+    from diagrams.recording import event_grid
 
     tables, derivatives = [], []
     for g in (None, grid):
         system = ClockAndCounterPorts()
         simulator = make_simulator(system)
-        probes = [Probe.of("x", system.x_port, system.one, CONTINUOUS), Probe.of("n", system.count_port, system.one, HELD)]
+        probes = [Probe.of("x", system.x_port, system.one), Probe.of("n", system.count_port, system.one),
+                  Probe.of("c", system.port, CLOCK)]
         tables.append(record(simulator, probes, output_times(2.0, 0.25), event_grid_s=g)[1])
         derivatives.append(simulator.get_integrator().get_num_derivative_evaluations())
         assert simulator.get_context().get_time() == 2.0  # it ends at the last output time, post-event
     # the same rows (on a grid finer than the events, the extra stop half-way moves the clock by an ulp)
     np.testing.assert_allclose(tables[1], tables[0], rtol=0, atol=1e-14)
     np.testing.assert_array_equal(tables[0][:, 2], np.arange(9) + 1)  # the tick at each row is counted
+    np.testing.assert_allclose(tables[1][:, 3:], tables[1][:, 1:3], rtol=0, atol=1e-14)  # and by the mixed port
     if fast is not None:
         assert (derivatives[1] < derivatives[0]) == fast  # the zero-length steps are gone on the event grid only
     assert event_grid(0.25, [0.5, 1.0, 0.25]) == 0.25 and event_grid(0.25, [0.5, 0.3]) is None
