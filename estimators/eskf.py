@@ -43,7 +43,7 @@ import numpy as np
 
 from geometry import checks, linalg, quaternion, se23, so3
 
-from . import eskf_kernel
+from . import eskf_kernel, tick_kernel
 from .config import EstimatorConfig, ProcessNoise, TerrainPlane
 from .error_state import (
     ACCEL_BIAS,
@@ -77,7 +77,7 @@ from .status import (
     correction_report,
     tally_correction,
 )
-from .strapdown import EstimatorState, RejectionRuns, StrapdownEstimator, admit_imu, count_samples
+from .strapdown import NO_WINDOW, EstimatorState, RejectionRuns, StrapdownEstimator, admit_imu, count_samples
 
 __all__ = [
     "predict_nominal", "continuous_transition", "noise_input_matrix", "process_noise_matrix",
@@ -551,6 +551,9 @@ def optical_flow_measurement(nominal, velocity_body, velocity_covariance_body, g
 
 # --- the estimator ------------------------------------------------------------------------------
 
+_GPS_MODES = {"joint": tick_kernel.GPS_JOINT, "position": tick_kernel.GPS_POSITION,
+              "velocity": tick_kernel.GPS_VELOCITY}
+
 
 class EskfEstimator(StrapdownEstimator):
     """The ESKF behind the :class:`~estimators.strapdown.StrapdownEstimator` interface (estimation.md §5.13).
@@ -613,8 +616,14 @@ class EskfEstimator(StrapdownEstimator):
         return self._apply(nominal, covariance, meas, Source.MOCAP, gate)
 
     def _gps_correction(self, nominal, covariance, record, Sp, Sv, gate, mode):
-        meas = gps_measurement(nominal, record.position_world, record.velocity_world, Sp, Sv, mode)
-        return self._apply(nominal, covariance, meas, Source.GPS, gate)
+        # the compiled gps_measurement and correct_linear (estimators.tick_kernel, tested against them)
+        x, P = np.empty(16), np.empty((TANGENT_LENGTH, TANGENT_LENGTH))
+        outcome, nis, worst, row, dim = tick_kernel.gps_correct(
+            nominal, covariance, record.position_world, record.velocity_world, np.asarray(Sp, dtype=float),
+            np.asarray(Sv, dtype=float), _GPS_MODES[mode], float(gate), *self._series, x, P)
+        if outcome != Outcome.ACCEPTED:
+            x, P = nominal, covariance
+        return x, P, correction_report(Source.GPS, outcome, dim, nis, gate, worst, row)
 
     def _correct_flow(self, nominal, covariance, record, gate, mode="flow"):
         Sv, sr = self._measurement_covariances_flow(record)
@@ -673,7 +682,7 @@ class EskfEstimator(StrapdownEstimator):
             src_c = [0] * len(AIDING)
             runs.clear()
             time_s = imu.timestamp_s if adm.finite and adm.usable else math.nan
-            window, stationary, reference = (), False, ()
+            window, stationary, reference = NO_WINDOW, False, ()
         else:
             initialized = True
             # 6. prediction over the IMU interval, coasting on the held payload, or hold; limits

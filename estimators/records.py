@@ -111,6 +111,29 @@ def _zeros(n):
     return lambda: np.zeros(n)
 
 
+def _sample(layout: VectorLayout, vector) -> tuple:
+    """``(v, fields)``: a read-only float copy of a packed sample and ``{field: slice}`` of its layout."""
+    v = np.array(vector, dtype=float)
+    if v.shape != (layout.size,):
+        raise ValueError(f"layout {layout.name}: expected a vector of {layout.size}, got shape {v.shape}")
+    v.setflags(write=False)
+    return v, _layout_slices(layout)
+
+
+@functools.cache
+def _layout_slices(layout: VectorLayout) -> dict:
+    return {f.name: layout.slice(f.name) for f in layout.fields}
+
+
+def _trusted(cls, **values):
+    """A record of already checked values (read-only float arrays of the right shapes, bools, floats) without
+    the per-field checks of ``__post_init__``: the ``from_sample`` constructors, which read a packed sample."""
+    record = object.__new__(cls)
+    for name, value in values.items():
+        object.__setattr__(record, name, value)
+    return record
+
+
 # --- records -----------------------------------------------------------------------------------
 
 
@@ -134,9 +157,10 @@ class ImuRecord:
     @classmethod
     def from_sample(cls, vector, fresh: bool) -> ImuRecord:
         """From a packed :data:`systems.avionics.IMU_SAMPLE`."""
-        u = avionics.IMU_SAMPLE.unpack(np.asarray(vector, dtype=float))
-        return cls(u.timestamp_s, u.valid > 0.5, bool(fresh), angular_velocity_body=u.angular_velocity_body,
-                   specific_force_body=u.specific_force_body)
+        v, f = _sample(avionics.IMU_SAMPLE, vector)
+        return _trusted(cls, timestamp_s=float(v[0]), valid=bool(v[1] > 0.5), fresh=bool(fresh),
+                        angular_velocity_body=v[f["angular_velocity_body"]],
+                        specific_force_body=v[f["specific_force_body"]])
 
     def is_finite(self) -> bool:
         return abs(self.timestamp_s) < FINITE_LIMIT and finite(self.angular_velocity_body, self.specific_force_body)
@@ -170,10 +194,11 @@ class MocapRecord:
     @classmethod
     def from_sample(cls, vector, fresh: bool) -> MocapRecord:
         """From a packed :data:`systems.avionics.MOCAP_SAMPLE`."""
-        u = avionics.MOCAP_SAMPLE.unpack(np.asarray(vector, dtype=float))
-        return cls(u.timestamp_s, u.valid > 0.5, bool(fresh), position_world=u.position_world, attitude=u.attitude,
-                   position_covariance_world=u.position_covariance_world,
-                   attitude_covariance_body=u.attitude_covariance_body)
+        v, f = _sample(avionics.MOCAP_SAMPLE, vector)
+        return _trusted(cls, timestamp_s=float(v[0]), valid=bool(v[1] > 0.5), fresh=bool(fresh),
+                        position_world=v[f["position_world"]], attitude=v[f["attitude"]],
+                        position_covariance_world=v[f["position_covariance_world"]].reshape(3, 3),
+                        attitude_covariance_body=v[f["attitude_covariance_body"]].reshape(3, 3))
 
     def non_finite_fields(self) -> tuple:
         """The names of the fields holding NaN or Inf (empty for a usable sample)."""
@@ -223,11 +248,13 @@ class GpsRecord:
     @classmethod
     def from_sample(cls, vector, fresh: bool) -> GpsRecord:
         """From a packed :data:`systems.avionics.GPS_SAMPLE` (the geodetic fix is informational and not read)."""
-        u = avionics.GPS_SAMPLE.unpack(np.asarray(vector, dtype=float))
-        return cls(u.timestamp_s, u.valid > 0.5, bool(fresh), u.position_valid > 0.5, u.velocity_valid > 0.5,
-                   position_world=u.position_world, velocity_world=u.velocity_world,
-                   position_covariance_world=u.position_covariance_world,
-                   velocity_covariance_world=u.velocity_covariance_world)
+        v, f = _sample(avionics.GPS_SAMPLE, vector)
+        return _trusted(cls, timestamp_s=float(v[0]), valid=bool(v[1] > 0.5), fresh=bool(fresh),
+                        position_valid=bool(v[f["position_valid"].start] > 0.5),
+                        velocity_valid=bool(v[f["velocity_valid"].start] > 0.5),
+                        position_world=v[f["position_world"]], velocity_world=v[f["velocity_world"]],
+                        position_covariance_world=v[f["position_covariance_world"]].reshape(3, 3),
+                        velocity_covariance_world=v[f["velocity_covariance_world"]].reshape(3, 3))
 
     def non_finite_fields(self) -> tuple:
         """The names of the fields holding NaN or Inf (empty for a usable sample)."""
@@ -271,11 +298,14 @@ class OpticalFlowRecord:
     @classmethod
     def from_sample(cls, vector, fresh: bool) -> OpticalFlowRecord:
         """From a packed :data:`systems.avionics.OPTICAL_FLOW_SAMPLE` (the raw flow rate is informational)."""
-        u = avionics.OPTICAL_FLOW_SAMPLE.unpack(np.asarray(vector, dtype=float))
-        return cls(u.timestamp_s, u.valid > 0.5, bool(fresh), velocity_body=u.velocity_body,
-                   velocity_covariance_body=u.velocity_covariance_body, ground_distance_m=u.ground_distance_m,
-                   ground_distance_variance_m2=u.ground_distance_variance_m2,
-                   integration_time_s=u.integration_time_s, quality=u.quality)
+        v, f = _sample(avionics.OPTICAL_FLOW_SAMPLE, vector)
+        return _trusted(cls, timestamp_s=float(v[0]), valid=bool(v[1] > 0.5), fresh=bool(fresh),
+                        velocity_body=v[f["velocity_body"]],
+                        velocity_covariance_body=v[f["velocity_covariance_body"]].reshape(2, 2),
+                        ground_distance_m=float(v[f["ground_distance_m"].start]),
+                        ground_distance_variance_m2=float(v[f["ground_distance_variance_m2"].start]),
+                        integration_time_s=float(v[f["integration_time_s"].start]),
+                        quality=float(v[f["quality"].start]))
 
     def non_finite_fields(self) -> tuple:
         """The names of the fields holding NaN or Inf (empty for a usable sample; the informational

@@ -12,6 +12,7 @@ attempt; its per-sensor fields are generated from
 
 from __future__ import annotations
 
+import operator
 from dataclasses import dataclass, field, make_dataclass
 from enum import IntEnum
 
@@ -137,15 +138,15 @@ def _default(kind, f: Field):
     return tuple([kind()] * f.size)
 
 
-_SCALARS = frozenset(name for name, _, f in _STATUS_FIELDS if f.size == 1)
+_VALUES = operator.attrgetter(*(name for name, _, _ in _STATUS_FIELDS))
+_IS_SCALAR = tuple(f.size == 1 for _, _, f in _STATUS_FIELDS)
 
 
 def _to_vector(self) -> np.ndarray:
     """The packed :data:`ESTIMATOR_STATUS` (scalar fields as one entry, tuples entry by entry)."""
     out = []
-    for name, _, _ in _STATUS_FIELDS:
-        v = getattr(self, name)
-        if name in _SCALARS:
+    for v, scalar in zip(_VALUES(self), _IS_SCALAR):
+        if scalar:
             out.append(v)
         else:
             out.extend(v)

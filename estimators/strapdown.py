@@ -81,12 +81,14 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections import namedtuple
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from geometry import checks, quaternion
+from systems.avionics import NAVIGATION_ESTIMATE
 
+from . import tick_kernel
 from .config import EstimatorConfig
 from .error_state import (
     ACCEL_BIAS,
@@ -123,6 +125,9 @@ from .status import (
 
 _readonly = checks.readonly
 
+NO_WINDOW = _readonly(np.empty((0, 9)))
+"""The empty IMU window of the landed mode (rows ``w, f, v``)."""
+
 # --- persistent state ----------------------------------------------------------------------
 
 
@@ -154,9 +159,9 @@ class EstimatorState:
     status: EstimatorStatus = EstimatorStatus()
     time_s: float = math.nan
     """The validity time of the state: the timestamp of the last IMU sample integrated (NaN: none yet)."""
-    imu_window: tuple = ()
+    imu_window: np.ndarray = field(default_factory=lambda: NO_WINDOW)
     """The last finite IMU samples ``(w_x, w_y, w_z, f_x, f_y, f_z)`` with the estimated velocity after each
-    (``v_x, v_y, v_z``), for the stationary detection."""
+    (``v_x, v_y, v_z``), for the stationary detection: a read-only (n, 9) array."""
     stationary: bool = False
     holding: bool = False
     """The landed mode held the estimate on the last tick (so the next prediction keeps the position)."""
@@ -282,6 +287,7 @@ class StrapdownEstimator(ABC):
         self._accel_sigma = np.sqrt(np.diagonal(config.process_noise.accelerometer_m2_s3) / config.sample_period_s)
         self._gyro_sigma = np.sqrt(np.diagonal(config.process_noise.gyroscope_rad2_s) / config.sample_period_s)
         self._gravity = config.gravity_world_m_s2
+        self._gravity_vector = _readonly(np.array(config.gravity_world_m_s2, dtype=float))
         self._gate = config.innovation_gate
         self._plane = config.terrain_plane
         self._noise = config.measurement_noise
@@ -488,48 +494,25 @@ class StrapdownEstimator(ABC):
         """
         cfg = self.config.stationary
         if not cfg.enabled:
-            return Landed(nominal, covariance, (), False, (), False)
+            return Landed(nominal, covariance, NO_WINDOW, False, (), False)
         if not adm.usable:
             return Landed(nominal, covariance, state.imu_window, state.stationary, state.landed_reference, False)
         w, f = imu.angular_velocity_body, imu.specific_force_body
         x = nominal
-        window = (state.imu_window + ((*w.tolist(), *f.tolist(), *x[VELOCITY].tolist()),))[-self._window_length:]
+        window = np.concatenate((state.imu_window[1 - self._window_length:],
+                                 np.concatenate((w, f, x[VELOCITY])).reshape(1, 9)))
+        window.setflags(write=False)
         up = self._plane.normal_world
         height = float(up @ x[POSITION]) - self._plane.offset_m
         if not state.stationary and (height > cfg.maximum_height_m or len(window) < self._window_length):
             return Landed(nominal, covariance, window, False, (), False)  # flying: the cheap tests first
-        sigma = self._accel_sigma
-        sigma_w = float(np.max(sigma))
-        R = quaternion.to_matrix(x[ATTITUDE])
-        a = np.array(window)
-        drop = False
-        if state.stationary:
-            # landed: only a push off the ground, a horizontal shove or a rotation ends it, seen in the newest
-            # sample (4 sigma) or in the mean of the last few (3 sigma of that mean); a drop of the specific
-            # force below its landed value cannot be a motion into the ground (an accelerometer fault)
-            recent = a[-_RECENT:]
-            ref = np.asarray(state.landed_reference)
-            landed = True
-            for fb, k in ((f, 4.0), (recent[:, 3:6].mean(axis=0), 3.0 / math.sqrt(len(recent)))):
-                change = R @ fb - ref
-                vertical = float(up @ change)
-                horizontal = float(np.linalg.norm(change - vertical * up))
-                landed = landed and vertical <= k * sigma_w and horizontal <= k * math.sqrt(2.0) * sigma_w
-                drop = drop or vertical < -k * sigma_w
-            rate = np.abs(recent[:, 0:3].mean(axis=0) - x[GYRO_BIAS])
-            landed = (landed and bool(np.all(rate <= cfg.gyroscope_limit_rad_s))
-                      and bool(np.all(np.abs(w - x[GYRO_BIAS]) <= cfg.gyroscope_limit_rad_s + 4.0 * self._gyro_sigma)))
-            reference = state.landed_reference
-        else:
-            rate = np.abs(a[:, 0:3].mean(axis=0) - x[GYRO_BIAS])
-            spread = a[:, 3:6].std(axis=0, ddof=1)
-            jump = np.abs(a[-1, 3:6] - a[:-1, 3:6].mean(axis=0))
-            landed = (bool(np.all(rate <= cfg.gyroscope_limit_rad_s))
-                      and bool(np.all(spread <= cfg.accelerometer_std_factor * sigma))
-                      and bool(np.all(jump <= 4.0 * sigma * math.sqrt(1.0 + 1.0 / (len(window) - 1))))
-                      and height <= cfg.maximum_height_m
-                      and float(np.linalg.norm(a[:, 6:9].mean(axis=0))) <= cfg.maximum_speed_m_s)
-            reference = tuple((R @ a[:, 3:6].mean(axis=0)).tolist()) if landed else ()
+        # the compiled landed_test (estimators.tick_kernel, tested against it)
+        reference = np.array(state.landed_reference) if state.stationary else np.zeros(3)
+        landed, drop = tick_kernel.landed_test(
+            window, state.stationary, reference, f, w, x, up, height, self._accel_sigma, self._gyro_sigma,
+            cfg.gyroscope_limit_rad_s, cfg.accelerometer_std_factor, cfg.maximum_height_m, cfg.maximum_speed_m_s,
+            _RECENT, reference)
+        reference = tuple(reference.tolist()) if landed or state.stationary else ()
         if not landed:
             return Landed(nominal, covariance, window, False, (), False)
         if not (rejecting or not aided or drop):
@@ -570,7 +553,7 @@ class StrapdownEstimator(ABC):
                            c.initial_attitude if attitude is None else attitude,
                            c.initial_gyroscope_bias_body_rad_s, c.initial_accelerometer_bias_body_m_s2)
         self._state = _replace(self._state, nominal=_readonly(x), covariance=self._initial_covariance,
-                               initialized=True, time_s=math.nan, imu_window=(), stationary=False,
+                               initialized=True, time_s=math.nan, imu_window=NO_WINDOW, stationary=False,
                                landed_reference=())
 
     def predict(self, imu: ImuRecord, dt: float | None = None) -> bool:
@@ -625,8 +608,13 @@ class StrapdownEstimator(ABC):
     def estimate(self) -> np.ndarray:
         """The packed NAVIGATION_ESTIMATE of the current state (with the held IMU payload)."""
         s = self._state
+        valid = s.initialized and nominal_finite(s.nominal)
+        out = np.empty(NAVIGATION_ESTIMATE.size)  # the compiled navigation_estimate (estimators.tick_kernel)
+        if tick_kernel.publish(s.nominal, s.held_angular_velocity, s.held_specific_force, self._gravity_vector,
+                               float(s.held_timestamp_s), valid, float(s.tick_count), FINITE_LIMIT, out):
+            return out
         return navigation_estimate(s.nominal, s.held_angular_velocity, s.held_specific_force, self._gravity,
-                                   s.held_timestamp_s, s.initialized and nominal_finite(s.nominal), s.tick_count)
+                                   s.held_timestamp_s, valid, s.tick_count)
 
     def navigation_covariance_local(self) -> np.ndarray:
         """``P[0:6, 0:6]``: position and velocity error covariance in the body-local tangent axes."""
@@ -686,6 +674,51 @@ PERIOD_TOLERANCE = 1e-6
 
 _RECENT = 5
 """The newest IMU samples whose mean the landed mode's exit tests."""
+
+
+def landed_test(window, stationary: bool, reference, f, w, x, up, height: float, sigma, gyro_sigma,
+                gyroscope_limit: float, std_factor: float, maximum_height: float, maximum_speed: float,
+                recent: int = _RECENT):
+    """The statistics of the landed mode (:class:`~estimators.config.StationaryDetection`) over the IMU window:
+    ``(landed, drop, reference)``.
+
+    ``window`` rows are ``(w (3), f (3), v (3))`` of the newest IMU samples with the estimated velocity,
+    ``stationary`` the previous verdict with its world specific force ``reference``, ``f``, ``w`` the newest
+    sample, ``x`` the nominal state, ``up``/``height`` the terrain normal and the height above it, ``sigma``
+    and ``gyro_sigma`` the accelerometer and gyroscope white-noise sigmas per axis. Landed, only a push off
+    the ground, a horizontal shove or a rotation ends it, seen in the newest sample (4 sigma) or in the mean
+    of the last ``recent`` (3 sigma of that mean); a drop of the specific force below its landed value
+    cannot be a motion into the ground (an accelerometer fault: ``drop``). Not landed, it starts when the
+    window shows no motion beyond the noise near the terrain; ``reference`` is then the window's mean world
+    specific force (empty when not landed).
+    """
+    sigma_w = float(np.max(sigma))
+    R = quaternion.to_matrix(x[ATTITUDE])
+    a = np.asarray(window)
+    drop = False
+    if stationary:
+        recent_rows = a[-recent:]
+        ref = np.asarray(reference)
+        landed = True
+        for fb, k in ((f, 4.0), (recent_rows[:, 3:6].mean(axis=0), 3.0 / math.sqrt(len(recent_rows)))):
+            change = R @ fb - ref
+            vertical = float(up @ change)
+            horizontal = float(np.linalg.norm(change - vertical * up))
+            landed = landed and vertical <= k * sigma_w and horizontal <= k * math.sqrt(2.0) * sigma_w
+            drop = drop or vertical < -k * sigma_w
+        rate = np.abs(recent_rows[:, 0:3].mean(axis=0) - x[GYRO_BIAS])
+        landed = (landed and bool(np.all(rate <= gyroscope_limit))
+                  and bool(np.all(np.abs(w - x[GYRO_BIAS]) <= gyroscope_limit + 4.0 * gyro_sigma)))
+        return landed, drop, tuple(reference)
+    rate = np.abs(a[:, 0:3].mean(axis=0) - x[GYRO_BIAS])
+    spread = a[:, 3:6].std(axis=0, ddof=1)
+    jump = np.abs(a[-1, 3:6] - a[:-1, 3:6].mean(axis=0))
+    landed = (bool(np.all(rate <= gyroscope_limit))
+              and bool(np.all(spread <= std_factor * sigma))
+              and bool(np.all(jump <= 4.0 * sigma * math.sqrt(1.0 + 1.0 / (len(a) - 1))))
+              and height <= maximum_height
+              and float(np.linalg.norm(a[:, 6:9].mean(axis=0))) <= maximum_speed)
+    return landed, drop, tuple((R @ a[:, 3:6].mean(axis=0)).tolist()) if landed else ()
 
 Landed = namedtuple("Landed", "nominal covariance window stationary reference held")
 """The landed mode after one tick: the state, the detector's IMU window, whether the vehicle is landed, the

@@ -37,7 +37,7 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 from systems import avionics
 
 from .fixed_lag import FIXED_LAG_STATUS, FixedLagEstimator
-from .records import AIDING_SENSORS, NO_IMU, ImuRecord
+from .records import AIDING, AIDING_SENSORS, NO_IMU, ImuRecord
 from .status import ESTIMATOR_STATUS, IMU_BIAS_ESTIMATE, NAVIGATION_COVARIANCE_LOCAL, EstimatorStatus
 
 FLOW_MISSION_PERIOD_S = 0.01
@@ -69,6 +69,7 @@ class _SystemState:
 
 
 def _readonly(a) -> np.ndarray:
+    """A read-only float copy (the backend's arrays are never shared with the published state)."""
     a = np.array(a, dtype=float)
     a.setflags(write=False)
     return a
@@ -128,6 +129,7 @@ class StrapdownEstimatorSystem(LeafSystem):
             port = layout.declare_input(self)
             self.sensor_ports[layout.name] = port
             setattr(self, f"{layout.name}_port", port)
+        self._sensor_port_list = tuple(self.sensor_ports.values())
         self.reset_port = self.DeclareVectorInputPort("reset", 1)
         initial = _SystemState(
             backend=backend.snapshot(), sequences=(-math.inf,) * len(_INPUTS), estimate=_readonly(_initial_estimate()),
@@ -155,25 +157,27 @@ class StrapdownEstimatorSystem(LeafSystem):
     def _update(self, context, state):
         s: _SystemState = context.get_abstract_state(self._state_index).get_value()
         records = []
-        sequences = []
-        for i, ((_, record_type, invalid), port) in enumerate(zip(_INPUTS, self.sensor_ports.values())):
+        sequences = list(s.sequences)
+        for i, (_, record_type, invalid) in enumerate(_INPUTS):
+            port = self._sensor_port_list[i]
             if not port.HasValue(context):
                 records.append(invalid)
-                sequences.append(s.sequences[i])
                 continue
             v = port.Eval(context)
             seq = float(v[_SEQUENCE])
-            fresh = math.isfinite(seq) and seq != s.sequences[i]  # a NaN counter never reads as advanced
-            records.append(record_type.from_sample(v, fresh))
-            sequences.append(seq if math.isfinite(seq) else s.sequences[i])
+            if math.isfinite(seq):  # a NaN counter never reads as advanced
+                records.append(record_type.from_sample(v, seq != sequences[i]))
+                sequences[i] = seq
+            else:
+                records.append(record_type.from_sample(v, False))
         reset = bool(self.reset_port.HasValue(context) and self.reset_port.Eval(context)[0] > 0.5)
         b = self.backend
         b.restore(s.backend)
-        aiding = {sensor.name: r for sensor, r in zip(AIDING_SENSORS, records[1:])}
-        estimate, status = b.tick(reset, records[0], **aiding)
+        estimate, status = b.tick(reset, records[0], **dict(zip(AIDING, records[1:])))
+        P = b.navigation_covariance_local()
         new = _SystemState(
             backend=b.snapshot(), sequences=tuple(sequences), estimate=_readonly(estimate),
-            status=_readonly(status.to_vector()), covariance=_readonly(b.navigation_covariance_local().ravel()),
+            status=_readonly(status.to_vector()), covariance=_readonly(P.reshape(36)),
             biases=_readonly(np.concatenate([b.gyroscope_bias(), b.accelerometer_bias()])),
             fixed_lag=_readonly(b.fixed_lag_status.to_vector()) if self._wrapped else s.fixed_lag,
         )

@@ -68,7 +68,7 @@ from .status import (
     correction_report,
     tally_correction,
 )
-from .strapdown import EstimatorState, RejectionRuns, StrapdownEstimator, admit_imu, count_samples
+from .strapdown import NO_WINDOW, EstimatorState, RejectionRuns, StrapdownEstimator, admit_imu, count_samples
 
 __all__ = [
     "SIGMA_COUNT", "SIGMA_SCALE", "SIGMA_WEIGHT", "CENTRAL_MEAN_WEIGHT", "CENTRAL_COVARIANCE_WEIGHT",
@@ -359,7 +359,7 @@ class UkfEstimator(StrapdownEstimator):
                 P = self._initial_covariance
             runs.clear()
             time_s = imu.timestamp_s if adm.finite and adm.usable else math.nan
-            window, stationary, reference = (), False, ()
+            window, stationary, reference = NO_WINDOW, False, ()
         elif adm.usable:
             x1, P1, ok = self._propagate(x, P, adm.interval_s, imu.angular_velocity_body, imu.specific_force_body)
             if ok:

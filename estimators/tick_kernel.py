@@ -1,0 +1,174 @@
+"""The float bookkeeping of one estimator tick, compiled: publication, the GPS correction, the landed-mode test.
+
+Each kernel is the float form of a generic function it is tested against (random states, 1e-12
+relative), so there is one behaviour; the filters call the kernels on their float hot path:
+
+* :func:`publish` is :func:`estimators.status.navigation_estimate` for a finite state (the caller
+  publishes the invalid record when it returns False);
+* :func:`gps_correct` is :func:`estimators.eskf.gps_measurement` followed by
+  :func:`estimators.eskf.correct_linear` (through the compiled :func:`estimators.eskf_kernel.correct`);
+* :func:`landed_test` is :func:`estimators.strapdown.landed_test`, the statistics of the landed mode
+  over the IMU window.
+
+numba nopython, on-disk cache. Layouts as in :mod:`estimators.eskf_kernel`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from systems import navigation_kernel
+
+from . import eskf_kernel as ek
+
+GPS_JOINT, GPS_POSITION, GPS_VELOCITY = 0, 1, 2
+"""The GPS correction modes of :func:`gps_correct` (``joint``, ``position``, ``velocity``)."""
+
+
+@njit(cache=True)
+def publish(x, w_m, f_m, g, t, valid, sequence, limit, out):
+    """The NAVIGATION_ESTIMATE of nominal ``x`` with the measured rates into ``out`` (34); False (``out`` untouched)
+    when the state, the bias-corrected rates or the quaternion are not usable (entries not below ``limit``)."""
+    for i in range(10):
+        if not abs(x[i]) < limit:
+            return False
+    w = np.empty(3)
+    f = np.empty(3)
+    for i in range(3):
+        w[i] = w_m[i] - x[10 + i]
+        f[i] = f_m[i] - x[13 + i]
+        if not (abs(w[i]) < limit and abs(f[i]) < limit):
+            return False
+    if not x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9] > 1e-12:
+        return False
+    R = np.empty((3, 3))
+    ek.to_matrix(x[6:10], R)
+    a = np.empty(3)
+    for i in range(3):
+        a[i] = R[i, 0] * f[0] + R[i, 1] * f[1] + R[i, 2] * f[2] + g[i]
+    navigation_kernel.record(t, 1.0 if valid else 0.0, sequence, x[0:3], x[3:6], a, x[6:10], w, out)
+    return True
+
+
+@njit(cache=True)
+def _gps_block(R, x, measured, cov, column, row, limit, r, H, Rm):
+    """Rows ``row .. row + 2``: residual ``R^T (m - x[column:])`` (NaN when ``m`` is not finite), the selector
+    ``H`` and ``R^T cov R`` (NaN when ``cov`` is not finite)."""
+    usable = True
+    for i in range(3):
+        usable = usable and abs(measured[i]) < limit
+    for i in range(3):
+        if usable:
+            r[row + i] = (R[0, i] * (measured[0] - x[column]) + R[1, i] * (measured[1] - x[column + 1])
+                          + R[2, i] * (measured[2] - x[column + 2]))
+        else:
+            r[row + i] = np.nan
+        H[row + i, column + i] = 1.0
+    usable = True
+    for i in range(3):
+        for j in range(3):
+            usable = usable and abs(cov[i, j]) < limit
+    if not usable:
+        Rm[row:row + 3, row:row + 3] = np.nan
+        return
+    C = R.T @ np.ascontiguousarray(cov) @ R
+    Rm[row:row + 3, row:row + 3] = C
+
+
+@njit(cache=True)
+def gps_correct(x, P, position, velocity, position_covariance, velocity_covariance, mode, gate, table, scalars,
+                x_out, P_out):
+    """One ESKF GPS correction in ``mode`` (:data:`GPS_JOINT`, ...) into ``x_out``, ``P_out``; returns
+    ``(outcome, NIS, largest normalised residual, its row, rows)`` as :func:`estimators.eskf_kernel.correct`."""
+    limit = scalars[2]
+    R = np.empty((3, 3))
+    ek.to_matrix(x[6:10], R)
+    m = 6 if mode == GPS_JOINT else 3
+    r = np.empty(m)
+    H = np.zeros((m, 15))
+    Rm = np.zeros((m, m))
+    if mode != GPS_VELOCITY:
+        _gps_block(R, x, position, position_covariance, 0, 0, limit, r, H, Rm)
+    if mode != GPS_POSITION:
+        _gps_block(R, x, velocity, velocity_covariance, 3, m - 3, limit, r, H, Rm)
+    outcome, nis, worst, row = ek.correct(x, P, r, H, Rm, gate, table, scalars, x_out, P_out)
+    return outcome, nis, worst, row, m
+
+
+@njit(cache=True)
+def _column_mean(a, first, last, column):
+    s = 0.0
+    for k in range(first, last):
+        s += a[k, column]
+    return s / (last - first)
+
+
+@njit(cache=True)
+def landed_test(window, stationary, reference, f, w, x, up, height, sigma, gyro_sigma, gyroscope_limit,
+                std_factor, maximum_height, maximum_speed, recent, reference_out):
+    """:func:`estimators.strapdown.landed_test`: ``(landed, drop)``; the world specific force the vehicle rests
+    with into ``reference_out`` (3; ``reference`` kept when already stationary)."""
+    n = window.shape[0]
+    R = np.empty((3, 3))
+    ek.to_matrix(x[6:10], R)
+    sigma_w = max(sigma[0], max(sigma[1], sigma[2]))
+    drop = False
+    landed = True
+    if stationary:
+        first = max(0, n - recent)
+        count = n - first
+        for case in range(2):
+            fb = np.empty(3)
+            if case == 0:
+                k = 4.0
+                fb[:] = f
+            else:
+                k = 3.0 / math.sqrt(count)
+                for i in range(3):
+                    fb[i] = _column_mean(window, first, n, 3 + i)
+            change = np.empty(3)
+            for i in range(3):
+                change[i] = R[i, 0] * fb[0] + R[i, 1] * fb[1] + R[i, 2] * fb[2] - reference[i]
+            vertical = up[0] * change[0] + up[1] * change[1] + up[2] * change[2]
+            h2 = 0.0
+            for i in range(3):
+                d = change[i] - vertical * up[i]
+                h2 += d * d
+            horizontal = math.sqrt(h2)
+            landed = landed and vertical <= k * sigma_w and horizontal <= k * math.sqrt(2.0) * sigma_w
+            drop = drop or vertical < -k * sigma_w
+        for i in range(3):
+            rate = abs(_column_mean(window, first, n, i) - x[10 + i])
+            landed = landed and rate <= gyroscope_limit
+        for i in range(3):
+            landed = landed and abs(w[i] - x[10 + i]) <= gyroscope_limit + 4.0 * gyro_sigma[i]
+        reference_out[:] = reference
+        return landed, drop
+    for i in range(3):
+        landed = landed and abs(_column_mean(window, 0, n, i) - x[10 + i]) <= gyroscope_limit
+    for i in range(3):
+        mean = _column_mean(window, 0, n, 3 + i)
+        s = 0.0
+        for k in range(n):
+            d = window[k, 3 + i] - mean
+            s += d * d
+        landed = landed and math.sqrt(s / (n - 1)) <= std_factor * sigma[i]
+    for i in range(3):
+        jump = abs(window[n - 1, 3 + i] - _column_mean(window, 0, n - 1, 3 + i))
+        landed = landed and jump <= 4.0 * sigma[i] * math.sqrt(1.0 + 1.0 / (n - 1))
+    landed = landed and height <= maximum_height
+    v2 = 0.0
+    for i in range(3):
+        v = _column_mean(window, 0, n, 6 + i)
+        v2 += v * v
+    landed = landed and math.sqrt(v2) <= maximum_speed
+    if landed:
+        fm = np.empty(3)
+        for i in range(3):
+            fm[i] = _column_mean(window, 0, n, 3 + i)
+        for i in range(3):
+            reference_out[i] = R[i, 0] * fm[0] + R[i, 1] * fm[1] + R[i, 2] * fm[2]
+    return landed, drop
