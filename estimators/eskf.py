@@ -700,7 +700,9 @@ class EskfEstimator(StrapdownEstimator):
                 integrated = True
             elif not adm.finite:
                 P = hold_covariance(P, self._gqg, T, self._hold_transitions)
-            P = limit_covariance(P, self._limits)
+            P_limited = np.empty((TANGENT_LENGTH, TANGENT_LENGTH))  # the compiled limit_covariance (tick_kernel)
+            if tick_kernel.limit_covariance(P, self._limits, P_limited):
+                P = P_limited
             # 7. at most one correction: the first new record in priority order (only the anchor's when exclusive)
             evidence = 0
             for i, (sensor, rec, mode) in enumerate(zip(AIDING_SENSORS, aiding, modes)):

@@ -42,6 +42,7 @@ from geometry import checks
 from systems import avionics
 from systems.layouts import VectorLayout
 
+from . import tick_kernel
 from .error_state import FINITE_LIMIT, MINIMUM_SEED_QUATERNION_NORM, finite
 
 
@@ -103,8 +104,12 @@ def _numeric_fields(cls) -> tuple:
 
 def _non_finite(record) -> tuple:
     """Names of the numeric fields of ``record`` holding an entry not below 1e30 in magnitude (NaN, Inf)."""
-    return tuple(name for name in _numeric_fields(type(record))
-                 if not bool((np.abs(getattr(record, name)) < FINITE_LIMIT).all()))
+    out = ()
+    for name in _numeric_fields(type(record)):
+        v = getattr(record, name)
+        if not (abs(v) < FINITE_LIMIT if isinstance(v, float) else tick_kernel.below(v, FINITE_LIMIT)):
+            out += (name,)
+    return out
 
 
 def _zeros(n):
@@ -163,7 +168,8 @@ class ImuRecord:
                         specific_force_body=v[f["specific_force_body"]])
 
     def is_finite(self) -> bool:
-        return abs(self.timestamp_s) < FINITE_LIMIT and finite(self.angular_velocity_body, self.specific_force_body)
+        return (abs(self.timestamp_s) < FINITE_LIMIT and tick_kernel.below(self.angular_velocity_body, FINITE_LIMIT)
+                and tick_kernel.below(self.specific_force_body, FINITE_LIMIT))
 
     def non_finite_fields(self) -> tuple:
         """The names of the fields holding NaN or Inf (empty for a usable sample)."""

@@ -100,7 +100,6 @@ from .error_state import (
     POSITION,
     TANGENT_LENGTH,
     VELOCITY,
-    nominal_finite,
     nominal_vector,
 )
 from .records import (
@@ -499,9 +498,7 @@ class StrapdownEstimator(ABC):
             return Landed(nominal, covariance, state.imu_window, state.stationary, state.landed_reference, False)
         w, f = imu.angular_velocity_body, imu.specific_force_body
         x = nominal
-        window = np.concatenate((state.imu_window[1 - self._window_length:],
-                                 np.concatenate((w, f, x[VELOCITY])).reshape(1, 9)))
-        window.setflags(write=False)
+        window = _readonly(tick_kernel.window_append(state.imu_window, self._window_length, w, f, x[VELOCITY]))
         up = self._plane.normal_world
         height = float(up @ x[POSITION]) - self._plane.offset_m
         if not state.stationary and (height > cfg.maximum_height_m or len(window) < self._window_length):
@@ -608,7 +605,7 @@ class StrapdownEstimator(ABC):
     def estimate(self) -> np.ndarray:
         """The packed NAVIGATION_ESTIMATE of the current state (with the held IMU payload)."""
         s = self._state
-        valid = s.initialized and nominal_finite(s.nominal)
+        valid = s.initialized and tick_kernel.below(s.nominal[:10], FINITE_LIMIT)  # nominal_finite, compiled
         out = np.empty(NAVIGATION_ESTIMATE.size)  # the compiled navigation_estimate (estimators.tick_kernel)
         if tick_kernel.publish(s.nominal, s.held_angular_velocity, s.held_specific_force, self._gravity_vector,
                                float(s.held_timestamp_s), valid, float(s.tick_count), FINITE_LIMIT, out):

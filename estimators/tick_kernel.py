@@ -8,7 +8,10 @@ relative), so there is one behaviour; the filters call the kernels on their floa
 * :func:`gps_correct` is :func:`estimators.eskf.gps_measurement` followed by
   :func:`estimators.eskf.correct_linear` (through the compiled :func:`estimators.eskf_kernel.correct`);
 * :func:`landed_test` is :func:`estimators.strapdown.landed_test`, the statistics of the landed mode
-  over the IMU window.
+  over the IMU window, and :func:`window_append` its window's update;
+* :func:`limit_covariance` is :func:`estimators.eskf.limit_covariance`;
+* :func:`below` is :func:`estimators.error_state.finite` of one array (every entry below the limit in
+  magnitude).
 
 numba nopython, on-disk cache. Layouts as in :mod:`estimators.eskf_kernel`.
 """
@@ -172,3 +175,43 @@ def landed_test(window, stationary, reference, f, w, x, up, height, sigma, gyro_
         for i in range(3):
             reference_out[i] = R[i, 0] * fm[0] + R[i, 1] * fm[1] + R[i, 2] * fm[2]
     return landed, drop
+
+
+@njit(cache=True)
+def below(a, limit):
+    """Every entry of ``a`` below ``limit`` in magnitude (False for NaN and +-Inf)."""
+    for v in a.flat:
+        if not abs(v) < limit:
+            return False
+    return True
+
+
+@njit(cache=True)
+def limit_covariance(P, bounds, out):
+    """``D P D`` (:func:`estimators.eskf.limit_covariance`) into ``out`` when a variance exceeds its bound; False
+    (``out`` untouched) when none does."""
+    n = P.shape[0]
+    above = False
+    for i in range(n):
+        above = above or P[i, i] > bounds[i]
+    if not above:
+        return False
+    D = np.empty(n)
+    for i in range(n):
+        D[i] = math.sqrt(bounds[i] / max(P[i, i], bounds[i]))
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = P[i, j] * (D[i] * D[j])
+    ek.symmetrize(out)
+    return True
+
+
+@njit(cache=True)
+def window_append(window, length, w, f, v):
+    """The landed mode's IMU window after a sample: the newest ``length - 1`` rows of ``window`` and ``(w, f, v)``."""
+    keep = min(window.shape[0], length - 1)
+    out = np.empty((keep + 1, 9))
+    out[:keep] = window[window.shape[0] - keep:]
+    for i in range(3):
+        out[keep, i], out[keep, 3 + i], out[keep, 6 + i] = w[i], f[i], v[i]
+    return out

@@ -1,0 +1,190 @@
+"""The compiled tick bookkeeping (:mod:`estimators.tick_kernel`) against the generic functions, to 1e-12 relative.
+
+Random states, rates and GPS fixes (every correction mode and outcome: accepted, gate, non-finite
+measurement, unusable covariance), random IMU windows on both sides of every landed-mode threshold,
+covariances inside and beyond the variance limits, finite and non-finite arrays.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from estimators import eskf, eskf_kernel, tick_kernel
+from estimators.error_state import FINITE_LIMIT, finite
+from estimators.status import Outcome, navigation_estimate
+from estimators.strapdown import landed_test
+from systems import avionics
+
+TABLE, SCALARS = eskf_kernel.pack()
+GRAVITY = np.array([0.0, 0.0, -9.80665])
+MODES = {"joint": tick_kernel.GPS_JOINT, "position": tick_kernel.GPS_POSITION, "velocity": tick_kernel.GPS_VELOCITY}
+
+
+def random_state(rng):
+    x = np.zeros(16)
+    x[0:3], x[3:6] = rng.normal(0, 5, 3), rng.normal(0, 2, 3)
+    q = rng.normal(size=4)
+    x[6:10] = q / np.linalg.norm(q)
+    x[10:13], x[13:16] = rng.normal(0, 0.02, 3), rng.normal(0, 0.2, 3)
+    return x
+
+
+def random_covariance(rng, scale=0.1, floor=1e-3):
+    A = rng.normal(size=(15, 15)) * scale
+    return A @ A.T + floor * np.eye(15)
+
+
+def relative(a, b):
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
+
+
+def test_publication_reproduces_navigation_estimate():
+    rng = np.random.default_rng(11)
+    for k in range(200):
+        x = random_state(rng)
+        x[6:10] *= (1.0, 0.5, 3.0)[k % 3]  # the record normalises an unnormalised quaternion
+        w, f = rng.normal(0, 1, 3), rng.normal(0, 10, 3)
+        t, valid, seq = float(rng.uniform(0, 100)), bool(k % 2), k
+        want = navigation_estimate(x, w, f, GRAVITY, t, valid, seq)
+        got = np.empty(avionics.NAVIGATION_ESTIMATE.size)
+        assert tick_kernel.publish(x, w, f, GRAVITY, t, valid, float(seq), FINITE_LIMIT, got)
+        assert relative(got, want) < 1e-12
+
+
+def test_publication_refuses_what_the_generic_publishes_as_invalid():
+    rng = np.random.default_rng(12)
+    out = np.zeros(avionics.NAVIGATION_ESTIMATE.size)
+    for index, value in ((0, np.nan), (4, np.inf), (8, 2e30), (12, np.nan), (15, -np.inf)):
+        x = random_state(rng)
+        x[index] = value
+        assert navigation_estimate(x, np.zeros(3), np.zeros(3), GRAVITY, 1.0, True)[1] == 0.0  # generic: invalid
+        assert not tick_kernel.publish(x, np.zeros(3), np.zeros(3), GRAVITY, 1.0, True, 0.0, FINITE_LIMIT, out)
+    x = random_state(rng)
+    x[6:10] = 1e-7  # |q|^2 below 1e-12
+    assert navigation_estimate(x, np.zeros(3), np.zeros(3), GRAVITY, 1.0, True)[1] == 0.0
+    assert not tick_kernel.publish(x, np.zeros(3), np.zeros(3), GRAVITY, 1.0, True, 0.0, FINITE_LIMIT, out)
+    assert not out.any()  # untouched
+
+
+def _fix(rng, k):
+    p, v = rng.normal(0, 5, 3), rng.normal(0, 2, 3)
+    B = rng.normal(size=(3, 3))
+    Sp, Sv = 0.1 * B @ B.T + 0.01 * np.eye(3), 0.01 * np.eye(3) + 0.001 * np.outer(B[0], B[0])
+    case = k % 7
+    if case == 4:
+        p[1] = np.nan
+    elif case == 5:
+        Sv = Sv.copy()
+        Sv[2, 0] = np.inf
+    elif case == 6:
+        v[0] = 1e31
+    return p, v, Sp, Sv
+
+
+def test_gps_correction_reproduces_the_generic_measurement_and_correction():
+    rng = np.random.default_rng(13)
+    outcomes = set()
+    for k in range(300):
+        x, P = random_state(rng), random_covariance(rng)
+        p, v, Sp, Sv = _fix(rng, k)
+        if k % 7 < 2:  # a fix near the state: accepted
+            p = x[0:3] + rng.normal(0, 0.2, 3) if np.all(np.isfinite(p)) else p
+            v = x[3:6] + rng.normal(0, 0.05, 3) if np.all(np.isfinite(v)) else v
+        mode = ("joint", "position", "velocity")[k % 3]
+        gate = (6.0, 0.0, 1.0)[k % 3]
+        meas = eskf.gps_measurement(x, p, v, Sp, Sv, mode)
+        want = eskf.correct_linear(x, P, meas.residual, meas.jacobian, meas.covariance, gate)
+        got_x, got_P = np.empty(16), np.empty((15, 15))
+        outcome, nis, worst, row, m = tick_kernel.gps_correct(x, P, p, v, Sp, Sv, MODES[mode], gate, TABLE, SCALARS,
+                                                              got_x, got_P)
+        assert outcome == want.outcome and m == meas.residual.shape[0]
+        assert math.isclose(nis, want.nis, rel_tol=1e-12, abs_tol=1e-300)
+        assert math.isclose(worst, want.largest_residual, rel_tol=1e-12, abs_tol=1e-300)
+        assert row == want.largest_residual_row
+        assert relative(got_x, want.nominal) < 1e-12
+        assert relative(got_P, want.covariance) < 1e-12
+        outcomes.add(int(outcome))
+    assert outcomes == {Outcome.ACCEPTED, Outcome.REJECTED_GATE, Outcome.REJECTED_NON_FINITE,
+                        Outcome.REJECTED_COVARIANCE}
+
+
+LANDED_LIMITS = dict(gyroscope_limit=0.05, std_factor=2.0, maximum_height=0.3, maximum_speed=0.05)
+
+
+def _window(rng, n, noise, rate, speed):
+    a = np.empty((n, 9))
+    a[:, 0:3] = rng.normal(0, rate, (n, 3))
+    a[:, 3:6] = np.array([0.0, 0.0, 9.81]) + rng.normal(0, noise, (n, 3))
+    a[:, 6:9] = rng.normal(0, speed, (n, 3))
+    return a
+
+
+def test_landed_test_reproduces_the_generic_statistics():
+    rng = np.random.default_rng(14)
+    sigma, gyro_sigma = np.array([0.05, 0.06, 0.04]), np.array([0.003, 0.002, 0.004])
+    up = np.array([0.0, 0.0, 1.0])
+    verdicts = set()
+    for k in range(600):
+        n = (25, 50, 7)[k % 3]
+        a = _window(rng, n, (0.02, 0.05, 0.2)[k % 3], (0.005, 0.01, 0.04, 0.2)[k % 4], (0.005, 0.01, 0.02, 0.03, 0.1)[k % 5])
+        x = random_state(rng)
+        x[6:10] = [1.0, 0.0, 0.0, 0.0] if k % 2 else x[6:10] * np.sign(x[6]) * [1.0, 0.02, 0.02, 0.02]
+        x[6:10] /= np.linalg.norm(x[6:10])
+        x[10:13] = rng.normal(0, 0.01, 3)
+        stationary = bool(k % 2)
+        ref = np.array([0.0, 0.0, 9.81]) + rng.normal(0, 0.05, 3) if stationary else np.zeros(3)
+        f = a[-1, 3:6] + (rng.normal(0, 0.2, 3) if k % 7 == 0 else 0.0)
+        w = a[-1, 0:3]
+        height = float(rng.uniform(-0.1, 0.4))
+        want = landed_test(a, stationary, tuple(ref) if stationary else (), f, w, x, up, height, sigma, gyro_sigma,
+                           **LANDED_LIMITS)
+        out = ref.copy()
+        landed, drop = tick_kernel.landed_test(a, stationary, ref, f, w, x, up, height, sigma, gyro_sigma,
+                                               LANDED_LIMITS["gyroscope_limit"], LANDED_LIMITS["std_factor"],
+                                               LANDED_LIMITS["maximum_height"], LANDED_LIMITS["maximum_speed"], 5,
+                                               out)
+        assert (landed, drop) == want[:2]
+        if landed or stationary:
+            assert relative(out, want[2]) < 1e-12
+        verdicts.add((stationary, landed, drop))
+    assert {(False, True, False), (False, False, False), (True, True, False), (True, False, False),
+            (True, True, True), (True, False, True)} <= verdicts
+
+
+def test_window_append_keeps_the_newest_rows():
+    rng = np.random.default_rng(15)
+    window = np.empty((0, 9))
+    rows = []
+    for k in range(12):
+        w, f, v = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)
+        rows.append(np.concatenate([w, f, v]))
+        window = tick_kernel.window_append(window, 5, w, f, v)
+        np.testing.assert_array_equal(window, np.array(rows[-5:]))
+
+
+def test_limit_covariance_reproduces_the_generic_one():
+    rng = np.random.default_rng(16)
+    bounds = np.array(eskf.EskfEstimator().config.variance_limits.diagonal())
+    changed = set()
+    for k in range(200):
+        P = random_covariance(rng, scale=(0.01, 10.0, 100.0)[k % 3])
+        want = eskf.limit_covariance(P, bounds)
+        out = np.zeros((15, 15))
+        above = tick_kernel.limit_covariance(P, bounds, out)
+        assert above == bool((np.diagonal(P) > bounds).any())
+        assert relative(out if above else P, want) < 1e-12
+        changed.add(above)
+    assert changed == {True, False}
+
+
+def test_below_is_finite_of_one_array():
+    rng = np.random.default_rng(17)
+    for k in range(100):
+        a = rng.normal(0, 1e29, (3, 3) if k % 2 else 6)
+        if k % 3 == 0:
+            a.flat[k % a.size] = (np.nan, np.inf, -np.inf, 1e30, -2e30)[k % 5]
+        assert tick_kernel.below(a, FINITE_LIMIT) == finite(a)
+        assert tick_kernel.below(a[::2], FINITE_LIMIT) == finite(a[::2])  # strided views too
