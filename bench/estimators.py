@@ -1,10 +1,20 @@
 """Estimator micro-benchmarks: microseconds per prediction and per correction for the ESKF and the UKF, whole
-ticks, and the fixed-lag wrapper; ratios against one ESKF prediction measured in the same process.
+ticks, the fixed-lag wrapper, and the whole estimator update of the missions; ratios against one ESKF
+prediction measured in the same process.
 
-Run: ``make bench`` or ``.venv/bin/python bench/estimators.py``. Nothing here asserts a time.
+The mission rows replay the estimator inputs of the first seconds of each RDD2 mission (captured once by
+flying it) through a fresh :class:`estimators.system.StrapdownEstimatorSystem` and time its periodic update
+(system shell and backend tick: what the simulator pays per estimator tick). To compare two trees, run
+this file with the other tree first on the path (``PYTHONPATH=<tree> python bench/estimators.py``).
+
+Run: ``make bench`` or ``.venv/bin/python bench/estimators.py [--mission-seconds S]`` (0 skips the mission
+rows). Nothing here asserts a time.
 """
 
 from __future__ import annotations
+
+import argparse
+import time
 
 import _harness
 
@@ -102,7 +112,72 @@ def _fixed_lag_rows(cls, base_us: float, number: int):
              base_us)]
 
 
+MISSIONS = ("eskf_gps", "eskf_optical_flow", "ukf_gps", "ukf_optical_flow", "truth")
+"""The RDD2 missions whose estimator update is timed (``truth``: the estimator on the IMU alone, 100 Hz)."""
+
+
+def _captured_inputs(name: str, seconds: float):
+    """``(backend, rows)``: the estimator backend of the first ``seconds`` of RDD2 mission ``name`` and, per
+    estimator tick, ``{input port: vector}`` of its connected inputs (the mission flown once)."""
+    from diagrams import flight
+    from estimators.system import StrapdownEstimatorSystem
+    from vehicles import missions
+
+    rows = []
+    original = StrapdownEstimatorSystem._update
+
+    def recording(self, context, state):
+        rows.append({port.get_name(): np.array(port.Eval(context)) for port in self.sensor_ports.values()
+                     if port.HasValue(context)})
+        return original(self, context, state)
+
+    StrapdownEstimatorSystem._update = recording  # the periodic event binds the method when the system is built
+    try:
+        flown = flight.fly(missions.mission("rdd2", name), duration_s=seconds)
+    finally:
+        StrapdownEstimatorSystem._update = original
+    return flown.built.systems["estimator"].backend, rows
+
+
+def _update_us(backend_factory, rows, repeat: int = 3) -> float:
+    """Best-of-``repeat`` microseconds per periodic update of a fresh estimator system replaying ``rows``."""
+    from estimators.system import StrapdownEstimatorSystem
+
+    best = float("inf")
+    for _ in range(repeat):
+        system = StrapdownEstimatorSystem(backend_factory())
+        context = system.CreateDefaultContext()
+        state = context.get_mutable_state()
+        ports = {name: system.GetInputPort(name) for name in rows[0]}
+        total = 0.0
+        for row in rows:
+            for name, port in ports.items():
+                port.FixValue(context, row[name])
+            start = time.perf_counter()
+            system._update(context, state)
+            total += time.perf_counter() - start
+        best = min(best, total / len(rows) * 1e6)
+    return best
+
+
+def _mission_rows(base_us: float, seconds: float):
+    rows = []
+    for name in MISSIONS:
+        backend, inputs = _captured_inputs(name, seconds)
+        config, kind = backend.config, type(backend)
+        hz = round(1.0 / backend.sample_period_s)
+        rows.append((f"estimator update, rdd2 {name} ({hz} Hz)", _update_us(lambda: kind(config), inputs), base_us))
+        if name == "eskf_gps":
+            rows.append((f"estimator update, rdd2 {name}, fixed-lag",
+                         _update_us(lambda: FixedLagEstimator(kind(config)), inputs), base_us))
+    return rows
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--mission-seconds", type=float, default=10.0,
+                        help="simulated seconds of each mission whose estimator inputs are replayed (0: none)")
+    args = parser.parse_args()
     f = eskf.EskfEstimator(_config())
     s = _warm(f)
     x, P = s.nominal, s.covariance
@@ -118,6 +193,8 @@ def main() -> None:
     ]
     rows = pure + _rows(eskf.EskfEstimator, base, 1000) + _rows(ukf.UkfEstimator, base, 200)
     rows += _fixed_lag_rows(eskf.EskfEstimator, base, 200) + _fixed_lag_rows(ukf.UkfEstimator, base, 50)
+    if args.mission_seconds > 0:
+        rows += _mission_rows(base, args.mission_seconds)
     _harness.print_table(rows, "one ESKF predict")
 
 

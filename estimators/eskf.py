@@ -626,9 +626,17 @@ class EskfEstimator(StrapdownEstimator):
         return x, P, correction_report(Source.GPS, outcome, dim, nis, gate, worst, row)
 
     def _correct_flow(self, nominal, covariance, record, gate, mode="flow"):
+        # the compiled optical_flow_measurement and correct_linear (estimators.tick_kernel, tested against them)
         Sv, sr = self._measurement_covariances_flow(record)
-        meas = optical_flow_measurement(nominal, record.velocity_body, Sv, record.ground_distance_m, sr, self._plane)
-        return self._apply(nominal, covariance, meas, Source.OPTICAL_FLOW, gate)
+        x, P = np.empty(16), np.empty((TANGENT_LENGTH, TANGENT_LENGTH))
+        plane = self._plane
+        outcome, nis, worst, row = tick_kernel.flow_correct(
+            nominal, covariance, record.velocity_body, np.asarray(Sv, dtype=float), float(record.ground_distance_m),
+            float(sr), plane.normal_world, float(plane.offset_m), FLOW_BORESIGHT_BODY, float(gate), *self._series, x,
+            P)
+        if outcome != Outcome.ACCEPTED:
+            x, P = nominal, covariance
+        return x, P, correction_report(Source.OPTICAL_FLOW, outcome, 3, nis, gate, worst, row)
 
     # -- the step --
 

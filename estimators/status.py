@@ -12,7 +12,6 @@ attempt; its per-sensor fields are generated from
 
 from __future__ import annotations
 
-import operator
 from dataclasses import dataclass, field, make_dataclass
 from enum import IntEnum
 
@@ -138,19 +137,19 @@ def _default(kind, f: Field):
     return tuple([kind()] * f.size)
 
 
-_VALUES = operator.attrgetter(*(name for name, _, _ in _STATUS_FIELDS))
-_IS_SCALAR = tuple(f.size == 1 for _, _, f in _STATUS_FIELDS)
+def _packer():
+    """``status -> np.ndarray``: one list display of every field (scalars as one entry, tuples unpacked), written
+    out once from :data:`_STATUS_FIELDS` (the fastest packing Python has: no loop, no per-field dispatch)."""
+    entries = ", ".join(f"s.{name}" if f.size == 1 else f"*s.{name}" for name, _, f in _STATUS_FIELDS)
+    return eval(f"lambda s: array([{entries}], dtype=float)", {"array": np.array})  # noqa: S307 - generated from the field table
+
+
+_pack = _packer()
 
 
 def _to_vector(self) -> np.ndarray:
     """The packed :data:`ESTIMATOR_STATUS` (scalar fields as one entry, tuples entry by entry)."""
-    out = []
-    for v, scalar in zip(_VALUES(self), _IS_SCALAR):
-        if scalar:
-            out.append(v)
-        else:
-            out.extend(v)
-    return np.array(out, dtype=float)
+    return _pack(self)
 
 
 def _from_vector(cls, vector):

@@ -9,6 +9,9 @@ relative), so there is one behaviour; the filters call the kernels on their floa
   :func:`estimators.eskf.correct_linear` (through the compiled :func:`estimators.eskf_kernel.correct`);
 * :func:`landed_test` is :func:`estimators.strapdown.landed_test`, the statistics of the landed mode
   over the IMU window, and :func:`window_append` its window's update;
+* :func:`flow_correct` is :func:`estimators.eskf.optical_flow_measurement` followed by
+  :func:`estimators.eskf.correct_linear`, :func:`flow_sigma_measurements` is
+  :func:`estimators.ukf.optical_flow_sigma_measurements`;
 * :func:`limit_covariance` is :func:`estimators.eskf.limit_covariance`;
 * :func:`below` is :func:`estimators.error_state.finite` of one array (every entry below the limit in
   magnitude).
@@ -26,6 +29,7 @@ from numba import njit
 from systems import navigation_kernel
 
 from . import eskf_kernel as ek
+from .error_state import RANGE_DENOMINATOR_LIMIT
 
 GPS_JOINT, GPS_POSITION, GPS_VELOCITY = 0, 1, 2
 """The GPS correction modes of :func:`gps_correct` (``joint``, ``position``, ``velocity``)."""
@@ -215,3 +219,62 @@ def window_append(window, length, w, f, v):
     for i in range(3):
         out[keep, i], out[keep, 3 + i], out[keep, 6 + i] = w[i], f[i], v[i]
     return out
+
+
+@njit(cache=True)
+def flow_correct(x, P, velocity, velocity_covariance, ground_distance, range_variance, normal, offset, boresight,
+                 gate, table, scalars, x_out, P_out):
+    """One ESKF optical-flow correction (:func:`estimators.eskf.optical_flow_measurement` to the terrain plane
+    ``normal . p = offset`` followed by :func:`estimators.eskf.correct_linear`) into ``x_out``, ``P_out``; returns
+    ``(outcome, NIS, largest normalised residual, its row)`` as :func:`estimators.eskf_kernel.correct`."""
+    limit = scalars[2]
+    R = np.empty((3, 3))
+    ek.to_matrix(x[6:10], R)
+    vb = np.empty(3)
+    nR = np.empty(3)
+    for j in range(3):
+        vb[j] = R[0, j] * x[3] + R[1, j] * x[4] + R[2, j] * x[5]
+        nR[j] = normal[0] * R[0, j] + normal[1] * R[1, j] + normal[2] * R[2, j]
+    den = nR[0] * boresight[0] + nR[1] * boresight[1] + nR[2] * boresight[2]
+    r = np.full(3, np.nan)
+    H = np.zeros((3, 15))
+    usable = abs(velocity[0]) < limit and abs(velocity[1]) < limit and abs(ground_distance) < limit
+    if usable and abs(den) > RANGE_DENOMINATOR_LIMIT:
+        rho = (offset - (normal[0] * x[0] + normal[1] * x[1] + normal[2] * x[2])) / den
+        if math.isfinite(rho):
+            r[0], r[1], r[2] = velocity[0] - vb[0], velocity[1] - vb[1], ground_distance - rho
+            H[0, 3], H[1, 4] = 1.0, 1.0
+            H[0, 7], H[0, 8] = -vb[2], vb[1]  # rows 0-1 of [v_b]x
+            H[1, 6], H[1, 8] = vb[2], -vb[0]
+            b0, b1, b2 = boresight[0], boresight[1], boresight[2]
+            k = rho / den
+            for j in range(3):
+                H[2, j] = -nR[j] / den
+            H[2, 6] = k * (nR[1] * b2 - nR[2] * b1)  # (n^T R [b]x)
+            H[2, 7] = k * (nR[2] * b0 - nR[0] * b2)
+            H[2, 8] = k * (nR[0] * b1 - nR[1] * b0)
+    Rm = np.zeros((3, 3))
+    Rm[0:2, 0:2] = velocity_covariance
+    Rm[2, 2] = range_variance
+    return ek.correct(x, P, r, H, Rm, gate, table, scalars, x_out, P_out)
+
+
+@njit(cache=True)
+def flow_sigma_measurements(chi, normal, offset, boresight, Z):
+    """:func:`estimators.ukf.optical_flow_sigma_measurements` into ``Z`` (N, 3): ``[(R_i^T v_i)[0:2]; range_i]``;
+    False (ranges NaN) when a boresight is parallel to the plane."""
+    R = np.empty((3, 3))
+    usable = True
+    for n in range(chi.shape[0]):
+        ek.to_matrix(chi[n, 6:10], R)
+        for j in range(2):
+            Z[n, j] = chi[n, 3] * R[0, j] + chi[n, 4] * R[1, j] + chi[n, 5] * R[2, j]
+        den = 0.0
+        for i in range(3):
+            den += (R[i, 0] * boresight[0] + R[i, 1] * boresight[1] + R[i, 2] * boresight[2]) * normal[i]
+        usable = usable and abs(den) > RANGE_DENOMINATOR_LIMIT
+        Z[n, 2] = (offset - (chi[n, 0] * normal[0] + chi[n, 1] * normal[1] + chi[n, 2] * normal[2])) / den \
+            if usable else np.nan
+    if not usable:
+        Z[:, 2] = np.nan
+    return usable

@@ -40,7 +40,7 @@ import numpy as np
 from geometry import checks, linalg, quaternion
 
 from . import _manifold as M
-from . import eskf, eskf_kernel, ukf_kernel
+from . import eskf, eskf_kernel, tick_kernel, ukf_kernel
 from .config import EstimatorConfig, TerrainPlane
 from .error_state import (
     ACCEL_BIAS,
@@ -323,7 +323,10 @@ class UkfEstimator(StrapdownEstimator):
         chi, ok = self._sigma_points(nominal, covariance)
         if not ok:
             return nominal, covariance, correction_report(Source.OPTICAL_FLOW, Outcome.REJECTED_FACTORIZATION, 3, 0.0, gate)
-        Z, usable = optical_flow_sigma_measurements(chi, self._plane)
+        Z = np.empty((SIGMA_COUNT, 3))  # the compiled optical_flow_sigma_measurements (estimators.tick_kernel)
+        plane = self._plane
+        usable = tick_kernel.flow_sigma_measurements(chi, plane.normal_world, float(plane.offset_m),
+                                                     FLOW_BORESIGHT_BODY, Z)
         if not usable:
             return nominal, covariance, correction_report(Source.OPTICAL_FLOW, Outcome.REJECTED_COVARIANCE, 3, 0.0, gate)
         z = np.array([record.velocity_body[0], record.velocity_body[1], record.ground_distance_m])

@@ -1,7 +1,8 @@
 """The compiled tick bookkeeping (:mod:`estimators.tick_kernel`) against the generic functions, to 1e-12 relative.
 
-Random states, rates and GPS fixes (every correction mode and outcome: accepted, gate, non-finite
-measurement, unusable covariance), random IMU windows on both sides of every landed-mode threshold,
+Random states, rates, GPS fixes and optical-flow samples to a tilted plane (every correction mode and
+outcome: accepted, gate, non-finite measurement, unusable covariance, boresight parallel to the plane),
+UKF sigma states, random IMU windows on both sides of every landed-mode threshold,
 covariances inside and beyond the variance limits, finite and non-finite arrays.
 """
 
@@ -11,8 +12,9 @@ import math
 
 import numpy as np
 
-from estimators import eskf, eskf_kernel, tick_kernel
-from estimators.error_state import FINITE_LIMIT, finite
+from estimators import eskf, eskf_kernel, tick_kernel, ukf
+from estimators.config import TerrainPlane
+from estimators.error_state import FINITE_LIMIT, FLOW_BORESIGHT_BODY, finite
 from estimators.status import Outcome, navigation_estimate
 from estimators.strapdown import landed_test
 from systems import avionics
@@ -188,3 +190,77 @@ def test_below_is_finite_of_one_array():
             a.flat[k % a.size] = (np.nan, np.inf, -np.inf, 1e30, -2e30)[k % 5]
         assert tick_kernel.below(a, FINITE_LIMIT) == finite(a)
         assert tick_kernel.below(a[::2], FINITE_LIMIT) == finite(a[::2])  # strided views too
+
+
+FLOW_PLANE = TerrainPlane((0.0, 0.6, 0.8), 0.3)
+PARALLEL = np.array([math.cos(0.5 * math.atan2(0.8, 0.6)), math.sin(0.5 * math.atan2(0.8, 0.6)), 0.0, 0.0])
+"""An attitude whose nadir boresight R (0, 0, -1) = (0, 0.8, -0.6) is parallel to :data:`FLOW_PLANE`."""
+
+
+def _flow_case(rng, k):
+    x, P = random_state(rng), random_covariance(rng)
+    if k % 2:
+        x[6:10] = [1.0, 0.0, 0.0, 0.0] + rng.normal(0, 0.05, 4)  # nearly level: the boresight meets the plane
+        x[6:10] /= np.linalg.norm(x[6:10])
+        x[2] = abs(x[2]) + 0.5
+    R = eskf._attitude_matrix(x)
+    v_b = R.T @ x[3:6]
+    v = v_b[0:2] + rng.normal(0, (0.05, 1.0)[k % 2 == 0], 2)
+    rho = float(rng.uniform(0.5, 10.0))
+    B = rng.normal(size=(2, 2))
+    Sv, sr = 0.01 * B @ B.T + 0.01 * np.eye(2), 0.01
+    case = k % 9
+    if case == 6:
+        v[1] = np.nan
+    elif case == 7:
+        sr = np.inf
+    elif case == 8:
+        x[6:10] = PARALLEL
+    return x, P, v, Sv, rho, sr
+
+
+def test_flow_correction_reproduces_the_generic_measurement_and_correction():
+    rng = np.random.default_rng(18)
+    plane = FLOW_PLANE
+    outcomes = set()
+    for k in range(300):
+        x, P, v, Sv, rho, sr = _flow_case(rng, k)
+        gate = (6.0, 0.0, 1.0)[k % 3]
+        meas = eskf.optical_flow_measurement(x, v, Sv, rho, sr, plane)
+        want = eskf.correct_linear(x, P, meas.residual, meas.jacobian, meas.covariance, gate)
+        got_x, got_P = np.empty(16), np.empty((15, 15))
+        outcome, nis, worst, row = tick_kernel.flow_correct(x, P, v, Sv, rho, sr, plane.normal_world, plane.offset_m,
+                                                            FLOW_BORESIGHT_BODY, gate, TABLE, SCALARS, got_x, got_P)
+        assert outcome == want.outcome
+        assert math.isclose(nis, want.nis, rel_tol=1e-12, abs_tol=1e-300)
+        assert math.isclose(worst, want.largest_residual, rel_tol=1e-12, abs_tol=1e-300)
+        assert row == want.largest_residual_row
+        assert relative(got_x, want.nominal) < 1e-12
+        assert relative(got_P, want.covariance) < 1e-12
+        outcomes.add(int(outcome))
+    assert outcomes == {Outcome.ACCEPTED, Outcome.REJECTED_GATE, Outcome.REJECTED_NON_FINITE,
+                        Outcome.REJECTED_COVARIANCE}
+    x = random_state(rng)
+    x[6:10] = PARALLEL
+    assert np.isnan(eskf.optical_flow_residual(x, [0.0, 0.0], 1.0, plane)).all()  # the parallel case is NaN
+
+
+def test_flow_sigma_measurements_reproduce_the_generic_ones():
+    rng = np.random.default_rng(19)
+    plane = FLOW_PLANE
+    for k in range(100):
+        x, P = random_state(rng), random_covariance(rng, scale=0.05)
+        chi, _, ok = ukf.sigma_points(x, P)
+        assert ok
+        if k % 10 == 0:
+            chi[3, 6:10] = PARALLEL
+        want, want_ok = ukf.optical_flow_sigma_measurements(chi, plane)
+        got = np.empty((chi.shape[0], 3))
+        got_ok = tick_kernel.flow_sigma_measurements(chi, plane.normal_world, plane.offset_m, FLOW_BORESIGHT_BODY, got)
+        assert got_ok == want_ok
+        assert relative(got[:, 0:2], want[:, 0:2]) < 1e-12
+        if want_ok:
+            assert relative(got[:, 2], want[:, 2]) < 1e-12
+        else:
+            assert np.isnan(got[:, 2]).all()
+            assert k % 10 == 0
