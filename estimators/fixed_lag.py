@@ -55,7 +55,7 @@ from geometry import checks
 from systems.layouts import Field, VectorLayout
 
 from .error_state import FINITE_LIMIT
-from .records import AIDING, NO_AIDING, ImuRecord, aiding_records
+from .records import AIDING, NO_AIDING, ImuRecord, aiding_records, with_fresh
 
 SOURCES = AIDING
 _NONE = (None,) * len(AIDING)
@@ -117,9 +117,7 @@ class _Slot:
 
 
 def _slot(record) -> _Slot:
-    fresh = record if record.fresh else dataclasses.replace(record, fresh=True)
-    held = dataclasses.replace(record, fresh=False) if record.fresh else record
-    return _Slot(fresh, held)
+    return _Slot(with_fresh(record, True), with_fresh(record, False))
 
 
 @dataclass(frozen=True, slots=True)

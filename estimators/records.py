@@ -130,6 +130,15 @@ def _layout_slices(layout: VectorLayout) -> dict:
     return {f.name: layout.slice(f.name) for f in layout.fields}
 
 
+def with_fresh(record, fresh: bool):
+    """``record`` presented with ``fresh`` (itself when it already is; else a copy of its checked fields)."""
+    if record.fresh == fresh:
+        return record
+    values = {f.name: getattr(record, f.name) for f in fields(record)}
+    values["fresh"] = bool(fresh)
+    return _trusted(type(record), **values)
+
+
 def _trusted(cls, **values):
     """A record of already checked values (read-only float arrays of the right shapes, bools, floats) without
     the per-field checks of ``__post_init__``: the ``from_sample`` constructors, which read a packed sample."""

@@ -181,9 +181,12 @@ One attribute per :data:`ESTIMATOR_STATUS` field (vectors as tuples); the
 per-sensor fields come from :data:`estimators.records.AIDING_SENSORS`."""
 
 
+_CONSECUTIVE = tuple(f"{s.name}_consecutive_rejections" for s in AIDING_SENSORS)
+
+
 def consecutive_rejections(source_consecutive) -> dict:
     """``{<sensor>_consecutive_rejections: count}`` from the per-source counts (table order)."""
-    return {f"{s.name}_consecutive_rejections": int(c) for s, c in zip(AIDING_SENSORS, source_consecutive)}
+    return dict(zip(_CONSECUTIVE, map(int, source_consecutive)))
 
 
 def correction_flags(report, mode) -> dict:
@@ -236,11 +239,11 @@ def correction_report(source, outcome, dimension: int, nis: float, gate: float, 
 
 def report_fields(reports) -> dict:
     """The per-source innovation statistics of the status from the last report of each source (table order)."""
-    return dict(last_outcomes=tuple(int(r.outcome) for r in reports),
-                last_normalized_innovation_squared=tuple(float(r.nis) for r in reports),
-                last_gate_limits=tuple(float(r.gate_limit) for r in reports),
-                largest_normalized_residuals=tuple(float(r.largest_residual) for r in reports),
-                largest_residual_rows=tuple(int(r.largest_residual_row) for r in reports))
+    return dict(last_outcomes=tuple([int(r.outcome) for r in reports]),
+                last_normalized_innovation_squared=tuple([float(r.nis) for r in reports]),
+                last_gate_limits=tuple([float(r.gate_limit) for r in reports]),
+                largest_normalized_residuals=tuple([float(r.largest_residual) for r in reports]),
+                largest_residual_rows=tuple([int(r.largest_residual_row) for r in reports]))
 
 
 def tally_correction(report, consecutive: list, ratios: list, accepted: list, rejected: list) -> None:
