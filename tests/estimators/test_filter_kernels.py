@@ -23,29 +23,13 @@ from estimators.config import EstimatorConfig
 from estimators.records import GpsRecord, ImuRecord
 from estimators.status import Outcome
 
+from filter_cases import random_covariance, random_state, relative
+
 TABLE, SCALARS = kernel.pack()
 SERIES = (TABLE, SCALARS)
 WEIGHTS = np.array([ukf.SIGMA_SCALE, ukf.SIGMA_WEIGHT, ukf.CENTRAL_COVARIANCE_WEIGHT, ukf.MEAN_ITERATIONS])
 GQG = np.diag(np.linspace(1e-6, 1e-3, 15))
 GRAVITY = np.array([0.0, 0.0, -9.80665])
-
-
-def random_state(rng):
-    x = np.zeros(16)
-    x[0:3], x[3:6] = rng.normal(0, 5, 3), rng.normal(0, 2, 3)
-    q = rng.normal(size=4)
-    x[6:10] = q / np.linalg.norm(q)
-    x[10:13], x[13:16] = rng.normal(0, 0.02, 3), rng.normal(0, 0.2, 3)
-    return x
-
-
-def random_covariance(rng, scale=0.1, floor=1e-3):
-    A = rng.normal(size=(15, 15)) * scale
-    return A @ A.T + floor * np.eye(15)
-
-
-def relative(a, b):
-    return float(np.max(np.abs(np.asarray(a) - np.asarray(b))) / max(np.max(np.abs(b)), 1e-300))
 
 
 def test_eskf_kernel_prediction_reproduces_the_generic_one():

@@ -19,28 +19,11 @@ from estimators.status import Outcome, navigation_estimate
 from estimators.strapdown import landed_test
 from systems import avionics
 
+from filter_cases import assert_same_correction, random_covariance, random_state, relative
+
 TABLE, SCALARS = eskf_kernel.pack()
 GRAVITY = np.array([0.0, 0.0, -9.80665])
 MODES = {"joint": tick_kernel.GPS_JOINT, "position": tick_kernel.GPS_POSITION, "velocity": tick_kernel.GPS_VELOCITY}
-
-
-def random_state(rng):
-    x = np.zeros(16)
-    x[0:3], x[3:6] = rng.normal(0, 5, 3), rng.normal(0, 2, 3)
-    q = rng.normal(size=4)
-    x[6:10] = q / np.linalg.norm(q)
-    x[10:13], x[13:16] = rng.normal(0, 0.02, 3), rng.normal(0, 0.2, 3)
-    return x
-
-
-def random_covariance(rng, scale=0.1, floor=1e-3):
-    A = rng.normal(size=(15, 15)) * scale
-    return A @ A.T + floor * np.eye(15)
-
-
-def relative(a, b):
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
 
 
 def test_publication_reproduces_navigation_estimate():
@@ -102,12 +85,8 @@ def test_gps_correction_reproduces_the_generic_measurement_and_correction():
         got_x, got_P = np.empty(16), np.empty((15, 15))
         outcome, nis, worst, row, m = tick_kernel.gps_correct(x, P, p, v, Sp, Sv, MODES[mode], gate, TABLE, SCALARS,
                                                               got_x, got_P)
-        assert outcome == want.outcome and m == meas.residual.shape[0]
-        assert math.isclose(nis, want.nis, rel_tol=1e-12, abs_tol=1e-300)
-        assert math.isclose(worst, want.largest_residual, rel_tol=1e-12, abs_tol=1e-300)
-        assert row == want.largest_residual_row
-        assert relative(got_x, want.nominal) < 1e-12
-        assert relative(got_P, want.covariance) < 1e-12
+        assert m == meas.residual.shape[0]
+        assert_same_correction((outcome, nis, worst, row, got_x, got_P), want)
         outcomes.add(int(outcome))
     assert outcomes == {Outcome.ACCEPTED, Outcome.REJECTED_GATE, Outcome.REJECTED_NON_FINITE,
                         Outcome.REJECTED_COVARIANCE}
@@ -231,12 +210,7 @@ def test_flow_correction_reproduces_the_generic_measurement_and_correction():
         got_x, got_P = np.empty(16), np.empty((15, 15))
         outcome, nis, worst, row = tick_kernel.flow_correct(x, P, v, Sv, rho, sr, plane.normal_world, plane.offset_m,
                                                             FLOW_BORESIGHT_BODY, gate, TABLE, SCALARS, got_x, got_P)
-        assert outcome == want.outcome
-        assert math.isclose(nis, want.nis, rel_tol=1e-12, abs_tol=1e-300)
-        assert math.isclose(worst, want.largest_residual, rel_tol=1e-12, abs_tol=1e-300)
-        assert row == want.largest_residual_row
-        assert relative(got_x, want.nominal) < 1e-12
-        assert relative(got_P, want.covariance) < 1e-12
+        assert_same_correction((outcome, nis, worst, row, got_x, got_P), want)
         outcomes.add(int(outcome))
     assert outcomes == {Outcome.ACCEPTED, Outcome.REJECTED_GATE, Outcome.REJECTED_NON_FINITE,
                         Outcome.REJECTED_COVARIANCE}
