@@ -616,27 +616,22 @@ class EskfEstimator(StrapdownEstimator):
         return self._apply(nominal, covariance, meas, Source.MOCAP, gate)
 
     def _gps_correction(self, nominal, covariance, record, Sp, Sv, gate, mode):
-        # the compiled gps_measurement and correct_linear (estimators.tick_kernel, tested against them)
-        x, P = np.empty(16), np.empty((TANGENT_LENGTH, TANGENT_LENGTH))
-        outcome, nis, worst, row, dim = tick_kernel.gps_correct(
-            nominal, covariance, record.position_world, record.velocity_world, np.asarray(Sp, dtype=float),
-            np.asarray(Sv, dtype=float), _GPS_MODES[mode], float(gate), *self._series, x, P)
-        if outcome != Outcome.ACCEPTED:
-            x, P = nominal, covariance
-        return x, P, correction_report(Source.GPS, outcome, dim, nis, gate, worst, row)
+        # the compiled gps_measurement (estimators.tick_kernel, tested against it)
+        m = 6 if mode == "joint" else 3
+        r, H, Rm = np.empty(m), np.zeros((m, TANGENT_LENGTH)), np.zeros((m, m))
+        tick_kernel.gps_measurement(nominal, record.position_world, record.velocity_world, np.asarray(Sp, dtype=float),
+                                    np.asarray(Sv, dtype=float), _GPS_MODES[mode], FINITE_LIMIT, r, H, Rm)
+        return self._apply(nominal, covariance, Measurement(r, H, Rm), Source.GPS, gate)
 
     def _correct_flow(self, nominal, covariance, record, gate, mode="flow"):
-        # the compiled optical_flow_measurement and correct_linear (estimators.tick_kernel, tested against them)
+        # the compiled optical_flow_measurement (estimators.tick_kernel, tested against it)
         Sv, sr = self._measurement_covariances_flow(record)
-        x, P = np.empty(16), np.empty((TANGENT_LENGTH, TANGENT_LENGTH))
+        r, H, Rm = np.empty(3), np.zeros((3, TANGENT_LENGTH)), np.zeros((3, 3))
         plane = self._plane
-        outcome, nis, worst, row = tick_kernel.flow_correct(
-            nominal, covariance, record.velocity_body, np.asarray(Sv, dtype=float), float(record.ground_distance_m),
-            float(sr), plane.normal_world, float(plane.offset_m), FLOW_BORESIGHT_BODY, float(gate), *self._series, x,
-            P)
-        if outcome != Outcome.ACCEPTED:
-            x, P = nominal, covariance
-        return x, P, correction_report(Source.OPTICAL_FLOW, outcome, 3, nis, gate, worst, row)
+        tick_kernel.flow_measurement(nominal, record.velocity_body, np.asarray(Sv, dtype=float),
+                                     float(record.ground_distance_m), float(sr), plane.normal_world,
+                                     float(plane.offset_m), FLOW_BORESIGHT_BODY, FINITE_LIMIT, r, H, Rm)
+        return self._apply(nominal, covariance, Measurement(r, H, Rm), Source.OPTICAL_FLOW, gate)
 
     # -- the step --
 

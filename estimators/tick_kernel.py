@@ -5,12 +5,12 @@ relative), so there is one behaviour; the filters call the kernels on their floa
 
 * :func:`publish` is :func:`estimators.status.navigation_estimate` for a finite state (the caller
   publishes the invalid record when it returns False);
-* :func:`gps_correct` is :func:`estimators.eskf.gps_measurement` followed by
-  :func:`estimators.eskf.correct_linear` (through the compiled :func:`estimators.eskf_kernel.correct`);
+* :func:`gps_measurement` is :func:`estimators.eskf.gps_measurement` (the filter then corrects with the
+  compiled :func:`estimators.eskf_kernel.correct`; a kernel calling it would compile the whole correction
+  again on the first run);
 * :func:`landed_test` is :func:`estimators.strapdown.landed_test`, the statistics of the landed mode
   over the IMU window, and :func:`window_append` its window's update;
-* :func:`flow_correct` is :func:`estimators.eskf.optical_flow_measurement` followed by
-  :func:`estimators.eskf.correct_linear`, :func:`flow_sigma_measurements` is
+* :func:`flow_measurement` is :func:`estimators.eskf.optical_flow_measurement`, :func:`flow_sigma_measurements` is
   :func:`estimators.ukf.optical_flow_sigma_measurements`;
 * :func:`limit_covariance` is :func:`estimators.eskf.limit_covariance`;
 * :func:`below` is :func:`estimators.error_state.finite` of one array (every entry below the limit in
@@ -32,7 +32,7 @@ from . import eskf_kernel as ek
 from .error_state import RANGE_DENOMINATOR_LIMIT
 
 GPS_JOINT, GPS_POSITION, GPS_VELOCITY = 0, 1, 2
-"""The GPS correction modes of :func:`gps_correct` (``joint``, ``position``, ``velocity``)."""
+"""The GPS correction modes of :func:`gps_measurement` (``joint``, ``position``, ``velocity``)."""
 
 
 @njit(cache=True)
@@ -86,23 +86,15 @@ def _gps_block(R, x, measured, cov, column, row, limit, r, H, Rm):
 
 
 @njit(cache=True)
-def gps_correct(x, P, position, velocity, position_covariance, velocity_covariance, mode, gate, table, scalars,
-                x_out, P_out):
-    """One ESKF GPS correction in ``mode`` (:data:`GPS_JOINT`, ...) into ``x_out``, ``P_out``; returns
-    ``(outcome, NIS, largest normalised residual, its row, rows)`` as :func:`estimators.eskf_kernel.correct`."""
-    limit = scalars[2]
+def gps_measurement(x, position, velocity, position_covariance, velocity_covariance, mode, limit, r, H, Rm):
+    """The ``(r, H, R)`` of a GPS fix in ``mode`` (:data:`GPS_JOINT`, ...) into ``r`` (m), ``H`` (m x 15, zeros on
+    entry) and ``Rm`` (m x m, zeros on entry), ``m`` 6 joint, else 3 (:func:`estimators.eskf.gps_measurement`)."""
     R = np.empty((3, 3))
     ek.to_matrix(x[6:10], R)
-    m = 6 if mode == GPS_JOINT else 3
-    r = np.empty(m)
-    H = np.zeros((m, 15))
-    Rm = np.zeros((m, m))
     if mode != GPS_VELOCITY:
         _gps_block(R, x, position, position_covariance, 0, 0, limit, r, H, Rm)
     if mode != GPS_POSITION:
-        _gps_block(R, x, velocity, velocity_covariance, 3, m - 3, limit, r, H, Rm)
-    outcome, nis, worst, row = ek.correct(x, P, r, H, Rm, gate, table, scalars, x_out, P_out)
-    return outcome, nis, worst, row, m
+        _gps_block(R, x, velocity, velocity_covariance, 3, r.shape[0] - 3, limit, r, H, Rm)
 
 
 @njit(cache=True)
@@ -222,12 +214,11 @@ def window_append(window, length, w, f, v):
 
 
 @njit(cache=True)
-def flow_correct(x, P, velocity, velocity_covariance, ground_distance, range_variance, normal, offset, boresight,
-                 gate, table, scalars, x_out, P_out):
-    """One ESKF optical-flow correction (:func:`estimators.eskf.optical_flow_measurement` to the terrain plane
-    ``normal . p = offset`` followed by :func:`estimators.eskf.correct_linear`) into ``x_out``, ``P_out``; returns
-    ``(outcome, NIS, largest normalised residual, its row)`` as :func:`estimators.eskf_kernel.correct`."""
-    limit = scalars[2]
+def flow_measurement(x, velocity, velocity_covariance, ground_distance, range_variance, normal, offset, boresight,
+                     limit, r, H, Rm):
+    """The ``(r, H, R)`` of a seed-era optical-flow sample to the terrain plane ``normal . p = offset`` into ``r``
+    (3), ``H`` (3 x 15, zeros on entry) and ``Rm`` (3 x 3, zeros on entry)
+    (:func:`estimators.eskf.optical_flow_measurement`)."""
     R = np.empty((3, 3))
     ek.to_matrix(x[6:10], R)
     vb = np.empty(3)
@@ -236,8 +227,7 @@ def flow_correct(x, P, velocity, velocity_covariance, ground_distance, range_var
         vb[j] = R[0, j] * x[3] + R[1, j] * x[4] + R[2, j] * x[5]
         nR[j] = normal[0] * R[0, j] + normal[1] * R[1, j] + normal[2] * R[2, j]
     den = nR[0] * boresight[0] + nR[1] * boresight[1] + nR[2] * boresight[2]
-    r = np.full(3, np.nan)
-    H = np.zeros((3, 15))
+    r[:] = np.nan
     usable = abs(velocity[0]) < limit and abs(velocity[1]) < limit and abs(ground_distance) < limit
     if usable and abs(den) > RANGE_DENOMINATOR_LIMIT:
         rho = (offset - (normal[0] * x[0] + normal[1] * x[1] + normal[2] * x[2])) / den
@@ -253,10 +243,8 @@ def flow_correct(x, P, velocity, velocity_covariance, ground_distance, range_var
             H[2, 6] = k * (nR[1] * b2 - nR[2] * b1)  # (n^T R [b]x)
             H[2, 7] = k * (nR[2] * b0 - nR[0] * b2)
             H[2, 8] = k * (nR[0] * b1 - nR[1] * b0)
-    Rm = np.zeros((3, 3))
     Rm[0:2, 0:2] = velocity_covariance
     Rm[2, 2] = range_variance
-    return ek.correct(x, P, r, H, Rm, gate, table, scalars, x_out, P_out)
 
 
 @njit(cache=True)

@@ -1,8 +1,6 @@
-"""Random filter states and covariances, and the 1e-12 comparisons, shared by the kernel-against-generic tests."""
+"""Random filter states and covariances and the relative error, shared by the kernel-against-generic tests."""
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
@@ -28,13 +26,3 @@ def relative(a, b):
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
 
-
-def assert_same_correction(got, want) -> None:
-    """A compiled correction ``(outcome, nis, worst, row, x, P)`` equals the generic ``LinearCorrection`` to 1e-12."""
-    outcome, nis, worst, row, x, P = got
-    assert outcome == want.outcome
-    assert math.isclose(nis, want.nis, rel_tol=1e-12, abs_tol=1e-300)
-    assert math.isclose(worst, want.largest_residual, rel_tol=1e-12, abs_tol=1e-300)
-    assert row == want.largest_residual_row
-    assert relative(x, want.nominal) < 1e-12
-    assert relative(P, want.covariance) < 1e-12

@@ -12,16 +12,15 @@ import math
 
 import numpy as np
 
-from estimators import eskf, eskf_kernel, tick_kernel, ukf
+from estimators import eskf, tick_kernel, ukf
 from estimators.config import TerrainPlane
 from estimators.error_state import FINITE_LIMIT, FLOW_BORESIGHT_BODY, finite
 from estimators.status import Outcome, navigation_estimate
 from estimators.strapdown import landed_test
 from systems import avionics
 
-from filter_cases import assert_same_correction, random_covariance, random_state, relative
+from filter_cases import random_covariance, random_state, relative
 
-TABLE, SCALARS = eskf_kernel.pack()
 GRAVITY = np.array([0.0, 0.0, -9.80665])
 MODES = {"joint": tick_kernel.GPS_JOINT, "position": tick_kernel.GPS_POSITION, "velocity": tick_kernel.GPS_VELOCITY}
 
@@ -69,7 +68,18 @@ def _fix(rng, k):
     return p, v, Sp, Sv
 
 
-def test_gps_correction_reproduces_the_generic_measurement_and_correction():
+def _same_measurement(got, want) -> None:
+    """``(r, H, R)`` equal to 1e-12, the same NaN and infinities where the generic measurement has them."""
+    for g, w in zip(got, want):
+        w = np.asarray(w, dtype=float)
+        assert g.shape == w.shape
+        finite_entries = np.isfinite(w)
+        np.testing.assert_array_equal(g[~finite_entries], w[~finite_entries])
+        if finite_entries.any():
+            assert relative(g[finite_entries], w[finite_entries]) < 1e-12
+
+
+def test_gps_measurement_reproduces_the_generic_one():
     rng = np.random.default_rng(13)
     outcomes = set()
     for k in range(300):
@@ -79,15 +89,12 @@ def test_gps_correction_reproduces_the_generic_measurement_and_correction():
             p = x[0:3] + rng.normal(0, 0.2, 3) if np.all(np.isfinite(p)) else p
             v = x[3:6] + rng.normal(0, 0.05, 3) if np.all(np.isfinite(v)) else v
         mode = ("joint", "position", "velocity")[k % 3]
-        gate = (6.0, 0.0, 1.0)[k % 3]
-        meas = eskf.gps_measurement(x, p, v, Sp, Sv, mode)
-        want = eskf.correct_linear(x, P, meas.residual, meas.jacobian, meas.covariance, gate)
-        got_x, got_P = np.empty(16), np.empty((15, 15))
-        outcome, nis, worst, row, m = tick_kernel.gps_correct(x, P, p, v, Sp, Sv, MODES[mode], gate, TABLE, SCALARS,
-                                                              got_x, got_P)
-        assert m == meas.residual.shape[0]
-        assert_same_correction((outcome, nis, worst, row, got_x, got_P), want)
-        outcomes.add(int(outcome))
+        want = eskf.gps_measurement(x, p, v, Sp, Sv, mode)
+        m = want.residual.shape[0]
+        got = np.empty(m), np.zeros((m, 15)), np.zeros((m, m))
+        tick_kernel.gps_measurement(x, p, v, Sp, Sv, MODES[mode], FINITE_LIMIT, *got)
+        _same_measurement(got, want)
+        outcomes.add(int(eskf.correct_linear(x, P, *got, (6.0, 0.0, 1.0)[k % 3]).outcome))
     assert outcomes == {Outcome.ACCEPTED, Outcome.REJECTED_GATE, Outcome.REJECTED_NON_FINITE,
                         Outcome.REJECTED_COVARIANCE}
 
@@ -198,20 +205,18 @@ def _flow_case(rng, k):
     return x, P, v, Sv, rho, sr
 
 
-def test_flow_correction_reproduces_the_generic_measurement_and_correction():
+def test_flow_measurement_reproduces_the_generic_one():
     rng = np.random.default_rng(18)
     plane = FLOW_PLANE
     outcomes = set()
     for k in range(300):
         x, P, v, Sv, rho, sr = _flow_case(rng, k)
-        gate = (6.0, 0.0, 1.0)[k % 3]
-        meas = eskf.optical_flow_measurement(x, v, Sv, rho, sr, plane)
-        want = eskf.correct_linear(x, P, meas.residual, meas.jacobian, meas.covariance, gate)
-        got_x, got_P = np.empty(16), np.empty((15, 15))
-        outcome, nis, worst, row = tick_kernel.flow_correct(x, P, v, Sv, rho, sr, plane.normal_world, plane.offset_m,
-                                                            FLOW_BORESIGHT_BODY, gate, TABLE, SCALARS, got_x, got_P)
-        assert_same_correction((outcome, nis, worst, row, got_x, got_P), want)
-        outcomes.add(int(outcome))
+        want = eskf.optical_flow_measurement(x, v, Sv, rho, sr, plane)
+        got = np.empty(3), np.zeros((3, 15)), np.zeros((3, 3))
+        tick_kernel.flow_measurement(x, v, Sv, rho, sr, plane.normal_world, plane.offset_m, FLOW_BORESIGHT_BODY,
+                                     FINITE_LIMIT, *got)
+        _same_measurement(got, want)
+        outcomes.add(int(eskf.correct_linear(x, P, *got, (6.0, 0.0, 1.0)[k % 3]).outcome))
     assert outcomes == {Outcome.ACCEPTED, Outcome.REJECTED_GATE, Outcome.REJECTED_NON_FINITE,
                         Outcome.REJECTED_COVARIANCE}
     x = random_state(rng)
