@@ -43,7 +43,7 @@ import numpy as np
 
 from geometry import checks, linalg, quaternion, se23, so3
 
-from . import eskf_kernel
+from . import eskf_kernel, tick_kernel
 from .config import EstimatorConfig, ProcessNoise, TerrainPlane
 from .error_state import (
     ACCEL_BIAS,
@@ -77,7 +77,7 @@ from .status import (
     correction_report,
     tally_correction,
 )
-from .strapdown import EstimatorState, RejectionRuns, StrapdownEstimator, admit_imu, count_samples
+from .strapdown import NO_WINDOW, EstimatorState, RejectionRuns, StrapdownEstimator, admit_imu, count_samples
 
 __all__ = [
     "predict_nominal", "continuous_transition", "noise_input_matrix", "process_noise_matrix",
@@ -551,6 +551,9 @@ def optical_flow_measurement(nominal, velocity_body, velocity_covariance_body, g
 
 # --- the estimator ------------------------------------------------------------------------------
 
+_GPS_MODES = {"joint": tick_kernel.GPS_JOINT, "position": tick_kernel.GPS_POSITION,
+              "velocity": tick_kernel.GPS_VELOCITY}
+
 
 class EskfEstimator(StrapdownEstimator):
     """The ESKF behind the :class:`~estimators.strapdown.StrapdownEstimator` interface (estimation.md §5.13).
@@ -613,13 +616,22 @@ class EskfEstimator(StrapdownEstimator):
         return self._apply(nominal, covariance, meas, Source.MOCAP, gate)
 
     def _gps_correction(self, nominal, covariance, record, Sp, Sv, gate, mode):
-        meas = gps_measurement(nominal, record.position_world, record.velocity_world, Sp, Sv, mode)
-        return self._apply(nominal, covariance, meas, Source.GPS, gate)
+        # the compiled gps_measurement (estimators.tick_kernel, tested against it)
+        m = 6 if mode == "joint" else 3
+        r, H, Rm = np.empty(m), np.zeros((m, TANGENT_LENGTH)), np.zeros((m, m))
+        tick_kernel.gps_measurement(nominal, record.position_world, record.velocity_world, np.asarray(Sp, dtype=float),
+                                    np.asarray(Sv, dtype=float), _GPS_MODES[mode], FINITE_LIMIT, r, H, Rm)
+        return self._apply(nominal, covariance, Measurement(r, H, Rm), Source.GPS, gate)
 
     def _correct_flow(self, nominal, covariance, record, gate, mode="flow"):
+        # the compiled optical_flow_measurement (estimators.tick_kernel, tested against it)
         Sv, sr = self._measurement_covariances_flow(record)
-        meas = optical_flow_measurement(nominal, record.velocity_body, Sv, record.ground_distance_m, sr, self._plane)
-        return self._apply(nominal, covariance, meas, Source.OPTICAL_FLOW, gate)
+        r, H, Rm = np.empty(3), np.zeros((3, TANGENT_LENGTH)), np.zeros((3, 3))
+        plane = self._plane
+        tick_kernel.flow_measurement(nominal, record.velocity_body, np.asarray(Sv, dtype=float),
+                                     float(record.ground_distance_m), float(sr), plane.normal_world,
+                                     float(plane.offset_m), FLOW_BORESIGHT_BODY, FINITE_LIMIT, r, H, Rm)
+        return self._apply(nominal, covariance, Measurement(r, H, Rm), Source.OPTICAL_FLOW, gate)
 
     # -- the step --
 
@@ -673,7 +685,7 @@ class EskfEstimator(StrapdownEstimator):
             src_c = [0] * len(AIDING)
             runs.clear()
             time_s = imu.timestamp_s if adm.finite and adm.usable else math.nan
-            window, stationary, reference = (), False, ()
+            window, stationary, reference = NO_WINDOW, False, ()
         else:
             initialized = True
             # 6. prediction over the IMU interval, coasting on the held payload, or hold; limits
@@ -691,7 +703,9 @@ class EskfEstimator(StrapdownEstimator):
                 integrated = True
             elif not adm.finite:
                 P = hold_covariance(P, self._gqg, T, self._hold_transitions)
-            P = limit_covariance(P, self._limits)
+            P_limited = np.empty((TANGENT_LENGTH, TANGENT_LENGTH))  # the compiled limit_covariance (tick_kernel)
+            if tick_kernel.limit_covariance(P, self._limits, P_limited):
+                P = P_limited
             # 7. at most one correction: the first new record in priority order (only the anchor's when exclusive)
             evidence = 0
             for i, (sensor, rec, mode) in enumerate(zip(AIDING_SENSORS, aiding, modes)):

@@ -137,19 +137,19 @@ def _default(kind, f: Field):
     return tuple([kind()] * f.size)
 
 
-_SCALARS = frozenset(name for name, _, f in _STATUS_FIELDS if f.size == 1)
+def _packer():
+    """``status -> np.ndarray``: one list display of every field (scalars as one entry, tuples unpacked), written
+    out once from :data:`_STATUS_FIELDS` (the fastest packing Python has: no loop, no per-field dispatch)."""
+    entries = ", ".join(f"s.{name}" if f.size == 1 else f"*s.{name}" for name, _, f in _STATUS_FIELDS)
+    return eval(f"lambda s: array([{entries}], dtype=float)", {"array": np.array})  # noqa: S307 - generated from the field table
+
+
+_pack = _packer()
 
 
 def _to_vector(self) -> np.ndarray:
     """The packed :data:`ESTIMATOR_STATUS` (scalar fields as one entry, tuples entry by entry)."""
-    out = []
-    for name, _, _ in _STATUS_FIELDS:
-        v = getattr(self, name)
-        if name in _SCALARS:
-            out.append(v)
-        else:
-            out.extend(v)
-    return np.array(out, dtype=float)
+    return _pack(self)
 
 
 def _from_vector(cls, vector):
@@ -181,9 +181,12 @@ One attribute per :data:`ESTIMATOR_STATUS` field (vectors as tuples); the
 per-sensor fields come from :data:`estimators.records.AIDING_SENSORS`."""
 
 
+_CONSECUTIVE = tuple(f"{s.name}_consecutive_rejections" for s in AIDING_SENSORS)
+
+
 def consecutive_rejections(source_consecutive) -> dict:
     """``{<sensor>_consecutive_rejections: count}`` from the per-source counts (table order)."""
-    return {f"{s.name}_consecutive_rejections": int(c) for s, c in zip(AIDING_SENSORS, source_consecutive)}
+    return dict(zip(_CONSECUTIVE, map(int, source_consecutive)))
 
 
 def correction_flags(report, mode) -> dict:
@@ -236,11 +239,11 @@ def correction_report(source, outcome, dimension: int, nis: float, gate: float, 
 
 def report_fields(reports) -> dict:
     """The per-source innovation statistics of the status from the last report of each source (table order)."""
-    return dict(last_outcomes=tuple(int(r.outcome) for r in reports),
-                last_normalized_innovation_squared=tuple(float(r.nis) for r in reports),
-                last_gate_limits=tuple(float(r.gate_limit) for r in reports),
-                largest_normalized_residuals=tuple(float(r.largest_residual) for r in reports),
-                largest_residual_rows=tuple(int(r.largest_residual_row) for r in reports))
+    return dict(last_outcomes=tuple([int(r.outcome) for r in reports]),
+                last_normalized_innovation_squared=tuple([float(r.nis) for r in reports]),
+                last_gate_limits=tuple([float(r.gate_limit) for r in reports]),
+                largest_normalized_residuals=tuple([float(r.largest_residual) for r in reports]),
+                largest_residual_rows=tuple([int(r.largest_residual_row) for r in reports]))
 
 
 def tally_correction(report, consecutive: list, ratios: list, accepted: list, rejected: list) -> None:

@@ -40,7 +40,7 @@ import numpy as np
 from geometry import checks, linalg, quaternion
 
 from . import _manifold as M
-from . import eskf, eskf_kernel, ukf_kernel
+from . import eskf, eskf_kernel, tick_kernel, ukf_kernel
 from .config import EstimatorConfig, TerrainPlane
 from .error_state import (
     ACCEL_BIAS,
@@ -68,7 +68,7 @@ from .status import (
     correction_report,
     tally_correction,
 )
-from .strapdown import EstimatorState, RejectionRuns, StrapdownEstimator, admit_imu, count_samples
+from .strapdown import NO_WINDOW, EstimatorState, RejectionRuns, StrapdownEstimator, admit_imu, count_samples
 
 __all__ = [
     "SIGMA_COUNT", "SIGMA_SCALE", "SIGMA_WEIGHT", "CENTRAL_MEAN_WEIGHT", "CENTRAL_COVARIANCE_WEIGHT",
@@ -323,7 +323,10 @@ class UkfEstimator(StrapdownEstimator):
         chi, ok = self._sigma_points(nominal, covariance)
         if not ok:
             return nominal, covariance, correction_report(Source.OPTICAL_FLOW, Outcome.REJECTED_FACTORIZATION, 3, 0.0, gate)
-        Z, usable = optical_flow_sigma_measurements(chi, self._plane)
+        Z = np.empty((SIGMA_COUNT, 3))  # the compiled optical_flow_sigma_measurements (estimators.tick_kernel)
+        plane = self._plane
+        usable = tick_kernel.flow_sigma_measurements(chi, plane.normal_world, float(plane.offset_m),
+                                                     FLOW_BORESIGHT_BODY, Z)
         if not usable:
             return nominal, covariance, correction_report(Source.OPTICAL_FLOW, Outcome.REJECTED_COVARIANCE, 3, 0.0, gate)
         z = np.array([record.velocity_body[0], record.velocity_body[1], record.ground_distance_m])
@@ -359,7 +362,7 @@ class UkfEstimator(StrapdownEstimator):
                 P = self._initial_covariance
             runs.clear()
             time_s = imu.timestamp_s if adm.finite and adm.usable else math.nan
-            window, stationary, reference = (), False, ()
+            window, stationary, reference = NO_WINDOW, False, ()
         elif adm.usable:
             x1, P1, ok = self._propagate(x, P, adm.interval_s, imu.angular_velocity_body, imu.specific_force_body)
             if ok:
