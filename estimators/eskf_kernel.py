@@ -20,10 +20,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from geometry import _series as series
 from geometry import quaternion
+from systems.jit import F8, I8, IN1, IN2, OUT1, OUT2, kernel
 
 from .error_state import FINITE_LIMIT, MAX_ATTITUDE_CORRECTION_RAD
 
@@ -45,7 +45,7 @@ def pack() -> tuple[np.ndarray, np.ndarray]:
 # --- scalar pieces -------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@kernel((IN2, I8, F8))
 def _horner(table, row, t2):
     n = table.shape[1]
     acc = table[row, n - 1]
@@ -54,7 +54,7 @@ def _horner(table, row, t2):
     return acc
 
 
-@njit(cache=True)
+@kernel()
 def _coefficients(table, t2, series_t2):
     """``(sinc, (1-cos)/t^2, (t-sin)/t^3, cos remainder, Q3)`` at ``t^2`` (series below ``series_t2``)."""
     if t2 < series_t2:
@@ -66,7 +66,7 @@ def _coefficients(table, t2, series_t2):
             (t * c + 2.0 * t - 3.0 * s) / (2.0 * t ** 5))
 
 
-@njit(cache=True)
+@kernel()
 def _polynomial(w0, w1, w2, c0, c1, c2, out):
     """``c0 I + c1 [w]x + c2 [w]x^2`` into ``out`` (3x3), as :func:`geometry.so3.polynomial`."""
     t2 = w0 * w0 + w1 * w1 + w2 * w2
@@ -78,7 +78,7 @@ def _polynomial(w0, w1, w2, c0, c1, c2, out):
     out[2, 0], out[2, 1], out[2, 2] = xz - cy, yz + cx, d + c2 * w2 * w2
 
 
-@njit(cache=True)
+@kernel((IN1, OUT2))
 def to_matrix(q, out):
     """The body-to-world matrix of ``q`` (raw Hamilton formula, :func:`geometry.quaternion.to_matrix`)."""
     a, b, c, d = q[0], q[1], q[2], q[3]
@@ -89,7 +89,7 @@ def to_matrix(q, out):
     out[2, 0], out[2, 1], out[2, 2] = 2 * (bd - ac), 2 * (cd + ab), aa - bb - cc + dd
 
 
-@njit(cache=True)
+@kernel((IN1, IN1, OUT1))
 def product(a, b, out):
     aw, ax, ay, az = a[0], a[1], a[2], a[3]
     bw, bx, by, bz = b[0], b[1], b[2], b[3]
@@ -99,7 +99,7 @@ def product(a, b, out):
     out[3] = aw * bz + ax * by - ay * bx + az * bw
 
 
-@njit(cache=True)
+@kernel()
 def _quaternion_exp(v0, v1, v2, exp_series_t2, out):
     """:func:`geometry.quaternion.exp`."""
     t2 = v0 * v0 + v1 * v1 + v2 * v2
@@ -113,26 +113,26 @@ def _quaternion_exp(v0, v1, v2, exp_series_t2, out):
     out[0], out[1], out[2], out[3] = w, s * v0, s * v1, s * v2
 
 
-@njit(cache=True)
+@kernel()
 def normalize(q):
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     for i in range(4):
         q[i] = q[i] / n
 
 
-@njit(cache=True)
+@kernel()
 def _canonical(q):
     if q[0] < 0.0:
         for i in range(4):
             q[i] = -q[i]
 
 
-@njit(cache=True)
+@kernel()
 def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=True)
+@kernel()
 def _increment(rp, rv, w, b11, b12, b21, b22, table, series_t2, R, N):
     """``(R, N)`` of ``Gamma(xi, B)`` (:func:`geometry.se23._increment`): ``R`` (3x3), ``N = [v | p]`` (3x2)."""
     t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
@@ -157,7 +157,7 @@ def _increment(rp, rv, w, b11, b12, b21, b22, table, series_t2, R, N):
 # --- prediction ------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@kernel()
 def _nominal(x, w_m, f_m, g, dt, table, scalars, out):
     """:func:`estimators.eskf.predict_nominal` into ``out`` (16); returns the bias-corrected ``(omega, f)``."""
     series_t2 = scalars[0]
@@ -195,7 +195,7 @@ def _nominal(x, w_m, f_m, g, dt, table, scalars, out):
     return w, f
 
 
-@njit(cache=True)
+@kernel()
 def symmetrize(A):
     n = A.shape[0]
     for i in range(n):
@@ -205,7 +205,7 @@ def symmetrize(A):
             A[j, i] = s
 
 
-@njit(cache=True)
+@kernel()
 def transitions(w, f, dt, gqg):
     """``(Phi(dt), Q_d)`` of the bias-corrected rates ``w``, ``f`` (:func:`estimators.eskf.continuous_transition`,
     the third-order ``Phi`` and Simpson's :func:`estimators.eskf.discrete_process_covariance`)."""
@@ -236,7 +236,7 @@ def transitions(w, f, dt, gqg):
     return Phi, Qd
 
 
-@njit(cache=True)
+@kernel((IN1, IN2, IN1, IN1, IN1, F8, IN2, IN2, IN1, OUT1, OUT2))
 def predict(x, P, w_m, f_m, g, dt, gqg, table, scalars, x_out, P_out):
     """One ESKF prediction (:func:`estimators.eskf.predict`) into ``x_out`` (16) and ``P_out`` (15x15)."""
     w, f = _nominal(x, w_m, f_m, g, dt, table, scalars, x_out)
@@ -251,7 +251,7 @@ ACCEPTED, REJECTED_NON_FINITE, REJECTED_GATE, REJECTED_FACTORIZATION, REJECTED_C
 """Outcome codes of :func:`correct` (the values of :class:`estimators.status.Outcome`)."""
 
 
-@njit(cache=True)
+@kernel()
 def _q_matrix(rho, w, c1, c2, c3, out):
     """Barfoot's ``Q(rho, omega)`` (:func:`geometry._sek3.q_matrix`) into ``out`` (3x3)."""
     V = np.zeros((3, 3))
@@ -263,7 +263,7 @@ def _q_matrix(rho, w, c1, c2, c3, out):
     out[:, :] = 0.5 * V + c1 * (OV + VO + OVO) + c2 * (O @ OV + VO @ O - 3.0 * OVO) + c3 * (OVO @ O + O @ OVO)
 
 
-@njit(cache=True)
+@kernel((IN1, IN1, IN2, IN1, OUT1))
 def inject(x, delta, table, scalars, out):
     """:func:`estimators.error_state.inject` into ``out`` (16)."""
     phi = delta[6:9]
@@ -288,7 +288,7 @@ def inject(x, delta, table, scalars, out):
         out[i] = x[i] + delta[i - 1]
 
 
-@njit(cache=True)
+@kernel()
 def reset_jacobian(delta, table, scalars):
     """``J_r(delta[0:9]) = J_l(-delta[0:9])`` of SE_2(3) (9x9, :func:`geometry.se23.right_jacobian`)."""
     w = -delta[6:9]
@@ -307,7 +307,7 @@ def reset_jacobian(delta, table, scalars):
     return J
 
 
-@njit(cache=True)
+@kernel()
 def cholesky(S, threshold):
     """Lower Cholesky factor of ``S`` (m x m), or an empty array when a pivot is not above ``threshold``."""
     m = S.shape[0]
@@ -327,7 +327,7 @@ def cholesky(S, threshold):
     return L
 
 
-@njit(cache=True)
+@kernel()
 def solve(L, B):
     """``L L^T X = B`` by forward and back substitution."""
     m, n = B.shape
@@ -346,7 +346,58 @@ def solve(L, B):
     return X
 
 
-@njit(cache=True)
+@kernel()
+def innovation(S, sol, r):
+    """``(NIS, largest |r_i| / sqrt(S_ii), its row)`` from the solution ``sol = S^-1 [.. | r]`` (last column)."""
+    m = r.shape[0]
+    nis = 0.0
+    for i in range(m):
+        nis += r[i] * sol[i, sol.shape[1] - 1]
+    worst, row = 0.0, 0
+    positive = True
+    for i in range(m):
+        positive = positive and S[i, i] > 0.0
+    if positive:
+        for i in range(m):
+            z = abs(r[i]) / math.sqrt(S[i, i])
+            if z > worst:
+                worst, row = z, i
+    return nis, worst, row
+
+
+@kernel()
+def gate_passes(nis, m, gate, limit):
+    """:func:`estimators.error_state.gate_passes`."""
+    return 0.0 <= nis < limit and (gate <= 0.0 or nis <= gate * m)
+
+
+@kernel()
+def gain(sol, r, x, table, scalars, x_out):
+    """The gain ``K = sol[:, :15]^T`` with the attitude trust region applied; injects ``K r`` into ``x_out``."""
+    K = sol[:, :15].T.copy()
+    delta = K @ r
+    alpha = math.sqrt(delta[6] ** 2 + delta[7] ** 2 + delta[8] ** 2)
+    if alpha > scalars[3]:
+        K[6:9, :] *= scalars[3] / alpha
+        delta = K @ r
+    inject(x, delta, table, scalars, x_out)
+    return K
+
+
+@kernel()
+def reset(delta, Pp, table, scalars, P_out):
+    """``P_out = sym(J P J^T)``, ``J = blockdiag(J_r(delta[0:9]), I6)`` (:func:`estimators.eskf.conjugate_reset`)."""
+    J = reset_jacobian(delta, table, scalars)
+    A = J @ np.ascontiguousarray(Pp[:9, :9]) @ J.T
+    Bj = J @ np.ascontiguousarray(Pp[:9, 9:])
+    P_out[:9, :9] = A
+    P_out[:9, 9:] = Bj
+    P_out[9:, :9] = Bj.T
+    P_out[9:, 9:] = Pp[9:, 9:]
+    symmetrize(P_out)
+
+
+@kernel((IN1, IN2, IN1, IN2, IN2, F8, IN2, IN1, OUT1, OUT2))
 def correct(x, P, r, H, Rm, gate, table, scalars, x_out, P_out):
     """One linear ESKF correction (:func:`estimators.eskf.correct_linear`) into ``x_out`` and ``P_out``.
 
@@ -396,54 +447,3 @@ def correct(x, P, r, H, Rm, gate, table, scalars, x_out, P_out):
     symmetrize(Pp)
     reset(K @ r, Pp, table, scalars, P_out)
     return ACCEPTED, nis, worst, row
-
-
-@njit(cache=True)
-def innovation(S, sol, r):
-    """``(NIS, largest |r_i| / sqrt(S_ii), its row)`` from the solution ``sol = S^-1 [.. | r]`` (last column)."""
-    m = r.shape[0]
-    nis = 0.0
-    for i in range(m):
-        nis += r[i] * sol[i, sol.shape[1] - 1]
-    worst, row = 0.0, 0
-    positive = True
-    for i in range(m):
-        positive = positive and S[i, i] > 0.0
-    if positive:
-        for i in range(m):
-            z = abs(r[i]) / math.sqrt(S[i, i])
-            if z > worst:
-                worst, row = z, i
-    return nis, worst, row
-
-
-@njit(cache=True)
-def gate_passes(nis, m, gate, limit):
-    """:func:`estimators.error_state.gate_passes`."""
-    return 0.0 <= nis < limit and (gate <= 0.0 or nis <= gate * m)
-
-
-@njit(cache=True)
-def gain(sol, r, x, table, scalars, x_out):
-    """The gain ``K = sol[:, :15]^T`` with the attitude trust region applied; injects ``K r`` into ``x_out``."""
-    K = sol[:, :15].T.copy()
-    delta = K @ r
-    alpha = math.sqrt(delta[6] ** 2 + delta[7] ** 2 + delta[8] ** 2)
-    if alpha > scalars[3]:
-        K[6:9, :] *= scalars[3] / alpha
-        delta = K @ r
-    inject(x, delta, table, scalars, x_out)
-    return K
-
-
-@njit(cache=True)
-def reset(delta, Pp, table, scalars, P_out):
-    """``P_out = sym(J P J^T)``, ``J = blockdiag(J_r(delta[0:9]), I6)`` (:func:`estimators.eskf.conjugate_reset`)."""
-    J = reset_jacobian(delta, table, scalars)
-    A = J @ np.ascontiguousarray(Pp[:9, :9]) @ J.T
-    Bj = J @ np.ascontiguousarray(Pp[:9, 9:])
-    P_out[:9, :9] = A
-    P_out[:9, 9:] = Bj
-    P_out[9:, :9] = Bj.T
-    P_out[9:, 9:] = Pp[9:, 9:]
-    symmetrize(P_out)

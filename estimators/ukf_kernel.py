@@ -20,7 +20,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from systems.jit import F8, I8, IN1, IN2, OUT1, OUT2, kernel
 
 from . import eskf_kernel as ek
 
@@ -28,12 +29,12 @@ _SWITCH_T2 = 1e-2
 """The batch maps' series switch (:mod:`estimators._manifold`)."""
 
 
-@njit(cache=True)
+@kernel()
 def _series(a0, a1, a2, a3, a4, t2):
     return a0 + t2 * (a1 + t2 * (a2 + t2 * (a3 + t2 * a4)))
 
 
-@njit(cache=True)
+@kernel()
 def _c123(t2):
     """``(1-cos t)/t^2, (t-sin t)/t^3, (t^2/2+cos t-1)/t^4`` as :func:`estimators._manifold.coefficients`."""
     if t2 < _SWITCH_T2:
@@ -45,7 +46,7 @@ def _c123(t2):
     return (1.0 - c) / t2, (t - s) / (t2 * t), (0.5 * t2 + c - 1.0) / (t2 * t2)
 
 
-@njit(cache=True)
+@kernel()
 def _half_cot(t2):
     if t2 < _SWITCH_T2:
         return _series(1 / 12, 1 / 720, 1 / 30240, 1 / 1209600, 1 / 47900160, t2)
@@ -53,7 +54,7 @@ def _half_cot(t2):
     return 1.0 / t2 - math.sin(t) / ((1.0 - math.cos(t)) * 2.0 * t)
 
 
-@njit(cache=True)
+@kernel()
 def _quat_exp(v0, v1, v2, out):
     """:func:`estimators._manifold.quat_exp` of one rotation vector."""
     t = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
@@ -63,7 +64,7 @@ def _quat_exp(v0, v1, v2, out):
     out[1], out[2], out[3] = k * v0, k * v1, k * v2
 
 
-@njit(cache=True)
+@kernel()
 def _quat_log(q, out):
     """:func:`estimators._manifold.quat_log` of one quaternion into ``out`` (3)."""
     w = q[0]
@@ -77,7 +78,7 @@ def _quat_log(q, out):
     out[0], out[1], out[2] = k * q[1], k * q[2], k * q[3]
 
 
-@njit(cache=True)
+@kernel()
 def _batch_inject(x, sigma, out):
     """Rows ``x [+] sigma_i`` (:func:`estimators._manifold.inject`: the quaternion sign kept) into ``out`` (N, 16)."""
     R = np.empty((3, 3))
@@ -102,7 +103,7 @@ def _batch_inject(x, sigma, out):
             out[n, i] = x[i] + d[i - 1]
 
 
-@njit(cache=True)
+@kernel((IN1, IN2, I8, OUT2))
 def _local_error(r, chi, first, out):
     """Rows ``[Log(X_r^-1 X_i); db_g; db_a]`` of ``chi[first:]`` (:func:`estimators._manifold.local_error`)."""
     R = np.empty((3, 3))
@@ -130,7 +131,7 @@ def _local_error(r, chi, first, out):
             out[row, i] = chi[n, i + 1] - r[i + 1]
 
 
-@njit(cache=True)
+@kernel((IN1, IN2, F8, IN1, OUT2))
 def sigma_points(x, P, limit, weights, chi):
     """The 31 sigma states ``x [+] sigma_i`` into ``chi`` (31, 16); False (``chi`` rows = ``x``) when ``sym(P)``
     is not finite or not positive definite (:func:`estimators.ukf.sigma_points`)."""
@@ -156,7 +157,7 @@ def sigma_points(x, P, limit, weights, chi):
     return True
 
 
-@njit(cache=True)
+@kernel()
 def _strapdown(chi, w_m, f_m, g, dt, out):
     """Every row through the held-input step (:func:`estimators._manifold.predict_nominal`), own biases."""
     R = np.empty((3, 3))
@@ -185,7 +186,7 @@ def _strapdown(chi, w_m, f_m, g, dt, out):
             out[n, i] = x[i]
 
 
-@njit(cache=True)
+@kernel()
 def _weighted_covariance(e, weights, out):
     """``W_0^c e_0 e_0^T + W sum_{i>=1} e_i e_i^T`` of the rows of ``e`` into ``out``."""
     outer = np.ascontiguousarray(e[1:])
@@ -196,7 +197,7 @@ def _weighted_covariance(e, weights, out):
             out[i, j] = weights[2] * e[0, i] * e[0, j] + out[i, j]
 
 
-@njit(cache=True)
+@kernel((IN1, IN2, IN1, IN1, IN1, F8, IN2, IN1, IN2, IN1, OUT1, OUT2))
 def predict(x, P, w_m, f_m, g, dt, gqg, weights, table, scalars, x_out, P_out):
     """One unscented prediction (:func:`estimators.ukf.predict`) into ``x_out``, ``P_out``; False (outputs = inputs)
     when ``P`` cannot be factorised."""
@@ -237,7 +238,7 @@ def predict(x, P, w_m, f_m, g, dt, gqg, weights, table, scalars, x_out, P_out):
     return True
 
 
-@njit(cache=True)
+@kernel((IN1, IN2, IN2, IN1, IN2, F8, IN2, IN1, IN2, IN1, OUT1, OUT2))
 def correct(x, P, Z, z, Rm, gate, chi, weights, table, scalars, x_out, P_out):
     """The unscented correction (:func:`estimators.ukf.correct_unscented`) with the sigma states ``chi`` of
     ``(x, P)`` and their measurements ``Z`` (31, m) into ``x_out``, ``P_out``; returns ``(outcome, NIS,

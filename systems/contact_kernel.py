@@ -21,12 +21,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from .jit import F8, IN1, IN2, NONE, OUT1, kernel
 from .rigid_body_kernel import rotation
 
 
-@njit(cache=True)
+@kernel((IN1, IN2, OUT1), (IN1, IN2, NONE))
 def point_heights(x, points, out=None):
     """The heights ``p_z + (R r_i)_z`` (m, world z) of ``points`` ((n, 3), body FLU, m) at the rigid-body state
     ``x`` (``[p_world, v_body, q_wxyz, ...]``) into ``out``; returns it."""
@@ -41,7 +41,7 @@ def point_heights(x, points, out=None):
     return out
 
 
-@njit(cache=True)
+@kernel()
 def extreme_height(x, points, highest):
     """The lowest (``highest`` False) or highest height of :func:`point_heights` (m, world z), allocation-free."""
     qw, qx, qy, qz = x[6], x[7], x[8], x[9]
@@ -61,7 +61,7 @@ OUT_OF_REACH, ALL_ABOVE, ALL_BELOW, MIXED = 0, 1, 2, 3
 the ground; every point below it; anything else (some points across, or one exactly on it)."""
 
 
-@njit(cache=True)
+@kernel()
 def contact_phase(x, points, ground_z, horizon_s, acceleration_m_s2):
     """The phase (:data:`OUT_OF_REACH`, :data:`ALL_ABOVE`, :data:`ALL_BELOW` or :data:`MIXED`) of ``points``
     against ``z = ground_z`` at the rigid-body state ``x`` (the reach test of :func:`out_of_reach` first)."""
@@ -75,7 +75,7 @@ def contact_phase(x, points, ground_z, horizon_s, acceleration_m_s2):
     return MIXED
 
 
-@njit(cache=True)
+@kernel((IN1, IN2, F8, F8, F8))
 def out_of_reach(x, points, ground_z, horizon_s, acceleration_m_s2):
     """True when no point of ``points`` ((n, 3), body FLU, m) can reach ``z = ground_z`` within ``horizon_s``."""
     R = rotation(x)

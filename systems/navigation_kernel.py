@@ -14,46 +14,14 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
 from geometry.euler import SINGULAR_TOLERANCE
+
+from .jit import F8, IN1, OUT1, kernel
 
 _SINGULAR_T2 = SINGULAR_TOLERANCE * SINGULAR_TOLERANCE
 
 
-@njit(cache=True)
-def truth_navigation(t, x, f, gravity, sequence, out):
-    """The 34-entry navigation record of state ``x`` (13) and specific force ``f`` (3, FLU) into ``out``."""
-    w, a, b, c = x[6], x[7], x[8], x[9]
-    s = 1.0 / math.sqrt(w * w + a * a + b * b + c * c)
-    w, a, b, c = w * s, a * s, b * s, c * s
-    u00, u01, u02 = 1.0 - 2.0 * (b * b + c * c), 2.0 * (a * b - w * c), 2.0 * (a * c + w * b)
-    u10, u11, u12 = 2.0 * (a * b + w * c), 1.0 - 2.0 * (a * a + c * c), 2.0 * (b * c - w * a)
-    u20, u21, u22 = 2.0 * (a * c - w * b), 2.0 * (b * c + w * a), 1.0 - 2.0 * (a * a + b * b)
-    vx, vy, vz = x[3], x[4], x[5]
-    out[0], out[1], out[2] = t, 1.0, sequence
-    out[3], out[4], out[5] = x[0], x[1], x[2]
-    out[6] = u00 * vx + u01 * vy + u02 * vz
-    out[7] = u10 * vx + u11 * vy + u12 * vz
-    out[8] = u20 * vx + u21 * vy + u22 * vz
-    out[9] = u00 * f[0] + u01 * f[1] + u02 * f[2]
-    out[10] = u10 * f[0] + u11 * f[1] + u12 * f[2]
-    out[11] = u20 * f[0] + u21 * f[1] + u22 * f[2] - gravity
-
-    _attitude(w, a, b, c, x[10], x[11], x[12], out)
-
-
-@njit(cache=True)
-def record(t, valid, sequence, p, v, acceleration, q, omega, out):
-    """The 34-entry record of :func:`systems.avionics.navigation_estimate` (position, velocity and acceleration
-    in the world, quaternion ``q`` (normalised and made canonical here), body rates ``omega``) into ``out``."""
-    out[0], out[1], out[2] = t, valid, sequence
-    for i in range(3):
-        out[3 + i], out[6 + i], out[9 + i] = p[i], v[i], acceleration[i]
-    _attitude(q[0], q[1], q[2], q[3], omega[0], omega[1], omega[2], out)
-
-
-@njit(cache=True)
+@kernel()
 def _attitude(w, a, b, c, p, q, r, out):
     """Entries 12-33: the canonical unit quaternion, its raw Hamilton matrix, the B321 angles (roll, pitch,
     yaw), the body rates ``(p, q, r)`` and their world components."""
@@ -83,3 +51,35 @@ def _attitude(w, a, b, c, p, q, r, out):
     out[31] = r00 * p + r01 * q + r02 * r
     out[32] = r10 * p + r11 * q + r12 * r
     out[33] = r20 * p + r21 * q + r22 * r
+
+
+@kernel((F8, IN1, IN1, F8, F8, OUT1))
+def truth_navigation(t, x, f, gravity, sequence, out):
+    """The 34-entry navigation record of state ``x`` (13) and specific force ``f`` (3, FLU) into ``out``."""
+    w, a, b, c = x[6], x[7], x[8], x[9]
+    s = 1.0 / math.sqrt(w * w + a * a + b * b + c * c)
+    w, a, b, c = w * s, a * s, b * s, c * s
+    u00, u01, u02 = 1.0 - 2.0 * (b * b + c * c), 2.0 * (a * b - w * c), 2.0 * (a * c + w * b)
+    u10, u11, u12 = 2.0 * (a * b + w * c), 1.0 - 2.0 * (a * a + c * c), 2.0 * (b * c - w * a)
+    u20, u21, u22 = 2.0 * (a * c - w * b), 2.0 * (b * c + w * a), 1.0 - 2.0 * (a * a + b * b)
+    vx, vy, vz = x[3], x[4], x[5]
+    out[0], out[1], out[2] = t, 1.0, sequence
+    out[3], out[4], out[5] = x[0], x[1], x[2]
+    out[6] = u00 * vx + u01 * vy + u02 * vz
+    out[7] = u10 * vx + u11 * vy + u12 * vz
+    out[8] = u20 * vx + u21 * vy + u22 * vz
+    out[9] = u00 * f[0] + u01 * f[1] + u02 * f[2]
+    out[10] = u10 * f[0] + u11 * f[1] + u12 * f[2]
+    out[11] = u20 * f[0] + u21 * f[1] + u22 * f[2] - gravity
+
+    _attitude(w, a, b, c, x[10], x[11], x[12], out)
+
+
+@kernel((F8, F8, F8, IN1, IN1, IN1, IN1, IN1, OUT1))
+def record(t, valid, sequence, p, v, acceleration, q, omega, out):
+    """The 34-entry record of :func:`systems.avionics.navigation_estimate` (position, velocity and acceleration
+    in the world, quaternion ``q`` (normalised and made canonical here), body rates ``omega``) into ``out``."""
+    out[0], out[1], out[2] = t, valid, sequence
+    for i in range(3):
+        out[3 + i], out[6 + i], out[9 + i] = p[i], v[i], acceleration[i]
+    _attitude(q[0], q[1], q[2], q[3], omega[0], omega[1], omega[2], out)

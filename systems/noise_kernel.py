@@ -11,8 +11,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from .jit import kernel
 from .noise import GOLDEN, MASK64, MIX1, MIX2
 
 _STEP = np.uint64((2 * GOLDEN) & MASK64)
@@ -23,7 +23,7 @@ _UNIT = 2.0**-53
 _TWO_PI = 2.0 * math.pi
 
 
-@njit(cache=True)
+@kernel()
 def normals(bases, index, out):
     """The standard normal deviate of sample ``index`` (an int in [0, 2^47)) for each channel base of ``bases``
     (uint64, :func:`systems.noise.channel_base`) into ``out``; returns it."""

@@ -9,7 +9,8 @@ Expression path); the compiled plants call it with the body wrench they computed
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from .jit import IN1, IN2, OUT1, kernel
 
 SIZE = 21
 """``[1/m, g, k_q, J (9, row-major), J^-1 (9)]``."""
@@ -21,7 +22,7 @@ def pack(params) -> np.ndarray:
     return np.array([inv_m, g, k, *J, *J_inv], dtype=float)
 
 
-@njit(cache=True)
+@kernel((IN1,))
 def rotation(x):
     """The raw Hamilton matrix of the state's quaternion (as :func:`geometry.quaternion.to_matrix`)."""
     a, b, c, d = x[6], x[7], x[8], x[9]
@@ -34,7 +35,7 @@ def rotation(x):
     return R
 
 
-@njit(cache=True)
+@kernel((IN1, IN1, IN1, IN1, IN2, OUT1))
 def derivative(x, force, moment, rb, R, out):
     """The 13 rigid-body derivatives of state ``x`` under the body wrench (gravity excluded) into ``out[:13]``."""
     u, v, w = x[3], x[4], x[5]

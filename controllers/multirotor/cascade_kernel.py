@@ -15,9 +15,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from geometry import _series as series
+from systems.jit import BOOL, F8, I8, IN1, IN2, IN3, INT_IN1, OUT1, kernel
 
 from .log_linear import HEADING_FALLBACK_TOLERANCE, MIN_THRUST_FOR_AXIS_N
 
@@ -63,7 +63,7 @@ def pack(log_linear, rate_loop, allocation) -> tuple:
             *TABLES)
 
 
-@njit(cache=True)
+@kernel((I8, F8, F8, F8, F8, IN2, IN3, IN2, INT_IN1))
 def _coefficient(i, t2, t, sin_t, cos_t, table, terms, powers, counts):
     if t2 < series.SERIES_T2:
         acc = table[i, table.shape[1] - 1]
@@ -80,12 +80,12 @@ def _coefficient(i, t2, t, sin_t, cos_t, table, terms, powers, counts):
     return num / (powers[i, 1] * t ** int(powers[i, 0]))
 
 
-@njit(cache=True)
+@kernel()
 def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=True)
+@kernel()
 def _quat_log(w, x, y, z):
     if w < 0:
         w, x, y, z = -w, -x, -y, -z
@@ -99,13 +99,13 @@ def _quat_log(w, x, y, z):
     return k * x, k * y, k * z
 
 
-@njit(cache=True)
+@kernel()
 def _conj_product(aw, ax, ay, az, bw, bx, by, bz):
     return (aw * bw + ax * bx + ay * by + az * bz, aw * bx - ax * bw - ay * bz + az * by,
             aw * by + ax * bz - ay * bw - az * bx, aw * bz - ax * by + ay * bx - az * bw)
 
 
-@njit(cache=True)
+@kernel()
 def _poly(w, x, c1, c2):
     """``x + c1 w x x + c2 w x (w x x)`` (3-vectors as arrays)."""
     a = _cross(w[0], w[1], w[2], x[0], x[1], x[2])
@@ -113,13 +113,13 @@ def _poly(w, x, c1, c2):
     return np.array([x[0] + c1 * a[0] + c2 * b[0], x[1] + c1 * a[1] + c2 * b[1], x[2] + c1 * a[2] + c2 * b[2]])
 
 
-@njit(cache=True)
+@kernel()
 def _cross3(a, b):
     c = _cross(a[0], a[1], a[2], b[0], b[1], b[2])
     return np.array([c[0], c[1], c[2]])
 
 
-@njit(cache=True)
+@kernel()
 def _trig(t2):
     if t2 < series.SERIES_T2:
         return 0.0, 0.0, 0.0
@@ -127,7 +127,7 @@ def _trig(t2):
     return t, math.sin(t), math.cos(t)
 
 
-@njit(cache=True)
+@kernel()
 def _from_matrix(r11, r12, r13, r21, r22, r23, r31, r32, r33):
     tr = r11 + r22 + r33
     if tr > 0:
@@ -152,7 +152,7 @@ def _from_matrix(r11, r12, r13, r21, r22, r23, r31, r32, r33):
     return w / n, x / n, y / n, z / n
 
 
-@njit(cache=True)
+@kernel((IN1, IN1, IN1, IN1, IN1, F8, BOOL, IN2, IN1, IN2, IN3, IN2, INT_IN1, OUT1))
 def law(p, v, q, ref, integral, integrate_dt, reset, K, prm, table, terms, powers, counts, status):
     """The log-linear law into ``status`` (the 26 :data:`LOG_LINEAR_STATUS` entries); ``integrate_dt`` > 0
     steps the integral first (``reset`` zeroes it instead)."""
@@ -263,7 +263,7 @@ def law(p, v, q, ref, integral, integrate_dt, reset, K, prm, table, terms, power
     status[23:26] = I
 
 
-@njit(cache=True)
+@kernel((F8, IN1, IN1, IN1, IN2, IN1, IN1, OUT1, OUT1))
 def rate_and_allocation(thrust, rate_command, rate_measured, rate, rows, inv, command_range, moment, command):
     """The limited body moment into ``moment`` (3, N m) and the rotor commands into ``command`` (n)."""
     jx, jy, jz, gx, gy, gz = rate[0], rate[1], rate[2], rate[3], rate[4], rate[5]
@@ -290,7 +290,7 @@ def rate_and_allocation(thrust, rate_command, rate_measured, rate, rows, inv, co
         command[i] = lo if u < lo else (hi if u > hi else u)
 
 
-@njit(cache=True)
+@kernel()
 def tick(nav, ref, state, run_law, integrate_dt, reset, p_at, v_at, q_at, w_at, i_at, K, prm, rate, rows, inv,
          command_range, table, terms, powers, counts):
     """One base tick of the cascade in place on ``state`` = [status (:data:`STATUS_SIZE`), limited body moment (3),

@@ -18,9 +18,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from systems import rigid_body_kernel
+from systems.jit import IN1, IN2, OUT1, OUT2, kernel
 
 # Indices of the packed scalar parameters (:func:`pack`).
 (_CT, _OMEGA_MAX, _OMEGA_MIN, _MOTOR_A, _MOTOR_B, _SMOOTHING2, _AX, _AY, _AZ, _LX, _LY, _LZ, _DP, _DQ, _DR,
@@ -43,7 +43,7 @@ def pack(params, regularisation_m2_s2: float) -> tuple[np.ndarray, np.ndarray, n
             rigid_body_kernel.pack(params.rigid_body))
 
 
-@njit(cache=True)
+@kernel((IN1, IN1, IN1, IN2, IN2, OUT1, OUT1, OUT2))
 def loads(x, wind, s, rotor_moment, gear, force, moment, leg_forces):
     """The non-gravity body wrench at state ``x`` in the ENU ``wind`` (3, m/s) into ``force`` and ``moment``
     (3 each, FLU) and the world gear forces into ``leg_forces`` (m, 3); returns the body-to-world matrix (3, 3).
@@ -111,7 +111,7 @@ def loads(x, wind, s, rotor_moment, gear, force, moment, leg_forces):
     return R
 
 
-@njit(cache=True)
+@kernel()
 def specific_force(x, wind, s, rotor_moment, gear, inv_mass, out):
     """The specific force ``F / m`` (3, m/s^2, FLU: the non-gravity body force of :func:`loads` over the mass)
     at state ``x`` in the ENU ``wind`` into ``out``."""
@@ -122,7 +122,7 @@ def specific_force(x, wind, s, rotor_moment, gear, inv_mass, out):
     out[0], out[1], out[2] = force[0] * inv_mass, force[1] * inv_mass, force[2] * inv_mass
 
 
-@njit(cache=True)
+@kernel((IN1, IN1, IN1, IN1, IN2, IN2, IN1, OUT1))
 def derivative(x, command, wind, s, rotor_moment, gear, rb, out):
     """The (13 + n) time derivative of the plant state ``x`` under the normalised ``command`` (n) in the ENU
     ``wind`` (3, m/s) into ``out``."""

@@ -15,9 +15,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from systems import rigid_body_kernel
+from systems.jit import IN1, IN2, OUT1, kernel
 
 
 def pack(params) -> tuple:
@@ -33,12 +33,12 @@ def pack(params) -> tuple:
             np.array(params.gear.points_body, dtype=float), np.array(params._gains, dtype=float))
 
 
-@njit(cache=True)
+@kernel()
 def _clip(x, lo, hi):
     return lo if x < lo else (hi if x > hi else x)
 
 
-@njit(cache=True)
+@kernel((IN1, IN1, IN1, IN1, IN1, IN1, IN2, IN1, OUT1, OUT1))
 def wrench(x, controls, wind, aero, limits, gear, points, gains, force, moment):
     """The total non-gravity body force and moment (FLU, N and N m) at state ``x`` under ``controls`` in the
     ENU ``wind`` (3, m/s): the aerodynamics see the air-relative body velocity ``v_b - R^T wind``."""
@@ -162,7 +162,7 @@ def pack_derivative(params) -> np.ndarray:
     return np.concatenate([aero, limits, gear, gains, rb, points.ravel()])
 
 
-@njit(cache=True)
+@kernel()
 def derivative(x, controls, wind, packed, out):
     """The 13 state derivatives into ``out``: :func:`wrench` then :func:`systems.rigid_body_kernel.derivative`
     with the parameters of :func:`pack_derivative` (the plant's ``DoCalcTimeDerivatives``, one call)."""

@@ -1,0 +1,73 @@
+"""The one compile policy of the project's numba kernels (the float hot paths beside their generic code).
+
+Every kernel function is decorated with :func:`kernel`: numba's nopython mode with the on-disk cache
+(``__pycache__`` beside the source, or ``NUMBA_CACHE_DIR``), no fast-math (the kernels reproduce the
+generic functions to rounding). A function called from Python states its argument types,
+``@kernel((IN1, IN2, F8, OUT1))``; it is then compiled (first run) or loaded from the cache (every
+later run) once, when its module is imported, and no call can start another compilation: numba
+otherwise compiles a new machine-code version for every combination of argument types it meets,
+and Drake hands out read-only views of its vectors (``BasicVector.value()``) where other callers pass
+writable copies, so one filter step was compiled twice (measured: 9 s of the ESKF's 35 s on a first
+run). Arrays a kernel only reads are stated read-only (:data:`IN1` ...), which writable arrays convert
+to at no cost; arrays it writes are :data:`OUT1` ... A call with other types (a float32 or strided
+array, a missing argument) raises numba's ``TypeError: No matching definition`` instead of compiling.
+Small pieces called only by other kernels may stay lazy, ``@kernel()``: compiled inside the kernel
+that calls them (once per argument types), never on a run whose callers load from the cache. A stated
+signature must come after the functions it calls in its module (it is compiled where it is defined).
+"""
+
+from __future__ import annotations
+
+from numba import njit, types
+from numba.core import typeinfer
+from numba.core.registry import CPUDispatcher
+
+F8 = types.float64
+"""A float (Python float or ``np.float64``)."""
+I8 = types.int64
+"""An integer (also what a constant integer argument converts to, instead of one version per value)."""
+BOOL = types.boolean
+IN1, IN2, IN3 = (types.Array(F8, n, "C", readonly=True) for n in (1, 2, 3))
+"""C-contiguous float arrays (1, 2, 3 dimensions) the kernel only reads (writable ones are accepted too)."""
+OUT1, OUT2 = (types.Array(F8, n, "C") for n in (1, 2))
+"""C-contiguous float arrays the kernel writes."""
+INT_IN1 = types.Array(I8, 1, "C", readonly=True)
+"""A C-contiguous int64 array the kernel only reads."""
+NONE = types.Omitted(None)
+"""An optional argument left out (its default ``None``)."""
+
+
+class _Stated(CPUDispatcher):
+    """A dispatcher that compiles (or loads) its stated signatures at its first use, then no other."""
+
+    _stated: tuple = ()
+
+    def _compile_stated(self):
+        with typeinfer.register_dispatcher(self):
+            for signature in self._stated:
+                self.compile(signature)
+        self.disable_compile()
+
+    def _compile_for_args(self, *args, **kws):  # a call from Python that matched no compiled version
+        if not self._can_compile:
+            return super()._compile_for_args(*args, **kws)
+        self._compile_stated()
+        return self  # numba calls what this returns: now the stated versions (or numba's TypeError)
+
+    def get_call_template(self, args, kws):  # a call from another kernel, being typed
+        if self._can_compile:
+            self._compile_stated()
+        return super().get_call_template(args, kws)
+
+
+def kernel(*signatures):
+    """Compile a function with the project's numba policy: for the argument-type tuples ``signatures`` (return
+    types inferred) at its first use, or per call types when none are given."""
+    def decorate(fn):
+        if not signatures:
+            return njit(cache=True)(fn)
+        dispatcher = _Stated(py_func=fn, locals={}, targetoptions={"nopython": True})
+        dispatcher._stated = signatures
+        dispatcher.enable_caching()
+        return dispatcher
+    return decorate
