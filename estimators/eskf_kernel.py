@@ -23,7 +23,7 @@ import numpy as np
 
 from geometry import _series as series
 from geometry import quaternion
-from systems.jit import F8, I8, IN1, IN2, OUT1, OUT2, kernel
+from systems.jit import F8, I8, IN1, IN2, OUT1, OUT2, assign1, assign2, kernel
 
 from .error_state import FINITE_LIMIT, MAX_ATTITUDE_CORRECTION_RAD
 
@@ -241,7 +241,7 @@ def predict(x, P, w_m, f_m, g, dt, gqg, table, scalars, x_out, P_out):
     """One ESKF prediction (:func:`estimators.eskf.predict`) into ``x_out`` (16) and ``P_out`` (15x15)."""
     w, f = _nominal(x, w_m, f_m, g, dt, table, scalars, x_out)
     Phi, Qd = transitions(w, f, dt, gqg)
-    P_out[:, :] = Phi @ P @ Phi.T + Qd
+    assign2(P_out, Phi @ P @ Phi.T + Qd)
     symmetrize(P_out)
 
 
@@ -260,7 +260,7 @@ def _q_matrix(rho, w, c1, c2, c3, out):
     O[0, 1], O[0, 2], O[1, 0], O[1, 2], O[2, 0], O[2, 1] = -w[2], w[1], w[2], -w[0], -w[1], w[0]
     OV, VO = O @ V, V @ O
     OVO = OV @ O
-    out[:, :] = 0.5 * V + c1 * (OV + VO + OVO) + c2 * (O @ OV + VO @ O - 3.0 * OVO) + c3 * (OVO @ O + O @ OVO)
+    assign2(out, 0.5 * V + c1 * (OV + VO + OVO) + c2 * (O @ OV + VO @ O - 3.0 * OVO) + c3 * (OVO @ O + O @ OVO))
 
 
 @kernel((IN1, IN1, IN2, IN1, OUT1))
@@ -298,12 +298,12 @@ def reset_jacobian(delta, table, scalars):
     Jl = np.empty((3, 3))
     _polynomial(w[0], w[1], w[2], 1.0, c1, c2, Jl)
     for b in range(3):
-        J[3 * b:3 * b + 3, 3 * b:3 * b + 3] = Jl
+        assign2(J[3 * b:3 * b + 3, 3 * b:3 * b + 3], Jl)
     Q = np.empty((3, 3))
     _q_matrix(-delta[0:3], w, c2, c3, q3, Q)
-    J[0:3, 6:9] = Q
+    assign2(J[0:3, 6:9], Q)
     _q_matrix(-delta[3:6], w, c2, c3, q3, Q)
-    J[3:6, 6:9] = Q
+    assign2(J[3:6, 6:9], Q)
     return J
 
 
@@ -378,7 +378,10 @@ def gain(sol, r, x, table, scalars, x_out):
     delta = K @ r
     alpha = math.sqrt(delta[6] ** 2 + delta[7] ** 2 + delta[8] ** 2)
     if alpha > scalars[3]:
-        K[6:9, :] *= scalars[3] / alpha
+        shrink = scalars[3] / alpha
+        for i in range(6, 9):
+            for j in range(K.shape[1]):
+                K[i, j] *= shrink
         delta = K @ r
     inject(x, delta, table, scalars, x_out)
     return K
@@ -390,10 +393,10 @@ def reset(delta, Pp, table, scalars, P_out):
     J = reset_jacobian(delta, table, scalars)
     A = J @ np.ascontiguousarray(Pp[:9, :9]) @ J.T
     Bj = J @ np.ascontiguousarray(Pp[:9, 9:])
-    P_out[:9, :9] = A
-    P_out[:9, 9:] = Bj
-    P_out[9:, :9] = Bj.T
-    P_out[9:, 9:] = Pp[9:, 9:]
+    assign2(P_out[:9, :9], A)
+    assign2(P_out[:9, 9:], Bj)
+    assign2(P_out[9:, :9], Bj.T)
+    assign2(P_out[9:, 9:], Pp[9:, 9:])
     symmetrize(P_out)
 
 
@@ -405,8 +408,8 @@ def correct(x, P, r, H, Rm, gate, table, scalars, x_out, P_out):
     ``P_out`` are copies of ``x`` and ``P``.
     """
     limit, eps = scalars[2], scalars[4]
-    x_out[:] = x
-    P_out[:, :] = P
+    assign1(x_out, x)
+    assign2(P_out, P)
     m = r.shape[0]
     for i in range(m):
         if not abs(r[i]) < limit:
@@ -421,8 +424,8 @@ def correct(x, P, r, H, Rm, gate, table, scalars, x_out, P_out):
     S = H @ PHt + Rm
     symmetrize(S)
     B = np.empty((m, 16))
-    B[:, :15] = PHt.T
-    B[:, 15] = r
+    assign2(B[:, :15], PHt.T)
+    assign1(B[:, 15], r)
     biggest = 1e-30
     for i in range(m):
         for j in range(m):

@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from systems.jit import F8, I8, IN1, IN2, OUT1, OUT2, kernel
+from systems.jit import F8, I8, IN1, IN2, OUT1, OUT2, assign1, assign2, kernel
 
 from . import eskf_kernel as ek
 
@@ -145,7 +145,7 @@ def sigma_points(x, P, limit, weights, chi):
     L = ek.cholesky(S, 0.0) if ok else np.empty((0, 0))
     if L.shape[0] == 0:
         for k in range(chi.shape[0]):
-            chi[k, :] = x
+            assign1(chi[k, :], x)
         return False
     sigma = np.zeros((2 * n + 1, n))
     scale = weights[0]
@@ -190,7 +190,7 @@ def _strapdown(chi, w_m, f_m, g, dt, out):
 def _weighted_covariance(e, weights, out):
     """``W_0^c e_0 e_0^T + W sum_{i>=1} e_i e_i^T`` of the rows of ``e`` into ``out``."""
     outer = np.ascontiguousarray(e[1:])
-    out[:, :] = weights[1] * (outer.T @ outer)
+    assign2(out, weights[1] * (outer.T @ outer))
     m = e.shape[1]
     for i in range(m):
         for j in range(m):
@@ -204,8 +204,8 @@ def predict(x, P, w_m, f_m, g, dt, gqg, weights, table, scalars, x_out, P_out):
     count = 2 * P.shape[0] + 1
     chi = np.empty((count, 16))
     if not sigma_points(x, P, scalars[2], weights, chi):
-        x_out[:] = x
-        P_out[:, :] = P
+        assign1(x_out, x)
+        assign2(P_out, P)
         return False
     moved = np.empty((count, 16))
     _strapdown(chi, w_m, f_m, g, dt, moved)
@@ -232,8 +232,8 @@ def predict(x, P, w_m, f_m, g, dt, gqg, weights, table, scalars, x_out, P_out):
         w[i] = w_m[i] - mean[10 + i]
         f[i] = f_m[i] - mean[13 + i]
     _, Qd = ek.transitions(w, f, dt, gqg)
-    x_out[:] = mean
-    P_out[:, :] = Pp + Qd
+    assign1(x_out, mean)
+    assign2(P_out, Pp + Qd)
     ek.symmetrize(P_out)
     return True
 
@@ -244,8 +244,8 @@ def correct(x, P, Z, z, Rm, gate, chi, weights, table, scalars, x_out, P_out):
     ``(x, P)`` and their measurements ``Z`` (31, m) into ``x_out``, ``P_out``; returns ``(outcome, NIS,
     largest normalised residual, its row)`` (rejected: outputs = inputs)."""
     limit, eps = scalars[2], scalars[4]
-    x_out[:] = x
-    P_out[:, :] = P
+    assign1(x_out, x)
+    assign2(P_out, P)
     m = z.shape[0]
     count = Z.shape[0]
     usable = True
@@ -279,8 +279,8 @@ def correct(x, P, Z, z, Rm, gate, chi, weights, table, scalars, x_out, P_out):
     _local_error(x, chi, 1, e)
     Pxz = weights[1] * (e.T @ np.ascontiguousarray(dZ[1:]))
     B = np.empty((m, 16))
-    B[:, :15] = Pxz.T
-    B[:, 15] = r
+    assign2(B[:, :15], Pxz.T)
+    assign1(B[:, 15], r)
     biggest = 1e-30
     for i in range(m):
         for j in range(16):

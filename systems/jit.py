@@ -71,3 +71,19 @@ def kernel(*signatures):
         dispatcher.enable_caching()
         return dispatcher
     return decorate
+
+
+@kernel()
+def assign1(dst, src):
+    """``dst[:] = src`` (1-D, same length) element by element: numba's slice assignment compiles its shape
+    error message (string formatting, about 5 s on a first run) into every kernel that uses it."""
+    for i in range(dst.shape[0]):
+        dst[i] = src[i]
+
+
+@kernel()
+def assign2(dst, src):
+    """``dst[:, :] = src`` (2-D, same shape) element by element (see :func:`assign1`)."""
+    for i in range(dst.shape[0]):
+        for j in range(dst.shape[1]):
+            dst[i, j] = src[i, j]

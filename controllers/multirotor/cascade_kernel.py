@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from geometry import _series as series
-from systems.jit import BOOL, F8, I8, IN1, IN2, IN3, INT_IN1, OUT1, kernel
+from systems.jit import BOOL, F8, I8, IN1, IN2, IN3, INT_IN1, OUT1, assign1, kernel
 
 from .log_linear import HEADING_FALLBACK_TOLERANCE, MIN_THRUST_FOR_AXIS_N
 
@@ -106,17 +106,25 @@ def _conj_product(aw, ax, ay, az, bw, bx, by, bz):
 
 
 @kernel()
+def _vec3(a, b, c):
+    """``[a, b, c]`` as a new array (cheaper to compile than ``np.array([a, b, c])``)."""
+    v = np.empty(3)
+    v[0], v[1], v[2] = a, b, c
+    return v
+
+
+@kernel()
 def _poly(w, x, c1, c2):
     """``x + c1 w x x + c2 w x (w x x)`` (3-vectors as arrays)."""
     a = _cross(w[0], w[1], w[2], x[0], x[1], x[2])
     b = _cross(w[0], w[1], w[2], a[0], a[1], a[2])
-    return np.array([x[0] + c1 * a[0] + c2 * b[0], x[1] + c1 * a[1] + c2 * b[1], x[2] + c1 * a[2] + c2 * b[2]])
+    return _vec3(x[0] + c1 * a[0] + c2 * b[0], x[1] + c1 * a[1] + c2 * b[1], x[2] + c1 * a[2] + c2 * b[2])
 
 
 @kernel()
 def _cross3(a, b):
     c = _cross(a[0], a[1], a[2], b[0], b[1], b[2])
-    return np.array([c[0], c[1], c[2]])
+    return _vec3(c[0], c[1], c[2])
 
 
 @kernel()
@@ -159,26 +167,27 @@ def law(p, v, q, ref, integral, integrate_dt, reset, K, prm, table, terms, power
     qw, qx, qy, qz = q[0], q[1], q[2], q[3]
     aa, bb, cc, dd = qw * qw, qx * qx, qy * qy, qz * qz
     bc, ad, bd, ac, cd, ab = qx * qy, qw * qz, qx * qz, qw * qy, qy * qz, qw * qx
-    R = np.array([[aa + bb - cc - dd, 2.0 * (bc - ad), 2.0 * (bd + ac)],
-                  [2.0 * (bc + ad), aa - bb + cc - dd, 2.0 * (cd - ab)],
-                  [2.0 * (bd - ac), 2.0 * (cd + ab), aa - bb - cc + dd]])
-    dp = np.array([ref[0] - p[0], ref[1] - p[1], ref[2] - p[2]])
-    dv = np.array([ref[3] - v[0], ref[4] - v[1], ref[5] - v[2]])
-    ep = np.array([R[0, 0] * dp[0] + R[1, 0] * dp[1] + R[2, 0] * dp[2], R[0, 1] * dp[0] + R[1, 1] * dp[1]
-                   + R[2, 1] * dp[2], R[0, 2] * dp[0] + R[1, 2] * dp[1] + R[2, 2] * dp[2]])
-    ev = np.array([R[0, 0] * dv[0] + R[1, 0] * dv[1] + R[2, 0] * dv[2], R[0, 1] * dv[0] + R[1, 1] * dv[1]
-                   + R[2, 1] * dv[2], R[0, 2] * dv[0] + R[1, 2] * dv[1] + R[2, 2] * dv[2]])
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = aa + bb - cc - dd, 2.0 * (bc - ad), 2.0 * (bd + ac)
+    R[1, 0], R[1, 1], R[1, 2] = 2.0 * (bc + ad), aa - bb + cc - dd, 2.0 * (cd - ab)
+    R[2, 0], R[2, 1], R[2, 2] = 2.0 * (bd - ac), 2.0 * (cd + ab), aa - bb - cc + dd
+    dp = _vec3(ref[0] - p[0], ref[1] - p[1], ref[2] - p[2])
+    dv = _vec3(ref[3] - v[0], ref[4] - v[1], ref[5] - v[2])
+    ep = _vec3(R[0, 0] * dp[0] + R[1, 0] * dp[1] + R[2, 0] * dp[2], R[0, 1] * dp[0] + R[1, 1] * dp[1]
+               + R[2, 1] * dp[2], R[0, 2] * dp[0] + R[1, 2] * dp[1] + R[2, 2] * dp[2])
+    ev = _vec3(R[0, 0] * dv[0] + R[1, 0] * dv[1] + R[2, 0] * dv[2], R[0, 1] * dv[0] + R[1, 1] * dv[1]
+               + R[2, 1] * dv[2], R[0, 2] * dv[0] + R[1, 2] * dv[1] + R[2, 2] * dv[2])
     rw, rx, ry, rz = ref[9], ref[10], ref[11], ref[12]
     c = _conj_product(qw, qx, qy, qz, rw, rx, ry, rz)
     th = _quat_log(c[0], c[1], c[2], c[3])
-    theta = np.array([th[0], th[1], th[2]])
+    theta = _vec3(th[0], th[1], th[2])
     t2 = theta[0] * theta[0] + theta[1] * theta[1] + theta[2] * theta[2]
     t, st, ct = _trig(t2)
     h = _coefficient(_HALF_COT, t2, t, st, ct, table, terms, powers, counts)
     rho_p = _poly(theta, ep, -0.5, h)
     rho_v = _poly(theta, ev, -0.5, h)
 
-    I = np.array([integral[0], integral[1], integral[2]])
+    I = _vec3(integral[0], integral[1], integral[2])
     if integrate_dt > 0.0:
         for i in range(3):
             if reset:
@@ -189,7 +198,9 @@ def law(p, v, q, ref, integral, integrate_dt, reset, K, prm, table, terms, power
                 I[i] = lim if x > lim else (-lim if x < -lim else x)
 
     zeta = np.empty(9)
-    zeta[0:3], zeta[3:6], zeta[6:9] = rho_p, rho_v, theta
+    assign1(zeta[0:3], rho_p)
+    assign1(zeta[3:6], rho_v)
+    assign1(zeta[6:9], theta)
     u = K.dot(zeta)
     c1 = _coefficient(_ONE_MINUS_COS, t2, t, st, ct, table, terms, powers, counts)
     c2 = _coefficient(_T_MINUS_SIN, t2, t, st, ct, table, terms, powers, counts)
@@ -212,9 +223,9 @@ def law(p, v, q, ref, integral, integrate_dt, reset, K, prm, table, terms, power
 
     mass, trim, limit = prm[0], prm[1], prm[2]
     s = cp + cv
-    F = np.array([R[0, 0] * s[0] + R[0, 1] * s[1] + R[0, 2] * s[2] + mass * ref[6],
-                  R[1, 0] * s[0] + R[1, 1] * s[1] + R[1, 2] * s[2] + mass * ref[7],
-                  R[2, 0] * s[0] + R[2, 1] * s[1] + R[2, 2] * s[2] + mass * ref[8]])
+    F = _vec3(R[0, 0] * s[0] + R[0, 1] * s[1] + R[0, 2] * s[2] + mass * ref[6],
+              R[1, 0] * s[0] + R[1, 1] * s[1] + R[1, 2] * s[2] + mass * ref[7],
+              R[2, 0] * s[0] + R[2, 1] * s[1] + R[2, 2] * s[2] + mass * ref[8])
     f2 = F[0] * F[0] + F[1] * F[1] + F[2] * F[2]
     if f2 > limit * limit:
         F = F * (limit / math.sqrt(f2))
@@ -224,21 +235,21 @@ def law(p, v, q, ref, integral, integrate_dt, reset, K, prm, table, terms, power
     tz = F[2] + trim + R[2, 0] * ix + R[2, 1] * iy + R[2, 2] * iz
     T = math.sqrt(tx * tx + ty * ty + tz * tz)
     if T > MIN_THRUST_FOR_AXIS_N:
-        b3 = np.array([tx / T, ty / T, tz / T])
+        b3 = _vec3(tx / T, ty / T, tz / T)
     else:
-        b3 = np.array([0.0, 0.0, 1.0])
+        b3 = _vec3(0.0, 0.0, 1.0)
     psi = math.atan2(2.0 * (rw * rz + rx * ry), 1.0 - 2.0 * (ry * ry + rz * rz))
-    head = np.array([math.cos(psi), math.sin(psi), 0.0])
+    head = _vec3(math.cos(psi), math.sin(psi), 0.0)
     y = _cross3(b3, head)
     n2 = y[0] * y[0] + y[1] * y[1] + y[2] * y[2]
     if n2 <= HEADING_FALLBACK_TOLERANCE * HEADING_FALLBACK_TOLERANCE:
         ax, ay, az = abs(b3[0]), abs(b3[1]), abs(b3[2])
         if ax <= ay and ax <= az:
-            head = np.array([1.0, 0.0, 0.0])
+            head = _vec3(1.0, 0.0, 0.0)
         elif ay <= az:
-            head = np.array([0.0, 1.0, 0.0])
+            head = _vec3(0.0, 1.0, 0.0)
         else:
-            head = np.array([0.0, 0.0, 1.0])
+            head = _vec3(0.0, 0.0, 1.0)
         y = _cross3(b3, head)
         n2 = y[0] * y[0] + y[1] * y[1] + y[2] * y[2]
     b2 = y / math.sqrt(n2)
@@ -247,20 +258,20 @@ def law(p, v, q, ref, integral, integrate_dt, reset, K, prm, table, terms, power
 
     c = _conj_product(qw, qx, qy, qz, sw, sx, sy, sz)
     e3 = _quat_log(c[0], c[1], c[2], c[3])
-    e = np.array([e3[0], e3[1], e3[2]])
+    e = _vec3(e3[0], e3[1], e3[2])
     et2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
     et, est, ect = _trig(et2)
-    ke = np.array([prm[6] * e[0], prm[7] * e[1], prm[8] * e[2]])
+    ke = _vec3(prm[6] * e[0], prm[7] * e[1], prm[8] * e[2])
     w_sp = _poly(e, ke, _coefficient(_ONE_MINUS_COS, et2, et, est, ect, table, terms, powers, counts),
                  _coefficient(_T_MINUS_SIN, et2, et, est, ect, table, terms, powers, counts))
 
     status[0] = T
-    status[1:4] = w_sp + cr
-    status[4:7] = w_sp
-    status[7:10] = cr
+    assign1(status[1:4], w_sp + cr)
+    assign1(status[4:7], w_sp)
+    assign1(status[7:10], cr)
     status[10], status[11], status[12], status[13] = sw, sx, sy, sz
-    status[14:23] = zeta
-    status[23:26] = I
+    assign1(status[14:23], zeta)
+    assign1(status[23:26], I)
 
 
 @kernel((F8, IN1, IN1, IN1, IN2, IN1, IN1, OUT1, OUT1))
