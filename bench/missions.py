@@ -15,7 +15,8 @@ timer starts). When RotorPy is importable it also prints its 3 m box (SE(3) cont
 
 ``--cold`` measures the cold start instead: with an empty numba cache (``NUMBA_CACHE_DIR`` in a
 temporary folder) it flies one mission per vehicle and estimator twice in fresh processes and prints
-the wall seconds each first run (compiling the kernels it meets) adds over the second (loading them).
+the wall seconds each first run (compiling the kernels it meets) adds over the second (loading them), and
+the numba cache files each run wrote (the second must write none).
 
 Profile one mission with, e.g., ``pyinstrument bench/missions.py --worker . rdd2 eskf_gps 5``.
 """
@@ -110,17 +111,27 @@ COLD_MISSIONS = (("rdd2", "eskf_gps"), ("rdd2", "ukf_optical_flow"), ("rdd2", "t
 
 
 def cold_start(duration_s: float) -> None:
-    """Print what the first flights after an install (an empty numba cache) add over the next ones."""
+    """Print what the first flights after an install (an empty numba cache) add over the next ones, and how many
+    cache files each run wrote (the next run must write none: nothing compiled again)."""
     total = 0.0
     with tempfile.TemporaryDirectory(prefix="fd-numba-") as cache:
-        print(f"{'mission':<26} {'first s':>8} {'next s':>7} {'added s':>8}")
+        print(f"{'mission':<26} {'first s':>8} {'next s':>7} {'added s':>8} {'files first':>12} {'files next':>11}")
         for vehicle, name in COLD_MISSIONS:
-            first, again = (run(ROOT, vehicle, name, duration_s, NUMBA_CACHE_DIR=cache) for _ in range(2))
+            before = _cache_files(cache)
+            first = run(ROOT, vehicle, name, duration_s, NUMBA_CACHE_DIR=cache)
+            middle = _cache_files(cache)
+            again = run(ROOT, vehicle, name, duration_s, NUMBA_CACHE_DIR=cache)
+            written = len(_cache_files(cache) - middle)
             added = first["process_s"] - again["process_s"]
             total += added
-            print(f"{vehicle + '/' + name:<26} {first['process_s']:8.2f} {again['process_s']:7.2f} {added:8.2f}")
-    print(f"cold start: {total:.1f} s added in all (wall, whole processes; nothing is compiled on the next run "
-          f"when each 'added' is near 0 after the first mission of a kind)")
+            print(f"{vehicle + '/' + name:<26} {first['process_s']:8.2f} {again['process_s']:7.2f} {added:8.2f} "
+                  f"{len(middle - before):12d} {written:11d}")
+    print(f"cold start: {total:.1f} s added in all (wall, whole processes, each mission after the ones above it)")
+
+
+def _cache_files(folder: str) -> set:
+    """The numba cache files (index and data) under ``folder`` with their modification times."""
+    return {(str(p), p.stat().st_mtime_ns) for p in Path(folder).rglob("*") if p.suffix in (".nbi", ".nbc")}
 
 
 def main() -> None:
