@@ -1,19 +1,20 @@
 """The one compile policy of the project's numba kernels (the float hot paths beside their generic code).
 
 Every kernel function is decorated with :func:`kernel`: numba's nopython mode with the on-disk cache
-(``__pycache__`` beside the source, or ``NUMBA_CACHE_DIR``), no fast-math (the kernels reproduce the
-generic functions to rounding). A function called from Python states its argument types,
-``@kernel((IN1, IN2, F8, OUT1))``; it is then compiled (first run) or loaded from the cache (every
-later run) once, when its module is imported, and no call can start another compilation: numba
-otherwise compiles a new machine-code version for every combination of argument types it meets,
-and Drake hands out read-only views of its vectors (``BasicVector.value()``) where other callers pass
-writable copies, so one filter step was compiled twice (measured: 9 s of the ESKF's 35 s on a first
-run). Arrays a kernel only reads are stated read-only (:data:`IN1` ...), which writable arrays convert
-to at no cost; arrays it writes are :data:`OUT1` ... A call with other types (a float32 or strided
-array, a missing argument) raises numba's ``TypeError: No matching definition`` instead of compiling.
-Small pieces called only by other kernels may stay lazy, ``@kernel()``: compiled inside the kernel
-that calls them (once per argument types), never on a run whose callers load from the cache. A stated
-signature must come after the functions it calls in its module (it is compiled where it is defined).
+(``__pycache__`` beside the source, or ``NUMBA_CACHE_DIR``; numba falls back to a per-user cache folder
+when the installed package is read-only), no fast-math (the kernels reproduce the generic functions to
+rounding). A function called from Python states its argument types, ``@kernel((IN1, IN2, F8, OUT1))``:
+at its first call (from Python or from another kernel) it compiles exactly those versions, or loads them
+from the cache on every later run, and no call starts another compilation. Numba otherwise compiles a
+new machine-code version for every combination of argument types it meets, and Drake hands out
+read-only views of its vectors (``BasicVector.value()``) where other callers pass writable copies: the
+ESKF correction was compiled twice (8.6 of the 51 CPU s a first ESKF mission spent compiling), the
+series helpers once per constant row index. Arrays a kernel only reads are stated read-only
+(:data:`IN1` ...), which writable arrays convert to at no cost; arrays it writes are :data:`OUT1` ...
+A call with other types (a float32 or strided array) raises numba's ``TypeError: No matching
+definition`` instead of compiling. Pieces called only by other kernels may stay lazy, ``@kernel()``:
+compiled inside the first kernel that calls them (once per argument types) and cached for the next
+caller, never touched on a run whose callers load from the cache.
 """
 
 from __future__ import annotations
