@@ -16,7 +16,7 @@ relative), so there is one behaviour; the filters call the kernels on their floa
 * :func:`below` is :func:`estimators.error_state.finite` of one array (every entry below the limit in
   magnitude).
 
-numba nopython, on-disk cache. Layouts as in :mod:`estimators.eskf_kernel`.
+Compiled under the project's policy (:func:`systems.jit.kernel`). Layouts as in :mod:`estimators.eskf_kernel`.
 """
 
 from __future__ import annotations
@@ -24,9 +24,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from systems import navigation_kernel
+from systems.jit import kernel
 
 from . import eskf_kernel as ek
 from .error_state import RANGE_DENOMINATOR_LIMIT
@@ -35,7 +35,7 @@ GPS_JOINT, GPS_POSITION, GPS_VELOCITY = 0, 1, 2
 """The GPS correction modes of :func:`gps_measurement` (``joint``, ``position``, ``velocity``)."""
 
 
-@njit(cache=True)
+@kernel()
 def publish(x, w_m, f_m, g, t, valid, sequence, limit, out):
     """The NAVIGATION_ESTIMATE of nominal ``x`` with the measured rates into ``out`` (34); False (``out`` untouched)
     when the state, the bias-corrected rates or the quaternion are not usable (entries not below ``limit``)."""
@@ -60,7 +60,7 @@ def publish(x, w_m, f_m, g, t, valid, sequence, limit, out):
     return True
 
 
-@njit(cache=True)
+@kernel()
 def _gps_block(R, x, measured, cov, column, row, limit, r, H, Rm):
     """Rows ``row .. row + 2``: residual ``R^T (m - x[column:])`` (NaN when ``m`` is not finite), the selector
     ``H`` and ``R^T cov R`` (NaN when ``cov`` is not finite)."""
@@ -85,7 +85,7 @@ def _gps_block(R, x, measured, cov, column, row, limit, r, H, Rm):
     Rm[row:row + 3, row:row + 3] = C
 
 
-@njit(cache=True)
+@kernel()
 def gps_measurement(x, position, velocity, position_covariance, velocity_covariance, mode, limit, r, H, Rm):
     """The ``(r, H, R)`` of a GPS fix in ``mode`` (:data:`GPS_JOINT`, ...) into ``r`` (m), ``H`` (m x 15, zeros on
     entry) and ``Rm`` (m x m, zeros on entry), ``m`` 6 joint, else 3 (:func:`estimators.eskf.gps_measurement`)."""
@@ -97,7 +97,7 @@ def gps_measurement(x, position, velocity, position_covariance, velocity_covaria
         _gps_block(R, x, velocity, velocity_covariance, 3, r.shape[0] - 3, limit, r, H, Rm)
 
 
-@njit(cache=True)
+@kernel()
 def _column_mean(a, first, last, column):
     s = 0.0
     for k in range(first, last):
@@ -105,7 +105,7 @@ def _column_mean(a, first, last, column):
     return s / (last - first)
 
 
-@njit(cache=True)
+@kernel()
 def landed_test(window, stationary, reference, f, w, x, up, height, sigma, gyro_sigma, gyroscope_limit,
                 std_factor, maximum_height, maximum_speed, recent, reference_out):
     """:func:`estimators.strapdown.landed_test`: ``(landed, drop)``; the world specific force the vehicle rests
@@ -173,7 +173,7 @@ def landed_test(window, stationary, reference, f, w, x, up, height, sigma, gyro_
     return landed, drop
 
 
-@njit(cache=True)
+@kernel()
 def below(a, limit):
     """Every entry of ``a`` below ``limit`` in magnitude (False for NaN and +-Inf)."""
     for v in a.flat:
@@ -182,7 +182,7 @@ def below(a, limit):
     return True
 
 
-@njit(cache=True)
+@kernel()
 def limit_covariance(P, bounds, out):
     """``D P D`` (:func:`estimators.eskf.limit_covariance`) into ``out`` when a variance exceeds its bound; False
     (``out`` untouched) when none does."""
@@ -202,7 +202,7 @@ def limit_covariance(P, bounds, out):
     return True
 
 
-@njit(cache=True)
+@kernel()
 def window_append(window, length, w, f, v):
     """The landed mode's IMU window after a sample: the newest ``length - 1`` rows of ``window`` and ``(w, f, v)``."""
     keep = min(window.shape[0], length - 1)
@@ -213,7 +213,7 @@ def window_append(window, length, w, f, v):
     return out
 
 
-@njit(cache=True)
+@kernel()
 def flow_measurement(x, velocity, velocity_covariance, ground_distance, range_variance, normal, offset, boresight,
                      limit, r, H, Rm):
     """The ``(r, H, R)`` of a seed-era optical-flow sample to the terrain plane ``normal . p = offset`` into ``r``
@@ -247,7 +247,7 @@ def flow_measurement(x, velocity, velocity_covariance, ground_distance, range_va
     Rm[2, 2] = range_variance
 
 
-@njit(cache=True)
+@kernel()
 def flow_sigma_measurements(chi, normal, offset, boresight, Z):
     """:func:`estimators.ukf.optical_flow_sigma_measurements` into ``Z`` (N, 3): ``[(R_i^T v_i)[0:2]; range_i]``;
     False (ranges NaN) when a boresight is parallel to the plane."""

@@ -277,8 +277,8 @@ class UkfEstimator(StrapdownEstimator):
     def _unscented(self, nominal, covariance, Z, z, R, gate, chi):
         x, P = np.empty(16), np.empty((TANGENT_LENGTH, TANGENT_LENGTH))
         outcome, nis, worst, row = ukf_kernel.correct(
-            nominal, covariance, np.asarray(Z, dtype=float), np.asarray(z, dtype=float), np.asarray(R, dtype=float),
-            float(gate), chi, self._weights, *self._series, x, P)
+            nominal, covariance, np.ascontiguousarray(Z, dtype=float), np.ascontiguousarray(z, dtype=float),
+            np.ascontiguousarray(R, dtype=float), float(gate), chi, self._weights, *self._series, x, P)
         if outcome != Outcome.ACCEPTED:
             x, P = nominal, covariance
         return eskf.LinearCorrection(x, P, outcome, nis, worst, row)
