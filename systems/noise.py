@@ -166,7 +166,7 @@ class NormalSource:
     gives zeros (the noiseless diagnostic run).
     """
 
-    __slots__ = ("channels", "enabled", "_bases", "_zeros")
+    __slots__ = ("channels", "enabled", "_bases", "_zeros", "_normals")
 
     def __init__(self, seed, channels, enabled: bool = True):
         key = seed_key(seed)
@@ -176,13 +176,16 @@ class NormalSource:
         self.enabled = bool(enabled)
         self._bases = np.array([channel_base(key, c) for c in self.channels], dtype=np.uint64)
         self._zeros = [0.0] * len(self.channels)
+        from .noise_kernel import normals  # the kernel module reads this module's constants
+
+        self._normals = normals
 
     def draw(self, index: int) -> list:
         """The deviates of sample ``index`` (a non-negative int below 2^47; not checked here), through the
         compiled :func:`systems.noise_kernel.normals` (the same numbers bit for bit)."""
         if not self.enabled:
             return self._zeros[:]
-        return _compiled_normals(self._bases, index, np.empty(len(self._bases))).tolist()
+        return self._normals(self._bases, index, np.empty(len(self._bases))).tolist()
 
 
 # --- covariances ----------------------------------------------------------------------------
@@ -245,6 +248,3 @@ def white_noise_covariance(density, dt: float) -> np.ndarray:
 def random_walk_covariance(density, dt: float) -> np.ndarray:
     """``Q dt``: the covariance of one step of a random walk of spectral density ``Q`` stepped every ``dt``."""
     return checks.readonly(np.asarray(density, dtype=float) * checks.positive("dt", dt, "s"))
-
-
-from .noise_kernel import normals as _compiled_normals  # noqa: E402 - the kernel reads the constants above

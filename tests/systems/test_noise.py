@@ -186,3 +186,13 @@ def test_the_compiled_draws_are_the_definition_bit_for_bit():
         source = noise.NormalSource(seed, channels)
         for k in [0, 1, 2, noise.MAX_INDEX] + rng.integers(0, noise.MAX_INDEX, 300).tolist():
             assert source.draw(k) == [noise.standard_normal(seed, c, k) for c in channels]
+
+
+def test_the_kernel_module_imports_on_its_own():
+    # systems.noise_kernel reads systems.noise's constants; imported first (a fresh process), it must not trip
+    # over a circular import, and its deviates are the definition's.
+    script = ("from systems import noise_kernel, noise\nimport numpy as np\n"
+              "s = noise.NormalSource(5, (3,))\nprint(s.draw(7) == [noise.standard_normal(5, 3, 7)])\n")
+    out = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "True"
