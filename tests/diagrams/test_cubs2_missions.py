@@ -526,22 +526,3 @@ def test_full_qualification_passes_and_writes_every_artifact(tmp_path):
     assert payload["metrics"]["pattern_laps"] == 2.0
     assert "data:image/png;base64," in (tmp_path / "summary.html").read_text()
     assert all(isinstance(c, Check) for c in checks)
-
-
-def test_cubs2_rows_read_on_the_event_grid_are_the_post_event_rows():
-    # The CUBS2 events lie on the 5 ms stabilizer tick: rows read by rewinding to each output instant are the
-    # AdvancePendingEvents rows, for fewer derivative evaluations.
-    from diagrams.recording import output_times, record
-    from systems.simulation import make_simulator
-
-    mission = flight.shortened(mf.mission("cubs2", "takeoff"), 3.0)
-    tables, derivatives = [], []
-    for grid in (False, True):
-        built = flight.build(mission)
-        assert built.event_grid_s == 0.005
-        simulator = make_simulator(built.diagram, accuracy=flight.MISSION_ACCURACY)
-        tables.append(record(simulator, built.probes, output_times(mission.duration_s, mission.output_step_s),
-                             event_grid_s=built.event_grid_s if grid else None)[1])
-        derivatives.append(simulator.get_integrator().get_num_derivative_evaluations())
-    np.testing.assert_array_equal(tables[1], tables[0])
-    assert derivatives[1] < derivatives[0]

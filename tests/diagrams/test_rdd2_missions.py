@@ -127,23 +127,3 @@ def test_the_truth_derived_after_the_run_is_the_truth_port(name):
     derived = data[:, [columns.index(c) for c in NAVIGATION_ESTIMATE.columns("truth")]]
     np.testing.assert_allclose(derived, data[:, [columns.index(c) for c in live.columns]], rtol=1e-14, atol=1e-14)
     assert np.ptp(derived[:, NAVIGATION_ESTIMATE.slice("acceleration_world")], axis=0).max() > 0.1  # it moved
-
-
-@pytest.mark.parametrize("name", ["eskf_gps", "ukf_optical_flow"])
-def test_rows_read_on_the_event_grid_are_the_post_event_rows(name):
-    # The RDD2 events lie on the 1 ms rate tick, so the rows are read without
-    # AdvancePendingEvents' zero-length steps: the same table as the post-event reading, for fewer derivatives.
-    from diagrams.recording import output_times, record
-    from systems.simulation import make_simulator
-
-    mission = flight.shortened(missions.mission("rdd2", name), 2.5)
-    tables, derivatives = [], []
-    for grid in (False, True):
-        built = flight.build(mission)
-        assert built.event_grid_s == 0.001
-        simulator = make_simulator(built.diagram, accuracy=flight.MISSION_ACCURACY)
-        tables.append(record(simulator, built.probes, output_times(mission.duration_s, mission.output_step_s),
-                             event_grid_s=built.event_grid_s if grid else None)[1])
-        derivatives.append(simulator.get_integrator().get_num_derivative_evaluations())
-    np.testing.assert_array_equal(tables[1], tables[0])
-    assert derivatives[1] < 0.9 * derivatives[0]

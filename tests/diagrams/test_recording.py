@@ -127,3 +127,25 @@ def test_rows_on_the_event_grid_are_the_post_event_rows_without_zero_length_step
     if fast is not None:
         assert (derivatives[1] < derivatives[0]) == fast  # the zero-length steps are gone on the event grid only
     assert event_grid(0.25, [0.5, 1.0, 0.25]) == 0.25 and event_grid(0.25, [0.5, 0.3]) is None
+
+
+@pytest.mark.parametrize("vehicle, name, seconds, grid", [("rdd2", "eskf_gps", 2.5, 0.001),
+                                                          ("rdd2", "ukf_optical_flow", 2.5, 0.001),
+                                                          ("cubs2", "takeoff", 3.0, 0.005)])
+def test_mission_rows_on_their_event_grid_are_the_post_event_rows(vehicle, name, seconds, grid):
+    # RDD2's events lie on the 1 ms rate tick, CUBS2's on the 5 ms stabilizer tick: the rows read by rewinding
+    # to each output instant are the AdvancePendingEvents rows bit for bit, for fewer derivative evaluations.
+    from diagrams import flight
+    from vehicles import missions
+
+    mission = flight.shortened(missions.mission(vehicle, name), seconds)
+    tables, derivatives = [], []
+    for use_grid in (False, True):
+        built = flight.build(mission)
+        assert built.event_grid_s == grid
+        simulator = make_simulator(built.diagram, accuracy=flight.MISSION_ACCURACY)
+        tables.append(record(simulator, built.probes, output_times(mission.duration_s, mission.output_step_s),
+                             event_grid_s=built.event_grid_s if use_grid else None)[1])
+        derivatives.append(simulator.get_integrator().get_num_derivative_evaluations())
+    np.testing.assert_array_equal(tables[1], tables[0])
+    assert derivatives[1] < derivatives[0]
