@@ -51,6 +51,7 @@ from .recording import Derived, Probe, event_grid
 from .wind import add_wind, wind_probes
 from .reference_source import WAYPOINT_MISSION_STATUS, WaypointReferenceSource
 
+
 def _derived_truth(plant, truth, windy: bool) -> Derived:
     """The ``truth`` columns derived after the run (lean logging): the record :class:`TruthNavigation` would give,
     from the logged plant state, rotor speeds and (``windy``) wind, with the same compiled arithmetic."""

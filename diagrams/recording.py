@@ -34,6 +34,7 @@ from typing import Callable
 
 import numpy as np
 
+
 @dataclass(frozen=True)
 class Probe:
     """One recorded output port: ``prefix`` + the port's layout column names."""
@@ -144,8 +145,8 @@ def _read(row, slots) -> None:
 
 
 def _grid_ticks(times, event_grid_s):
-    """The output times as whole grid ticks (ints), or None when they are not all on the grid and at least one
-    tick apart (the held probes are read one tick after each output time)."""
+    """The output times as whole grid ticks (ints), or None unless they are all on the grid and at least one
+    tick apart (each row is read one tick after its output time)."""
     if event_grid_s is None or len(times) < 2:
         return None
     ticks = np.rint(np.asarray(times) / event_grid_s)

@@ -235,14 +235,9 @@ class GroundContactEvents:
         heights = self._heights(context)
         ground = self._ground
         n = len(heights)
-        if touchdown:
-            first = min(range(n), key=heights.__getitem__)
-            crossed = [i == first or h <= ground for i, h in enumerate(heights)]
-        else:
-            first = max(range(n), key=heights.__getitem__)
-            crossed = [i == first or h >= ground for i, h in enumerate(heights)]
-        for i in range(n):
-            if crossed[i]:
+        first = (min if touchdown else max)(range(n), key=heights.__getitem__)
+        for i, h in enumerate(heights):
+            if i == first or (h <= ground if touchdown else h >= ground):
                 self._count(state, i if touchdown else n + i)
 
     @staticmethod

@@ -26,16 +26,20 @@ from .jit import F8, IN1, IN2, NONE, OUT1, kernel
 from .rigid_body_kernel import rotation
 
 
+@kernel()
+def _vertical_row(x):
+    """The third row ``(R_20, R_21, R_22)`` of the body-to-world matrix of the state's quaternion ``x[6:10]``."""
+    qw, qx, qy, qz = x[6], x[7], x[8], x[9]
+    return 2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), qw * qw - qx * qx - qy * qy + qz * qz
+
+
 @kernel((IN1, IN2, OUT1), (IN1, IN2, NONE))
 def point_heights(x, points, out=None):
     """The heights ``p_z + (R r_i)_z`` (m, world z) of ``points`` ((n, 3), body FLU, m) at the rigid-body state
     ``x`` (``[p_world, v_body, q_wxyz, ...]``) into ``out``; returns it."""
     if out is None:
         out = np.empty(points.shape[0])
-    qw, qx, qy, qz = x[6], x[7], x[8], x[9]
-    r20 = 2 * (qx * qz - qw * qy)
-    r21 = 2 * (qy * qz + qw * qx)
-    r22 = qw * qw - qx * qx - qy * qy + qz * qz
+    r20, r21, r22 = _vertical_row(x)
     for i in range(points.shape[0]):
         out[i] = x[2] + r20 * points[i, 0] + r21 * points[i, 1] + r22 * points[i, 2]
     return out
@@ -44,10 +48,7 @@ def point_heights(x, points, out=None):
 @kernel()
 def extreme_height(x, points, highest):
     """The lowest (``highest`` False) or highest height of :func:`point_heights` (m, world z), allocation-free."""
-    qw, qx, qy, qz = x[6], x[7], x[8], x[9]
-    r20 = 2 * (qx * qz - qw * qy)
-    r21 = 2 * (qy * qz + qw * qx)
-    r22 = qw * qw - qx * qx - qy * qy + qz * qz
+    r20, r21, r22 = _vertical_row(x)
     best = x[2] + r20 * points[0, 0] + r21 * points[0, 1] + r22 * points[0, 2]
     for i in range(1, points.shape[0]):
         h = x[2] + r20 * points[i, 0] + r21 * points[i, 1] + r22 * points[i, 2]

@@ -657,12 +657,10 @@ def QuadrotorPlant_(T):
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             if T is float:
-                wind = self.wind_world_port
                 out = self._derivative
                 quadrotor_kernel.derivative(context.get_continuous_state_vector().CopyToVector(),
-                                            self.rotor_command_port.Eval(context),
-                                            wind.Eval(context) if wind.HasValue(context) else STILL_AIR,
-                                            *self._kernel, out)
+                                            self.rotor_command_port.Eval(context), self._wind(context), *self._kernel,
+                                            out)
                 derivatives.SetFromVector(out)
                 return
             ld = self._loads.Eval(context)
