@@ -12,13 +12,11 @@ alone in its process); a flight that raises in a worker raises the same error in
 
 from __future__ import annotations
 
-import multiprocessing
-from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 
 from diagrams import flight
 
-from .campaign.executors import ignore_interrupts
+from .campaign.executors import process_pool, stop_pool
 
 
 @contextmanager
@@ -29,17 +27,11 @@ def flying(jobs, workers: int):
     if workers <= 1 or len(jobs) < 2:
         yield
         return
-    method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=multiprocessing.get_context(method),
-                               initializer=ignore_interrupts)
+    pool = process_pool(min(workers, len(jobs)))
     try:
         tables = {(id(m), noise, seed): pool.submit(flight.fly_table, m, noise, seed).result
                   for m, noise, seed in jobs}
         with flight.served(tables):
             yield
     finally:
-        processes = list((getattr(pool, "_processes", None) or {}).values())
-        pool.shutdown(wait=False, cancel_futures=True)
-        for process in processes:
-            if process.is_alive():
-                process.terminate()
+        stop_pool(pool)

@@ -51,10 +51,26 @@ def lost(task: dict, err: BaseException) -> dict:
     return row
 
 
-def ignore_interrupts() -> None:
+def _ignore_interrupts() -> None:
     """Workers leave Ctrl-C to the driver: a SIGINT inside a Drake callback would otherwise end a run as an
     error row, which --resume would then keep as finished."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def process_pool(workers: int) -> ProcessPoolExecutor:
+    """A pool of ``workers`` ``forkserver`` processes (``spawn`` where there is none) that ignore Ctrl-C."""
+    method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context(method),
+                               initializer=_ignore_interrupts)
+
+
+def stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Stop ``pool`` at once: queued tasks are cancelled and workers still running are terminated."""
+    processes = list(pool._processes.values()) if getattr(pool, "_processes", None) else []
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
 
 
 class LocalPool:
@@ -67,9 +83,7 @@ class LocalPool:
         self._pool = self._start()
 
     def _start(self) -> ProcessPoolExecutor:
-        method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
-        return ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context(method),
-                                   initializer=ignore_interrupts)
+        return process_pool(self.workers)
 
     def rows(self, tasks):
         """The rows of ``tasks`` as they complete. A worker that dies breaks the whole pool: the runs it took
@@ -98,11 +112,7 @@ class LocalPool:
 
     def close(self) -> None:
         """Stop the pool; workers still flying (an interrupted campaign) are terminated, their runs not counted."""
-        processes = list(self._pool._processes.values()) if getattr(self._pool, "_processes", None) else []
-        self._pool.shutdown(wait=False, cancel_futures=True)
-        for process in processes:
-            if process.is_alive():
-                process.terminate()
+        stop_pool(self._pool)
 
 
 class RayPool:
