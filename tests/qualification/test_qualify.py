@@ -159,6 +159,14 @@ def test_a_seed_outside_0_to_2_64_is_refused_before_anything_flies(tmp_path, mon
     assert asked == [] and not (tmp_path / "vehicles").exists()
 
 
+@pytest.mark.parametrize("workers", ["0", "-3"])
+def test_workers_below_one_are_refused_before_anything_flies(tmp_path, monkeypatch, capsys, workers):
+    asked = no_flight(monkeypatch)
+    assert cli.main(["qualify", "all", "--workers", workers, "--out", str(tmp_path)]) == 2
+    assert stderr_lines(capsys) == [f"flight-diagrams qualify: --workers must be an integer >= 1, got {workers}"]
+    assert asked == [] and not (tmp_path / "vehicles" / "rdd2").exists()
+
+
 def test_cubs2_says_it_has_no_noise_when_seed_or_no_noise_is_given(tmp_path, monkeypatch, capsys):
     from qualification import cubs2 as qc
 
