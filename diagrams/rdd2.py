@@ -1,21 +1,20 @@
-"""Multirotor waypoint missions (RDD2 and its variants) as Drake diagrams: plant, sensors, estimator, truth,
+"""Multirotor waypoint missions (RDD2 and its variants) as Drake diagrams: plant, sensors, estimator,
 reference, controller.
 
 ::
 
     WaypointReferenceSource ──flat_reference, armed──▶ controller ──rotor_command──▶ plant
                                                           ▲                           │ state,
-              navigation (truth or estimate) ─────────────┘                           │ specific force
-    plant ──▶ truth (TruthNavigation)                                                  │
+              navigation (plant truth or estimate) ───────┘                           │ specific force
     plant ──▶ imu, gps | optical_flow ──▶ estimator (ESKF or UKF) ◀────────────────────┘
 
 One builder, :func:`build`, serves every ``multirotor`` mission of a registered vehicle
 (RDD2's five in ``vehicles/rdd2/missions``), with that vehicle's parameters, controller and
 avionics (:mod:`vehicles.rdd2.avionics` for RDD2):
-the navigation source selects what the controller flies on (``truth``: the plant
-truth, the estimator runs unused; ``gps`` or ``optical_flow``: the estimate of the
+the navigation source selects what the controller flies on (``truth``: the plant's
+``navigation_truth`` record, the estimator runs unused; ``gps`` or ``optical_flow``: the estimate of the
 estimator aided by that sensor). Subsystems are named (``plant``, ``reference``,
-``controller``, ``truth``, ``imu``, ``gps``/``optical_flow``, ``estimator``, and ``wind`` for a mission
+``controller``, ``imu``, ``gps``/``optical_flow``, ``estimator``, and ``wind`` for a mission
 with a ``[wind]`` table: :func:`diagrams.wind.add_wind`, recorded as ``wind.*``). Every
 mission takes off, flies the box, lands through the contact events and disarms.
 The diagram names in the issue map onto missions: ``TruthWaypointMission`` =
@@ -24,7 +23,8 @@ The diagram names in the issue map onto missions: ``TruthWaypointMission`` =
 = ``ukf_gps``.
 
 Task periods (README era, rdd2.md §5.5 and §7.2): rate loop 1 ms, guidance 5 ms
-(:mod:`vehicles.rdd2.gains`), planner 20 ms, truth navigation continuous; the sensor and
+(:mod:`vehicles.rdd2.gains`), planner 20 ms, truth navigation continuous (the plant's ``navigation_truth``
+port; the ``truth.*`` columns are derived after the run); the sensor and
 estimator periods are the vehicle's avionics data.
 """
 
@@ -41,7 +41,7 @@ from planning.waypoints import WaypointTrajectory
 from systems import avionics, rigid_body
 from systems.contact import REACH_HORIZON_S
 from systems.sensor_systems import add_sensors
-from systems.truth_navigation import TruthNavigation, truth_navigation_rows
+from systems.truth_navigation import truth_navigation_rows
 from systems.wind import WIND_WORLD
 from vehicles.missions import MultirotorMission, plant_parameters
 from vehicles.templates import quadrotor
@@ -52,9 +52,9 @@ from .wind import add_wind, wind_probes
 from .reference_source import WAYPOINT_MISSION_STATUS, WaypointReferenceSource
 
 
-def _derived_truth(plant, truth, windy: bool) -> Derived:
-    """The ``truth`` columns derived after the run (lean logging): the record :class:`TruthNavigation` would give,
-    from the logged plant state, rotor speeds and (``windy``) wind, with the same compiled arithmetic."""
+def _derived_truth(plant, windy: bool) -> Derived:
+    """The ``truth`` columns derived after the run (lean logging): the plant's ``navigation_truth`` record, from
+    the logged plant state, rotor speeds and (``windy``) wind, with the same compiled arithmetic."""
     state = tuple(rigid_body.STATE.columns("plant.state"))
     speeds = tuple(plant.rotor_speed_layout.columns("plant.rotor_speed"))
     wind = tuple(WIND_WORLD.columns("wind.wind_world")) if windy else ()
@@ -63,7 +63,7 @@ def _derived_truth(plant, truth, windy: bool) -> Derived:
     def compute(block):
         forces = plant.specific_force_rows(block[:, 1:1 + n], block[:, 1 + n:1 + n + m],
                                            block[:, 1 + n + m:] if windy else None)
-        return truth_navigation_rows(block[:, 0], block[:, 1:1 + n], forces, truth.gravity_m_s2)
+        return truth_navigation_rows(block[:, 0], block[:, 1:1 + n], forces, plant.params.gravity_m_s2)
 
     return Derived.of("truth", avionics.NAVIGATION_ESTIMATE, ("time_s",) + state + speeds + wind, compute)
 
@@ -94,7 +94,6 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
     reference = builder.AddNamedSystem(
         "reference", WaypointReferenceSource(trajectory, mission.arm_time_s, mission.disarm_delay_s))
     controller = builder.AddNamedSystem("controller", vehicle.controller(params))
-    truth = builder.AddNamedSystem("truth", TruthNavigation(period_s=None, gravity_m_s2=params.gravity_m_s2))
     aid = "optical_flow" if mission.navigation_source == "truth" else mission.navigation_source
     suite = vehicle.avionics.sensor_suite(mission, noise, seed)
     # truth feedback: the estimator runs on the IMU alone, so no aiding sensor is built (nothing would read it)
@@ -103,8 +102,6 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
     config = vehicle.avionics.estimator_config(mission, suite, params.gravity_m_s2, start, attitude)
     estimator = builder.AddNamedSystem("estimator", StrapdownEstimatorSystem(BACKENDS[mission.estimator](config)))
 
-    builder.Connect(plant.GetOutputPort("state"), truth.state_port)
-    builder.Connect(plant.GetOutputPort("specific_force_body"), truth.specific_force_body_port)
     builder.Connect(reference.flat_reference_port, controller.flat_reference_port)
     builder.Connect(reference.armed_port, controller.armed_port)
     builder.Connect(controller.rotor_command_port, plant.GetInputPort("rotor_command"))
@@ -114,7 +111,7 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
         builder.Connect(sensors[aid].GetOutputPort(layout.name), estimator.GetInputPort(layout.name))
         navigation = estimator.GetOutputPort("navigation_estimate")
     else:
-        navigation = truth.navigation_estimate_port
+        navigation = plant.navigation_truth_port
     builder.Connect(navigation, controller.navigation_estimate_port)
     wind = add_wind(builder, plant, mission, mission.seed if seed is None else seed)
     diagram = builder.Build()
@@ -123,7 +120,7 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
     estimate = avionics.NAVIGATION_ESTIMATE
     probes = [
         Probe.of("plant.state", plant.GetOutputPort("state"), rigid_body.STATE),
-        _derived_truth(plant, truth, wind is not None),
+        _derived_truth(plant, wind is not None),
         Probe.of("estimator", estimator.GetOutputPort("navigation_estimate"), estimate),
         Probe.of("estimator_status", estimator.GetOutputPort("estimator_status"), ESTIMATOR_STATUS),
         Probe.of("estimator_covariance", estimator.GetOutputPort("navigation_covariance_local"),
@@ -138,8 +135,8 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
     probes.append(Probe.of("plant.rotor_speed", plant.rotor_speed_port, plant.rotor_speed_layout))
     periods = [controller.guidance_period_s, reference.period_s, estimator.period_s, REACH_HORIZON_S,
                *(sensor.period_s for sensor in sensors.values())]
-    systems = {"plant": plant, "reference": reference, "controller": controller, "truth": truth,
-               "estimator": estimator, **sensors}
+    systems = {"plant": plant, "reference": reference, "controller": controller, "estimator": estimator,
+               **sensors}
     if wind is not None:
         probes.extend(wind_probes(wind))
         systems["wind"] = wind

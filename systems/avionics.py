@@ -115,12 +115,12 @@ def navigation_estimate(timestamp_s, position_world, velocity_world, acceleratio
 
     ``attitude`` is normalised and given the canonical sign ``w >= 0``; the matrix is
     ``R(q)``, the Euler angles its B321 (yaw, pitch, roll) decomposition ordered
-    (roll, pitch, yaw), and the world angular velocity ``R omega_body``.
+    (roll, pitch, yaw), and the world angular velocity ``R omega_body``. Any scalar type (float, AutoDiffXd).
     """
     q = quaternion.canonical(quaternion.normalize(attitude))
     R = quaternion.to_matrix(q)
     yaw, pitch, roll = rotations.euler.from_matrix(R, "B321")
-    w = np.asarray(angular_velocity_body, dtype=float)
+    w = np.asarray(angular_velocity_body)
     return NAVIGATION_ESTIMATE.pack(
         timestamp_s=timestamp_s, valid=1.0 if valid else 0.0, sequence=sequence,
         position_world=position_world, velocity_world=velocity_world, acceleration_world=acceleration_world,

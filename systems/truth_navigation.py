@@ -12,12 +12,11 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from geometry import checks
+from geometry import checks, quaternion
 
 from . import navigation_kernel
 from .avionics import NAVIGATION_ESTIMATE, SEQUENCE_INDEX, navigation_estimate
 from .rigid_body import SPECIFIC_FORCE, STANDARD_GRAVITY_M_S2, STATE
-from .sensor_models import unit_rotation
 
 
 def truth_navigation(t: float, truth, specific_force_body, gravity_m_s2: float = STANDARD_GRAVITY_M_S2,
@@ -26,16 +25,17 @@ def truth_navigation(t: float, truth, specific_force_body, gravity_m_s2: float =
 
     Position, world velocity ``R v_b``, kinematic acceleration ``R f_b + (0, 0,
     -g)``, the (normalised, ``w >= 0``) attitude with its matrix and B321 angles,
-    body and world angular velocity; ``valid = 1``.
+    body and world angular velocity; ``valid = 1``. Any scalar type (float, AutoDiffXd): the definition that
+    the compiled :func:`systems.navigation_kernel.truth_navigation` reproduces for floats.
     """
-    x = [float(c) for c in truth]
-    q, R = unit_rotation(x[6:10])
+    x = list(truth)
+    R = quaternion.to_matrix(quaternion.normalize(x[6:10]))
     u, v, w = x[3:6]
-    fx, fy, fz = (float(c) for c in specific_force_body)
+    fx, fy, fz = specific_force_body
     vel = [r[0] * u + r[1] * v + r[2] * w for r in R]
     acc = [r[0] * fx + r[1] * fy + r[2] * fz for r in R]
-    acc[2] -= gravity_m_s2
-    return navigation_estimate(t, x[0:3], vel, acc, q, x[10:13], valid=True, sequence=sequence)
+    acc[2] = acc[2] - gravity_m_s2
+    return navigation_estimate(t, x[0:3], vel, acc, x[6:10], x[10:13], valid=True, sequence=sequence)
 
 
 def truth_navigation_rows(times, states, specific_forces, gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> np.ndarray:

@@ -25,9 +25,10 @@ README_ESTIMATOR_TICK_S = {"truth": 0.01, "optical_flow": 0.01, "gps": 0.02}
 @pytest.mark.parametrize("name", NAMES)
 def test_every_mission_builds(name):
     built = flight.build(missions.mission("rdd2", name))
-    for subsystem in ("plant", "reference", "controller", "truth", "estimator", "imu"):
+    for subsystem in ("plant", "reference", "controller", "estimator", "imu"):
         assert built.diagram.HasSubsystemNamed(subsystem)
         assert built[subsystem].get_name() == subsystem
+    assert not built.diagram.HasSubsystemNamed("truth")  # the plant's navigation_truth port serves the truth
     aid = missions.mission("rdd2", name).navigation_source
     if aid != "truth":
         assert built.diagram.HasSubsystemNamed(aid)
@@ -114,14 +115,14 @@ def test_a_mission_file_raises_the_gps_noise_for_the_sensor_and_the_filter(tmp_p
 @pytest.mark.parametrize("name", ["truth", "eskf_gps_wind"])
 def test_the_truth_derived_after_the_run_is_the_truth_port(name):
     # Lean logging: the truth columns come from the logged plant state, rotor speeds and wind after the
-    # run; evaluated live on the TruthNavigation port (the same kernel) they must be the same numbers.
+    # run; evaluated live on the plant's navigation_truth port (the same kernels) they must be the same numbers.
     from diagrams.recording import Probe, output_times, record
     from systems.avionics import NAVIGATION_ESTIMATE
     from systems.simulation import make_simulator
 
     mission = flight.shortened(missions.mission("rdd2", name), 2.0)
     built = flight.build(mission)
-    live = Probe.of("live", built["truth"].navigation_estimate_port, NAVIGATION_ESTIMATE)
+    live = Probe.of("live", built["plant"].navigation_truth_port, NAVIGATION_ESTIMATE)
     columns, data = record(make_simulator(built.diagram, accuracy=flight.MISSION_ACCURACY),
                            list(built.probes) + [live], output_times(mission.duration_s, mission.output_step_s))
     derived = data[:, [columns.index(c) for c in NAVIGATION_ESTIMATE.columns("truth")]]

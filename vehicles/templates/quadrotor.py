@@ -33,9 +33,11 @@ from systems import contact as gear_contact
 from systems import contact_kernel
 from systems import rigid_body as rb
 from systems import rigid_body_kernel
-from systems.avionics import rotor_command_layout
+from systems import navigation_kernel
+from systems.avionics import NAVIGATION_ESTIMATE, rotor_command_layout
 from systems.layouts import Field, VectorLayout
 from systems.rigid_body import SPECIFIC_FORCE, STATE, STATE_SIZE, WORLD_VELOCITY, WRENCH
+from systems.truth_navigation import truth_navigation
 from systems.wind import WIND_WORLD
 
 from . import quadrotor_kernel
@@ -487,7 +489,8 @@ def QuadrotorPlant_(T):
             rotor_command ─▶│ QuadrotorPlant │ ──▶ specific_force_body
             wind_world ────▶│                │ ──▶ world_velocity
                             │                │ ──▶ contact_force_world
-                            └────────────────┘ ──▶ wrench
+                            │                │ ──▶ wrench
+                            └────────────────┘ ──▶ navigation_truth
 
         .. pydrake_system::
 
@@ -502,10 +505,11 @@ def QuadrotorPlant_(T):
             - world_velocity
             - contact_force_world
             - wrench
+            - navigation_truth
 
         Port attributes: ``rotor_command_port``, ``wind_world_port``, ``state_port``, ``rotor_speed_port``,
         ``specific_force_body_port``, ``world_velocity_port``, ``contact_force_world_port``,
-        ``wrench_port``.
+        ``wrench_port``, ``navigation_truth_port``.
 
         Input ``rotor_command`` (n, :func:`rotor_command_layout`): normalised,
         ``omega_cmd = max(omega_min, omega_max clip(u, 0, 1))``. Input ``wind_world``
@@ -526,8 +530,13 @@ def QuadrotorPlant_(T):
         ``rotor_speed`` (n, rad/s), ``specific_force_body`` (3, m/s^2, FLU: the
         non-gravity force over mass, about +g on z at rest on the legs),
         ``world_velocity`` (3, m/s, ENU), ``contact_force_world`` (3 per gear
-        point, N, ENU) and ``wrench`` (6, :data:`systems.rigid_body.WRENCH`: the
-        total non-gravity body force and moment that the rigid body integrates).
+        point, N, ENU), ``wrench`` (6, :data:`systems.rigid_body.WRENCH`: the
+        total non-gravity body force and moment that the rigid body integrates) and
+        ``navigation_truth`` (:data:`systems.avionics.NAVIGATION_ESTIMATE` at the context time, ``sequence`` 0:
+        the continuous truth record of :func:`systems.truth_navigation.truth_navigation` from ``state``,
+        ``specific_force_body`` and the plant's gravity, what
+        :class:`~systems.truth_navigation.TruthNavigation` with ``period_s=None`` gives on those two ports, in
+        one evaluation: what a truth-feedback controller reads every tick).
 
         Equations. The command gives ``omega_cmd,i = max(omega_min, omega_max
         clip(u_i, 0, 1))``; with ``e = omega_cmd - omega_m`` each motor follows the
@@ -601,6 +610,7 @@ def QuadrotorPlant_(T):
                 self._kernel = quadrotor_kernel.pack(params, AIRSPEED_REGULARISATION_M2_S2)
                 self._derivative = np.empty(STATE_SIZE + n)
                 self._specific_force = np.empty(3)
+                self._navigation = np.empty(NAVIGATION_ESTIMATE.size)
                 self._heights = self.DeclareCacheEntry(
                     "gear heights", ValueProducer(allocate=lambda: AbstractValue.Make(None),
                                                   calc=self._calc_heights), {self.xc_ticket()})
@@ -618,6 +628,8 @@ def QuadrotorPlant_(T):
             self.contact_force_world_port = self.contact_force_layout.declare_output(
                 self, self._calc_contact_force, "contact_force_world", with_wind)
             self.wrench_port = WRENCH.declare_output(self, self._calc_wrench, "wrench", with_wind)
+            self.navigation_truth_port = NAVIGATION_ESTIMATE.declare_output(
+                self, self._calc_navigation_truth, "navigation_truth", with_wind | {self.time_ticket()})
 
             self._events = None
             if self.contact_events:
@@ -695,6 +707,22 @@ def QuadrotorPlant_(T):
                 output.SetFromVector(out)
                 return
             output.SetFromVector(np.array([f * inv_m for f in self._loads.Eval(context).force_body]))
+
+        def _calc_navigation_truth(self, context, output):
+            g = self.params.gravity_m_s2
+            if T is float:
+                x = context.get_continuous_state_vector().CopyToVector()
+                scalars, rotor_moment, gear, _ = self._kernel
+                force, out = self._specific_force, self._navigation
+                quadrotor_kernel.specific_force(x, self._wind(context), scalars, rotor_moment, gear,
+                                                self.params._hot.inv_mass, force)
+                navigation_kernel.truth_navigation(context.get_time(), x, force, g, 0.0, out)
+                output.SetFromVector(out)
+                return
+            inv_m = self.params._hot.inv_mass
+            x = context.get_continuous_state_vector().CopyToVector()
+            force = [f * inv_m for f in self._loads.Eval(context).force_body]
+            output.SetFromVector(truth_navigation(context.get_time(), x[:STATE_SIZE], force, g))
 
         def specific_force_rows(self, states, rotor_speeds_rad_s, winds_world=None) -> np.ndarray:
             """The ``specific_force_body`` output (m/s^2, FLU) of each row, ``(N, 3)``, from rigid-body states

@@ -373,6 +373,39 @@ def test_autodiff_instantiation_gives_the_float_derivative():
     assert np.any(leg_heights(state((0.2, 0.1, 0.095), q=q)) < 0)
 
 
+def test_navigation_truth_is_the_truth_record_of_state_and_specific_force_for_float_and_autodiff():
+    # The one-evaluation truth port against the definition (systems.truth_navigation) applied to the plant's
+    # own state and specific_force_body outputs; the AutoDiffXd plant (generic path) gives the same values.
+    from systems.avionics import NAVIGATION_ESTIMATE
+    from systems.truth_navigation import truth_navigation
+
+    params = dataclasses.replace(RDD2, gravity_m_s2=9.5)  # the plant's own gravity enters the acceleration
+    plant = QuadrotorPlant(params)
+    ad = plant.ToAutoDiffXd()
+    q = axis_angle_quaternion([0.4, -0.2, 1.1])
+    for x, wind in ((state((0.2, 0.1, 0.095), v=(0.4, -0.3, -0.6), q=q, w=(0.5, 0.2, -0.4), rotors=W_HOVER), None),
+                    (state((1.0, -2.0, 3.0), v=(1.0, 2.0, -1.0), q=q, w=(0.1, 0.2, 0.3), rotors=W_HOVER),
+                     [3.0, -1.0, 0.5])):
+        ctx, actx = plant.CreateDefaultContext(), ad.CreateDefaultContext()
+        for c in (ctx, actx):
+            c.SetTime(2.5)
+            c.SetContinuousState(x)
+        if wind is not None:
+            plant.wind_world_port.FixValue(ctx, wind)
+            ad.wind_world_port.FixValue(actx, wind)
+        record = plant.navigation_truth_port.Eval(ctx)
+        expected = truth_navigation(2.5, plant.state_port.Eval(ctx), plant.specific_force_body_port.Eval(ctx), 9.5)
+        np.testing.assert_allclose(record, expected, rtol=1e-14, atol=1e-14)
+        np.testing.assert_allclose([v.value() for v in ad.navigation_truth_port.Eval(actx)], record,
+                                   rtol=1e-12, atol=1e-12)
+        fields = NAVIGATION_ESTIMATE.unpack(record)
+        assert fields.timestamp_s == 2.5 and fields.sequence == 0.0 and fields.valid == 1.0
+        R = quat_to_matrix(x[6:10] / np.linalg.norm(x[6:10]))
+        np.testing.assert_allclose(fields.velocity_world, R @ x[3:6], rtol=1e-14, atol=1e-14)  # independent
+        np.testing.assert_allclose(fields.acceleration_world,
+                                   R @ plant.specific_force_body_port.Eval(ctx) - [0, 0, 9.5], rtol=1e-13, atol=1e-13)
+
+
 def test_outputs_depend_on_state_only():
     plant = QuadrotorPlant(RDD2)
     for j in range(plant.num_output_ports()):
@@ -380,8 +413,9 @@ def test_outputs_depend_on_state_only():
     # So the plant closes a loop with a controller that reads its outputs.
     builder = DiagramBuilder()
     p = builder.AddSystem(plant)
-    assert [p.get_output_port(j).get_name() for j in range(6)] == [
-        "state", "rotor_speed", "specific_force_body", "world_velocity", "contact_force_world", "wrench"]
+    assert [p.get_output_port(j).get_name() for j in range(7)] == [
+        "state", "rotor_speed", "specific_force_body", "world_velocity", "contact_force_world", "wrench",
+        "navigation_truth"]
     assert p.GetOutputPort("contact_force_world").size() == 12
 
 
