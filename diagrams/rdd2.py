@@ -47,7 +47,7 @@ from vehicles.missions import MultirotorMission, plant_parameters
 from vehicles.templates import quadrotor
 
 from .mission_diagram import MissionDiagram
-from .recording import Derived, Probe, event_grid
+from .recording import Derived, Probe, StateProbe, event_grid
 from .wind import add_wind, wind_probes
 from .reference_source import WAYPOINT_MISSION_STATUS, WaypointReferenceSource
 
@@ -119,7 +119,7 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
 
     estimate = avionics.NAVIGATION_ESTIMATE
     probes = [
-        Probe.of("plant.state", plant.GetOutputPort("state"), rigid_body.STATE),
+        StateProbe.of("plant.state", plant, rigid_body.STATE),  # the state port's copy, without its calc
         _derived_truth(plant, wind is not None),
         Probe.of("estimator", estimator.GetOutputPort("navigation_estimate"), estimate),
         Probe.of("estimator_status", estimator.GetOutputPort("estimator_status"), ESTIMATOR_STATUS),
@@ -132,7 +132,8 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
     ]
     if mission.navigation_source != "truth":
         probes.append(Probe.of(aid, sensors[aid].GetOutputPort(layout.name), layout))
-    probes.append(Probe.of("plant.rotor_speed", plant.rotor_speed_port, plant.rotor_speed_layout))
+    probes.append(StateProbe.of("plant.rotor_speed", plant, plant.rotor_speed_layout, first=rigid_body.STATE_SIZE,
+                                scale=plant_params.max_rotor_speed_rad_s))  # the rotor_speed port's scaling
     periods = [controller.guidance_period_s, reference.period_s, estimator.period_s, REACH_HORIZON_S,
                *(sensor.period_s for sensor in sensors.values())]
     systems = {"plant": plant, "reference": reference, "controller": controller, "estimator": estimator,

@@ -18,6 +18,9 @@ there the context is set back to ``(t, x(t))``, which with the discrete state af
 zero-length steps. The last row is read after ``AdvancePendingEvents`` (the simulation ends at the last
 output time, post-event).
 
+A :class:`StateProbe` reads columns straight from a subsystem's continuous state (a plant's state and rotor
+speeds, say), without evaluating the Python output port that would copy them.
+
 Lean logging: a :class:`Derived` entry among the probes is not evaluated during the run; its
 columns are computed after it, row by row, from recorded columns (the truth navigation record
 from the logged plant state, rotor speeds and wind, say, instead of a per-row evaluation of the
@@ -48,6 +51,30 @@ class Probe:
         if port.size() != layout.size:
             raise ValueError(f"probe {prefix}: port {port.get_name()} has {port.size()} entries, layout {layout.name} {layout.size}")
         return cls(prefix, port, tuple(layout.columns(prefix)))
+
+
+@dataclass(frozen=True)
+class StateProbe:
+    """Columns read straight from a subsystem's continuous state, no port evaluated: ``prefix`` + the layout's
+    columns get ``x[first:first + size]`` (times ``scale`` when given, elementwise as a port's calc would).
+
+    A plant output that only copies (or scales) part of the continuous state is a Python calc evaluated per
+    row; read this way the row costs one state copy and gives the same numbers.
+    """
+
+    prefix: str
+    system: object
+    columns: tuple[str, ...]
+    first: int
+    scale: float | None = None
+
+    @classmethod
+    def of(cls, prefix: str, system, layout, first: int = 0, scale: float | None = None) -> "StateProbe":
+        n = system.num_continuous_states()
+        if not 0 <= first <= n - layout.size:
+            raise ValueError(f"state probe {prefix}: entries {first}..{first + layout.size - 1} of layout "
+                             f"{layout.name} lie outside the {n} continuous states of {system.get_name()}")
+        return cls(prefix, system, tuple(layout.columns(prefix)), first, scale)
 
 
 @dataclass(frozen=True)
@@ -91,6 +118,8 @@ def record(simulator, probes, times, progress=None, event_grid_s: float | None =
     ends = np.cumsum([1] + [len(p.columns) for p in probes]).tolist()
     slots = [(p.port, p.port.get_system().GetMyContextFromRoot(context), a, b)
              for p, a, b in zip(probes, ends[:-1], ends[1:]) if isinstance(p, Probe)]
+    slots += [(p, p.system.GetMyContextFromRoot(context), a, b)
+              for p, a, b in zip(probes, ends[:-1], ends[1:]) if isinstance(p, StateProbe)]
     grid = _grid_ticks(times, event_grid_s)  # output times as grid ticks: AdvanceTo lands exactly on the events
     mutable = simulator.get_mutable_context()
     every = max(1, len(times) // 100)
@@ -140,8 +169,12 @@ def event_grid(base_s: float, periods) -> float | None:
 
 
 def _read(row, slots) -> None:
-    for port, c, a, b in slots:
-        row[a:b] = port.Eval(c)
+    for source, c, a, b in slots:
+        if isinstance(source, StateProbe):
+            x = c.get_continuous_state_vector().CopyToVector()[source.first:source.first + b - a]
+            row[a:b] = x if source.scale is None else x * source.scale
+        else:
+            row[a:b] = source.Eval(c)
 
 
 def _grid_ticks(times, event_grid_s):

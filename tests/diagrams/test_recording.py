@@ -149,3 +149,35 @@ def test_mission_rows_on_their_event_grid_are_the_post_event_rows(vehicle, name,
         derivatives.append(simulator.get_integrator().get_num_derivative_evaluations())
     np.testing.assert_array_equal(tables[1], tables[0])
     assert derivatives[1] < derivatives[0]
+
+
+def test_state_probes_read_the_numbers_of_the_ports_that_copy_the_state():
+    # RDD2 records its plant state and rotor speeds straight from the continuous state: the same numbers as
+    # evaluating the plant's state and rotor_speed ports (Python calcs) at each row.
+    from diagrams import flight
+    from diagrams.recording import StateProbe
+    from systems.rigid_body import STATE
+    from vehicles import missions
+
+    mission = flight.shortened(missions.mission("rdd2", "eskf_gps"), 1.5)
+    built = flight.build(mission)
+    plant = built["plant"]
+    assert {type(p) for p in built.probes if p.columns[0].startswith("plant.")} == {StateProbe}
+    ports = [Probe.of("port.state", plant.state_port, STATE),
+             Probe.of("port.rotor_speed", plant.rotor_speed_port, plant.rotor_speed_layout)]
+    columns, data = record(make_simulator(built.diagram, accuracy=flight.MISSION_ACCURACY), list(built.probes) + ports,
+                           output_times(mission.duration_s, mission.output_step_s), event_grid_s=built.event_grid_s)
+    for name in ("state", "rotor_speed"):
+        mine = [c for c in columns if c.startswith(f"plant.{name}.")]
+        theirs = [c.replace("plant.", "port.", 1) for c in mine]
+        np.testing.assert_array_equal(data[:, [columns.index(c) for c in mine]],
+                                      data[:, [columns.index(c) for c in theirs]])
+    assert np.ptp(data[:, columns.index("plant.rotor_speed.rotor_speed.1")]) > 100.0  # the rotors spun up: a real comparison
+
+
+def test_a_state_probe_outside_the_state_is_refused():
+    from diagrams.recording import StateProbe
+
+    system = ClockAndCounter()
+    with pytest.raises(ValueError, match=r"state probe c: entries 1..2 of layout clock lie outside the 1 continuous"):
+        StateProbe.of("c", system, CLOCK, first=1)
