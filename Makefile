@@ -1,5 +1,6 @@
 # flight-diagrams developer entry points.
-#   make test     create .venv, install the project with its test extras, run the whole suite
+#   make test     create .venv, install the project with its test extras, run the whole suite (one pytest
+#                 worker per CPU: pytest-xdist)
 #   make qualify  the same set-up, then the main job: fly and qualify both vehicles (see README)
 #   make bench    the benchmarks in bench/
 #   make browser  best effort: Debian's chromium for the browser tests (they skip without it; never fails)
@@ -20,7 +21,7 @@ $(STAMP): pyproject.toml
 
 # pytest exits 5 when it collected no test: that is a failure here, not a pass.
 test: $(STAMP)
-	@$(PY) -m pytest -q; rc=$$?; \
+	@$(PY) -m pytest -q -n auto; rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; \
 	exit $$rc
 

@@ -24,6 +24,10 @@ CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic
                   "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 VIEWPORT = {"width": 1280, "height": 800}
 
+PAGE_TIMEOUT_MS = 120_000
+"""How long a page may take to draw (ms): a wait returns as soon as the page is ready; on a machine whose
+cores the rest of the suite shares (pytest -n), software WebGL can take tens of seconds."""
+
 
 def chromium_path() -> str | None:
     for candidate in (os.environ.get("FLIGHT_DIAGRAMS_CHROMIUM"), "/usr/bin/chromium", shutil.which("chromium"),
@@ -118,11 +122,11 @@ def test_playback_page_renders_the_scene(browser_context, tmp_path):
     assert cli.main(["playback", "rdd2/truth", "--trace", str(trace), "--out", str(page_path)]) == 0
     visit = Visit(browser_context, page_path)
     try:
-        visit.page.wait_for_selector("#meshcat-pane canvas", state="visible", timeout=30_000)
+        visit.page.wait_for_selector("#meshcat-pane canvas", state="visible", timeout=PAGE_TIMEOUT_MS)
         # the scene is built and the recording plays: the animator's clock runs
         visit.page.wait_for_function(
             "() => window.viewer && viewer.animator && viewer.animator.playing && viewer.animator.mixer.time > 0.5",
-            timeout=30_000)
+            timeout=PAGE_TIMEOUT_MS)
         names = visit.page.evaluate(
             "() => { const n = []; viewer.scene.traverse(o => n.push(o.name)); return n; }")
         for name in ("flight", "vehicle", "model", "rotor1", "trail", "reference", "waypoints", "ground"):
@@ -167,7 +171,7 @@ def test_qualification_report_renders(browser_context, tmp_path):
     try:
         visit.page.wait_for_function(
             "() => [...document.images].length > 0 && [...document.images].every(i => i.complete && i.naturalWidth > 0)",
-            timeout=15_000)
+            timeout=PAGE_TIMEOUT_MS)
         assert visit.page.locator("h1").inner_text() == "CUBS2 mission altitude"
         assert visit.page.locator("td.pass").count() == 1 and visit.page.locator("td.fail").count() == 1
         assert visit.page.locator("a[href='playback.html']").count() == 1
@@ -176,7 +180,7 @@ def test_qualification_report_renders(browser_context, tmp_path):
         assert visit.refused == [], f"the report fetched from the network: {visit.refused}"
         visit.page.click("a[href='playback.html']")  # the link leads to a working playback page
         visit.page.wait_for_function("() => window.viewer && viewer.animator && viewer.animator.mixer.time > 0.2",
-                                     timeout=30_000)
+                                     timeout=PAGE_TIMEOUT_MS)
         assert_not_blank(visit.screenshot(tmp_path / "report-playback.png"), "the linked playback page")
         assert visit.errors == [], visit.errors
         assert visit.refused == [], visit.refused
