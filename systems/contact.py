@@ -4,10 +4,20 @@ Pure functions give each point's height and world velocity from the rigid-body
 state, the spring-damper leg force law, and the body wrench of a set of world
 point forces. :class:`GroundContactEvents` declares, on any LeafSystem whose
 continuous state starts with the 13-entry rigid-body state, two witness
-functions per point: one for touchdown (height crossing from positive to
-non-positive) and one for lift-off. The integrator therefore localises every
+functions per point: one for touchdown (height crossing the ground from above)
+and one for lift-off (from below). The integrator therefore localises every
 crossing instead of stepping across the force discontinuity, and a discrete
-state counts the touchdowns and lift-offs of each point.
+state counts the touchdowns and lift-offs of each point and remembers its
+contact state.
+
+A lift-off counts once the point, having crossed the ground upwards (localised
+there), has risen :data:`LIFTOFF_CLEARANCE_M` above it; only then is its touchdown
+armed again (a hysteresis). A point that grazes the ground (its height tangent
+to it, within the integrator's error) would otherwise cross it back and forth at
+every step: landing in turbulence, one RDD2 leg did so 3,880 times in 0.5 s
+(173,000 integrator steps in 0.25 s). A dip back into the ground before the
+clearance is neither counted nor localised (the integrator's error control steps
+across it); the force law is not changed: it acts below the ground only.
 
 Frames: points in the FLU body frame (m); heights and forces in the ENU world
 frame (m, N); the returned wrench in the body frame. Everything except the
@@ -112,6 +122,12 @@ def _refresh_witnesses(context, state) -> EventStatus:
     return EventStatus.Succeeded()
 
 
+LIFTOFF_CLEARANCE_M = 1e-6
+"""How far above the ground a point leaving it must rise for its lift-off to count and its touchdown to be armed
+(m): 1 um. The grazing leg of the RDD2 wind landing stays within it (its 3,882 touchdowns become 18; CPU of that
+mission 22.1 -> 8.8 s), while the hops of the other missions' landings clear it (their stored touchdown counts
+stand; 10 um already merged some)."""
+
 REACH_HORIZON_S = 0.25
 """The longest integrator step the reach test covers (s): 50 missions' 5 ms steps; a simulation of contact
 events with a larger ``max_step_s`` must not give ``points_body`` (systems.simulation notes it)."""
@@ -124,23 +140,27 @@ class GroundContactEvents:
     """Touchdown and lift-off witness functions and counters for the contact points of a LeafSystem.
 
     Construct it inside the system's constructor (float systems only: events
-    with Python callbacks are float-only in Drake); return :meth:`active`
-    (or all of :attr:`witnesses`) from ``DoGetWitnessFunctions``. ``heights(context)``
-    must return the point heights (m). The counts live in a discrete state group of
-    ``2 n`` entries: touchdowns of each point, then lift-offs (:meth:`counts`). Declare
-    the same group in every scalar type with :meth:`declare_counters` so that scalar
-    conversion keeps the state layout.
+    with Python callbacks are float-only in Drake); return :meth:`active` from
+    ``DoGetWitnessFunctions``. ``heights(context)`` must return the point heights (m). The
+    counts live in a discrete state group of ``3 n`` entries: touchdowns of each point, then
+    lift-offs (:meth:`counts`), then each point's contact memory (1 from its touchdown to its
+    lift-off, else 0). Declare the same group in every scalar type with :meth:`declare_counters`
+    so that scalar conversion keeps the state layout.
 
-    :meth:`active` offers, of the ``2 n`` per-point witnesses, only those that can
-    trigger (a touchdown witness from a point above ground, a lift-off witness from
-    one below: Drake's own trigger rule); while every point is above ground, one
-    :attr:`first_touchdown` witness instead of ``n``: ``min_i h_i - ground``, continuous,
-    crossing zero exactly when the first point touches; and while every point is below
-    it (resting on the gear), one :attr:`first_liftoff` witness: ``max_i h_i - ground``,
-    crossing zero when the first point leaves. Their events count a touchdown (lift-off)
-    for the lowest (highest) point and for every other point already across the ground
-    (two points crossing within one localisation), so the counts are the per-point
-    witnesses' counts at a quarter of the witness evaluations in flight and at rest.
+    A point is *in contact* below the ground, and up to ``liftoff_clearance_m`` above it while
+    its memory is 1; otherwise it is free. Its touchdown witness ``h_i - ground`` (positive
+    then non-positive) counts a touchdown of a free point; its lift-off witness
+    ``h_i - ground - clearance`` (negative then non-negative) the lift-off of a point in
+    contact (module docstring: the hysteresis). A body that starts below the ground is in
+    contact. :meth:`active` offers, of the ``2 n`` per-point witnesses, the one of each
+    point's side; while every point is free, one :attr:`first_touchdown` witness instead
+    of ``n``: ``min_i h_i - ground``, continuous, crossing zero exactly when the first point
+    touches; and while every point is in contact (resting on the gear), one
+    :attr:`first_liftoff` witness: ``max_i h_i - ground - clearance``, crossing zero when
+    the first point leaves. Their events count a touchdown (lift-off) for the lowest
+    (highest) point and for every other point already across (two points crossing within
+    one localisation), so the counts are the per-point witnesses' counts at a quarter of
+    the witness evaluations in flight and at rest.
 
     Drake asks for the active witnesses only after an unrestricted update and at the start
     of each ``AdvanceTo``; the counters therefore declare a periodic unrestricted update every
@@ -156,32 +176,39 @@ class GroundContactEvents:
     """
 
     def __init__(self, system, names, heights, ground_z_m: float = 0.0, declare_events: bool = True,
-                 points_body=None):
+                 points_body=None, liftoff_clearance_m: float = LIFTOFF_CLEARANCE_M):
         self.names = tuple(names)
         self.group = self.declare_counters(system, len(self.names))
         self.witnesses = []
+        self.liftoff_witnesses = []
         self.first_touchdown = None
         self.first_liftoff = None
         self._heights = heights
         self._ground = float(ground_z_m)
+        self.liftoff_clearance_m = checks.nonnegative("liftoff_clearance_m", liftoff_clearance_m, "m")
         self._points = None if points_body is None else contact_points(points_body)
         if self._points is not None and self._points.shape[0] != len(self.names):
             raise ValueError(f"points_body must have one row per contact point ({len(self.names)}), "
                              f"got {self._points.shape[0]}")
         if not declare_events:
             return
-        n = len(self.names)
+        top = self._ground + self.liftoff_clearance_m
         for i, name in enumerate(self.names):
-            for kind, direction, slot in (
-                ("touchdown", WitnessFunctionDirection.kPositiveThenNonPositive, i),
-                ("lift-off", WitnessFunctionDirection.kNegativeThenNonNegative, n + i),
+            for kind, direction, touchdown in (
+                ("touchdown", WitnessFunctionDirection.kPositiveThenNonPositive, True),
+                ("leaving", WitnessFunctionDirection.kNegativeThenNonNegative, False),
             ):
-                event = UnrestrictedUpdateEvent(lambda context, e, state, slot=slot: self._count(state, slot))
+                event = UnrestrictedUpdateEvent(
+                    lambda context, e, state, i=i, touchdown=touchdown: self._cross(state, i, touchdown))
                 self.witnesses.append(
                     system.MakeWitnessFunction(
                         f"{name} {kind}", direction, lambda context, i=i: heights(context)[i] - ground_z_m, event
                     )
                 )
+            self.liftoff_witnesses.append(system.MakeWitnessFunction(
+                f"{name} lift-off", WitnessFunctionDirection.kNegativeThenNonNegative,
+                lambda context, i=i: heights(context)[i] - top,
+                UnrestrictedUpdateEvent(lambda context, e, state, i=i: self._lift_off(state, i))))
         if self._points is None:
             def lowest(context):
                 return min(heights(context)) - ground_z_m
@@ -207,49 +234,71 @@ class GroundContactEvents:
         system.DeclarePeriodicUnrestrictedUpdateEvent(REACH_HORIZON_S, 0.0, _refresh_witnesses)
 
     def active(self, context) -> list:
-        """The witnesses that can trigger from the context's state (class docstring)."""
+        """The witnesses that can trigger from the context's state and contact memory (class docstring)."""
         if not self.witnesses:
             return []
-        ground = self._ground
+        n = len(self.names)
+        memory = context.get_discrete_state(self.group).get_value()[2 * n:]
         if self._points is not None:
             phase = contact_kernel.contact_phase(context.get_continuous_state_vector().CopyToVector(), self._points,
-                                                 ground, REACH_HORIZON_S, REACH_ACCELERATION_M_S2)
+                                                 self._ground, self.liftoff_clearance_m, memory, REACH_HORIZON_S,
+                                                 REACH_ACCELERATION_M_S2)
             if phase != contact_kernel.MIXED:
                 return self._by_phase[phase]
-        heights = self._heights(context)
-        if min(heights) > ground:
+        heights, ground = self._heights(context), self._ground
+        states = [contact_kernel.resolved(m, h, ground, self.liftoff_clearance_m) for m, h in zip(memory, heights)]
+        if all(s == contact_kernel.FREE and h > ground for s, h in zip(states, heights)):
             return [self.first_touchdown]
-        if max(heights) < ground:
+        if all(s == contact_kernel.CONTACT for s in states):
             return [self.first_liftoff]
-        out = []
-        for i, h in enumerate(heights):
-            if h > ground:
-                out.append(self.witnesses[2 * i])
-            elif h < ground:
-                out.append(self.witnesses[2 * i + 1])
-        return out
+        offered = []
+        for i, (s, h) in enumerate(zip(states, heights)):
+            if s == contact_kernel.CONTACT:
+                offered.append(self.witnesses[2 * i + 1])
+            elif s == contact_kernel.LEAVING:
+                offered.append(self.liftoff_witnesses[i])
+            elif h > ground:
+                offered.append(self.witnesses[2 * i])
+        return offered
 
     def _count_first(self, context, state, touchdown: bool) -> None:
         """Count the crossing of the first point (lowest for a touchdown, highest for a lift-off) and of every
-        other point already across the ground; lift-offs are counted in the second half of the counters."""
+        other point already across the ground: the first-crossing witnesses are offered only while every point
+        is free (in contact)."""
         heights = self._heights(context)
-        ground = self._ground
-        n = len(heights)
-        first = (min if touchdown else max)(range(n), key=heights.__getitem__)
+        first = (min if touchdown else max)(range(len(heights)), key=heights.__getitem__)
         for i, h in enumerate(heights):
-            if i == first or (h <= ground if touchdown else h >= ground):
-                self._count(state, i if touchdown else n + i)
+            if i == first or (h <= self._ground if touchdown else h >= self._ground):
+                self._cross(state, i, touchdown)
 
     @staticmethod
     def declare_counters(system, n: int) -> int:
-        return system.DeclareDiscreteState(2 * n)
+        """The discrete group of ``3 n`` zeros: touchdowns, lift-offs and contact memory (free) of the ``n`` points."""
+        return system.DeclareDiscreteState(3 * n)
 
-    def _count(self, state, slot: int) -> None:
+    def _cross(self, state, i: int, touchdown: bool) -> None:
+        """Point ``i`` crossed the ground: a touchdown counts (it is in contact), an upward crossing leaves (or,
+        without a clearance, counts the lift-off)."""
+        if touchdown:
+            self._add(state, i, contact_kernel.CONTACT)
+        elif self.liftoff_clearance_m > 0.0:
+            state.get_mutable_discrete_state(self.group).SetAtIndex(2 * len(self.names) + i, contact_kernel.LEAVING)
+        else:
+            self._lift_off(state, i)
+
+    def _lift_off(self, state, i: int) -> None:
+        self._add(state, i, contact_kernel.FREE)
+
+    def _add(self, state, i: int, memory: int) -> None:
+        """Count a touchdown (``memory`` CONTACT) or a lift-off (FREE) of point ``i`` and set its memory."""
         counters = state.get_mutable_discrete_state(self.group)
+        n = len(self.names)
+        slot = i if memory == contact_kernel.CONTACT else n + i
         counters.SetAtIndex(slot, counters.GetAtIndex(slot) + 1.0)
+        counters.SetAtIndex(2 * n + i, float(memory))
 
     def counts(self, context) -> tuple[np.ndarray, np.ndarray]:
         """``(touchdowns, liftoffs)`` per point so far."""
         v = context.get_discrete_state(self.group).CopyToVector()
         n = len(self.names)
-        return v[:n].astype(int), v[n:].astype(int)
+        return v[:n].astype(int), v[n:2 * n].astype(int)

@@ -58,20 +58,45 @@ def extreme_height(x, points, highest):
 
 
 OUT_OF_REACH, ALL_ABOVE, ALL_BELOW, MIXED = 0, 1, 2, 3
-"""The phases :func:`contact_phase` returns: no point can reach the ground within the horizon; every point above
-the ground; every point below it; anything else (some points across, or one exactly on it)."""
+"""The phases :func:`contact_phase` returns: no point can reach the ground within the horizon; every point free
+and above the ground; every point in contact; anything else."""
+
+FREE, CONTACT, LEAVING = 0, 1, 2
+"""A point's contact memory (:class:`systems.contact.GroundContactEvents`): free (its touchdown armed), in contact
+(since its touchdown), leaving (it crossed the ground upwards; its lift-off counts once it has risen the clearance
+above the ground)."""
 
 
 @kernel()
-def contact_phase(x, points, ground_z, horizon_s, acceleration_m_s2):
+def resolved(memory, h, ground_z, clearance_m):
+    """The state of a point of ``memory`` at height ``h``: a free point below the ground is in contact (a start
+    or a reset there), a leaving one above the clearance free (a reset)."""
+    if memory == FREE:
+        return CONTACT if h < ground_z else FREE
+    if memory == LEAVING and h >= ground_z + clearance_m:
+        return FREE
+    return int(memory)
+
+
+@kernel((IN1, IN2, F8, F8, IN1, F8, F8))
+def contact_phase(x, points, ground_z, clearance_m, memory, horizon_s, acceleration_m_s2):
     """The phase (:data:`OUT_OF_REACH`, :data:`ALL_ABOVE`, :data:`ALL_BELOW` or :data:`MIXED`) of ``points``
-    against ``z = ground_z`` at the rigid-body state ``x`` (the reach test of :func:`out_of_reach` first)."""
+    against ``z = ground_z`` at the rigid-body state ``x`` with the points' ``memory`` (the reach test of
+    :func:`out_of_reach` first; then :func:`resolved`: all free and above the ground, all in contact, or mixed)."""
     if out_of_reach(x, points, ground_z, horizon_s, acceleration_m_s2):
         return OUT_OF_REACH
-    lowest = extreme_height(x, points, False)
-    if lowest > ground_z:
+    r20, r21, r22 = _vertical_row(x)
+    above = touching = 0
+    for i in range(points.shape[0]):
+        h = x[2] + r20 * points[i, 0] + r21 * points[i, 1] + r22 * points[i, 2]
+        state = resolved(memory[i], h, ground_z, clearance_m)
+        if state == CONTACT:
+            touching += 1
+        elif state == FREE and h > ground_z:
+            above += 1
+    if above == points.shape[0]:
         return ALL_ABOVE
-    if extreme_height(x, points, True) < ground_z:
+    if touching == points.shape[0]:
         return ALL_BELOW
     return MIXED
 

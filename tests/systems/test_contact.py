@@ -1,6 +1,8 @@
 """Ground contact: point kinematics and wrench against numpy, the leg force law, and the
 touchdown/lift-off witness events on a bouncing body (counts and localisation)."""
 
+import math
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
@@ -40,24 +42,31 @@ def test_compiled_point_heights_are_the_generic_heights():
         assert contact_kernel.extreme_height(x, points, True) == pytest.approx(max(h), rel=1e-12, abs=1e-12)
 
 
-def test_contact_phase_classifies_by_the_generic_heights():
+def test_contact_phase_classifies_by_the_generic_heights_and_the_memory():
+    # in contact: below the ground, or within the clearance above it with memory 1 (the hysteresis band)
     rng = np.random.default_rng(5)
-    H, A = contact.REACH_HORIZON_S, contact.REACH_ACCELERATION_M_S2
-    seen = set()
-    for _ in range(400):
+    H, A, clearance = contact.REACH_HORIZON_S, contact.REACH_ACCELERATION_M_S2, 0.05
+    seen, banded = set(), 0
+    for _ in range(600):
         x = rb.initial_state(position_world=(0.0, 0.0, rng.uniform(-0.3, 2.5)), velocity_body=rng.normal(0, 1, 3),
                              attitude=quaternion.exp(rng.normal(scale=0.3, size=3)))
+        memory = rng.integers(0, 3, size=4).astype(float)  # free, contact, leaving
         h, _ = contact.point_kinematics(quaternion.to_matrix(x[6:10]), x[0:3], (0.0,) * 3, (0.0,) * 3, LEGS)
+        # free below the ground is in contact; leaving above the clearance is free; otherwise the memory
+        states = [(1 if hi < 0.0 else 0) if m == 0 else (0 if m == 2 and hi >= clearance else m)
+                  for hi, m in zip(h, memory)]
+        banded += any(0.0 <= hi < clearance and m == 2 for hi, m in zip(h, memory))
         if contact_kernel.out_of_reach(x, LEGS, 0.0, H, A):
             want = contact_kernel.OUT_OF_REACH
-        elif min(h) > 0.0:
+        elif all(s == 0 and hi > 0.0 for s, hi in zip(states, h)):
             want = contact_kernel.ALL_ABOVE
-        elif max(h) < 0.0:
+        elif all(s == 1 for s in states):
             want = contact_kernel.ALL_BELOW
         else:
             want = contact_kernel.MIXED
-        assert contact_kernel.contact_phase(x, LEGS, 0.0, H, A) == want
+        assert contact_kernel.contact_phase(x, LEGS, 0.0, clearance, memory, H, A) == want
         seen.add(want)
+    assert banded > 10  # the band was exercised
     assert seen == {contact_kernel.OUT_OF_REACH, contact_kernel.ALL_ABOVE, contact_kernel.ALL_BELOW,
                     contact_kernel.MIXED}
 
@@ -72,7 +81,8 @@ def test_leg_force_law_never_pulls():
 
 
 class BouncingBody(LeafSystem):
-    """A rigid body on four legs: the leg law plus the events, the smallest user of the module."""
+    """A rigid body on four legs: the leg law plus the events, the smallest user of the module (no lift-off
+    clearance: the lean witnesses must then count what all 2 n per-leg witnesses count)."""
 
     def __init__(self, params, contact_params, z0, active=False, x0=None):
         super().__init__()
@@ -80,7 +90,7 @@ class BouncingBody(LeafSystem):
         x0 = rb.initial_state(position_world=(0, 0, z0)) if x0 is None else x0
         self.DeclareContinuousState(BasicVector(list(x0)), 3, 3, 7)
         self.events = contact.GroundContactEvents(self, [f"leg{i}" for i in range(4)], self.heights,
-                                                  points_body=LEGS if active else None)
+                                                  points_body=LEGS if active else None, liftoff_clearance_m=0.0)
         self.active = active
 
     def heights(self, context):
@@ -210,3 +220,55 @@ def test_bad_points_and_parameters():
         contact.LegContactParameters(0.0, 1.0, 1.0)
     with pytest.raises(ValueError, match=r"normal_damping_n_s_m must be >= 0 N s/m, got -1\.0"):
         contact.LegContactParameters(1.0, -1.0, 1.0)
+
+
+class SinePoint(LeafSystem):
+    """One contact point whose height is the continuous state h(t) = a sin(w t): a point grazing the ground."""
+
+    def __init__(self, amplitude, omega, clearance):
+        super().__init__()
+        self.amplitude, self.omega = amplitude, omega
+        self.DeclareContinuousState(1)
+        self.events = contact.GroundContactEvents(self, ["p"], lambda c: [c.get_continuous_state_vector()[0]],
+                                                  liftoff_clearance_m=clearance)
+        self.liftoff_times = []
+
+    def DoGetWitnessFunctions(self, context):
+        return self.events.active(context)
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        t = context.get_time()
+        derivatives.get_mutable_vector().SetAtIndex(0, self.amplitude * self.omega * math.cos(self.omega * t))
+
+
+def fly_sine(amplitude, clearance, periods=10):
+    system = SinePoint(amplitude, 2 * math.pi, clearance)
+    simulator = Simulator(system)
+    context = simulator.get_mutable_context()
+    context.SetAccuracy(1e-10)
+    simulator.get_mutable_integrator().set_maximum_step_size(1e-3)
+    lift = []
+    simulator.set_monitor(lambda c: lift.append((c.get_time(), system.events.counts(c)[1][0])))
+    simulator.AdvanceTo(periods + 0.25)  # ends at a crest
+    return system.events.counts(context), lift
+
+
+@pytest.mark.parametrize("clearance", [1e-3, 1e-5])
+def test_a_point_grazing_within_the_clearance_touches_down_once_and_never_lifts_off(clearance):
+    # h = a sin(2 pi t), a below the clearance: it crosses the ground twice a period, but it never rises the
+    # clearance above it, so after its touchdown (t = 1/2) it stays in contact (the hysteresis); with no
+    # clearance every crossing counts.
+    (touchdowns, liftoffs), _ = fly_sine(0.5 * clearance, clearance)
+    assert (touchdowns.tolist(), liftoffs.tolist()) == ([1], [0])
+    (touchdowns, liftoffs), _ = fly_sine(0.5 * clearance, 0.0)
+    assert (touchdowns.tolist(), liftoffs.tolist()) == ([10], [10])  # down at t = k + 1/2, up at t = k + 1
+
+
+def test_a_lift_off_counts_when_the_point_rises_the_clearance_above_the_ground():
+    # a = 2 d: the lift-off counts where a sin(2 pi t) = d, at t = k + 1/12 (sin = 1/2), once per period
+    clearance = 1e-3
+    (touchdowns, liftoffs), lift = fly_sine(2 * clearance, clearance)
+    assert (touchdowns.tolist(), liftoffs.tolist()) == ([10], [10])
+    # the step that localises a crossing ends at it; the count changes in the event handled after it
+    times = [t for (t, m), (_, n) in zip(lift[:-1], lift[1:]) if n > m]
+    np.testing.assert_allclose(times, np.arange(1, 11) + 1.0 / 12.0, atol=1e-6)
