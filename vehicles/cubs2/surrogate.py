@@ -53,6 +53,7 @@ from systems import rigid_body as rb
 from systems.layouts import Field, VectorLayout
 from vehicles.templates.fixed_wing import CONTROLS
 
+from . import surrogate_kernel
 from .outer_loop import PILOT_COMMAND
 
 AIRSPEED_EPS_M_S = 1e-6
@@ -234,12 +235,16 @@ class OnboardStabilizerSurrogate(LeafSystem):
         self._controls_index = self.DeclareDiscreteState(BasicVector(np.zeros(CONTROLS.size)))
         self._attitude_command_index = self.DeclareDiscreteState(BasicVector(np.zeros(ATTITUDE_COMMAND.size)))
         self.DeclarePeriodicDiscreteUpdateEvent(params.sample_period_s, 0.0, self._update)
+        self._packed = surrogate_kernel.pack(self.params, AIRSPEED_EPS_M_S)
+        self._sample = np.empty(CONTROLS.size + ATTITUDE_COMMAND.size)
         self.controls_port = self.DeclareStateOutputPort("controls", self._controls_index)
         self.attitude_command_port = self.DeclareStateOutputPort("attitude_command", self._attitude_command_index)
 
     def _update(self, context, discrete_state):
+        # vehicle_signals and surrogate_law compiled into one call (surrogate_kernel, tested against them)
         armed = self.armed_port.Eval(context)[0] if self.armed_port.HasValue(context) else 1.0
-        gyro, up, airspeed = vehicle_signals(self.vehicle_state_port.Eval(context))
-        out = surrogate_law(self.params, self.pilot_command_port.Eval(context).tolist(), armed, gyro, up, airspeed)
-        discrete_state.set_value(self._controls_index, np.array(out.controls))
-        discrete_state.set_value(self._attitude_command_index, np.array([out.roll_setpoint, out.pitch_setpoint]))
+        out = self._sample
+        surrogate_kernel.hold_sample(self.vehicle_state_port.Eval(context), self.pilot_command_port.Eval(context),
+                                     armed, self._packed, out)
+        discrete_state.set_value(self._controls_index, out[:CONTROLS.size])
+        discrete_state.set_value(self._attitude_command_index, out[CONTROLS.size:])
