@@ -281,7 +281,8 @@ class MissionLogic(LeafSystem):
                                                   self.command_port.Eval(context))))
 
     def _calc_armed(self, context, output):
-        output.SetAtIndex(0, armed_level(self.params, self._memory_cache.Eval(context).landing, self._z(context)))
+        landing = self._memory_cache.Eval(context).landing  # z matters only once landing: not read before
+        output.SetAtIndex(0, armed_level(self.params, landing, self._z(context)) if landing else 1.0)
 
     def _calc_status(self, context, output):
         memory, z = self._memory_cache.Eval(context), self._z(context)

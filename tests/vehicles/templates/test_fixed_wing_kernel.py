@@ -57,3 +57,31 @@ def test_derivative_kernel_reproduces_the_generic_vector_field():
         want = rb.state_derivative(x, force, moment, params.mass.rigid_body)
         kernel.derivative(x, u, wind, packed, out)
         np.testing.assert_allclose(out, want, rtol=1e-12, atol=1e-12 * max(1.0, float(np.max(np.abs(want)))))
+
+
+def test_output_kernels_reproduce_the_generic_specific_force_and_air_data():
+    """``specific_force`` (F_b/m of the generic wrench) and ``air_data`` (generic air data of the air-relative
+    velocity and the generic deflections), airborne and on the gear, in still air and wind, past every clip."""
+    from vehicles.templates.fixed_wing import aerodynamics
+
+    params = cubs2.CUBS2
+    packed = kernel.pack_derivative(params)
+    rng = np.random.default_rng(5)
+    force_out, air_out = np.empty(3), np.empty(7)
+    for k in range(300):
+        q = rng.normal(size=4) * 0.1 + np.array([1.0, 0.0, 0.0, 0.0])
+        q /= np.linalg.norm(q)
+        z = rng.uniform(-0.02, 0.15) if k % 2 else rng.uniform(1.0, 10.0)
+        x = np.concatenate([rng.normal(size=2), [z], rng.uniform(0.2, 8.0) * rng.normal(size=3), q,
+                            rng.normal(size=3)])
+        u = rng.uniform(-1.3, 1.3, size=4)
+        wind = np.zeros(3) if k % 3 == 0 else rng.normal(size=3) * 2.0
+        force, *_ = dynamics._wrench(x.tolist(), u.tolist(), params, wind.tolist())
+        kernel.specific_force(x, u, wind, packed, force_out)
+        want = np.array(force) / params.mass.mass_kg
+        np.testing.assert_allclose(force_out, want, rtol=1e-12, atol=1e-12 * max(1.0, float(np.max(np.abs(want)))))
+        wb = dynamics.wind_body(x.tolist(), wind.tolist())
+        vt, alpha, beta, *_ = aerodynamics._air_data(x[3] - wb[0], x[4] - wb[1], x[5] - wb[2], params)
+        want = np.array([vt, alpha, beta, *aerodynamics._deflections(*u.tolist(), params)])
+        kernel.air_data(x, u, wind, packed, air_out)
+        np.testing.assert_allclose(air_out, want, rtol=1e-12, atol=1e-12)

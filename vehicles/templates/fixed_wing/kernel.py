@@ -38,26 +38,39 @@ def _clip(x, lo, hi):
     return lo if x < lo else (hi if x > hi else x)
 
 
-@kernel((IN1, IN1, IN1, IN1, IN1, IN1, IN2, IN1, OUT1, OUT1))
-def wrench(x, controls, wind, aero, limits, gear, points, gains, force, moment):
-    """The total non-gravity body force and moment (FLU, N and N m) at state ``x`` under ``controls`` in the
-    ENU ``wind`` (3, m/s): the aerodynamics see the air-relative body velocity ``v_b - R^T wind``."""
-    ma, me, mr, thrust_max = limits[0], limits[1], limits[2], limits[3]
-    da = _clip(ma * controls[0], -ma, ma)
-    de = _clip(me * controls[1], -me, me)
-    dr = _clip(-mr * controls[2], -mr, mr)
-    thr = _clip(controls[3], 0.0, 1.0)
+@kernel()
+def _deflections(controls, limits):
+    """``(delta_a, delta_e, delta_r, throttle)`` of :func:`~vehicles.templates.fixed_wing.aerodynamics.control_deflections`."""
+    ma, me, mr = limits[0], limits[1], limits[2]
+    return (_clip(ma * controls[0], -ma, ma), _clip(me * controls[1], -me, me), _clip(-mr * controls[2], -mr, mr),
+            _clip(controls[3], 0.0, 1.0))
 
-    u, v, w, p, q, r = x[3], x[4], x[5], x[10], x[11], x[12]
-    rho, S, b, c, iw, eps = aero[0], aero[1], aero[2], aero[3], aero[4], aero[32]
-    R = rigid_body_kernel.rotation(x)
-    ua = u - (R[0, 0] * wind[0] + R[1, 0] * wind[1] + R[2, 0] * wind[2])
-    va = v - (R[0, 1] * wind[0] + R[1, 1] * wind[1] + R[2, 1] * wind[2])
-    wa = w - (R[0, 2] * wind[0] + R[1, 2] * wind[1] + R[2, 2] * wind[2])
+
+@kernel()
+def _air_data(x, wind, aero, R):
+    """``(Vt, alpha, beta, U, V, W)`` of the air-relative body velocity ``v_b - R^T wind`` (FRD ``U, V, W``)."""
+    ua = x[3] - (R[0, 0] * wind[0] + R[1, 0] * wind[1] + R[2, 0] * wind[2])
+    va = x[4] - (R[0, 1] * wind[0] + R[1, 1] * wind[1] + R[2, 1] * wind[2])
+    wa = x[5] - (R[0, 2] * wind[0] + R[1, 2] * wind[1] + R[2, 2] * wind[2])
+    iw, eps = aero[4], aero[32]
     U, V, W = ua, -va, -wa
     vt = math.sqrt(U * U + V * V + W * W) + eps
     alpha = math.atan2(W, U) + iw
     beta = math.atan2(V, math.sqrt(U * U + W * W) + eps)
+    return vt, alpha, beta, U, V, W
+
+
+@kernel((IN1, IN1, IN1, IN1, IN1, IN1, IN2, IN1, OUT1, OUT1))
+def wrench(x, controls, wind, aero, limits, gear, points, gains, force, moment):
+    """The total non-gravity body force and moment (FLU, N and N m) at state ``x`` under ``controls`` in the
+    ENU ``wind`` (3, m/s): the aerodynamics see the air-relative body velocity ``v_b - R^T wind``."""
+    mr, thrust_max = limits[2], limits[3]
+    da, de, dr, thr = _deflections(controls, limits)
+
+    u, v, w, p, q, r = x[3], x[4], x[5], x[10], x[11], x[12]
+    rho, S, b, c, eps = aero[0], aero[1], aero[2], aero[3], aero[32]
+    R = rigid_body_kernel.rotation(x)
+    vt, alpha, beta, U, V, W = _air_data(x, wind, aero, R)
     P, Q, Rr = p, -q, -r
 
     CL0, CLa, CD0, k_ind, CD0_fp, CY_fp, Cm0, Cma, Cmq, Cmde = (aero[5], aero[6], aero[7], aero[8], aero[9],
@@ -174,3 +187,27 @@ def derivative(x, controls, wind, packed, out):
     force, moment = np.empty(3), np.empty(3)
     wrench(x, controls, wind, packed[:a], packed[a:b], packed[b:g], points, packed[g:n], force, moment)
     rigid_body_kernel.derivative(x, force, moment, packed[n:_POINTS], rigid_body_kernel.rotation(x), out)
+
+
+@kernel((IN1, IN1, IN1, IN1, OUT1))
+def specific_force(x, controls, wind, packed, out):
+    """The specific force ``F_b / m`` (FLU, m/s^2) of :func:`wrench` into ``out`` (the plant's ``specific_force_body``),
+    with the parameters of :func:`pack_derivative`."""
+    a = _AERO
+    b = a + _LIMITS
+    g = b + _GEAR
+    n = g + _GAINS
+    force, moment = np.empty(3), np.empty(3)
+    wrench(x, controls, wind, packed[:a], packed[a:b], packed[b:g], packed[_POINTS:].reshape((-1, 3)), packed[g:n],
+           force, moment)
+    inv_m = packed[g + 2]
+    out[0], out[1], out[2] = force[0] * inv_m, force[1] * inv_m, force[2] * inv_m
+
+
+@kernel((IN1, IN1, IN1, IN1, OUT1))
+def air_data(x, controls, wind, packed, out):
+    """The plant's ``air_data`` into ``out``: airspeed, alpha (incl. incidence), beta, the three deflections and the
+    clipped throttle (:func:`_air_data`, :func:`_deflections`), with the parameters of :func:`pack_derivative`."""
+    vt, alpha, beta, _, _, _ = _air_data(x, wind, packed[:_AERO], rigid_body_kernel.rotation(x))
+    da, de, dr, thr = _deflections(controls, packed[_AERO:_AERO + _LIMITS])
+    out[0], out[1], out[2], out[3], out[4], out[5], out[6] = vt, alpha, beta, da, de, dr, thr

@@ -116,10 +116,9 @@ def FixedWingPlant_(T):
             LeafSystem_[T].__init__(self, converter)
             self.params = check_parameters(params)
             if T is float:
-                self._kernel = kernel.pack(self.params)
                 self._packed = kernel.pack_derivative(self.params)
                 self._derivative = np.empty(rb.STATE_SIZE)
-                self._force, self._moment = np.empty(3), np.empty(3)
+                self._force, self._air = np.empty(3), np.empty(AIR_DATA.size)
             if x0 is None:
                 x0 = rb.initial_state()
             x = vector(x0, rb.STATE_SIZE, "x0")
@@ -210,6 +209,11 @@ def FixedWingPlant_(T):
 
         # -- outputs --
         def _calc_air_data(self, context, output):
+            if T is float:  # the compiled air data (the same arithmetic as the generic path)
+                kernel.air_data(context.get_continuous_state_vector().get_value(), self.controls_port.Eval(context),
+                                self._wind(context), self._packed, self._air)
+                output.SetFromVector(self._air)
+                return
             s = context.get_continuous_state_vector().CopyToVector().tolist()
             c = self.controls_port.Eval(context).tolist()
             wb = wind_body(s, self._wind_list(context))
@@ -218,12 +222,12 @@ def FixedWingPlant_(T):
             output.SetFromVector(np.array([vt, alpha, beta, da, de, dr, thr]))
 
         def _calc_specific_force(self, context, output):
-            inv_m = self.params._gains[2]
             if T is float:  # the compiled wrench (the same arithmetic as the generic path)
-                kernel.wrench(context.get_continuous_state_vector().get_value(), self.controls_port.Eval(context),
-                              self._wind(context), *self._kernel, self._force, self._moment)
-                output.SetFromVector(self._force * inv_m)
+                kernel.specific_force(context.get_continuous_state_vector().get_value(),
+                                      self.controls_port.Eval(context), self._wind(context), self._packed, self._force)
+                output.SetFromVector(self._force)
                 return
+            inv_m = self.params._gains[2]
             _, (force, *_) = self._evaluate(context)
             output.SetFromVector(np.array([force[0] * inv_m, force[1] * inv_m, force[2] * inv_m]))
 
