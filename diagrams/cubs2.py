@@ -3,9 +3,8 @@
 :func:`build` turns a :class:`vehicles.missions.FixedWingMission` (CUBS2's: one of the five scenarios of
 cubs2.md §9, shipped in ``vehicles/cubs2/missions/``) into a Drake Diagram with named subsystems::
 
-    plant.state ──────────────────▶ navigation.truth, surrogate.vehicle_state, mission_logic.vehicle_state
-    plant.specific_force_body ────▶ navigation.specific_force_body
-    navigation.navigation_estimate ▶ outer_loop.navigation_estimate
+    plant.state ──────────────────▶ surrogate.vehicle_state, mission_logic.vehicle_state
+    plant.navigation_truth ───────▶ outer_loop.navigation_estimate
     outer_loop.command ───────────▶ mission_logic.command       (no mission_logic: ▶ surrogate.pilot_command)
     outer_loop.status ────────────▶ mission_logic.outer_loop_status
     mission_logic.pilot_command ──▶ surrogate.pilot_command
@@ -15,10 +14,11 @@ cubs2.md §9, shipped in ``vehicles/cubs2/missions/``) into a Drake Diagram with
 * ``plant``: :class:`vehicles.templates.fixed_wing.FixedWingPlant` with
   :data:`vehicles.cubs2.params.CUBS2` (gear on), started at the mission's initial position, body
   velocity and attitude (body rates zero).
-* ``navigation``: :class:`systems.truth_navigation.TruthNavigation` with ``period_s=None``: the plant
-  truth as a :data:`~systems.avionics.NAVIGATION_ESTIMATE`, computed at the instant it is read
-  (the reference's outer loop samples the continuous plant outputs at its tick), with the plant's
-  gravity 9.81 m/s^2.
+* the navigation input: the plant's ``navigation_truth`` port, the plant truth as a
+  :data:`~systems.avionics.NAVIGATION_ESTIMATE` computed at the instant it is read (the reference's outer
+  loop samples the continuous plant outputs at its tick), with the plant's gravity 9.81 m/s^2: the record of
+  :class:`systems.truth_navigation.TruthNavigation` with ``period_s=None`` on the plant's ``state`` and
+  ``specific_force_body``, in one evaluation.
 * ``outer_loop``: :class:`vehicles.cubs2.outer_loop.OuterLoop` (50 Hz, first tick at t = 0,
   with the takeoff phase) on a :class:`~controllers.fixed_wing.guidance.RouteParameters` made of the
   mission's waypoints, cruise speed and switching distance (the other gains at their defaults);
@@ -45,7 +45,10 @@ Exported diagram outputs: ``state`` (plant), ``controls`` (surrogate), ``stick_c
 ``outer_loop_status``. :func:`build` returns a :class:`~diagrams.mission_diagram.MissionDiagram`
 (the outer loop's parameters in ``settings["outer_loop"]``); :func:`diagrams.flight.fly`
 simulates it on the mission's output grid and records every probe, named
-``<system>.<port>.<field>.<label>``.
+``<system>.<port>.<field>.<label>``. Lean logging: the ``navigation.navigation_estimate`` columns (the
+truth record the outer loop reads) and ``plant.air_data`` are derived after the run from the logged plant
+state, the surrogate's controls and (with wind) ``wind.wind_world``, by the plant's compiled row helpers
+(:class:`diagrams.recording.Derived`: the same arithmetic as the ports, so the same table).
 
 Cost (this machine, one core, recording included; ``bench/missions.py --worker . cubs2 NAME``): the
 mission at about 14-16x real time and the pattern at about 13-15x (the best of three runs on a shared
@@ -69,7 +72,8 @@ from controllers.fixed_wing import guidance as gd
 from systems import rigid_body as rb
 from systems.contact import REACH_HORIZON_S
 from systems.avionics import NAVIGATION_ESTIMATE
-from systems.truth_navigation import TruthNavigation
+from systems.truth_navigation import truth_navigation_rows
+from systems.wind import WIND_WORLD
 from vehicles.cubs2 import gains
 from vehicles.cubs2 import outer_loop as ol
 from vehicles.cubs2.mission_logic import LAP_MISSION_STATUS, MissionLogic, MissionLogicParameters
@@ -78,7 +82,7 @@ from vehicles.missions import FixedWingMission
 from vehicles.templates.fixed_wing import AIR_DATA, CONTROLS, FixedWingPlant
 
 from .mission_diagram import MissionDiagram
-from .recording import Probe, event_grid
+from .recording import Derived, Probe, event_grid
 from .wind import add_wind, wind_probes
 
 
@@ -103,6 +107,30 @@ def mission_logic_parameters(mission: FixedWingMission, period_s: float) -> Miss
     return None
 
 
+def _derived(plant, windy: bool) -> tuple:
+    """The ``plant.air_data`` and ``navigation.navigation_estimate`` columns derived after the run (lean logging):
+    the plant's outputs of the logged state, controls and (``windy``) wind, with the ports' compiled arithmetic."""
+    state = tuple(rb.STATE.columns("plant.state"))
+    controls = tuple(CONTROLS.columns("surrogate.controls"))
+    wind = tuple(WIND_WORLD.columns("wind.wind_world")) if windy else ()
+    n, m = len(state), len(controls)
+
+    def inputs(block):
+        return block[:, :n], block[:, n:n + m], (block[:, n + m:] if windy else None)
+
+    def air_data(block):
+        return plant.air_data_rows(*inputs(block))
+
+    def navigation(block):
+        states, u, winds = inputs(block[:, 1:])
+        forces = plant.specific_force_rows(states, u, winds)
+        return truth_navigation_rows(block[:, 0], states, forces, plant.params.mass.gravity_m_s2)
+
+    return (Derived.of("plant.air_data", AIR_DATA, state + controls + wind, air_data),
+            Derived.of("navigation.navigation_estimate", NAVIGATION_ESTIMATE, ("time_s",) + state + controls + wind,
+                       navigation))
+
+
 def build(mission: FixedWingMission, vehicle, noise: bool = True, seed: int | None = None) -> MissionDiagram:
     """The closed-loop scenario diagram of ``mission`` flown by ``vehicle`` (module docstring).
 
@@ -115,13 +143,9 @@ def build(mission: FixedWingMission, vehicle, noise: bool = True, seed: int | No
     x0 = initial_state(mission)
     builder = DiagramBuilder()
     plant = builder.AddNamedSystem("plant", FixedWingPlant(vehicle.parameters, x0))
-    navigation = builder.AddNamedSystem(
-        "navigation", TruthNavigation(period_s=None, gravity_m_s2=vehicle.parameters.mass.gravity_m_s2))
     loop = builder.AddNamedSystem("outer_loop", ol.OuterLoop(params))
     surrogate = builder.AddNamedSystem("surrogate", OnboardStabilizerSurrogate())
-    builder.Connect(plant.state_port, navigation.state_port)
-    builder.Connect(plant.specific_force_body_port, navigation.specific_force_body_port)
-    builder.Connect(navigation.navigation_estimate_port, loop.navigation_estimate_port)
+    builder.Connect(plant.navigation_truth_port, loop.navigation_estimate_port)
     builder.Connect(plant.state_port, surrogate.vehicle_state_port)
     builder.Connect(surrogate.controls_port, plant.controls_port)
 
@@ -146,10 +170,11 @@ def build(mission: FixedWingMission, vehicle, noise: bool = True, seed: int | No
     diagram = builder.Build()
     diagram.set_name(f"{vehicle.name}_{mission.name}")
 
+    air_data, navigation = _derived(plant, wind is not None)
     probes = [
         Probe.of("plant.state", plant.state_port, rb.STATE),
-        Probe.of("plant.air_data", plant.air_data_port, AIR_DATA),
-        Probe.of("navigation.navigation_estimate", navigation.navigation_estimate_port, NAVIGATION_ESTIMATE),
+        air_data,
+        navigation,
         Probe.of("outer_loop.command", loop.command_port, ol.PILOT_COMMAND),
         Probe.of("outer_loop.setpoints", loop.setpoints_port, ol.SETPOINTS),
         Probe.of("outer_loop.tecs_commands", loop.tecs_commands_port, ol.TECS_COMMANDS),
@@ -161,7 +186,7 @@ def build(mission: FixedWingMission, vehicle, noise: bool = True, seed: int | No
     ]
     if logic is not None:
         probes.append(Probe.of("mission_logic.mission_status", logic.mission_status_port, LAP_MISSION_STATUS))
-    systems = {"plant": plant, "navigation": navigation, "outer_loop": loop, "surrogate": surrogate}
+    systems = {"plant": plant, "outer_loop": loop, "surrogate": surrogate}
     if logic is not None:
         systems["mission_logic"] = logic
     if wind is not None:

@@ -65,7 +65,7 @@ def test_every_scenario_diagram_builds_with_named_subsystems(name):
     m = MISSIONS[name]
     built = flight.build(m)
     names = {s.get_name() for s in built.diagram.GetSystems()}
-    expected = {"plant", "navigation", "outer_loop", "surrogate"}
+    expected = {"plant", "outer_loop", "surrogate"}
     if m.logic != "none":
         expected.add("mission_logic")
         assert built["mission_logic"].params.kind == m.logic
@@ -93,6 +93,32 @@ def test_every_scenario_diagram_builds_with_named_subsystems(name):
     assert ("mission_logic.mission_status.lap_count" in columns) == (m.logic != "none")
     for port in ("state", "controls", "stick_command", "outer_loop_status"):
         assert built.diagram.HasOutputPort(port)
+
+
+@pytest.mark.parametrize("name", ["mission", "pattern_wind"])
+def test_derived_air_data_and_navigation_columns_are_the_ports_values(name):
+    """Lean logging: the columns derived after the run equal the plant's ``air_data`` and ``navigation_truth``
+    ports read at each row (the mission's takeoff roll on the gear and climb in still air; the pattern in wind)."""
+    from diagrams.recording import Derived, Probe, output_times, record
+    from systems.avionics import NAVIGATION_ESTIMATE
+    from vehicles.templates.fixed_wing import AIR_DATA
+
+    mission = flight.shortened(mf.mission("cubs2", name), 3.0)
+    built = flight.build(mission)
+    plant = built["plant"]
+    ports = {"plant.air_data": Probe.of("port.air_data", plant.air_data_port, AIR_DATA),
+             "navigation.navigation_estimate": Probe.of("port.navigation", plant.navigation_truth_port,
+                                                        NAVIGATION_ESTIMATE)}
+    assert sum(isinstance(p, Derived) for p in built.probes) == 2
+    simulator = make_simulator(built.diagram, accuracy=flight.MISSION_ACCURACY)
+    columns, data = record(simulator, tuple(built.probes) + tuple(ports.values()),
+                           output_times(mission.duration_s, mission.output_step_s), None, built.event_grid_s)
+    for prefix, probe in ports.items():
+        mine = [columns.index(c) for c in columns if c.startswith(prefix + ".")]
+        theirs = [columns.index(c) for c in probe.columns]
+        assert len(mine) == len(theirs) > 0
+        np.testing.assert_array_equal(data[:, mine], data[:, theirs])
+    assert np.ptp(data[:, columns.index("plant.air_data.airspeed")]) > 1.0  # rows that differ
 
 
 def test_build_rejects_a_non_mission():

@@ -452,7 +452,7 @@ def test_ports_and_feedthrough(gear_plant, free_plant):
     feeds = {gear_plant.get_output_port(k).get_name(): gear_plant.HasDirectFeedthrough(i, k)
              for k in range(gear_plant.num_output_ports())}
     assert feeds == {"state": False, "air_data": True, "specific_force_body": True, "world_velocity": False,
-                     "contact_force_world": False}
+                     "contact_force_world": False, "navigation_truth": True}
     assert fw.CONTROLS.columns() == ["aileron", "elevator", "rudder", "throttle"]
     assert gear_plant.contact_force_layout.columns()[:3] == ["left_main.x", "left_main.y", "left_main.z"]
     assert free_plant.CreateDefaultContext().num_discrete_state_groups() == 0
@@ -460,6 +460,42 @@ def test_ports_and_feedthrough(gear_plant, free_plant):
     x = rb.initial_state((0, 0, 5), (4.0, 0.0, 0.0), (math.cos(0.3), 0.0, 0.0, math.sin(0.3)))
     np.testing.assert_allclose(free_plant.world_velocity_port.Eval(_context(free_plant, x, [0] * 4)),
                                [4.0 * math.cos(0.6), 4.0 * math.sin(0.6), 0.0], atol=1e-14)
+
+
+def test_navigation_truth_is_the_truth_record_of_state_and_specific_force(gear_plant):
+    # The one-evaluation truth port against the definition (systems.truth_navigation) applied to the plant's own
+    # state and specific_force_body outputs, on the gear and in flight, in still air and wind; and the row helpers
+    # (the outputs of logged rows) against the ports.
+    from truths import quat_to_matrix
+
+    from systems.avionics import NAVIGATION_ESTIMATE
+    from systems.truth_navigation import truth_navigation
+
+    q = np.array([0.97, 0.1, -0.15, 0.12])
+    q /= np.linalg.norm(q)
+    rows = []
+    for x, u, wind in ((rb.initial_state((0.2, 0.1, 0.075), (1.5, 0.2, -0.3), q, (0.5, 0.2, -0.4)), [0.1, -0.3, 0.6, 0.7],
+                        None),
+                       (rb.initial_state((1.0, -2.0, 3.0), (5.0, 0.4, -0.2), q, (0.1, 0.2, 0.3)), [-0.4, 0.2, -1.2, 0.4],
+                        [3.0, -1.0, 0.5])):
+        ctx = _context(gear_plant, x, u)
+        ctx.SetTime(2.5)
+        if wind is not None:
+            gear_plant.wind_world_port.FixValue(ctx, wind)
+        record = gear_plant.navigation_truth_port.Eval(ctx)
+        force = gear_plant.specific_force_body_port.Eval(ctx)
+        expected = truth_navigation(2.5, gear_plant.state_port.Eval(ctx), force, 9.81)
+        np.testing.assert_allclose(record, expected, rtol=1e-14, atol=1e-14)
+        fields = NAVIGATION_ESTIMATE.unpack(record)
+        assert fields.timestamp_s == 2.5 and fields.sequence == 0.0 and fields.valid == 1.0
+        R = quat_to_matrix(q)
+        np.testing.assert_allclose(fields.velocity_world, R @ x[3:6], rtol=1e-14, atol=1e-14)  # independent
+        np.testing.assert_allclose(fields.acceleration_world, R @ force - [0, 0, 9.81], rtol=1e-13, atol=1e-13)
+        rows.append((x, u, np.zeros(3) if wind is None else wind, force, gear_plant.air_data_port.Eval(ctx)))
+    states, controls, winds, forces, air = (np.array(c) for c in zip(*rows))
+    assert np.array_equal(gear_plant.specific_force_rows(states, controls, winds), forces)
+    assert np.array_equal(gear_plant.air_data_rows(states, controls, winds), air)
+    assert np.array_equal(gear_plant.air_data_rows(states[:1], controls[:1]), air[:1])  # None: still air
 
 
 def test_parameters_match_the_spec():

@@ -11,7 +11,10 @@ from geometry import quaternion
 from geometry._scalar import unit_quaternion, vector
 from systems import contact
 from systems import contact_kernel
+from systems import navigation_kernel
 from systems import rigid_body as rb
+from systems.avionics import NAVIGATION_ESTIMATE
+from systems.truth_navigation import truth_navigation
 from systems.wind import WIND_WORLD
 
 from . import kernel
@@ -37,8 +40,8 @@ def FixedWingPlant_(T):
                         │                │ ──▶ air_data              (7)
             controls ─▶ │ FixedWingPlant │ ──▶ specific_force_body   (3)
               (4)       │                │ ──▶ world_velocity        (3)
-          wind_world ─▶ │                │
-              (3)       └────────────────┘ ──▶ contact_force_world (3 n)
+          wind_world ─▶ │                │ ──▶ contact_force_world (3 n)
+              (3)       └────────────────┘ ──▶ navigation_truth   (34)
 
         .. pydrake_system::
 
@@ -52,9 +55,11 @@ def FixedWingPlant_(T):
             - specific_force_body
             - world_velocity
             - contact_force_world
+            - navigation_truth
 
         Port attributes: ``controls_port``, ``wind_world_port``, ``state_port``, ``air_data_port``,
-        ``specific_force_body_port``, ``world_velocity_port``, ``contact_force_world_port``.
+        ``specific_force_body_port``, ``world_velocity_port``, ``contact_force_world_port``,
+        ``navigation_truth_port``.
 
         Input ``controls`` (:data:`CONTROLS`): aileron, elevator, rudder in [-1, 1] and throttle
         in [0, 1], all clipped. Input ``wind_world`` (:data:`systems.wind.WIND_WORLD`, ENU m/s;
@@ -67,10 +72,15 @@ def FixedWingPlant_(T):
         the reference's ``alpha_deg`` is this times 57.29577951308232 — beta rad, deflections rad,
         clipped throttle); ``specific_force_body`` (:data:`systems.rigid_body.SPECIFIC_FORCE`, ``F_b/m`` in m/s^2,
         FLU); ``world_velocity`` (``R v_b``, ENU m/s); ``contact_force_world``
-        (:func:`contact_force_layout`, N per wheel, ENU). ``state``, ``world_velocity`` and
-        ``contact_force_world`` depend on the state only; ``air_data`` and ``specific_force_body``
-        also on ``controls`` (deflections, thrust, control forces) and ``wind_world``, so only they
-        feed through.
+        (:func:`contact_force_layout`, N per wheel, ENU); ``navigation_truth``
+        (:data:`systems.avionics.NAVIGATION_ESTIMATE` at the context time, ``sequence`` 0: the continuous truth
+        record of :func:`systems.truth_navigation.truth_navigation` from ``state``, ``specific_force_body`` and
+        the plant's gravity, what :class:`~systems.truth_navigation.TruthNavigation` with ``period_s=None``
+        gives on those two ports, in one evaluation). ``state``, ``world_velocity`` and
+        ``contact_force_world`` depend on the state only; ``air_data``, ``specific_force_body`` and
+        ``navigation_truth`` also on ``controls`` (deflections, thrust, control forces) and ``wind_world``, so
+        only they feed through. :meth:`specific_force_rows` and :meth:`air_data_rows` give the two outputs of
+        logged rows after a run (the same compiled arithmetic).
 
         Equations: with ``R = R(q)`` and the FRD air-relative velocity ``(U, V, W) = (u_a, -v_a, -w_a)``,
         ``Vt = |(U, V, W)| + eps``, ``alpha = atan2(W, U) + i_w``, ``beta = atan2(V, |(U, W)| + eps)``,
@@ -119,6 +129,7 @@ def FixedWingPlant_(T):
                 self._packed = kernel.pack_derivative(self.params)
                 self._derivative = np.empty(rb.STATE_SIZE)
                 self._force, self._air = np.empty(3), np.empty(AIR_DATA.size)
+                self._navigation = np.empty(NAVIGATION_ESTIMATE.size)
             if x0 is None:
                 x0 = rb.initial_state()
             x = vector(x0, rb.STATE_SIZE, "x0")
@@ -155,6 +166,8 @@ def FixedWingPlant_(T):
                 self, self._calc_world_velocity, "world_velocity", state_only)
             self.contact_force_world_port = self.contact_force_layout.declare_output(
                 self, self._calc_contact_force, "contact_force_world", state_only)
+            self.navigation_truth_port = NAVIGATION_ESTIMATE.declare_output(
+                self, self._calc_navigation_truth, "navigation_truth", with_input | {self.time_ticket()})
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.params, other.x0, converter=converter)
@@ -230,6 +243,39 @@ def FixedWingPlant_(T):
             inv_m = self.params._gains[2]
             _, (force, *_) = self._evaluate(context)
             output.SetFromVector(np.array([force[0] * inv_m, force[1] * inv_m, force[2] * inv_m]))
+
+        def _calc_navigation_truth(self, context, output):
+            g = self.params.mass.gravity_m_s2
+            if T is float:  # the compiled specific force and truth record (the same arithmetic as the generic path)
+                x = context.get_continuous_state_vector().get_value()
+                kernel.specific_force(x, self.controls_port.Eval(context), self._wind(context), self._packed,
+                                      self._force)
+                navigation_kernel.truth_navigation(context.get_time(), x, self._force, g, 0.0, self._navigation)
+                output.SetFromVector(self._navigation)
+                return
+            s, (force, *_) = self._evaluate(context)
+            inv_m = self.params._gains[2]
+            output.SetFromVector(truth_navigation(context.get_time(), s, [f * inv_m for f in force], g))
+
+        def _rows(self, compiled, size, states, controls, winds_world):
+            if T is not float:
+                raise ValueError("the row helpers need the float plant")
+            states, controls = (np.ascontiguousarray(a, dtype=float) for a in (states, controls))
+            winds = None if winds_world is None else np.ascontiguousarray(winds_world, dtype=float)
+            out = np.empty((len(states), size))
+            for k in range(len(states)):
+                compiled(states[k], controls[k], _STILL_AIR if winds is None else winds[k], self._packed, out[k])
+            return out
+
+        def specific_force_rows(self, states, controls, winds_world=None) -> np.ndarray:
+            """The ``specific_force_body`` output (m/s^2, FLU) of each row, ``(N, 3)``, from rigid-body states
+            ``(N, 13)``, controls ``(N, 4)`` and ENU winds ``(N, 3)`` (None: still air); float only."""
+            return self._rows(kernel.specific_force, 3, states, controls, winds_world)
+
+        def air_data_rows(self, states, controls, winds_world=None) -> np.ndarray:
+            """The ``air_data`` output of each row, ``(N, 7)``, from rigid-body states ``(N, 13)``, controls ``(N, 4)``
+            and ENU winds ``(N, 3)`` (None: still air); float only."""
+            return self._rows(kernel.air_data, AIR_DATA.size, states, controls, winds_world)
 
         def _calc_world_velocity(self, context, output):
             x = context.get_continuous_state_vector().CopyToVector()
