@@ -113,9 +113,11 @@ def FixedWingPlant_(T):
         (the generic wrench and rigid-body field's arithmetic, tested against them to 1e-12), reading the
         state through its BasicVector view (no copy), with the parameters packed into one array once;
         the gear skipped while ``p_z`` exceeds the farthest wheel's distance from the centre of mass;
-        ``specific_force_body`` by the compiled wrench; the witnesses' wheel heights computed once per
+        ``specific_force_body``, ``air_data`` and ``navigation_truth`` by one compiled call each
+        (:func:`~vehicles.templates.fixed_wing.kernel.specific_force`, :func:`~vehicles.templates.fixed_wing.kernel.air_data`,
+        then :func:`systems.navigation_kernel.truth_navigation`); the witnesses' wheel heights computed once per
         state. Measured per ``DoCalcTimeDerivatives`` inside a mission (this machine, pydrake 1.51.1):
-        about 8-9 us, most of it pybind port and vector access.
+        about 6-7 us, most of it pybind port and vector access (the kernel itself about 1 us).
         The generic (AutoDiffXd) path is plain-float arithmetic on parameters cached as tuples.
 
         At exactly zero airspeed the values are regular (eps) but the AutoDiffXd derivatives of
