@@ -353,16 +353,19 @@ def test_mission_logic_gate_uses_z_at_the_tick_instant():
     assert rows[wrap:wrap + 6, 0].max() == 0
 
 
-def test_mission_logic_outputs_feed_through_only_from_what_they_read():
+@pytest.mark.parametrize("kind", ml.KINDS)
+def test_mission_logic_outputs_feed_through_only_from_what_they_read(kind):
     """Drake derives feedthrough from the declared prerequisites: the sticks do not depend on the plant
     state (so they are not recomputed as it moves), the armed level and the status not on the sticks,
-    and every output on the outer loop's status (the current tick's waypoint)."""
-    logic = ml.MissionLogic(ml.MissionLogicParameters.pattern())
+    and every output on the outer loop's status (the current tick's waypoint); the lap counter's armed level
+    and status not on the plant state either (only the pattern's overrides read z)."""
+    logic = ml.MissionLogic(ml.MissionLogicParameters(kind=kind))
     inputs = {p: p.get_index() for p in (logic.command_port, logic.outer_loop_status_port, logic.vehicle_state_port)}
+    z = {logic.vehicle_state_port} if kind == "pattern" else set()
     expected = {
         logic.pilot_command_port: {logic.command_port, logic.outer_loop_status_port},
-        logic.armed_port: {logic.outer_loop_status_port, logic.vehicle_state_port},
-        logic.mission_status_port: {logic.outer_loop_status_port, logic.vehicle_state_port},
+        logic.armed_port: {logic.outer_loop_status_port} | z,
+        logic.mission_status_port: {logic.outer_loop_status_port} | z,
     }
     for output, reads in expected.items():
         for port, index in inputs.items():

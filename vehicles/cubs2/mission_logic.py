@@ -223,8 +223,9 @@ class MissionLogic(LeafSystem):
     (:data:`ARMED`, for the stabilizer's ``armed`` input) and ``mission_status``
     (:data:`LAP_MISSION_STATUS`). Every output feeds through from ``outer_loop_status`` (the
     current tick's waypoint); ``pilot_command`` also from ``command``, ``armed`` and
-    ``mission_status`` from ``vehicle_state`` (the continuous z of the overrides), each declaring
-    only what it reads (so Drake recomputes the sticks at the ticks, not as the plant moves);
+    ``mission_status`` from ``vehicle_state`` (the continuous z of the overrides; the pattern only: the lap
+    counter's depend on the ticks alone), each declaring only what it reads (so Drake recomputes the sticks
+    at the ticks, not as the plant moves);
     connect them to state outputs (the outer loop's, the plant's), as the mission diagram does,
     and no algebraic loop forms.
 
@@ -247,7 +248,9 @@ class MissionLogic(LeafSystem):
         # entry. Each output declares what it reads, so the sticks are not recomputed as the plant moves.
         memory = {self.xd_ticket(), self.input_port_ticket(self.outer_loop_status_port.get_index())}
         command = {self.input_port_ticket(self.command_port.get_index())}
-        z = {self.input_port_ticket(self.vehicle_state_port.get_index())}
+        # Only the pattern's overrides read z: the lap counter's armed and status change at the ticks alone.
+        self._reads_z = params.kind == "pattern"
+        z = {self.input_port_ticket(self.vehicle_state_port.get_index())} if self._reads_z else set()
         self._memory_cache = self.DeclareCacheEntry(
             "tick memory", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_memory), memory)
         self.pilot_command_port = PILOT_COMMAND.declare_output(self, self._calc_pilot_command, "pilot_command",
@@ -285,7 +288,8 @@ class MissionLogic(LeafSystem):
         output.SetAtIndex(0, armed_level(self.params, landing, self._z(context)) if landing else 1.0)
 
     def _calc_status(self, context, output):
-        memory, z = self._memory_cache.Eval(context), self._z(context)
+        memory = self._memory_cache.Eval(context)
+        z = self._z(context) if self._reads_z else 0.0  # (armed_level and mission_phase ignore z but in a pattern)
         landing = memory.landing
         output.SetFromVector(np.array([memory.lap_count, float(landing), armed_level(self.params, landing, z),
                                        mission_phase(self.params, landing, z), memory.previous_waypoint], dtype=float))
