@@ -5,10 +5,10 @@ cubs2.md §9, shipped in ``vehicles/cubs2/missions/``) into a Drake Diagram with
 
     plant.state ──────────────────▶ surrogate.vehicle_state, mission_logic.vehicle_state
     plant.navigation_truth ───────▶ outer_loop.navigation_estimate
-    outer_loop.command ───────────▶ mission_logic.command       (no mission_logic: ▶ surrogate.pilot_command)
+    outer_loop.command ───────────▶ mission_logic.command       (no pattern logic: ▶ surrogate.pilot_command)
     outer_loop.status ────────────▶ mission_logic.outer_loop_status
-    mission_logic.pilot_command ──▶ surrogate.pilot_command
-    mission_logic.armed ──────────▶ surrogate.armed              (no mission_logic: unconnected = armed)
+    mission_logic.pilot_command ──▶ surrogate.pilot_command      (pattern only)
+    mission_logic.armed ──────────▶ surrogate.armed              (pattern only; otherwise unconnected = armed)
     surrogate.controls ───────────▶ plant.controls
 
 * ``plant``: :class:`vehicles.templates.fixed_wing.FixedWingPlant` with
@@ -37,9 +37,12 @@ cubs2.md §9, shipped in ``vehicles/cubs2/missions/``) into a Drake Diagram with
   sample at a 50 Hz tick reads the pre-tick sticks: the sticks reach the surfaces 5 ms later
   than in the reference's single avionics fixture (cubs2.md §6; documented in the surrogate).
 
-The stick the surrogate receives (the reference's ``stickCommand``) is the mission logic's
-``pilot_command`` when there is one, else the outer loop's ``command``; the ``armed`` input is the
-mission logic's (unconnected, i.e. armed, otherwise).
+The stick the surrogate receives (the reference's ``stickCommand``) is the pattern logic's
+``pilot_command`` (its landing override), else the outer loop's ``command``; the ``armed`` input is the
+pattern logic's (unconnected, i.e. armed, otherwise). The lap counter (``laps``) overrides nothing: its
+``pilot_command`` is the outer loop's ``command`` and its ``armed`` is always 1, so the surrogate reads
+the outer loop and the unconnected ``armed`` directly (the same values, without two Python calculations per
+stabilizer sample).
 
 Exported diagram outputs: ``state`` (plant), ``controls`` (surrogate), ``stick_command`` and
 ``outer_loop_status``. :func:`build` returns a :class:`~diagrams.mission_diagram.MissionDiagram`
@@ -158,8 +161,10 @@ def build(mission: FixedWingMission, vehicle, noise: bool = True, seed: int | No
         builder.Connect(loop.command_port, logic.command_port)
         builder.Connect(loop.status_port, logic.outer_loop_status_port)
         builder.Connect(plant.state_port, logic.vehicle_state_port)
-        builder.Connect(logic.armed_port, surrogate.armed_port)
-        stick_port = logic.pilot_command_port
+        stick_port = loop.command_port
+        if logic_params.kind == "pattern":  # the lap counter's sticks and armed level are the pass-through
+            builder.Connect(logic.armed_port, surrogate.armed_port)
+            stick_port = logic.pilot_command_port
     builder.Connect(stick_port, surrogate.pilot_command_port)
     wind = add_wind(builder, plant, mission, 0 if seed is None else seed)
 

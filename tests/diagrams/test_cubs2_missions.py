@@ -121,6 +121,27 @@ def test_derived_air_data_and_navigation_columns_are_the_ports_values(name):
     assert np.ptp(data[:, columns.index("plant.air_data.airspeed")]) > 1.0  # rows that differ
 
 
+def test_the_lap_counter_overrides_nothing_so_the_surrogate_reads_the_outer_loop():
+    """The laps mission wires the surrogate to the outer loop's sticks and leaves ``armed`` unconnected: the lap
+    counter's own ``pilot_command`` and ``armed`` outputs are those values along a flight (takeoff and laps)."""
+    mission = flight.shortened(MISSIONS["mission"], 12.0)
+    built = flight.build(mission)
+    logic, loop, surrogate = built["mission_logic"], built["outer_loop"], built["surrogate"]
+    simulator = make_simulator(built.diagram, accuracy=flight.MISSION_ACCURACY)
+    root = simulator.get_context()
+    lc, sc = logic.GetMyContextFromRoot(root), surrogate.GetMyContextFromRoot(root)
+    assert not surrogate.armed_port.HasValue(sc)
+    sticks = []
+    for t in np.arange(0.5, 12.0, 0.5):
+        simulator.AdvanceTo(t)
+        np.testing.assert_array_equal(logic.pilot_command_port.Eval(lc), surrogate.pilot_command_port.Eval(sc))
+        np.testing.assert_array_equal(surrogate.pilot_command_port.Eval(sc), loop.command_port.Eval(
+            loop.GetMyContextFromRoot(root)))
+        assert logic.armed_port.Eval(lc)[0] == 1.0
+        sticks.append(surrogate.pilot_command_port.Eval(sc).copy())
+    assert np.ptp(np.array(sticks), axis=0).min() > 0.05  # the sticks moved
+
+
 def test_build_rejects_a_non_mission():
     with pytest.raises(ValueError, match="FixedWingMission"):
         dc.build("altitude", registry.vehicle("cubs2"))
