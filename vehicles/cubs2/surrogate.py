@@ -222,6 +222,10 @@ class OnboardStabilizerSurrogate(LeafSystem):
     reference (one hold period). A fixture that needs the reference's same-instant order calls
     the outer loop's tick and :func:`surrogate_law` in one system.
 
+    Hot path: each sample is one compiled call, :func:`vehicles.cubs2.surrogate_kernel.hold_sample`
+    (:func:`vehicle_signals` and :func:`surrogate_law` with the same arithmetic, tested against them; about
+    14 us per sample inside a mission, most of it the port reads and the two state writes).
+
     Not scalar-templated: it is a sampled fixture with discrete state, and Drake's ``Linearize``
     does not apply to its closed loop with the continuous plant anyway.
     """
