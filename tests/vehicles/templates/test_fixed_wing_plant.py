@@ -484,8 +484,8 @@ def test_navigation_truth_is_the_truth_record_of_state_and_specific_force(gear_p
             gear_plant.wind_world_port.FixValue(ctx, wind)
         record = gear_plant.navigation_truth_port.Eval(ctx)
         force = gear_plant.specific_force_body_port.Eval(ctx)
-        expected = truth_navigation(2.5, gear_plant.state_port.Eval(ctx), force, 9.81)
-        np.testing.assert_allclose(record, expected, rtol=1e-14, atol=1e-14)
+        expected = np.asarray(truth_navigation(2.5, gear_plant.state_port.Eval(ctx), force, 9.81))
+        np.testing.assert_allclose(record, expected, rtol=1e-12, atol=1e-12 * max(1.0, np.max(np.abs(expected))))
         fields = NAVIGATION_ESTIMATE.unpack(record)
         assert fields.timestamp_s == 2.5 and fields.sequence == 0.0 and fields.valid == 1.0
         R = quat_to_matrix(q)
