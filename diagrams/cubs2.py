@@ -3,22 +3,22 @@
 :func:`build` turns a :class:`vehicles.missions.FixedWingMission` (CUBS2's: one of the five scenarios of
 cubs2.md §9, shipped in ``vehicles/cubs2/missions/``) into a Drake Diagram with named subsystems::
 
-    plant.state ──────────────────▶ navigation.truth, surrogate.vehicle_state, mission_logic.vehicle_state
-    plant.specific_force_body ────▶ navigation.specific_force_body
-    navigation.navigation_estimate ▶ outer_loop.navigation_estimate
-    outer_loop.command ───────────▶ mission_logic.command       (no mission_logic: ▶ surrogate.pilot_command)
+    plant.state ──────────────────▶ surrogate.vehicle_state, mission_logic.vehicle_state
+    plant.navigation_truth ───────▶ outer_loop.navigation_estimate
+    outer_loop.command ───────────▶ mission_logic.command       (no pattern logic: ▶ surrogate.pilot_command)
     outer_loop.status ────────────▶ mission_logic.outer_loop_status
-    mission_logic.pilot_command ──▶ surrogate.pilot_command
-    mission_logic.armed ──────────▶ surrogate.armed              (no mission_logic: unconnected = armed)
+    mission_logic.pilot_command ──▶ surrogate.pilot_command      (pattern only)
+    mission_logic.armed ──────────▶ surrogate.armed              (pattern only; otherwise unconnected = armed)
     surrogate.controls ───────────▶ plant.controls
 
 * ``plant``: :class:`vehicles.templates.fixed_wing.FixedWingPlant` with
   :data:`vehicles.cubs2.params.CUBS2` (gear on), started at the mission's initial position, body
   velocity and attitude (body rates zero).
-* ``navigation``: :class:`systems.truth_navigation.TruthNavigation` with ``period_s=None``: the plant
-  truth as a :data:`~systems.avionics.NAVIGATION_ESTIMATE`, computed at the instant it is read
-  (the reference's outer loop samples the continuous plant outputs at its tick), with the plant's
-  gravity 9.81 m/s^2.
+* the navigation input: the plant's ``navigation_truth`` port, the plant truth as a
+  :data:`~systems.avionics.NAVIGATION_ESTIMATE` computed at the instant it is read (the reference's outer
+  loop samples the continuous plant outputs at its tick), with the plant's gravity 9.81 m/s^2: the record of
+  :class:`systems.truth_navigation.TruthNavigation` with ``period_s=None`` on the plant's ``state`` and
+  ``specific_force_body``, in one evaluation.
 * ``outer_loop``: :class:`vehicles.cubs2.outer_loop.OuterLoop` (50 Hz, first tick at t = 0,
   with the takeoff phase) on a :class:`~controllers.fixed_wing.guidance.RouteParameters` made of the
   mission's waypoints, cruise speed and switching distance (the other gains at their defaults);
@@ -37,24 +37,34 @@ cubs2.md §9, shipped in ``vehicles/cubs2/missions/``) into a Drake Diagram with
   sample at a 50 Hz tick reads the pre-tick sticks: the sticks reach the surfaces 5 ms later
   than in the reference's single avionics fixture (cubs2.md §6; documented in the surrogate).
 
-The stick the surrogate receives (the reference's ``stickCommand``) is the mission logic's
-``pilot_command`` when there is one, else the outer loop's ``command``; the ``armed`` input is the
-mission logic's (unconnected, i.e. armed, otherwise).
+The stick the surrogate receives (the reference's ``stickCommand``) is the pattern logic's
+``pilot_command`` (its landing override), else the outer loop's ``command``; the ``armed`` input is the
+pattern logic's (unconnected, i.e. armed, otherwise). The lap counter (``laps``) overrides nothing: its
+``pilot_command`` is the outer loop's ``command`` and its ``armed`` is always 1, so the surrogate reads
+the outer loop and the unconnected ``armed`` directly (the same values, without two Python calculations per
+stabilizer sample).
 
 Exported diagram outputs: ``state`` (plant), ``controls`` (surrogate), ``stick_command`` and
 ``outer_loop_status``. :func:`build` returns a :class:`~diagrams.mission_diagram.MissionDiagram`
 (the outer loop's parameters in ``settings["outer_loop"]``); :func:`diagrams.flight.fly`
 simulates it on the mission's output grid and records every probe, named
-``<system>.<port>.<field>.<label>``.
+``<system>.<port>.<field>.<label>``. Lean logging: the ``navigation.navigation_estimate`` columns (the
+truth record the outer loop reads) and ``plant.air_data`` are derived after the run from the logged plant
+state, the surrogate's controls and (with wind) ``wind.wind_world``, by the plant's compiled row helpers
+(:class:`diagrams.recording.Derived`: the same arithmetic as the ports, so the same table).
 
-Cost (this machine, one core, recording included; ``bench/missions.py --worker . cubs2 NAME``): the
-mission at about 14-16x real time and the pattern at about 13-15x (the best of three runs on a shared
-machine, 1.6x the commit before this work in the same runs). In flight a simulated second costs about
-35 ms: the 200 Hz stabilizer hold bounds the steps (about 250 per second, 3 derivatives each), plus
-the 50 Hz outer loop (about 130 us per tick). On the gear the explicit RK3 is held at about 0.65 ms
-steps by the stiff tail-wheel damping (about 1500 steps and 5600 derivatives per second at rest,
-about 140 ms per simulated second), so the pattern's 14 s at rest after the landing is half its cost.
-`qualify cubs2` (six scenarios, all reports) takes about 65 s.
+Cost (this machine, one core, recording included; ``bench/missions.py --worker . cubs2 NAME``): in flight a
+simulated second costs about 28 ms on an idle core: the 200 Hz stabilizer hold bounds the steps (about 200-250
+per second, 3 derivatives each, about 7 us of Python per derivative, most of it pybind port and vector
+access), the 50 Hz outer loop (about 150 us per tick, its pure-Python law and six state groups), the compiled
+stabilizer sample (about 14 us) and the mission logic (about 3 ms per second in the pattern). On the gear the
+explicit RK3 is held at about 0.65 ms steps by the stiff pitch mode about the main wheels that the tail-wheel
+damper sets (eigenvalue about -3.9e3 1/s at rest; RK3's real-axis limit 2.51/3.9e3 s): about 1500 steps, 5600
+derivatives and 3000 lift-off witness calls per second, about 95 ms per simulated second, so the pattern's
+20 s of landing roll and rest are about half its cost. An exact reformulation keeps that eigenvalue; only a
+model change (a rest state) or another integrator would lift the bound. The mission's build plans its
+route (:attr:`~vehicles.cubs2.outer_loop.OuterLoopParameters.planned_route`, about 0.7 s CPU, counted by the
+benchmark). `qualify cubs2` (six scenarios, all reports) takes about 65 s.
 
 These closed loops verify the open outer loop through an approximate surrogate; they do not
 qualify the real stabilizer.
@@ -69,7 +79,8 @@ from controllers.fixed_wing import guidance as gd
 from systems import rigid_body as rb
 from systems.contact import REACH_HORIZON_S
 from systems.avionics import NAVIGATION_ESTIMATE
-from systems.truth_navigation import TruthNavigation
+from systems.truth_navigation import truth_navigation_rows
+from systems.wind import WIND_WORLD
 from vehicles.cubs2 import gains
 from vehicles.cubs2 import outer_loop as ol
 from vehicles.cubs2.mission_logic import LAP_MISSION_STATUS, MissionLogic, MissionLogicParameters
@@ -78,7 +89,7 @@ from vehicles.missions import FixedWingMission
 from vehicles.templates.fixed_wing import AIR_DATA, CONTROLS, FixedWingPlant
 
 from .mission_diagram import MissionDiagram
-from .recording import Probe, event_grid
+from .recording import Derived, Probe, event_grid
 from .wind import add_wind, wind_probes
 
 
@@ -103,6 +114,30 @@ def mission_logic_parameters(mission: FixedWingMission, period_s: float) -> Miss
     return None
 
 
+def _derived(plant, windy: bool) -> tuple:
+    """The ``plant.air_data`` and ``navigation.navigation_estimate`` columns derived after the run (lean logging):
+    the plant's outputs of the logged state, controls and (``windy``) wind, with the ports' compiled arithmetic."""
+    state = tuple(rb.STATE.columns("plant.state"))
+    controls = tuple(CONTROLS.columns("surrogate.controls"))
+    wind = tuple(WIND_WORLD.columns("wind.wind_world")) if windy else ()
+    n, m = len(state), len(controls)
+
+    def inputs(block):
+        return block[:, :n], block[:, n:n + m], (block[:, n + m:] if windy else None)
+
+    def air_data(block):
+        return plant.air_data_rows(*inputs(block))
+
+    def navigation(block):
+        states, u, winds = inputs(block[:, 1:])
+        forces = plant.specific_force_rows(states, u, winds)
+        return truth_navigation_rows(block[:, 0], states, forces, plant.params.mass.gravity_m_s2)
+
+    return (Derived.of("plant.air_data", AIR_DATA, state + controls + wind, air_data),
+            Derived.of("navigation.navigation_estimate", NAVIGATION_ESTIMATE, ("time_s",) + state + controls + wind,
+                       navigation))
+
+
 def build(mission: FixedWingMission, vehicle, noise: bool = True, seed: int | None = None) -> MissionDiagram:
     """The closed-loop scenario diagram of ``mission`` flown by ``vehicle`` (module docstring).
 
@@ -115,13 +150,9 @@ def build(mission: FixedWingMission, vehicle, noise: bool = True, seed: int | No
     x0 = initial_state(mission)
     builder = DiagramBuilder()
     plant = builder.AddNamedSystem("plant", FixedWingPlant(vehicle.parameters, x0))
-    navigation = builder.AddNamedSystem(
-        "navigation", TruthNavigation(period_s=None, gravity_m_s2=vehicle.parameters.mass.gravity_m_s2))
     loop = builder.AddNamedSystem("outer_loop", ol.OuterLoop(params))
     surrogate = builder.AddNamedSystem("surrogate", OnboardStabilizerSurrogate())
-    builder.Connect(plant.state_port, navigation.state_port)
-    builder.Connect(plant.specific_force_body_port, navigation.specific_force_body_port)
-    builder.Connect(navigation.navigation_estimate_port, loop.navigation_estimate_port)
+    builder.Connect(plant.navigation_truth_port, loop.navigation_estimate_port)
     builder.Connect(plant.state_port, surrogate.vehicle_state_port)
     builder.Connect(surrogate.controls_port, plant.controls_port)
 
@@ -134,8 +165,10 @@ def build(mission: FixedWingMission, vehicle, noise: bool = True, seed: int | No
         builder.Connect(loop.command_port, logic.command_port)
         builder.Connect(loop.status_port, logic.outer_loop_status_port)
         builder.Connect(plant.state_port, logic.vehicle_state_port)
-        builder.Connect(logic.armed_port, surrogate.armed_port)
-        stick_port = logic.pilot_command_port
+        stick_port = loop.command_port
+        if logic_params.kind == "pattern":  # the lap counter's sticks and armed level are the pass-through
+            builder.Connect(logic.armed_port, surrogate.armed_port)
+            stick_port = logic.pilot_command_port
     builder.Connect(stick_port, surrogate.pilot_command_port)
     wind = add_wind(builder, plant, mission, 0 if seed is None else seed)
 
@@ -146,10 +179,11 @@ def build(mission: FixedWingMission, vehicle, noise: bool = True, seed: int | No
     diagram = builder.Build()
     diagram.set_name(f"{vehicle.name}_{mission.name}")
 
+    air_data, navigation = _derived(plant, wind is not None)
     probes = [
         Probe.of("plant.state", plant.state_port, rb.STATE),
-        Probe.of("plant.air_data", plant.air_data_port, AIR_DATA),
-        Probe.of("navigation.navigation_estimate", navigation.navigation_estimate_port, NAVIGATION_ESTIMATE),
+        air_data,
+        navigation,
         Probe.of("outer_loop.command", loop.command_port, ol.PILOT_COMMAND),
         Probe.of("outer_loop.setpoints", loop.setpoints_port, ol.SETPOINTS),
         Probe.of("outer_loop.tecs_commands", loop.tecs_commands_port, ol.TECS_COMMANDS),
@@ -161,7 +195,7 @@ def build(mission: FixedWingMission, vehicle, noise: bool = True, seed: int | No
     ]
     if logic is not None:
         probes.append(Probe.of("mission_logic.mission_status", logic.mission_status_port, LAP_MISSION_STATUS))
-    systems = {"plant": plant, "navigation": navigation, "outer_loop": loop, "surrogate": surrogate}
+    systems = {"plant": plant, "outer_loop": loop, "surrogate": surrogate}
     if logic is not None:
         systems["mission_logic"] = logic
     if wind is not None:

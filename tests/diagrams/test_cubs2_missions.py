@@ -65,7 +65,7 @@ def test_every_scenario_diagram_builds_with_named_subsystems(name):
     m = MISSIONS[name]
     built = flight.build(m)
     names = {s.get_name() for s in built.diagram.GetSystems()}
-    expected = {"plant", "navigation", "outer_loop", "surrogate"}
+    expected = {"plant", "outer_loop", "surrogate"}
     if m.logic != "none":
         expected.add("mission_logic")
         assert built["mission_logic"].params.kind == m.logic
@@ -93,6 +93,53 @@ def test_every_scenario_diagram_builds_with_named_subsystems(name):
     assert ("mission_logic.mission_status.lap_count" in columns) == (m.logic != "none")
     for port in ("state", "controls", "stick_command", "outer_loop_status"):
         assert built.diagram.HasOutputPort(port)
+
+
+@pytest.mark.parametrize("name", ["mission", "pattern_wind"])
+def test_derived_air_data_and_navigation_columns_are_the_ports_values(name):
+    """Lean logging: the columns derived after the run equal the plant's ``air_data`` and ``navigation_truth``
+    ports read at each row (the mission's takeoff roll on the gear and climb in still air; the pattern in wind)."""
+    from diagrams.recording import Derived, Probe, output_times, record
+    from systems.avionics import NAVIGATION_ESTIMATE
+    from vehicles.templates.fixed_wing import AIR_DATA
+
+    mission = flight.shortened(mf.mission("cubs2", name), 3.0)
+    built = flight.build(mission)
+    plant = built["plant"]
+    ports = {"plant.air_data": Probe.of("port.air_data", plant.air_data_port, AIR_DATA),
+             "navigation.navigation_estimate": Probe.of("port.navigation", plant.navigation_truth_port,
+                                                        NAVIGATION_ESTIMATE)}
+    assert sum(isinstance(p, Derived) for p in built.probes) == 2
+    simulator = make_simulator(built.diagram, accuracy=flight.MISSION_ACCURACY)
+    columns, data = record(simulator, tuple(built.probes) + tuple(ports.values()),
+                           output_times(mission.duration_s, mission.output_step_s), None, built.event_grid_s)
+    for prefix, probe in ports.items():
+        mine = [columns.index(c) for c in columns if c.startswith(prefix + ".")]
+        theirs = [columns.index(c) for c in probe.columns]
+        assert len(mine) == len(theirs) > 0
+        np.testing.assert_array_equal(data[:, mine], data[:, theirs])
+    assert np.ptp(data[:, columns.index("plant.air_data.airspeed")]) > 1.0  # rows that differ
+
+
+def test_the_lap_counter_overrides_nothing_so_the_surrogate_reads_the_outer_loop():
+    """The laps mission wires the surrogate to the outer loop's sticks and leaves ``armed`` unconnected: the lap
+    counter's own ``pilot_command`` and ``armed`` outputs are those values along a flight (takeoff and laps)."""
+    mission = flight.shortened(MISSIONS["mission"], 12.0)
+    built = flight.build(mission)
+    logic, loop, surrogate = built["mission_logic"], built["outer_loop"], built["surrogate"]
+    simulator = make_simulator(built.diagram, accuracy=flight.MISSION_ACCURACY)
+    root = simulator.get_context()
+    lc, sc = logic.GetMyContextFromRoot(root), surrogate.GetMyContextFromRoot(root)
+    assert not surrogate.armed_port.HasValue(sc)
+    sticks = []
+    for t in np.arange(0.5, 12.0, 0.5):
+        simulator.AdvanceTo(t)
+        np.testing.assert_array_equal(logic.pilot_command_port.Eval(lc), surrogate.pilot_command_port.Eval(sc))
+        np.testing.assert_array_equal(surrogate.pilot_command_port.Eval(sc), loop.command_port.Eval(
+            loop.GetMyContextFromRoot(root)))
+        assert logic.armed_port.Eval(lc)[0] == 1.0
+        sticks.append(surrogate.pilot_command_port.Eval(sc).copy())
+    assert np.ptp(np.array(sticks), axis=0).min() > 0.05  # the sticks moved
 
 
 def test_build_rejects_a_non_mission():
@@ -327,16 +374,19 @@ def test_mission_logic_gate_uses_z_at_the_tick_instant():
     assert rows[wrap:wrap + 6, 0].max() == 0
 
 
-def test_mission_logic_outputs_feed_through_only_from_what_they_read():
+@pytest.mark.parametrize("kind", ml.KINDS)
+def test_mission_logic_outputs_feed_through_only_from_what_they_read(kind):
     """Drake derives feedthrough from the declared prerequisites: the sticks do not depend on the plant
     state (so they are not recomputed as it moves), the armed level and the status not on the sticks,
-    and every output on the outer loop's status (the current tick's waypoint)."""
-    logic = ml.MissionLogic(ml.MissionLogicParameters.pattern())
+    and every output on the outer loop's status (the current tick's waypoint); the lap counter's armed level
+    and status not on the plant state either (only the pattern's overrides read z)."""
+    logic = ml.MissionLogic(ml.MissionLogicParameters(kind=kind))
     inputs = {p: p.get_index() for p in (logic.command_port, logic.outer_loop_status_port, logic.vehicle_state_port)}
+    z = {logic.vehicle_state_port} if kind == "pattern" else set()
     expected = {
         logic.pilot_command_port: {logic.command_port, logic.outer_loop_status_port},
-        logic.armed_port: {logic.outer_loop_status_port, logic.vehicle_state_port},
-        logic.mission_status_port: {logic.outer_loop_status_port, logic.vehicle_state_port},
+        logic.armed_port: {logic.outer_loop_status_port} | z,
+        logic.mission_status_port: {logic.outer_loop_status_port} | z,
     }
     for output, reads in expected.items():
         for port, index in inputs.items():
