@@ -23,7 +23,7 @@ import numpy as np
 
 from geometry import _series as series
 from geometry import quaternion
-from systems.jit import F8, I8, IN1, IN2, OUT1, OUT2, assign1, assign2, kernel
+from systems.jit import F8, I8, IN1, IN2, OUT1, OUT2, assign2, kernel, mm, mm_t, mv
 
 from .error_state import FINITE_LIMIT, MAX_ATTITUDE_CORRECTION_RAD
 
@@ -167,19 +167,24 @@ def _nominal(x, w_m, f_m, g, dt, table, scalars, out):
         w[i] = w_m[i] - x[10 + i]
         f[i] = f_m[i] - x[13 + i]
     zero = np.zeros(3)
-    wd, fd, gd = w * dt, f * dt, g * dt
+    wd, fd, gd = np.empty(3), np.empty(3), np.empty(3)
+    for i in range(3):
+        wd[i], fd[i], gd[i] = w[i] * dt, f[i] * dt, g[i] * dt
     R0 = np.empty((3, 3))
     to_matrix(x[6:10], R0)
     R_l, N_l = np.empty((3, 3)), np.empty((3, 2))
     R_r, N_r = np.empty((3, 3)), np.empty((3, 2))
     _increment(zero, fd, wd, 0.0, dt, 0.0, 0.0, table, series_t2, R_l, N_l)
     _increment(zero, gd, zero, -0.0, -dt, -0.0, -0.0, table, series_t2, R_r, N_r)
-    R_r0 = R_r @ R0
+    R_r0 = mm(R_r, R0)
     VP = np.empty((3, 2))
     for i in range(3):
         VP[i, 0], VP[i, 1] = x[3 + i], x[i]
-    M = R_r @ VP + N_r
-    P1 = R_r0 @ N_l
+    M = mm(R_r, VP)
+    for i in range(3):
+        for j in range(2):
+            M[i, j] += N_r[i, j]
+    P1 = mm(R_r0, N_l)
     for i in range(3):  # (R_r [v0 | p0] + N_r)(I + B), B = [[0, dt], [0, 0]]
         P1[i, 0] += M[i, 0]
         P1[i, 1] += M[i, 0] * dt + M[i, 1]
@@ -223,15 +228,26 @@ def transitions(w, f, dt, gqg):
     A[3, 7], A[3, 8] = f[2], -f[1]
     A[4, 6], A[4, 8] = -f[2], f[0]
     A[5, 6], A[5, 7] = f[1], -f[0]
-    M = A * dt
-    M2 = M @ M
-    M3 = M2 @ M
-    Phi = M + M2 / 2.0 + M3 / 6.0
-    Half = M / 2.0 + M2 / 8.0 + M3 / 48.0
+    M = np.empty((15, 15))
+    for i in range(15):
+        for j in range(15):
+            M[i, j] = A[i, j] * dt
+    M2 = mm(M, M)
+    M3 = mm(M2, M)
+    Phi, Half = np.empty((15, 15)), np.empty((15, 15))
+    for i in range(15):
+        for j in range(15):
+            Phi[i, j] = M[i, j] + M2[i, j] / 2.0 + M3[i, j] / 6.0
+            Half[i, j] = M[i, j] / 2.0 + M2[i, j] / 8.0 + M3[i, j] / 48.0
     for i in range(15):
         Phi[i, i] += 1.0
         Half[i, i] += 1.0
-    Qd = (dt / 6.0) * (gqg + 4.0 * (Half @ gqg @ Half.T) + Phi @ gqg @ Phi.T)
+    HQH = mm_t(mm(Half, gqg), Half)
+    Qd = mm_t(mm(Phi, gqg), Phi)  # then (dt / 6) (gqg + 4 Half gqg Half^T + Phi gqg Phi^T), in place
+    k = dt / 6.0
+    for i in range(15):
+        for j in range(15):
+            Qd[i, j] = k * (gqg[i, j] + 4.0 * HQH[i, j] + Qd[i, j])
     symmetrize(Qd)
     return Phi, Qd
 
@@ -241,7 +257,10 @@ def predict(x, P, w_m, f_m, g, dt, gqg, table, scalars, x_out, P_out):
     """One ESKF prediction (:func:`estimators.eskf.predict`) into ``x_out`` (16) and ``P_out`` (15x15)."""
     w, f = _nominal(x, w_m, f_m, g, dt, table, scalars, x_out)
     Phi, Qd = transitions(w, f, dt, gqg)
-    assign2(P_out, Phi @ P @ Phi.T + Qd)
+    PhiPPhi = mm_t(mm(Phi, P), Phi)
+    for i in range(15):
+        for j in range(15):
+            P_out[i, j] = PhiPPhi[i, j] + Qd[i, j]
     symmetrize(P_out)
 
 
@@ -258,9 +277,13 @@ def _q_matrix(rho, w, c1, c2, c3, out):
     V[0, 1], V[0, 2], V[1, 0], V[1, 2], V[2, 0], V[2, 1] = -rho[2], rho[1], rho[2], -rho[0], -rho[1], rho[0]
     O = np.zeros((3, 3))
     O[0, 1], O[0, 2], O[1, 0], O[1, 2], O[2, 0], O[2, 1] = -w[2], w[1], w[2], -w[0], -w[1], w[0]
-    OV, VO = O @ V, V @ O
-    OVO = OV @ O
-    assign2(out, 0.5 * V + c1 * (OV + VO + OVO) + c2 * (O @ OV + VO @ O - 3.0 * OVO) + c3 * (OVO @ O + O @ OVO))
+    OV, VO = mm(O, V), mm(V, O)
+    OVO = mm(OV, O)
+    O_OV, VO_O, OVO_O, O_OVO = mm(O, OV), mm(VO, O), mm(OVO, O), mm(O, OVO)
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = (0.5 * V[i, j] + c1 * (OV[i, j] + VO[i, j] + OVO[i, j])
+                         + c2 * (O_OV[i, j] + VO_O[i, j] - 3.0 * OVO[i, j]) + c3 * (OVO_O[i, j] + O_OVO[i, j]))
 
 
 @kernel((IN1, IN1, IN2, IN1, OUT1))
@@ -273,8 +296,8 @@ def inject(x, delta, table, scalars, out):
     _polynomial(phi[0], phi[1], phi[2], 1.0, c1, c2, J)
     R = np.empty((3, 3))
     to_matrix(x[6:10], R)
-    tp = R @ (J @ np.ascontiguousarray(delta[0:3]))
-    tv = R @ (J @ np.ascontiguousarray(delta[3:6]))
+    tp = mv(R, mv(J, delta[0:3]))
+    tv = mv(R, mv(J, delta[3:6]))
     dq = np.empty(4)
     _quaternion_exp(phi[0], phi[1], phi[2], scalars[1], dq)
     _canonical(dq)
@@ -291,7 +314,9 @@ def inject(x, delta, table, scalars, out):
 @kernel()
 def reset_jacobian(delta, table, scalars):
     """``J_r(delta[0:9]) = J_l(-delta[0:9])`` of SE_2(3) (9x9, :func:`geometry.se23.right_jacobian`)."""
-    w = -delta[6:9]
+    w, rho_p, rho_v = np.empty(3), np.empty(3), np.empty(3)
+    for i in range(3):
+        rho_p[i], rho_v[i], w[i] = -delta[i], -delta[3 + i], -delta[6 + i]
     t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
     _, c1, c2, c3, q3 = _coefficients(table, t2, scalars[0])
     J = np.zeros((9, 9))
@@ -300,9 +325,9 @@ def reset_jacobian(delta, table, scalars):
     for b in range(3):
         assign2(J[3 * b:3 * b + 3, 3 * b:3 * b + 3], Jl)
     Q = np.empty((3, 3))
-    _q_matrix(-delta[0:3], w, c2, c3, q3, Q)
+    _q_matrix(rho_p, w, c2, c3, q3, Q)
     assign2(J[0:3, 6:9], Q)
-    _q_matrix(-delta[3:6], w, c2, c3, q3, Q)
+    _q_matrix(rho_v, w, c2, c3, q3, Q)
     assign2(J[3:6, 6:9], Q)
     return J
 
@@ -374,15 +399,19 @@ def gate_passes(nis, m, gate, limit):
 @kernel()
 def gain(sol, r, x, table, scalars, x_out):
     """The gain ``K = sol[:, :15]^T`` with the attitude trust region applied; injects ``K r`` into ``x_out``."""
-    K = sol[:, :15].T.copy()
-    delta = K @ r
+    m = sol.shape[0]
+    K = np.empty((15, m))
+    for i in range(15):
+        for j in range(m):
+            K[i, j] = sol[j, i]
+    delta = mv(K, r)
     alpha = math.sqrt(delta[6] ** 2 + delta[7] ** 2 + delta[8] ** 2)
     if alpha > scalars[3]:
         shrink = scalars[3] / alpha
         for i in range(6, 9):
             for j in range(K.shape[1]):
                 K[i, j] *= shrink
-        delta = K @ r
+        delta = mv(K, r)
     inject(x, delta, table, scalars, x_out)
     return K
 
@@ -391,8 +420,14 @@ def gain(sol, r, x, table, scalars, x_out):
 def reset(delta, Pp, table, scalars, P_out):
     """``P_out = sym(J P J^T)``, ``J = blockdiag(J_r(delta[0:9]), I6)`` (:func:`estimators.eskf.conjugate_reset`)."""
     J = reset_jacobian(delta, table, scalars)
-    A = J @ np.ascontiguousarray(Pp[:9, :9]) @ J.T
-    Bj = J @ np.ascontiguousarray(Pp[:9, 9:])
+    P99, P96 = np.empty((9, 9)), np.empty((9, 6))
+    for i in range(9):
+        for j in range(9):
+            P99[i, j] = Pp[i, j]
+        for j in range(6):
+            P96[i, j] = Pp[i, 9 + j]
+    A = mm_t(mm(J, P99), J)
+    Bj = mm(J, P96)
     assign2(P_out[:9, :9], A)
     assign2(P_out[:9, 9:], Bj)
     assign2(P_out[9:, :9], Bj.T)
@@ -408,7 +443,8 @@ def correct(x, P, r, H, Rm, gate, table, scalars, x_out, P_out):
     ``P_out`` are copies of ``x`` and ``P``.
     """
     limit, eps = scalars[2], scalars[4]
-    assign1(x_out, x)
+    for i in range(16):
+        x_out[i] = x[i]
     assign2(P_out, P)
     m = r.shape[0]
     for i in range(m):
@@ -420,12 +456,17 @@ def correct(x, P, r, H, Rm, gate, table, scalars, x_out, P_out):
         for j in range(m):
             if not abs(Rm[i, j]) < limit:
                 return REJECTED_COVARIANCE, 0.0, 0.0, 0
-    PHt = P @ H.T
-    S = H @ PHt + Rm
+    PHt = mm_t(P, H)
+    S = mm(H, PHt)  # + Rm, in place
+    for i in range(m):
+        for j in range(m):
+            S[i, j] = S[i, j] + Rm[i, j]
     symmetrize(S)
     B = np.empty((m, 16))
-    assign2(B[:, :15], PHt.T)
-    assign1(B[:, 15], r)
+    for i in range(m):
+        for j in range(15):
+            B[i, j] = PHt[j, i]
+        B[i, 15] = r[i]
     biggest = 1e-30
     for i in range(m):
         for j in range(m):
@@ -443,10 +484,16 @@ def correct(x, P, r, H, Rm, gate, table, scalars, x_out, P_out):
     if not gate_passes(nis, m, gate, limit):
         return REJECTED_GATE, nis, worst, row
     K = gain(sol, r, x, table, scalars, x_out)
-    F = -(K @ H)
+    F = mm(K, H)  # then I - K H, in place
     for i in range(15):
+        for j in range(15):
+            F[i, j] = -F[i, j]
         F[i, i] += 1.0
-    Pp = F @ P @ F.T + K @ Rm @ K.T
+    Pp = mm_t(mm(F, P), F)  # + K Rm K^T, in place
+    KRK = mm_t(mm(K, Rm), K)
+    for i in range(15):
+        for j in range(15):
+            Pp[i, j] = Pp[i, j] + KRK[i, j]
     symmetrize(Pp)
-    reset(K @ r, Pp, table, scalars, P_out)
+    reset(mv(K, r), Pp, table, scalars, P_out)
     return ACCEPTED, nis, worst, row

@@ -26,7 +26,7 @@ import math
 import numpy as np
 
 from systems import navigation_kernel
-from systems.jit import kernel
+from systems.jit import F8, I8, IN1, IN2, OUT1, OUT2, kernel, mm, t_mm
 
 from . import eskf_kernel as ek
 from .error_state import RANGE_DENOMINATOR_LIMIT
@@ -60,7 +60,7 @@ def publish(x, w_m, f_m, g, t, valid, sequence, limit, out):
     return True
 
 
-@kernel()
+@kernel((IN2, IN1, IN1, IN2, I8, I8, F8, OUT1, OUT2, OUT2))
 def _gps_block(R, x, measured, cov, column, row, limit, r, H, Rm):
     """Rows ``row .. row + 2``: residual ``R^T (m - x[column:])`` (NaN when ``m`` is not finite), the selector
     ``H`` and ``R^T cov R`` (NaN when ``cov`` is not finite)."""
@@ -78,11 +78,10 @@ def _gps_block(R, x, measured, cov, column, row, limit, r, H, Rm):
     for i in range(3):
         for j in range(3):
             usable = usable and abs(cov[i, j]) < limit
-    if not usable:
-        Rm[row:row + 3, row:row + 3] = np.nan
-        return
-    C = R.T @ np.ascontiguousarray(cov) @ R
-    Rm[row:row + 3, row:row + 3] = C
+    C = mm(t_mm(R, cov), R) if usable else np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            Rm[row + i, row + j] = C[i, j] if usable else np.nan
 
 
 @kernel()
@@ -123,7 +122,8 @@ def landed_test(window, stationary, reference, f, w, x, up, height, sigma, gyro_
             fb = np.empty(3)
             if case == 0:
                 k = 4.0
-                fb[:] = f
+                for i in range(3):
+                    fb[i] = f[i]
             else:
                 k = 3.0 / math.sqrt(count)
                 for i in range(3):
@@ -144,7 +144,8 @@ def landed_test(window, stationary, reference, f, w, x, up, height, sigma, gyro_
             landed = landed and rate <= gyroscope_limit
         for i in range(3):
             landed = landed and abs(w[i] - x[10 + i]) <= gyroscope_limit + 4.0 * gyro_sigma[i]
-        reference_out[:] = reference
+        for i in range(3):
+            reference_out[i] = reference[i]
         return landed, drop
     for i in range(3):
         landed = landed and abs(_column_mean(window, 0, n, i) - x[10 + i]) <= gyroscope_limit
@@ -207,7 +208,10 @@ def window_append(window, length, w, f, v):
     """The landed mode's IMU window after a sample: the newest ``length - 1`` rows of ``window`` and ``(w, f, v)``."""
     keep = min(window.shape[0], length - 1)
     out = np.empty((keep + 1, 9))
-    out[:keep] = window[window.shape[0] - keep:]
+    first = window.shape[0] - keep
+    for k in range(keep):
+        for i in range(9):
+            out[k, i] = window[first + k, i]
     for i in range(3):
         out[keep, i], out[keep, 3 + i], out[keep, 6 + i] = w[i], f[i], v[i]
     return out
@@ -243,7 +247,9 @@ def flow_measurement(x, velocity, velocity_covariance, ground_distance, range_va
             H[2, 6] = k * (nR[1] * b2 - nR[2] * b1)  # (n^T R [b]x)
             H[2, 7] = k * (nR[2] * b0 - nR[0] * b2)
             H[2, 8] = k * (nR[0] * b1 - nR[1] * b0)
-    Rm[0:2, 0:2] = velocity_covariance
+    for i in range(2):
+        for j in range(2):
+            Rm[i, j] = velocity_covariance[i, j]
     Rm[2, 2] = range_variance
 
 

@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from systems.jit import F8, I8, IN1, IN2, OUT1, OUT2, assign1, assign2, kernel
+from systems.jit import F8, I8, IN1, IN2, OUT1, OUT2, assign1, assign2, kernel, mm, mm_t, mv, t_mm
 
 from . import eskf_kernel as ek
 
@@ -189,12 +189,15 @@ def _strapdown(chi, w_m, f_m, g, dt, out):
 @kernel()
 def _weighted_covariance(e, weights, out):
     """``W_0^c e_0 e_0^T + W sum_{i>=1} e_i e_i^T`` of the rows of ``e`` into ``out``."""
-    outer = np.ascontiguousarray(e[1:])
-    assign2(out, weights[1] * (outer.T @ outer))
-    m = e.shape[1]
+    n, m = e.shape
+    outer = np.empty((n - 1, m))
+    for k in range(n - 1):
+        for i in range(m):
+            outer[k, i] = e[1 + k, i]
+    sum_outer = t_mm(outer, outer)
     for i in range(m):
         for j in range(m):
-            out[i, j] = weights[2] * e[0, i] * e[0, j] + out[i, j]
+            out[i, j] = weights[2] * e[0, i] * e[0, j] + weights[1] * sum_outer[i, j]
 
 
 @kernel((IN1, IN2, IN1, IN1, IN1, F8, IN2, IN1, IN2, IN1, OUT1, OUT2))
@@ -233,7 +236,9 @@ def predict(x, P, w_m, f_m, g, dt, gqg, weights, table, scalars, x_out, P_out):
         f[i] = f_m[i] - mean[13 + i]
     _, Qd = ek.transitions(w, f, dt, gqg)
     assign1(x_out, mean)
-    assign2(P_out, Pp + Qd)
+    for i in range(15):
+        for j in range(15):
+            P_out[i, j] = Pp[i, j] + Qd[i, j]
     ek.symmetrize(P_out)
     return True
 
@@ -273,14 +278,25 @@ def correct(x, P, Z, z, Rm, gate, chi, weights, table, scalars, x_out, P_out):
             dZ[k, i] = Z[k, i] - z_bar[i]
     S = np.empty((m, m))
     _weighted_covariance(dZ, weights, S)
-    S = Rm + S
+    for i in range(m):
+        for j in range(m):
+            S[i, j] = Rm[i, j] + S[i, j]
     ek.symmetrize(S)
     e = np.empty((count - 1, 15))
     _local_error(x, chi, 1, e)
-    Pxz = weights[1] * (e.T @ np.ascontiguousarray(dZ[1:]))
+    dZ1 = np.empty((count - 1, m))
+    for k in range(count - 1):
+        for i in range(m):
+            dZ1[k, i] = dZ[1 + k, i]
+    Pxz = t_mm(e, dZ1)  # times W, in place
+    for i in range(15):
+        for j in range(m):
+            Pxz[i, j] = weights[1] * Pxz[i, j]
     B = np.empty((m, 16))
-    assign2(B[:, :15], Pxz.T)
-    assign1(B[:, 15], r)
+    for i in range(m):
+        for j in range(15):
+            B[i, j] = Pxz[j, i]
+        B[i, 15] = r[i]
     biggest = 1e-30
     for i in range(m):
         for j in range(16):
@@ -298,8 +314,11 @@ def correct(x, P, Z, z, Rm, gate, chi, weights, table, scalars, x_out, P_out):
     if not ek.gate_passes(nis, m, gate, limit):
         return ek.REJECTED_GATE, nis, worst, row
     K = ek.gain(sol, r, x, table, scalars, x_out)
-    KPxz = K @ Pxz.T
-    Pp = P - KPxz - KPxz.T + K @ S @ K.T
+    KPxz = mm_t(K, Pxz)
+    Pp = mm_t(mm(K, S), K)  # then P - K Pxz^T - (K Pxz^T)^T + K S K^T, in place
+    for i in range(15):
+        for j in range(15):
+            Pp[i, j] = P[i, j] - KPxz[i, j] - KPxz[j, i] + Pp[i, j]
     ek.symmetrize(Pp)
-    ek.reset(K @ r, Pp, table, scalars, P_out)
+    ek.reset(mv(K, r), Pp, table, scalars, P_out)
     return ek.ACCEPTED, nis, worst, row

@@ -74,17 +74,53 @@ def kernel(*signatures):
     return decorate
 
 
-@kernel()
+A_IN1, A_IN2 = (types.Array(F8, n, "A", readonly=True) for n in (1, 2))
+"""Float arrays of any layout (slices) the kernel only reads."""
+A_OUT1, A_OUT2 = (types.Array(F8, n, "A") for n in (1, 2))
+"""Float arrays of any layout (slices) the kernel writes."""
+
+
+@kernel((A_OUT1, A_IN1))
 def assign1(dst, src):
     """``dst[:] = src`` (1-D, same length) element by element: numba's slice assignment compiles its shape
-    error message (string formatting, about 5 s on a first run) into every kernel that uses it."""
+    error message (string formatting, about 5 s on a first run) into every kernel that uses it. One version
+    for every layout (slices of C arrays are ``A``)."""
     for i in range(dst.shape[0]):
         dst[i] = src[i]
 
 
-@kernel()
+@kernel((A_OUT2, A_IN2))
 def assign2(dst, src):
     """``dst[:, :] = src`` (2-D, same shape) element by element (see :func:`assign1`)."""
     for i in range(dst.shape[0]):
         for j in range(dst.shape[1]):
             dst[i, j] = src[i, j]
+
+
+# The matrix products of the kernels: numba compiles ``@`` (BLAS gemm/gemv, four internal functions deep)
+# once per combination of operand types it meets (layout, read-only): nine versions in the ESKF alone.
+# Through these four, one version each; the same BLAS call as ``@`` on the same operands, so the same bits.
+
+
+@kernel((IN2, IN2))
+def mm(a, b):
+    """``a @ b`` (C-contiguous matrices)."""
+    return a @ b
+
+
+@kernel((IN2, IN2))
+def mm_t(a, b):
+    """``a @ b.T``."""
+    return a @ b.T
+
+
+@kernel((IN2, IN2))
+def t_mm(a, b):
+    """``a.T @ b``."""
+    return a.T @ b
+
+
+@kernel((IN2, IN1))
+def mv(a, x):
+    """``a @ x`` (matrix times vector)."""
+    return a @ x

@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from geometry import _series as series
-from systems.jit import BOOL, F8, I8, IN1, IN2, IN3, INT_IN1, OUT1, assign1, kernel
+from systems.jit import BOOL, F8, I8, IN1, IN2, IN3, INT_IN1, OUT1, assign1, kernel, mv
 
 from .log_linear import HEADING_FALLBACK_TOLERANCE, MIN_THRUST_FOR_AXIS_N
 
@@ -201,34 +201,40 @@ def law(p, v, q, ref, integral, integrate_dt, reset, K, prm, table, terms, power
     assign1(zeta[0:3], rho_p)
     assign1(zeta[3:6], rho_v)
     assign1(zeta[6:9], theta)
-    u = K.dot(zeta)
+    u = mv(K, zeta)
     c1 = _coefficient(_ONE_MINUS_COS, t2, t, st, ct, table, terms, powers, counts)
     c2 = _coefficient(_T_MINUS_SIN, t2, t, st, ct, table, terms, powers, counts)
     a2 = _coefficient(_COS_REMAINDER, t2, t, st, ct, table, terms, powers, counts)
     a3 = _coefficient(_Q3, t2, t, st, ct, table, terms, powers, counts)
-    ur = u[6:9].copy()
+    ur = _vec3(u[6], u[7], u[8])
     ox = _cross3(theta, ur)
     oox = _cross3(theta, ox)
     b1 = c2 - 3.0 * a2
-    A = 0.5 * ur + c2 * ox + a2 * oox
-    B = c2 * ur + b1 * ox + a3 * oox
-    C = a2 * ur + a3 * ox
-    jp = _poly(theta, u[0:3].copy(), c1, c2)
-    jv = _poly(theta, u[3:6].copy(), c1, c2)
-    qp = _cross3(rho_p, A) + _cross3(theta, _cross3(rho_p, B)) + _cross3(theta, _cross3(theta, _cross3(rho_p, C)))
-    qv = _cross3(rho_v, A) + _cross3(theta, _cross3(rho_v, B)) + _cross3(theta, _cross3(theta, _cross3(rho_v, C)))
-    cr = -(ur + c1 * ox + c2 * oox)
-    cp = -(jp + qp)
-    cv = -(jv + qv)
+    A, B, C, cr = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    for i in range(3):  # element by element: the same arithmetic as the array expressions, less to compile
+        A[i] = 0.5 * ur[i] + c2 * ox[i] + a2 * oox[i]
+        B[i] = c2 * ur[i] + b1 * ox[i] + a3 * oox[i]
+        C[i] = a2 * ur[i] + a3 * ox[i]
+        cr[i] = -(ur[i] + c1 * ox[i] + c2 * oox[i])
+    jp = _poly(theta, _vec3(u[0], u[1], u[2]), c1, c2)
+    jv = _poly(theta, _vec3(u[3], u[4], u[5]), c1, c2)
+    qp1, qp2 = _cross3(rho_p, A), _cross3(theta, _cross3(rho_p, B))
+    qp3 = _cross3(theta, _cross3(theta, _cross3(rho_p, C)))
+    qv1, qv2 = _cross3(rho_v, A), _cross3(theta, _cross3(rho_v, B))
+    qv3 = _cross3(theta, _cross3(theta, _cross3(rho_v, C)))
+    s = np.empty(3)
+    for i in range(3):  # cp + cv, cp = -(jp + qp), cv = -(jv + qv)
+        s[i] = -(jp[i] + (qp1[i] + qp2[i] + qp3[i])) + -(jv[i] + (qv1[i] + qv2[i] + qv3[i]))
 
     mass, trim, limit = prm[0], prm[1], prm[2]
-    s = cp + cv
     F = _vec3(R[0, 0] * s[0] + R[0, 1] * s[1] + R[0, 2] * s[2] + mass * ref[6],
               R[1, 0] * s[0] + R[1, 1] * s[1] + R[1, 2] * s[2] + mass * ref[7],
               R[2, 0] * s[0] + R[2, 1] * s[1] + R[2, 2] * s[2] + mass * ref[8])
     f2 = F[0] * F[0] + F[1] * F[1] + F[2] * F[2]
     if f2 > limit * limit:
-        F = F * (limit / math.sqrt(f2))
+        scale = limit / math.sqrt(f2)
+        for i in range(3):
+            F[i] = F[i] * scale
     ix, iy, iz = prm[3] * I[0], prm[4] * I[1], prm[5] * I[2]
     tx = F[0] + R[0, 0] * ix + R[0, 1] * iy + R[0, 2] * iz
     ty = F[1] + R[1, 0] * ix + R[1, 1] * iy + R[1, 2] * iz
@@ -252,7 +258,8 @@ def law(p, v, q, ref, integral, integrate_dt, reset, K, prm, table, terms, power
             head = _vec3(0.0, 0.0, 1.0)
         y = _cross3(b3, head)
         n2 = y[0] * y[0] + y[1] * y[1] + y[2] * y[2]
-    b2 = y / math.sqrt(n2)
+    ny = math.sqrt(n2)
+    b2 = _vec3(y[0] / ny, y[1] / ny, y[2] / ny)
     b1v = _cross3(b2, b3)
     sw, sx, sy, sz = _from_matrix(b1v[0], b2[0], b3[0], b1v[1], b2[1], b3[1], b1v[2], b2[2], b3[2])
 
@@ -266,7 +273,8 @@ def law(p, v, q, ref, integral, integrate_dt, reset, K, prm, table, terms, power
                  _coefficient(_T_MINUS_SIN, et2, et, est, ect, table, terms, powers, counts))
 
     status[0] = T
-    assign1(status[1:4], w_sp + cr)
+    for i in range(3):
+        status[1 + i] = w_sp[i] + cr[i]
     assign1(status[4:7], w_sp)
     assign1(status[7:10], cr)
     status[10], status[11], status[12], status[13] = sw, sx, sy, sz
