@@ -45,7 +45,7 @@ def pack() -> tuple[np.ndarray, np.ndarray]:
 # --- scalar pieces -------------------------------------------------------------------------------
 
 
-@kernel((IN2, I8, F8))
+@kernel((IN2, I8, F8), inner=True)
 def _horner(table, row, t2):
     n = table.shape[1]
     acc = table[row, n - 1]
@@ -54,7 +54,7 @@ def _horner(table, row, t2):
     return acc
 
 
-@kernel()
+@kernel(inner=True)
 def _coefficients(table, t2, series_t2):
     """``(sinc, (1-cos)/t^2, (t-sin)/t^3, cos remainder, Q3)`` at ``t^2`` (series below ``series_t2``)."""
     if t2 < series_t2:
@@ -66,7 +66,7 @@ def _coefficients(table, t2, series_t2):
             (t * c + 2.0 * t - 3.0 * s) / (2.0 * t ** 5))
 
 
-@kernel()
+@kernel(inner=True)
 def _polynomial(w0, w1, w2, c0, c1, c2, out):
     """``c0 I + c1 [w]x + c2 [w]x^2`` into ``out`` (3x3), as :func:`geometry.so3.polynomial`."""
     t2 = w0 * w0 + w1 * w1 + w2 * w2
@@ -78,7 +78,7 @@ def _polynomial(w0, w1, w2, c0, c1, c2, out):
     out[2, 0], out[2, 1], out[2, 2] = xz - cy, yz + cx, d + c2 * w2 * w2
 
 
-@kernel((IN1, OUT2))
+@kernel((IN1, OUT2), inner=True)
 def to_matrix(q, out):
     """The body-to-world matrix of ``q`` (raw Hamilton formula, :func:`geometry.quaternion.to_matrix`)."""
     a, b, c, d = q[0], q[1], q[2], q[3]
@@ -89,7 +89,7 @@ def to_matrix(q, out):
     out[2, 0], out[2, 1], out[2, 2] = 2 * (bd - ac), 2 * (cd + ab), aa - bb - cc + dd
 
 
-@kernel((IN1, IN1, OUT1))
+@kernel((IN1, IN1, OUT1), inner=True)
 def product(a, b, out):
     aw, ax, ay, az = a[0], a[1], a[2], a[3]
     bw, bx, by, bz = b[0], b[1], b[2], b[3]
@@ -99,7 +99,7 @@ def product(a, b, out):
     out[3] = aw * bz + ax * by - ay * bx + az * bw
 
 
-@kernel()
+@kernel(inner=True)
 def _quaternion_exp(v0, v1, v2, exp_series_t2, out):
     """:func:`geometry.quaternion.exp`."""
     t2 = v0 * v0 + v1 * v1 + v2 * v2
@@ -113,26 +113,26 @@ def _quaternion_exp(v0, v1, v2, exp_series_t2, out):
     out[0], out[1], out[2], out[3] = w, s * v0, s * v1, s * v2
 
 
-@kernel()
+@kernel(inner=True)
 def normalize(q):
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     for i in range(4):
         q[i] = q[i] / n
 
 
-@kernel()
+@kernel(inner=True)
 def _canonical(q):
     if q[0] < 0.0:
         for i in range(4):
             q[i] = -q[i]
 
 
-@kernel()
+@kernel(inner=True)
 def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@kernel()
+@kernel(inner=True)
 def _increment(rp, rv, w, b11, b12, b21, b22, table, series_t2, R, N):
     """``(R, N)`` of ``Gamma(xi, B)`` (:func:`geometry.se23._increment`): ``R`` (3x3), ``N = [v | p]`` (3x2)."""
     t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
@@ -157,7 +157,7 @@ def _increment(rp, rv, w, b11, b12, b21, b22, table, series_t2, R, N):
 # --- prediction ------------------------------------------------------------------------------------
 
 
-@kernel()
+@kernel(inner=True)
 def _nominal(x, w_m, f_m, g, dt, table, scalars, out):
     """:func:`estimators.eskf.predict_nominal` into ``out`` (16); returns the bias-corrected ``(omega, f)``."""
     series_t2 = scalars[0]
@@ -200,7 +200,7 @@ def _nominal(x, w_m, f_m, g, dt, table, scalars, out):
     return w, f
 
 
-@kernel()
+@kernel(inner=True)
 def symmetrize(A):
     n = A.shape[0]
     for i in range(n):
@@ -210,7 +210,7 @@ def symmetrize(A):
             A[j, i] = s
 
 
-@kernel()
+@kernel(inner=True)
 def transitions(w, f, dt, gqg):
     """``(Phi(dt), Q_d)`` of the bias-corrected rates ``w``, ``f`` (:func:`estimators.eskf.continuous_transition`,
     the third-order ``Phi`` and Simpson's :func:`estimators.eskf.discrete_process_covariance`)."""
@@ -270,7 +270,7 @@ ACCEPTED, REJECTED_NON_FINITE, REJECTED_GATE, REJECTED_FACTORIZATION, REJECTED_C
 """Outcome codes of :func:`correct` (the values of :class:`estimators.status.Outcome`)."""
 
 
-@kernel()
+@kernel(inner=True)
 def _q_matrix(rho, w, c1, c2, c3, out):
     """Barfoot's ``Q(rho, omega)`` (:func:`geometry._sek3.q_matrix`) into ``out`` (3x3)."""
     V = np.zeros((3, 3))
@@ -286,7 +286,7 @@ def _q_matrix(rho, w, c1, c2, c3, out):
                          + c2 * (O_OV[i, j] + VO_O[i, j] - 3.0 * OVO[i, j]) + c3 * (OVO_O[i, j] + O_OVO[i, j]))
 
 
-@kernel((IN1, IN1, IN2, IN1, OUT1))
+@kernel((IN1, IN1, IN2, IN1, OUT1), inner=True)
 def inject(x, delta, table, scalars, out):
     """:func:`estimators.error_state.inject` into ``out`` (16)."""
     phi = delta[6:9]
@@ -311,7 +311,7 @@ def inject(x, delta, table, scalars, out):
         out[i] = x[i] + delta[i - 1]
 
 
-@kernel()
+@kernel(inner=True)
 def reset_jacobian(delta, table, scalars):
     """``J_r(delta[0:9]) = J_l(-delta[0:9])`` of SE_2(3) (9x9, :func:`geometry.se23.right_jacobian`)."""
     w, rho_p, rho_v = np.empty(3), np.empty(3), np.empty(3)
@@ -332,7 +332,7 @@ def reset_jacobian(delta, table, scalars):
     return J
 
 
-@kernel()
+@kernel(inner=True)
 def cholesky(S, threshold):
     """Lower Cholesky factor of ``S`` (m x m), or an empty array when a pivot is not above ``threshold``."""
     m = S.shape[0]
@@ -352,7 +352,7 @@ def cholesky(S, threshold):
     return L
 
 
-@kernel()
+@kernel(inner=True)
 def solve(L, B):
     """``L L^T X = B`` by forward and back substitution."""
     m, n = B.shape
@@ -371,7 +371,7 @@ def solve(L, B):
     return X
 
 
-@kernel()
+@kernel(inner=True)
 def innovation(S, sol, r):
     """``(NIS, largest |r_i| / sqrt(S_ii), its row)`` from the solution ``sol = S^-1 [.. | r]`` (last column)."""
     m = r.shape[0]
@@ -390,13 +390,13 @@ def innovation(S, sol, r):
     return nis, worst, row
 
 
-@kernel()
+@kernel(inner=True)
 def gate_passes(nis, m, gate, limit):
     """:func:`estimators.error_state.gate_passes`."""
     return 0.0 <= nis < limit and (gate <= 0.0 or nis <= gate * m)
 
 
-@kernel()
+@kernel(inner=True)
 def gain(sol, r, x, table, scalars, x_out):
     """The gain ``K = sol[:, :15]^T`` with the attitude trust region applied; injects ``K r`` into ``x_out``."""
     m = sol.shape[0]
@@ -416,7 +416,7 @@ def gain(sol, r, x, table, scalars, x_out):
     return K
 
 
-@kernel()
+@kernel(inner=True)
 def reset(delta, Pp, table, scalars, P_out):
     """``P_out = sym(J P J^T)``, ``J = blockdiag(J_r(delta[0:9]), I6)`` (:func:`estimators.eskf.conjugate_reset`)."""
     J = reset_jacobian(delta, table, scalars)

@@ -60,7 +60,7 @@ def publish(x, w_m, f_m, g, t, valid, sequence, limit, out):
     return True
 
 
-@kernel((IN2, IN1, IN1, IN2, I8, I8, F8, OUT1, OUT2, OUT2))
+@kernel((IN2, IN1, IN1, IN2, I8, I8, F8, OUT1, OUT2, OUT2), inner=True)
 def _gps_block(R, x, measured, cov, column, row, limit, r, H, Rm):
     """Rows ``row .. row + 2``: residual ``R^T (m - x[column:])`` (NaN when ``m`` is not finite), the selector
     ``H`` and ``R^T cov R`` (NaN when ``cov`` is not finite)."""
@@ -96,7 +96,7 @@ def gps_measurement(x, position, velocity, position_covariance, velocity_covaria
         _gps_block(R, x, velocity, velocity_covariance, 3, r.shape[0] - 3, limit, r, H, Rm)
 
 
-@kernel()
+@kernel(inner=True)
 def _column_mean(a, first, last, column):
     s = 0.0
     for k in range(first, last):

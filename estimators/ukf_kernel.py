@@ -29,12 +29,12 @@ _SWITCH_T2 = 1e-2
 """The batch maps' series switch (:mod:`estimators._manifold`)."""
 
 
-@kernel()
+@kernel(inner=True)
 def _series(a0, a1, a2, a3, a4, t2):
     return a0 + t2 * (a1 + t2 * (a2 + t2 * (a3 + t2 * a4)))
 
 
-@kernel()
+@kernel(inner=True)
 def _c123(t2):
     """``(1-cos t)/t^2, (t-sin t)/t^3, (t^2/2+cos t-1)/t^4`` as :func:`estimators._manifold.coefficients`."""
     if t2 < _SWITCH_T2:
@@ -46,7 +46,7 @@ def _c123(t2):
     return (1.0 - c) / t2, (t - s) / (t2 * t), (0.5 * t2 + c - 1.0) / (t2 * t2)
 
 
-@kernel()
+@kernel(inner=True)
 def _half_cot(t2):
     if t2 < _SWITCH_T2:
         return _series(1 / 12, 1 / 720, 1 / 30240, 1 / 1209600, 1 / 47900160, t2)
@@ -54,7 +54,7 @@ def _half_cot(t2):
     return 1.0 / t2 - math.sin(t) / ((1.0 - math.cos(t)) * 2.0 * t)
 
 
-@kernel()
+@kernel(inner=True)
 def _quat_exp(v0, v1, v2, out):
     """:func:`estimators._manifold.quat_exp` of one rotation vector."""
     t = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
@@ -64,7 +64,7 @@ def _quat_exp(v0, v1, v2, out):
     out[1], out[2], out[3] = k * v0, k * v1, k * v2
 
 
-@kernel()
+@kernel(inner=True)
 def _quat_log(q, out):
     """:func:`estimators._manifold.quat_log` of one quaternion into ``out`` (3)."""
     w = q[0]
@@ -78,7 +78,7 @@ def _quat_log(q, out):
     out[0], out[1], out[2] = k * q[1], k * q[2], k * q[3]
 
 
-@kernel()
+@kernel(inner=True)
 def _batch_inject(x, sigma, out):
     """Rows ``x [+] sigma_i`` (:func:`estimators._manifold.inject`: the quaternion sign kept) into ``out`` (N, 16)."""
     R = np.empty((3, 3))
@@ -103,7 +103,7 @@ def _batch_inject(x, sigma, out):
             out[n, i] = x[i] + d[i - 1]
 
 
-@kernel((IN1, IN2, I8, OUT2))
+@kernel((IN1, IN2, I8, OUT2), inner=True)
 def _local_error(r, chi, first, out):
     """Rows ``[Log(X_r^-1 X_i); db_g; db_a]`` of ``chi[first:]`` (:func:`estimators._manifold.local_error`)."""
     R = np.empty((3, 3))
@@ -157,7 +157,7 @@ def sigma_points(x, P, limit, weights, chi):
     return True
 
 
-@kernel()
+@kernel(inner=True)
 def _strapdown(chi, w_m, f_m, g, dt, out):
     """Every row through the held-input step (:func:`estimators._manifold.predict_nominal`), own biases."""
     R = np.empty((3, 3))
@@ -186,7 +186,7 @@ def _strapdown(chi, w_m, f_m, g, dt, out):
             out[n, i] = x[i]
 
 
-@kernel()
+@kernel(inner=True)
 def _weighted_covariance(e, weights, out):
     """``W_0^c e_0 e_0^T + W sum_{i>=1} e_i e_i^T`` of the rows of ``e`` into ``out``."""
     n, m = e.shape

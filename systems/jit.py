@@ -61,17 +61,24 @@ class _Stated(CPUDispatcher):
         return super().get_call_template(args, kws)
 
 
-def kernel(*signatures):
+def kernel(*signatures, inner: bool = False):
     """Compile a function with the project's numba policy: for the argument-type tuples ``signatures`` (return
-    types inferred) at its first use, or per call types when none are given."""
+    types inferred) at its first use, or per call types when none are given. ``inner``: called only by other
+    kernels, never from Python, so numba builds no Python entry point for it (the argument unboxing and
+    result boxing it would compile, and cache, for every version)."""
+    options = dict(_INNER) if inner else {}
+
     def decorate(fn):
         if not signatures:
-            return njit(cache=True)(fn)
-        dispatcher = _Stated(py_func=fn, locals={}, targetoptions={"nopython": True})
+            return njit(cache=True, **options)(fn)
+        dispatcher = _Stated(py_func=fn, locals={}, targetoptions={"nopython": True, **options})
         dispatcher._stated = signatures
         dispatcher.enable_caching()
         return dispatcher
     return decorate
+
+
+_INNER = {"no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 
 
 A_IN1, A_IN2 = (types.Array(F8, n, "A", readonly=True) for n in (1, 2))
@@ -102,25 +109,25 @@ def assign2(dst, src):
 # Through these four, one version each; the same BLAS call as ``@`` on the same operands, so the same bits.
 
 
-@kernel((IN2, IN2))
+@kernel((IN2, IN2), inner=True)
 def mm(a, b):
     """``a @ b`` (C-contiguous matrices)."""
     return a @ b
 
 
-@kernel((IN2, IN2))
+@kernel((IN2, IN2), inner=True)
 def mm_t(a, b):
     """``a @ b.T``."""
     return a @ b.T
 
 
-@kernel((IN2, IN2))
+@kernel((IN2, IN2), inner=True)
 def t_mm(a, b):
     """``a.T @ b``."""
     return a.T @ b
 
 
-@kernel((IN2, IN1))
+@kernel((IN2, IN1), inner=True)
 def mv(a, x):
     """``a @ x`` (matrix times vector)."""
     return a @ x

@@ -63,7 +63,7 @@ def pack(log_linear, rate_loop, allocation) -> tuple:
             *TABLES)
 
 
-@kernel((I8, F8, F8, F8, F8, IN2, IN3, IN2, INT_IN1))
+@kernel((I8, F8, F8, F8, F8, IN2, IN3, IN2, INT_IN1), inner=True)
 def _coefficient(i, t2, t, sin_t, cos_t, table, terms, powers, counts):
     if t2 < series.SERIES_T2:
         acc = table[i, table.shape[1] - 1]
@@ -80,12 +80,12 @@ def _coefficient(i, t2, t, sin_t, cos_t, table, terms, powers, counts):
     return num / (powers[i, 1] * t ** int(powers[i, 0]))
 
 
-@kernel()
+@kernel(inner=True)
 def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@kernel()
+@kernel(inner=True)
 def _quat_log(w, x, y, z):
     if w < 0:
         w, x, y, z = -w, -x, -y, -z
@@ -99,13 +99,13 @@ def _quat_log(w, x, y, z):
     return k * x, k * y, k * z
 
 
-@kernel()
+@kernel(inner=True)
 def _conj_product(aw, ax, ay, az, bw, bx, by, bz):
     return (aw * bw + ax * bx + ay * by + az * bz, aw * bx - ax * bw - ay * bz + az * by,
             aw * by + ax * bz - ay * bw - az * bx, aw * bz - ax * by + ay * bx - az * bw)
 
 
-@kernel()
+@kernel(inner=True)
 def _vec3(a, b, c):
     """``[a, b, c]`` as a new array (cheaper to compile than ``np.array([a, b, c])``)."""
     v = np.empty(3)
@@ -113,7 +113,7 @@ def _vec3(a, b, c):
     return v
 
 
-@kernel()
+@kernel(inner=True)
 def _poly(w, x, c1, c2):
     """``x + c1 w x x + c2 w x (w x x)`` (3-vectors as arrays)."""
     a = _cross(w[0], w[1], w[2], x[0], x[1], x[2])
@@ -121,13 +121,13 @@ def _poly(w, x, c1, c2):
     return _vec3(x[0] + c1 * a[0] + c2 * b[0], x[1] + c1 * a[1] + c2 * b[1], x[2] + c1 * a[2] + c2 * b[2])
 
 
-@kernel()
+@kernel(inner=True)
 def _cross3(a, b):
     c = _cross(a[0], a[1], a[2], b[0], b[1], b[2])
     return _vec3(c[0], c[1], c[2])
 
 
-@kernel()
+@kernel(inner=True)
 def _trig(t2):
     if t2 < series.SERIES_T2:
         return 0.0, 0.0, 0.0
@@ -135,7 +135,7 @@ def _trig(t2):
     return t, math.sin(t), math.cos(t)
 
 
-@kernel()
+@kernel(inner=True)
 def _from_matrix(r11, r12, r13, r21, r22, r23, r31, r32, r33):
     tr = r11 + r22 + r33
     if tr > 0:
