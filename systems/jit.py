@@ -19,6 +19,7 @@ caller, never touched on a run whose callers load from the cache.
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit, types
 from numba.core import typeinfer
 from numba.core.registry import CPUDispatcher
@@ -104,30 +105,35 @@ def assign2(dst, src):
             dst[i, j] = src[i, j]
 
 
-# The matrix products of the kernels: numba compiles ``@`` (BLAS gemm/gemv, four internal functions deep)
-# once per combination of operand types it meets (layout, read-only): nine versions in the ESKF alone.
-# Through these four, one version each; the same BLAS call as ``@`` on the same operands, so the same bits.
+# The matrix products of the kernels: numba compiles ``@`` (BLAS gemm/gemv through numba's ``np.dot(a, b)``,
+# which allocates and calls ``np.dot(a, b, out)``) once per combination of operand types it meets (layout,
+# read-only): nine versions in the ESKF alone. Through these four, one version each of ``np.dot(a, b, out)``:
+# the BLAS call ``@`` makes on the same operands, so the same bits.
 
 
 @kernel((IN2, IN2), inner=True)
 def mm(a, b):
     """``a @ b`` (C-contiguous matrices)."""
-    return a @ b
+    out = np.empty((a.shape[0], b.shape[1]))
+    return np.dot(a, b, out)
 
 
 @kernel((IN2, IN2), inner=True)
 def mm_t(a, b):
     """``a @ b.T``."""
-    return a @ b.T
+    out = np.empty((a.shape[0], b.shape[0]))
+    return np.dot(a, b.T, out)
 
 
 @kernel((IN2, IN2), inner=True)
 def t_mm(a, b):
     """``a.T @ b``."""
-    return a.T @ b
+    out = np.empty((a.shape[1], b.shape[1]))
+    return np.dot(a.T, b, out)
 
 
 @kernel((IN2, IN1), inner=True)
 def mv(a, x):
     """``a @ x`` (matrix times vector)."""
-    return a @ x
+    out = np.empty(a.shape[0])
+    return np.dot(a, x, out)
