@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from geometry import _series as series
-from systems.jit import BOOL, F8, I8, IN1, IN2, IN3, INT_IN1, OUT1, assign1, kernel, mv
+from systems.jit import BOOL, F8, I8, IN1, IN2, IN3, INT_IN1, OUT1, kernel, mv
 
 from .log_linear import HEADING_FALLBACK_TOLERANCE, MIN_THRUST_FOR_AXIS_N
 
@@ -171,12 +171,14 @@ def law(p, v, q, ref, integral, integrate_dt, reset, K, prm, table, terms, power
     R[0, 0], R[0, 1], R[0, 2] = aa + bb - cc - dd, 2.0 * (bc - ad), 2.0 * (bd + ac)
     R[1, 0], R[1, 1], R[1, 2] = 2.0 * (bc + ad), aa - bb + cc - dd, 2.0 * (cd - ab)
     R[2, 0], R[2, 1], R[2, 2] = 2.0 * (bd - ac), 2.0 * (cd + ab), aa - bb - cc + dd
-    dp = _vec3(ref[0] - p[0], ref[1] - p[1], ref[2] - p[2])
-    dv = _vec3(ref[3] - v[0], ref[4] - v[1], ref[5] - v[2])
-    ep = _vec3(R[0, 0] * dp[0] + R[1, 0] * dp[1] + R[2, 0] * dp[2], R[0, 1] * dp[0] + R[1, 1] * dp[1]
-               + R[2, 1] * dp[2], R[0, 2] * dp[0] + R[1, 2] * dp[1] + R[2, 2] * dp[2])
-    ev = _vec3(R[0, 0] * dv[0] + R[1, 0] * dv[1] + R[2, 0] * dv[2], R[0, 1] * dv[0] + R[1, 1] * dv[1]
-               + R[2, 1] * dv[2], R[0, 2] * dv[0] + R[1, 2] * dv[1] + R[2, 2] * dv[2])
+    # loops, not unrolled entries: numba's compile time grows with the operations written out
+    dp, dv, ep, ev = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    for i in range(3):
+        dp[i] = ref[i] - p[i]
+        dv[i] = ref[3 + i] - v[i]
+    for i in range(3):
+        ep[i] = R[0, i] * dp[0] + R[1, i] * dp[1] + R[2, i] * dp[2]
+        ev[i] = R[0, i] * dv[0] + R[1, i] * dv[1] + R[2, i] * dv[2]
     rw, rx, ry, rz = ref[9], ref[10], ref[11], ref[12]
     c = _conj_product(qw, qx, qy, qz, rw, rx, ry, rz)
     th = _quat_log(c[0], c[1], c[2], c[3])
@@ -198,9 +200,8 @@ def law(p, v, q, ref, integral, integrate_dt, reset, K, prm, table, terms, power
                 I[i] = lim if x > lim else (-lim if x < -lim else x)
 
     zeta = np.empty(9)
-    assign1(zeta[0:3], rho_p)
-    assign1(zeta[3:6], rho_v)
-    assign1(zeta[6:9], theta)
+    for i in range(3):
+        zeta[i], zeta[3 + i], zeta[6 + i] = rho_p[i], rho_v[i], theta[i]
     u = mv(K, zeta)
     c1 = _coefficient(_ONE_MINUS_COS, t2, t, st, ct, table, terms, powers, counts)
     c2 = _coefficient(_T_MINUS_SIN, t2, t, st, ct, table, terms, powers, counts)
@@ -227,9 +228,9 @@ def law(p, v, q, ref, integral, integrate_dt, reset, K, prm, table, terms, power
         s[i] = -(jp[i] + (qp1[i] + qp2[i] + qp3[i])) + -(jv[i] + (qv1[i] + qv2[i] + qv3[i]))
 
     mass, trim, limit = prm[0], prm[1], prm[2]
-    F = _vec3(R[0, 0] * s[0] + R[0, 1] * s[1] + R[0, 2] * s[2] + mass * ref[6],
-              R[1, 0] * s[0] + R[1, 1] * s[1] + R[1, 2] * s[2] + mass * ref[7],
-              R[2, 0] * s[0] + R[2, 1] * s[1] + R[2, 2] * s[2] + mass * ref[8])
+    F = np.empty(3)
+    for i in range(3):
+        F[i] = R[i, 0] * s[0] + R[i, 1] * s[1] + R[i, 2] * s[2] + mass * ref[6 + i]
     f2 = F[0] * F[0] + F[1] * F[1] + F[2] * F[2]
     if f2 > limit * limit:
         scale = limit / math.sqrt(f2)
@@ -275,11 +276,11 @@ def law(p, v, q, ref, integral, integrate_dt, reset, K, prm, table, terms, power
     status[0] = T
     for i in range(3):
         status[1 + i] = w_sp[i] + cr[i]
-    assign1(status[4:7], w_sp)
-    assign1(status[7:10], cr)
+    for i in range(3):
+        status[4 + i], status[7 + i], status[23 + i] = w_sp[i], cr[i], I[i]
     status[10], status[11], status[12], status[13] = sw, sx, sy, sz
-    assign1(status[14:23], zeta)
-    assign1(status[23:26], I)
+    for i in range(9):
+        status[14 + i] = zeta[i]
 
 
 @kernel((F8, IN1, IN1, IN1, IN2, IN1, IN1, OUT1, OUT1))
