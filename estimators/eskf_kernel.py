@@ -157,7 +157,7 @@ def _increment(rp, rv, w, b11, b12, b21, b22, table, series_t2, R, N):
 # --- prediction ------------------------------------------------------------------------------------
 
 
-@kernel(inner=True)
+@kernel(inner=True, inline=True)
 def _nominal(x, w_m, f_m, g, dt, table, scalars, out):
     """:func:`estimators.eskf.predict_nominal` into ``out`` (16); returns the bias-corrected ``(omega, f)``."""
     series_t2 = scalars[0]
@@ -210,7 +210,7 @@ def symmetrize(A):
             A[j, i] = s
 
 
-@kernel(inner=True)
+@kernel(inner=True, inline=True)
 def transitions(w, f, dt, gqg):
     """``(Phi(dt), Q_d)`` of the bias-corrected rates ``w``, ``f`` (:func:`estimators.eskf.continuous_transition`,
     the third-order ``Phi`` and Simpson's :func:`estimators.eskf.discrete_process_covariance`)."""
@@ -311,7 +311,7 @@ def inject(x, delta, table, scalars, out):
         out[i] = x[i] + delta[i - 1]
 
 
-@kernel(inner=True)
+@kernel(inner=True, inline=True)
 def reset_jacobian(delta, table, scalars):
     """``J_r(delta[0:9]) = J_l(-delta[0:9])`` of SE_2(3) (9x9, :func:`geometry.se23.right_jacobian`)."""
     w, rho_p, rho_v = np.empty(3), np.empty(3), np.empty(3)
@@ -371,7 +371,7 @@ def solve(L, B):
     return X
 
 
-@kernel(inner=True)
+@kernel(inner=True, inline=True)
 def innovation(S, sol, r):
     """``(NIS, largest |r_i| / sqrt(S_ii), its row)`` from the solution ``sol = S^-1 [.. | r]`` (last column)."""
     m = r.shape[0]
@@ -390,13 +390,13 @@ def innovation(S, sol, r):
     return nis, worst, row
 
 
-@kernel(inner=True)
+@kernel(inner=True, inline=True)
 def gate_passes(nis, m, gate, limit):
     """:func:`estimators.error_state.gate_passes`."""
     return 0.0 <= nis < limit and (gate <= 0.0 or nis <= gate * m)
 
 
-@kernel(inner=True)
+@kernel(inner=True, inline=True)
 def gain(sol, r, x, table, scalars, x_out):
     """The gain ``K = sol[:, :15]^T`` with the attitude trust region applied; injects ``K r`` into ``x_out``."""
     m = sol.shape[0]
@@ -416,7 +416,7 @@ def gain(sol, r, x, table, scalars, x_out):
     return K
 
 
-@kernel(inner=True)
+@kernel(inner=True, inline=True)
 def reset(delta, Pp, table, scalars, P_out):
     """``P_out = sym(J P J^T)``, ``J = blockdiag(J_r(delta[0:9]), I6)`` (:func:`estimators.eskf.conjugate_reset`)."""
     J = reset_jacobian(delta, table, scalars)

@@ -62,12 +62,18 @@ class _Stated(CPUDispatcher):
         return super().get_call_template(args, kws)
 
 
-def kernel(*signatures, inner: bool = False):
+def kernel(*signatures, inner: bool = False, inline: bool = False):
     """Compile a function with the project's numba policy: for the argument-type tuples ``signatures`` (return
     types inferred) at its first use, or per call types when none are given. ``inner``: called only by other
     kernels, never from Python, so numba builds no Python entry point for it (the argument unboxing and
-    result boxing it would compile, and cache, for every version)."""
+    result boxing it would compile, and cache, for every version). ``inline``: a piece its one or two callers
+    take into their own code (numba's IR inlining): it is typed with them instead of being compiled, optimised
+    and emitted on its own and then again inside each caller's machine code (numba links the code of every
+    kernel a kernel calls into its own). Worth it for the middle pieces of a deep call tree; tiny pieces called
+    from many places compile faster on their own."""
     options = dict(_INNER) if inner else {}
+    if inline:
+        options["inline"] = "always"
 
     def decorate(fn):
         if not signatures:
