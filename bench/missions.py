@@ -15,8 +15,9 @@ timer starts). When RotorPy is importable it also prints its 3 m box (SE(3) cont
 
 ``--cold`` measures the cold start instead: with an empty numba cache (``NUMBA_CACHE_DIR`` in a
 temporary folder) it flies one mission per vehicle and estimator twice in fresh processes and prints
-the wall seconds each first run (compiling the kernels it meets) adds over the second (loading them), and
-the numba cache files each run wrote (the second must write none).
+the wall seconds each first run (compiling the kernels it meets) adds over the second (loading them), the
+same in CPU seconds of the whole processes (steadier than the wall on a shared machine), and the numba cache
+files each run wrote (the second must write none).
 
 Profile one mission with, e.g., ``pyinstrument bench/missions.py --worker . rdd2 eskf_gps 5``.
 """
@@ -26,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -71,12 +73,16 @@ def _warm_numba() -> None:
 
 
 def run(tree: Path, vehicle: str, name: str, duration_s: float, **environment) -> dict:
+    """The worker's timings, with ``process_cpu_s``: the CPU seconds of its whole process (user and system)."""
     env = dict(os.environ, PYTHONPATH=str(tree), **environment)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     out = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--worker", str(tree), vehicle, name,
                           str(duration_s)], capture_output=True, text=True, env=env, cwd=tree, check=False)
     if out.returncode != 0:
         raise SystemExit(f"{tree.name} {vehicle}/{name} failed:\n{out.stderr[-2000:]}")
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return dict(json.loads(out.stdout.strip().splitlines()[-1]), process_cpu_s=cpu)
 
 
 def rotorpy_box() -> str:
@@ -113,9 +119,10 @@ COLD_MISSIONS = (("rdd2", "eskf_gps"), ("rdd2", "ukf_optical_flow"), ("rdd2", "t
 def cold_start(duration_s: float) -> None:
     """Print what the first flights after an install (an empty numba cache) add over the next ones, and how many
     cache files each run wrote (the next run must write none: nothing compiled again)."""
-    total = 0.0
+    total = total_cpu = 0.0
     with tempfile.TemporaryDirectory(prefix="fd-numba-") as cache:
-        print(f"{'mission':<26} {'first s':>8} {'next s':>7} {'added s':>8} {'files first':>12} {'files next':>11}")
+        print(f"{'mission':<26} {'first s':>8} {'next s':>7} {'added s':>8} {'added CPU s':>12} {'files first':>12} "
+              f"{'files next':>11}")
         for vehicle, name in COLD_MISSIONS:
             before = _cache_files(cache)
             first = run(ROOT, vehicle, name, duration_s, NUMBA_CACHE_DIR=cache)
@@ -123,10 +130,13 @@ def cold_start(duration_s: float) -> None:
             again = run(ROOT, vehicle, name, duration_s, NUMBA_CACHE_DIR=cache)
             written = len(_cache_files(cache) - middle)
             added = first["process_s"] - again["process_s"]
+            added_cpu = first["process_cpu_s"] - again["process_cpu_s"]
             total += added
+            total_cpu += added_cpu
             print(f"{vehicle + '/' + name:<26} {first['process_s']:8.2f} {again['process_s']:7.2f} {added:8.2f} "
-                  f"{len(middle - before):12d} {written:11d}")
-    print(f"cold start: {total:.1f} s added in all (wall, whole processes, each mission after the ones above it)")
+                  f"{added_cpu:12.2f} {len(middle - before):12d} {written:11d}")
+    print(f"cold start: {total:.1f} s added in all (wall, whole processes, each mission after the ones above it; "
+          f"{total_cpu:.1f} CPU s, the figure a loaded machine does not inflate as much)")
 
 
 def _cache_files(folder: str) -> set:
