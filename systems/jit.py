@@ -15,13 +15,24 @@ A call with other types (a float32 or strided array) raises numba's ``TypeError:
 definition`` instead of compiling. Pieces called only by other kernels may stay lazy, ``@kernel()``:
 compiled inside the first kernel that calls them (once per argument types) and cached for the next
 caller, never touched on a run whose callers load from the cache.
+
+A cached kernel holds the machine code of the kernels it calls, in whatever file: its cache entry is keyed
+by the bytes of every source file of its call tree (:class:`_Cache`), so an edit of a called kernel
+recompiles its callers instead of loading their old code (numba alone keys by the kernel's own file).
 """
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import types as pytypes
+from pathlib import Path
+
 import numpy as np
 from numba import njit, types
 from numba.core import typeinfer
+from numba.core.caching import FunctionCache
+from numba.core.dispatcher import Dispatcher
 from numba.core.registry import CPUDispatcher
 
 F8 = types.float64
@@ -62,6 +73,56 @@ class _Stated(CPUDispatcher):
         return super().get_call_template(args, kws)
 
 
+class _Cache(FunctionCache):
+    """numba's on-disk cache, its entries also keyed by the source files of every kernel the function calls.
+
+    numba keys a cached kernel by its own file only, and its machine code holds the code of the kernels it
+    calls: after an edit of a called kernel in another file it would load the old code. Here an entry is found
+    only while the files of the whole call tree (:func:`call_tree_files`) hold the same bytes.
+    """
+
+    def _index_key(self, sig, codegen):
+        return (*super()._index_key(sig, codegen), _digest(self._py_func))
+
+
+def _digest(fn) -> str:
+    return hashlib.sha256("".join(_file_digest(p) for p in sorted(call_tree_files(fn))).encode()).hexdigest()
+
+
+@functools.cache
+def _file_digest(path: str) -> str:
+    """The digest of a source file's bytes (read once per process)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def call_tree_files(fn) -> set:
+    """The source files of ``fn`` and of every kernel it calls, directly or through others (by the names its code
+    reads from its module: a kernel, or a module and the kernel attribute it reads)."""
+    files, seen, todo = set(), set(), [fn]
+    while todo:
+        f = todo.pop()
+        if f in seen:
+            continue
+        seen.add(f)
+        files.add(f.__code__.co_filename)
+        names = _names(f.__code__)
+        for name in names:
+            obj = f.__globals__.get(name)
+            if isinstance(obj, pytypes.ModuleType):
+                todo.extend(a.py_func for a in (getattr(obj, n, None) for n in names) if isinstance(a, Dispatcher))
+            elif isinstance(obj, Dispatcher):
+                todo.append(obj.py_func)
+    return files
+
+
+def _names(code) -> set:
+    names = set(code.co_names)
+    for const in code.co_consts:
+        if isinstance(const, pytypes.CodeType):
+            names |= _names(const)
+    return names
+
+
 def kernel(*signatures, inner: bool = False, inline: bool = False):
     """Compile a function with the project's numba policy: for the argument-type tuples ``signatures`` (return
     types inferred) at its first use, or per call types when none are given. ``inner``: called only by other
@@ -76,11 +137,12 @@ def kernel(*signatures, inner: bool = False, inline: bool = False):
         options["inline"] = "always"
 
     def decorate(fn):
-        if not signatures:
-            return njit(cache=True, **options)(fn)
-        dispatcher = _Stated(py_func=fn, locals={}, targetoptions={"nopython": True, **options})
-        dispatcher._stated = signatures
-        dispatcher.enable_caching()
+        if signatures:
+            dispatcher = _Stated(py_func=fn, locals={}, targetoptions={"nopython": True, **options})
+            dispatcher._stated = signatures
+        else:
+            dispatcher = njit(**options)(fn)
+        dispatcher._cache = _Cache(fn)  # what numba's cache=True sets, keyed by the call tree's files
         return dispatcher
     return decorate
 

@@ -45,3 +45,32 @@ def test_the_assignments_equal_numpy_slice_assignment():
     want[:, 3] = source[:, 0].sum() + np.arange(9.0)
     jit.assign1(got[:, 3], source[:, 0].sum() + np.arange(9.0))
     np.testing.assert_array_equal(got, want)
+
+
+CALLEE = "from systems.jit import F8, kernel\n\n\n@kernel(inner=True)\ndef scale(x):\n    return {} * x\n"
+CALLER = ("import sys\n\nimport callee\nfrom systems.jit import F8, kernel\n\n\n@kernel((F8,))\ndef twice(x):\n"
+          "    return callee.scale(x) + callee.scale(x)\n\n\nprint(twice(1.5), sum(twice.stats.cache_hits.values()))\n")
+
+
+def _run(folder, cache):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = str(Path(__file__).resolve().parents[2])
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=os.pathsep.join([str(folder), root]))
+    out = subprocess.run([sys.executable, str(folder / "caller.py")], env=env, capture_output=True, text=True,
+                         check=True)
+    value, hits = out.stdout.split()
+    return float(value), int(hits)
+
+
+def test_an_edit_of_a_called_kernel_in_another_file_recompiles_its_caller(tmp_path):
+    (tmp_path / "callee.py").write_text(CALLEE.format("2.0"))
+    (tmp_path / "caller.py").write_text(CALLER)
+    assert jit.call_tree_files(jit.assign1.py_func) == {jit.__file__}
+    assert _run(tmp_path, tmp_path / "cache") == (6.0, 0)  # compiled
+    assert _run(tmp_path, tmp_path / "cache") == (6.0, 1)  # loaded from the cache
+    (tmp_path / "callee.py").write_text(CALLEE.format("3.0"))  # caller.py untouched
+    assert _run(tmp_path, tmp_path / "cache") == (9.0, 0)  # numba alone would load 6.0
