@@ -12,9 +12,14 @@ ESKF correction was compiled twice (8.6 of the 51 CPU s a first ESKF mission spe
 series helpers once per constant row index. Arrays a kernel only reads are stated read-only
 (:data:`IN1` ...), which writable arrays convert to at no cost; arrays it writes are :data:`OUT1` ...
 A call with other types (a float32 or strided array) raises numba's ``TypeError: No matching
-definition`` instead of compiling. Pieces called only by other kernels may stay lazy, ``@kernel()``:
-compiled inside the first kernel that calls them (once per argument types) and cached for the next
-caller, never touched on a run whose callers load from the cache.
+definition`` instead of compiling. Pieces called only by other kernels may stay lazy, ``@kernel(inner=True)``:
+compiled inside the first kernel that calls them (once per argument types; no Python entry point) and cached
+for the next caller, never touched on a run whose callers load from the cache.
+
+Compile time (a first run compiles every kernel it meets) grows with the operations numba types and
+lowers and with the versions it compiles: the kernels write element-wise arithmetic as loops rather than
+array expressions or slice assignments (the same arithmetic; no shape-error and string-formatting code),
+and multiply matrices through :func:`mm`, :func:`mm_t`, :func:`t_mm` and :func:`mv` (one version each).
 
 A cached kernel holds the machine code of the kernels it calls, in whatever file: its cache entry is keyed
 by the bytes of every source file of its call tree (:class:`_Cache`), so an edit of a called kernel
