@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from systems.jit import F8, I8, IN1, IN2, OUT1, OUT2, assign1, assign2, kernel
+from systems.jit import F8, I8, IN1, IN2, OUT1, OUT2, assign1, assign2, kernel, mm, mm_t, mv, t_mm
 
 from . import eskf_kernel as ek
 
@@ -29,12 +29,12 @@ _SWITCH_T2 = 1e-2
 """The batch maps' series switch (:mod:`estimators._manifold`)."""
 
 
-@kernel()
+@kernel(inner=True)
 def _series(a0, a1, a2, a3, a4, t2):
     return a0 + t2 * (a1 + t2 * (a2 + t2 * (a3 + t2 * a4)))
 
 
-@kernel()
+@kernel(inner=True)
 def _c123(t2):
     """``(1-cos t)/t^2, (t-sin t)/t^3, (t^2/2+cos t-1)/t^4`` as :func:`estimators._manifold.coefficients`."""
     if t2 < _SWITCH_T2:
@@ -46,7 +46,7 @@ def _c123(t2):
     return (1.0 - c) / t2, (t - s) / (t2 * t), (0.5 * t2 + c - 1.0) / (t2 * t2)
 
 
-@kernel()
+@kernel(inner=True)
 def _half_cot(t2):
     if t2 < _SWITCH_T2:
         return _series(1 / 12, 1 / 720, 1 / 30240, 1 / 1209600, 1 / 47900160, t2)
@@ -54,7 +54,7 @@ def _half_cot(t2):
     return 1.0 / t2 - math.sin(t) / ((1.0 - math.cos(t)) * 2.0 * t)
 
 
-@kernel()
+@kernel(inner=True)
 def _quat_exp(v0, v1, v2, out):
     """:func:`estimators._manifold.quat_exp` of one rotation vector."""
     t = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
@@ -64,7 +64,7 @@ def _quat_exp(v0, v1, v2, out):
     out[1], out[2], out[3] = k * v0, k * v1, k * v2
 
 
-@kernel()
+@kernel(inner=True)
 def _quat_log(q, out):
     """:func:`estimators._manifold.quat_log` of one quaternion into ``out`` (3)."""
     w = q[0]
@@ -78,7 +78,7 @@ def _quat_log(q, out):
     out[0], out[1], out[2] = k * q[1], k * q[2], k * q[3]
 
 
-@kernel()
+@kernel(inner=True)
 def _batch_inject(x, sigma, out):
     """Rows ``x [+] sigma_i`` (:func:`estimators._manifold.inject`: the quaternion sign kept) into ``out`` (N, 16)."""
     R = np.empty((3, 3))
@@ -103,7 +103,7 @@ def _batch_inject(x, sigma, out):
             out[n, i] = x[i] + d[i - 1]
 
 
-@kernel((IN1, IN2, I8, OUT2))
+@kernel((IN1, IN2, I8, OUT2), inner=True)
 def _local_error(r, chi, first, out):
     """Rows ``[Log(X_r^-1 X_i); db_g; db_a]`` of ``chi[first:]`` (:func:`estimators._manifold.local_error`)."""
     R = np.empty((3, 3))
@@ -157,7 +157,7 @@ def sigma_points(x, P, limit, weights, chi):
     return True
 
 
-@kernel()
+@kernel(inner=True)
 def _strapdown(chi, w_m, f_m, g, dt, out):
     """Every row through the held-input step (:func:`estimators._manifold.predict_nominal`), own biases."""
     R = np.empty((3, 3))
@@ -186,15 +186,18 @@ def _strapdown(chi, w_m, f_m, g, dt, out):
             out[n, i] = x[i]
 
 
-@kernel()
+@kernel(inner=True)
 def _weighted_covariance(e, weights, out):
     """``W_0^c e_0 e_0^T + W sum_{i>=1} e_i e_i^T`` of the rows of ``e`` into ``out``."""
-    outer = np.ascontiguousarray(e[1:])
-    assign2(out, weights[1] * (outer.T @ outer))
-    m = e.shape[1]
+    n, m = e.shape
+    outer = np.empty((n - 1, m))
+    for k in range(n - 1):
+        for i in range(m):
+            outer[k, i] = e[1 + k, i]
+    sum_outer = t_mm(outer, outer)
     for i in range(m):
         for j in range(m):
-            out[i, j] = weights[2] * e[0, i] * e[0, j] + out[i, j]
+            out[i, j] = weights[2] * e[0, i] * e[0, j] + weights[1] * sum_outer[i, j]
 
 
 @kernel((IN1, IN2, IN1, IN1, IN1, F8, IN2, IN1, IN2, IN1, OUT1, OUT2))
@@ -233,7 +236,9 @@ def predict(x, P, w_m, f_m, g, dt, gqg, weights, table, scalars, x_out, P_out):
         f[i] = f_m[i] - mean[13 + i]
     _, Qd = ek.transitions(w, f, dt, gqg)
     assign1(x_out, mean)
-    assign2(P_out, Pp + Qd)
+    for i in range(15):
+        for j in range(15):
+            P_out[i, j] = Pp[i, j] + Qd[i, j]
     ek.symmetrize(P_out)
     return True
 
@@ -273,14 +278,25 @@ def correct(x, P, Z, z, Rm, gate, chi, weights, table, scalars, x_out, P_out):
             dZ[k, i] = Z[k, i] - z_bar[i]
     S = np.empty((m, m))
     _weighted_covariance(dZ, weights, S)
-    S = Rm + S
+    for i in range(m):
+        for j in range(m):
+            S[i, j] = Rm[i, j] + S[i, j]
     ek.symmetrize(S)
     e = np.empty((count - 1, 15))
     _local_error(x, chi, 1, e)
-    Pxz = weights[1] * (e.T @ np.ascontiguousarray(dZ[1:]))
+    dZ1 = np.empty((count - 1, m))
+    for k in range(count - 1):
+        for i in range(m):
+            dZ1[k, i] = dZ[1 + k, i]
+    Pxz = t_mm(e, dZ1)  # times W, in place
+    for i in range(15):
+        for j in range(m):
+            Pxz[i, j] = weights[1] * Pxz[i, j]
     B = np.empty((m, 16))
-    assign2(B[:, :15], Pxz.T)
-    assign1(B[:, 15], r)
+    for i in range(m):
+        for j in range(15):
+            B[i, j] = Pxz[j, i]
+        B[i, 15] = r[i]
     biggest = 1e-30
     for i in range(m):
         for j in range(16):
@@ -298,8 +314,11 @@ def correct(x, P, Z, z, Rm, gate, chi, weights, table, scalars, x_out, P_out):
     if not ek.gate_passes(nis, m, gate, limit):
         return ek.REJECTED_GATE, nis, worst, row
     K = ek.gain(sol, r, x, table, scalars, x_out)
-    KPxz = K @ Pxz.T
-    Pp = P - KPxz - KPxz.T + K @ S @ K.T
+    KPxz = mm_t(K, Pxz)
+    Pp = mm_t(mm(K, S), K)  # then P - K Pxz^T - (K Pxz^T)^T + K S K^T, in place
+    for i in range(15):
+        for j in range(15):
+            Pp[i, j] = P[i, j] - KPxz[i, j] - KPxz[j, i] + Pp[i, j]
     ek.symmetrize(Pp)
-    ek.reset(K @ r, Pp, table, scalars, P_out)
+    ek.reset(mv(K, r), Pp, table, scalars, P_out)
     return ek.ACCEPTED, nis, worst, row

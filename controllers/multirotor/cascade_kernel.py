@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from geometry import _series as series
-from systems.jit import BOOL, F8, I8, IN1, IN2, IN3, INT_IN1, OUT1, assign1, kernel
+from systems.jit import BOOL, F8, I8, IN1, IN2, IN3, INT_IN1, OUT1, kernel, mv
 
 from .log_linear import HEADING_FALLBACK_TOLERANCE, MIN_THRUST_FOR_AXIS_N
 
@@ -63,7 +63,7 @@ def pack(log_linear, rate_loop, allocation) -> tuple:
             *TABLES)
 
 
-@kernel((I8, F8, F8, F8, F8, IN2, IN3, IN2, INT_IN1))
+@kernel((I8, F8, F8, F8, F8, IN2, IN3, IN2, INT_IN1), inner=True)
 def _coefficient(i, t2, t, sin_t, cos_t, table, terms, powers, counts):
     if t2 < series.SERIES_T2:
         acc = table[i, table.shape[1] - 1]
@@ -80,12 +80,12 @@ def _coefficient(i, t2, t, sin_t, cos_t, table, terms, powers, counts):
     return num / (powers[i, 1] * t ** int(powers[i, 0]))
 
 
-@kernel()
+@kernel(inner=True)
 def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@kernel()
+@kernel(inner=True)
 def _quat_log(w, x, y, z):
     if w < 0:
         w, x, y, z = -w, -x, -y, -z
@@ -99,13 +99,13 @@ def _quat_log(w, x, y, z):
     return k * x, k * y, k * z
 
 
-@kernel()
+@kernel(inner=True)
 def _conj_product(aw, ax, ay, az, bw, bx, by, bz):
     return (aw * bw + ax * bx + ay * by + az * bz, aw * bx - ax * bw - ay * bz + az * by,
             aw * by + ax * bz - ay * bw - az * bx, aw * bz - ax * by + ay * bx - az * bw)
 
 
-@kernel()
+@kernel(inner=True)
 def _vec3(a, b, c):
     """``[a, b, c]`` as a new array (cheaper to compile than ``np.array([a, b, c])``)."""
     v = np.empty(3)
@@ -113,7 +113,7 @@ def _vec3(a, b, c):
     return v
 
 
-@kernel()
+@kernel(inner=True)
 def _poly(w, x, c1, c2):
     """``x + c1 w x x + c2 w x (w x x)`` (3-vectors as arrays)."""
     a = _cross(w[0], w[1], w[2], x[0], x[1], x[2])
@@ -121,13 +121,13 @@ def _poly(w, x, c1, c2):
     return _vec3(x[0] + c1 * a[0] + c2 * b[0], x[1] + c1 * a[1] + c2 * b[1], x[2] + c1 * a[2] + c2 * b[2])
 
 
-@kernel()
+@kernel(inner=True)
 def _cross3(a, b):
     c = _cross(a[0], a[1], a[2], b[0], b[1], b[2])
     return _vec3(c[0], c[1], c[2])
 
 
-@kernel()
+@kernel(inner=True)
 def _trig(t2):
     if t2 < series.SERIES_T2:
         return 0.0, 0.0, 0.0
@@ -135,7 +135,7 @@ def _trig(t2):
     return t, math.sin(t), math.cos(t)
 
 
-@kernel()
+@kernel(inner=True)
 def _from_matrix(r11, r12, r13, r21, r22, r23, r31, r32, r33):
     tr = r11 + r22 + r33
     if tr > 0:
@@ -171,12 +171,14 @@ def law(p, v, q, ref, integral, integrate_dt, reset, K, prm, table, terms, power
     R[0, 0], R[0, 1], R[0, 2] = aa + bb - cc - dd, 2.0 * (bc - ad), 2.0 * (bd + ac)
     R[1, 0], R[1, 1], R[1, 2] = 2.0 * (bc + ad), aa - bb + cc - dd, 2.0 * (cd - ab)
     R[2, 0], R[2, 1], R[2, 2] = 2.0 * (bd - ac), 2.0 * (cd + ab), aa - bb - cc + dd
-    dp = _vec3(ref[0] - p[0], ref[1] - p[1], ref[2] - p[2])
-    dv = _vec3(ref[3] - v[0], ref[4] - v[1], ref[5] - v[2])
-    ep = _vec3(R[0, 0] * dp[0] + R[1, 0] * dp[1] + R[2, 0] * dp[2], R[0, 1] * dp[0] + R[1, 1] * dp[1]
-               + R[2, 1] * dp[2], R[0, 2] * dp[0] + R[1, 2] * dp[1] + R[2, 2] * dp[2])
-    ev = _vec3(R[0, 0] * dv[0] + R[1, 0] * dv[1] + R[2, 0] * dv[2], R[0, 1] * dv[0] + R[1, 1] * dv[1]
-               + R[2, 1] * dv[2], R[0, 2] * dv[0] + R[1, 2] * dv[1] + R[2, 2] * dv[2])
+    # loops, not unrolled entries: numba's compile time grows with the operations written out
+    dp, dv, ep, ev = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    for i in range(3):
+        dp[i] = ref[i] - p[i]
+        dv[i] = ref[3 + i] - v[i]
+    for i in range(3):
+        ep[i] = R[0, i] * dp[0] + R[1, i] * dp[1] + R[2, i] * dp[2]
+        ev[i] = R[0, i] * dv[0] + R[1, i] * dv[1] + R[2, i] * dv[2]
     rw, rx, ry, rz = ref[9], ref[10], ref[11], ref[12]
     c = _conj_product(qw, qx, qy, qz, rw, rx, ry, rz)
     th = _quat_log(c[0], c[1], c[2], c[3])
@@ -198,37 +200,42 @@ def law(p, v, q, ref, integral, integrate_dt, reset, K, prm, table, terms, power
                 I[i] = lim if x > lim else (-lim if x < -lim else x)
 
     zeta = np.empty(9)
-    assign1(zeta[0:3], rho_p)
-    assign1(zeta[3:6], rho_v)
-    assign1(zeta[6:9], theta)
-    u = K.dot(zeta)
+    for i in range(3):
+        zeta[i], zeta[3 + i], zeta[6 + i] = rho_p[i], rho_v[i], theta[i]
+    u = mv(K, zeta)
     c1 = _coefficient(_ONE_MINUS_COS, t2, t, st, ct, table, terms, powers, counts)
     c2 = _coefficient(_T_MINUS_SIN, t2, t, st, ct, table, terms, powers, counts)
     a2 = _coefficient(_COS_REMAINDER, t2, t, st, ct, table, terms, powers, counts)
     a3 = _coefficient(_Q3, t2, t, st, ct, table, terms, powers, counts)
-    ur = u[6:9].copy()
+    ur = _vec3(u[6], u[7], u[8])
     ox = _cross3(theta, ur)
     oox = _cross3(theta, ox)
     b1 = c2 - 3.0 * a2
-    A = 0.5 * ur + c2 * ox + a2 * oox
-    B = c2 * ur + b1 * ox + a3 * oox
-    C = a2 * ur + a3 * ox
-    jp = _poly(theta, u[0:3].copy(), c1, c2)
-    jv = _poly(theta, u[3:6].copy(), c1, c2)
-    qp = _cross3(rho_p, A) + _cross3(theta, _cross3(rho_p, B)) + _cross3(theta, _cross3(theta, _cross3(rho_p, C)))
-    qv = _cross3(rho_v, A) + _cross3(theta, _cross3(rho_v, B)) + _cross3(theta, _cross3(theta, _cross3(rho_v, C)))
-    cr = -(ur + c1 * ox + c2 * oox)
-    cp = -(jp + qp)
-    cv = -(jv + qv)
+    A, B, C, cr = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    for i in range(3):  # element by element: the same arithmetic as the array expressions, less to compile
+        A[i] = 0.5 * ur[i] + c2 * ox[i] + a2 * oox[i]
+        B[i] = c2 * ur[i] + b1 * ox[i] + a3 * oox[i]
+        C[i] = a2 * ur[i] + a3 * ox[i]
+        cr[i] = -(ur[i] + c1 * ox[i] + c2 * oox[i])
+    jp = _poly(theta, _vec3(u[0], u[1], u[2]), c1, c2)
+    jv = _poly(theta, _vec3(u[3], u[4], u[5]), c1, c2)
+    qp1, qp2 = _cross3(rho_p, A), _cross3(theta, _cross3(rho_p, B))
+    qp3 = _cross3(theta, _cross3(theta, _cross3(rho_p, C)))
+    qv1, qv2 = _cross3(rho_v, A), _cross3(theta, _cross3(rho_v, B))
+    qv3 = _cross3(theta, _cross3(theta, _cross3(rho_v, C)))
+    s = np.empty(3)
+    for i in range(3):  # cp + cv, cp = -(jp + qp), cv = -(jv + qv)
+        s[i] = -(jp[i] + (qp1[i] + qp2[i] + qp3[i])) + -(jv[i] + (qv1[i] + qv2[i] + qv3[i]))
 
     mass, trim, limit = prm[0], prm[1], prm[2]
-    s = cp + cv
-    F = _vec3(R[0, 0] * s[0] + R[0, 1] * s[1] + R[0, 2] * s[2] + mass * ref[6],
-              R[1, 0] * s[0] + R[1, 1] * s[1] + R[1, 2] * s[2] + mass * ref[7],
-              R[2, 0] * s[0] + R[2, 1] * s[1] + R[2, 2] * s[2] + mass * ref[8])
+    F = np.empty(3)
+    for i in range(3):
+        F[i] = R[i, 0] * s[0] + R[i, 1] * s[1] + R[i, 2] * s[2] + mass * ref[6 + i]
     f2 = F[0] * F[0] + F[1] * F[1] + F[2] * F[2]
     if f2 > limit * limit:
-        F = F * (limit / math.sqrt(f2))
+        scale = limit / math.sqrt(f2)
+        for i in range(3):
+            F[i] = F[i] * scale
     ix, iy, iz = prm[3] * I[0], prm[4] * I[1], prm[5] * I[2]
     tx = F[0] + R[0, 0] * ix + R[0, 1] * iy + R[0, 2] * iz
     ty = F[1] + R[1, 0] * ix + R[1, 1] * iy + R[1, 2] * iz
@@ -252,7 +259,8 @@ def law(p, v, q, ref, integral, integrate_dt, reset, K, prm, table, terms, power
             head = _vec3(0.0, 0.0, 1.0)
         y = _cross3(b3, head)
         n2 = y[0] * y[0] + y[1] * y[1] + y[2] * y[2]
-    b2 = y / math.sqrt(n2)
+    ny = math.sqrt(n2)
+    b2 = _vec3(y[0] / ny, y[1] / ny, y[2] / ny)
     b1v = _cross3(b2, b3)
     sw, sx, sy, sz = _from_matrix(b1v[0], b2[0], b3[0], b1v[1], b2[1], b3[1], b1v[2], b2[2], b3[2])
 
@@ -266,12 +274,13 @@ def law(p, v, q, ref, integral, integrate_dt, reset, K, prm, table, terms, power
                  _coefficient(_T_MINUS_SIN, et2, et, est, ect, table, terms, powers, counts))
 
     status[0] = T
-    assign1(status[1:4], w_sp + cr)
-    assign1(status[4:7], w_sp)
-    assign1(status[7:10], cr)
+    for i in range(3):
+        status[1 + i] = w_sp[i] + cr[i]
+    for i in range(3):
+        status[4 + i], status[7 + i], status[23 + i] = w_sp[i], cr[i], I[i]
     status[10], status[11], status[12], status[13] = sw, sx, sy, sz
-    assign1(status[14:23], zeta)
-    assign1(status[23:26], I)
+    for i in range(9):
+        status[14 + i] = zeta[i]
 
 
 @kernel((F8, IN1, IN1, IN1, IN2, IN1, IN1, OUT1, OUT1))
