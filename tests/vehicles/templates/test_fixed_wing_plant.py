@@ -473,6 +473,7 @@ def test_navigation_truth_is_the_truth_record_of_state_and_specific_force(gear_p
 
     q = np.array([0.97, 0.1, -0.15, 0.12])
     q /= np.linalg.norm(q)
+    ad = gear_plant.ToAutoDiffXd()
     rows = []
     for x, u, wind in ((rb.initial_state((0.2, 0.1, 0.075), (1.5, 0.2, -0.3), q, (0.5, 0.2, -0.4)), [0.1, -0.3, 0.6, 0.7],
                         None),
@@ -492,6 +493,12 @@ def test_navigation_truth_is_the_truth_record_of_state_and_specific_force(gear_p
         np.testing.assert_allclose(fields.velocity_world, R @ x[3:6], rtol=1e-14, atol=1e-14)  # independent
         np.testing.assert_allclose(fields.acceleration_world, R @ force - [0, 0, 9.81], rtol=1e-13, atol=1e-13)
         rows.append((x, u, np.zeros(3) if wind is None else wind, force, gear_plant.air_data_port.Eval(ctx)))
+        actx = _context(ad, x, u)  # the AutoDiffXd plant (generic path) gives the same record
+        actx.SetTime(2.5)
+        if wind is not None:
+            ad.wind_world_port.FixValue(actx, wind)
+        np.testing.assert_allclose([v.value() for v in ad.navigation_truth_port.Eval(actx)], record,
+                                   rtol=1e-12, atol=1e-12 * max(1.0, np.max(np.abs(record))))
     states, controls, winds, forces, air = (np.array(c) for c in zip(*rows))
     assert np.array_equal(gear_plant.specific_force_rows(states, controls, winds), forces)
     assert np.array_equal(gear_plant.air_data_rows(states, controls, winds), air)
