@@ -10,7 +10,7 @@ same run (numba's one-time runtime initialisation, about 0.3 s per process, is d
 timer starts). When RotorPy is importable it also prints its 3 m box (SE(3) control, minimum snap,
 5 ms step) for scale; it is not a dependency. Nothing here asserts a time.
 
-    python bench/missions.py [--quick] [--only NAME] [--rounds N] [--baseline-rounds N]
+    python bench/missions.py [--quick] [--only NAMES] [--rounds N] [--baseline-rounds N]
                              [--baseline REV | --no-baseline] [--cold]
 
 ``--cold`` measures the cold start instead: with an empty numba cache (``NUMBA_CACHE_DIR`` in a
@@ -147,7 +147,7 @@ def _cache_files(folder: str) -> set:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="fly only the first 5 s of each mission")
-    parser.add_argument("--only", help="fly only the missions of this name")
+    parser.add_argument("--only", help="fly only these missions: names or vehicle/name, comma-separated")
     parser.add_argument("--rounds", type=int, default=3, help="runs per mission and tree (median; default 3)")
     parser.add_argument("--baseline", default=BASELINE, help="the commit to compare with (default %(default)s)")
     parser.add_argument("--no-baseline", action="store_true", help="measure this tree only")
@@ -166,7 +166,9 @@ def main() -> None:
     if args.cold:
         cold_start(duration)
         return
-    selected = [(v, n) for v in registry.vehicles() for n in missions.missions(v) if not args.only or n == args.only]
+    wanted = set(args.only.split(",")) if args.only else None
+    selected = [(v, n) for v in registry.vehicles() for n in missions.missions(v)
+                if wanted is None or n in wanted or f"{v}/{n}" in wanted]
     if not selected:
         raise SystemExit("no mission matched")
     trees = {"now": ROOT}
