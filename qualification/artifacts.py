@@ -29,6 +29,8 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
+from pyarrow import csv as pa_csv
 
 
 @contextlib.contextmanager
@@ -55,14 +57,21 @@ def write_text(path, text: str) -> Path:
 
 
 def write_csv(path, columns, data) -> Path:
-    """A CSV with a header row ``columns`` and one row per row of ``data`` (2-D, len(columns) wide)."""
+    """A CSV with a header row ``columns`` and one row per row of ``data`` (2-D, len(columns) wide).
+
+    Numbers are written in their shortest form that reads back to the same float (``nan``, ``inf``), by
+    Arrow's C++ writer: a mission trace (9,000 rows of 245 columns) in a fraction of a second, where
+    formatting each value in Python took 3 s."""
     rows = np.asarray(data, dtype=float)
     if rows.ndim != 2 or rows.shape[1] != len(columns):
         raise ValueError(f"{path}: {len(columns)} columns but data of shape {rows.shape}")
-    with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(columns)
-        writer.writerows([f"{v:.17g}" for v in row] for row in rows)
+    n = rows.shape[1]
+    table = pa.table([pa.array(rows[:, j]) for j in range(n)], names=[f"c{j}" for j in range(n)])
+    with atomic_path(path) as tmp:
+        with open(tmp, "w", newline="") as fh:
+            csv.writer(fh, lineterminator="\n").writerow(columns)
+        with open(tmp, "ab") as fh:
+            pa_csv.write_csv(table, fh, pa_csv.WriteOptions(include_header=False))
     return Path(path)
 
 
