@@ -143,24 +143,28 @@ class GroundContactEvents:
     with Python callbacks are float-only in Drake); return :meth:`active` from
     ``DoGetWitnessFunctions``. ``heights(context)`` must return the point heights (m). The
     counts live in a discrete state group of ``3 n`` entries: touchdowns of each point, then
-    lift-offs (:meth:`counts`), then each point's contact memory (1 from its touchdown to its
-    lift-off, else 0). Declare the same group in every scalar type with :meth:`declare_counters`
-    so that scalar conversion keeps the state layout.
+    lift-offs (:meth:`counts`), then each point's contact memory (:data:`~systems.contact_kernel.FREE`,
+    ``CONTACT`` or ``LEAVING``). Declare the same group in every scalar type with
+    :meth:`declare_counters` so that scalar conversion keeps the state layout.
 
-    A point is *in contact* below the ground, and up to ``liftoff_clearance_m`` above it while
-    its memory is 1; otherwise it is free. Its touchdown witness ``h_i - ground`` (positive
-    then non-positive) counts a touchdown of a free point; its lift-off witness
-    ``h_i - ground - clearance`` (negative then non-negative) the lift-off of a point in
-    contact (module docstring: the hysteresis). A body that starts below the ground is in
-    contact. :meth:`active` offers, of the ``2 n`` per-point witnesses, the one of each
-    point's side; while every point is free, one :attr:`first_touchdown` witness instead
-    of ``n``: ``min_i h_i - ground``, continuous, crossing zero exactly when the first point
-    touches; and while every point is in contact (resting on the gear), one
-    :attr:`first_liftoff` witness: ``max_i h_i - ground - clearance``, crossing zero when
-    the first point leaves. Their events count a touchdown (lift-off) for the lowest
-    (highest) point and for every other point already across (two points crossing within
-    one localisation), so the counts are the per-point witnesses' counts at a quarter of
-    the witness evaluations in flight and at rest.
+    A free point's touchdown witness ``h_i - ground`` (positive then non-positive) counts its
+    touchdown and puts it in contact; a point in contact has its leaving witness ``h_i - ground``
+    (negative then non-negative, no count: it localises the crossing) and is leaving after it; a
+    leaving point has its lift-off witness ``h_i - ground - clearance`` (negative then
+    non-negative), whose event counts the lift-off and frees it (module docstring: the
+    hysteresis). A free point below the ground is in contact (a body that starts resting on its
+    gear), a leaving one above the clearance free (:func:`systems.contact_kernel.resolved`).
+    :meth:`active` offers each point's witness; while every point is free and above the ground,
+    one :attr:`first_touchdown` witness instead of ``n``: ``min_i h_i - ground``, continuous,
+    crossing zero exactly when the first point touches; and while every point is in contact
+    (resting on the gear), one :attr:`first_liftoff` witness: ``max_i h_i - ground``, crossing
+    zero when the first point leaves. Their events count a touchdown (leave) for the lowest
+    (highest) point and for every other point already across the ground (two points crossing
+    within one localisation), so the counts are the per-point witnesses' counts at a quarter of
+    the witness evaluations in flight and at rest. :attr:`witnesses` holds the ``2 n`` touchdown
+    and leaving witnesses, :attr:`liftoff_witnesses` the ``n`` lift-off ones; with
+    ``liftoff_clearance_m=0`` a leaving event counts the lift-off at once and frees the point
+    (every crossing counts, as when all ``2 n`` witnesses are offered at once).
 
     Drake asks for the active witnesses only after an unrestricted update and at the start
     of each ``AdvanceTo``; the counters therefore declare a periodic unrestricted update every

@@ -272,3 +272,8 @@ def test_a_lift_off_counts_when_the_point_rises_the_clearance_above_the_ground()
     # the step that localises a crossing ends at it; the count changes in the event handled after it
     times = [t for (t, m), (_, n) in zip(lift[:-1], lift[1:]) if n > m]
     np.testing.assert_allclose(times, np.arange(1, 11) + 1.0 / 12.0, atol=1e-6)
+
+
+def test_a_negative_lift_off_clearance_is_refused():
+    with pytest.raises(ValueError, match=r"liftoff_clearance_m must be >= 0 m, got -1e-06"):
+        contact.GroundContactEvents(LeafSystem(), ["a"], lambda c: [0.0], liftoff_clearance_m=-1e-6)
