@@ -609,7 +609,7 @@ def QuadrotorPlant_(T):
             if T is float:
                 self._kernel = quadrotor_kernel.pack(params, AIRSPEED_REGULARISATION_M2_S2)
                 self._derivative = np.empty(STATE_SIZE + n)
-                self._specific_force = np.empty(3)
+                self._specific_force_buffer = np.empty(3)
                 self._navigation = np.empty(NAVIGATION_ESTIMATE.size)
                 self._heights = self.DeclareCacheEntry(
                     "gear heights", ValueProducer(allocate=lambda: AbstractValue.Make(None),
@@ -697,32 +697,28 @@ def QuadrotorPlant_(T):
             fractions = context.get_continuous_state_vector().CopyToVector()[STATE_SIZE:]
             output.SetFromVector(fractions * self.params.max_rotor_speed_rad_s)
 
-        def _calc_specific_force(self, context, output):
+        def _specific_force(self, context, x):
+            """The ``specific_force_body`` at the context's state ``x`` (m/s^2, FLU): the compiled kernel into a
+            buffer for floats, the cached loads otherwise."""
             inv_m = self.params._hot.inv_mass
             if T is float:
                 scalars, rotor_moment, gear, _ = self._kernel
-                out = self._specific_force
-                quadrotor_kernel.specific_force(context.get_continuous_state_vector().CopyToVector(),
-                                                self._wind(context), scalars, rotor_moment, gear, inv_m, out)
-                output.SetFromVector(out)
-                return
-            output.SetFromVector(np.array([f * inv_m for f in self._loads.Eval(context).force_body]))
+                quadrotor_kernel.specific_force(x, self._wind(context), scalars, rotor_moment, gear, inv_m,
+                                                self._specific_force_buffer)
+                return self._specific_force_buffer
+            return np.array([f * inv_m for f in self._loads.Eval(context).force_body])
+
+        def _calc_specific_force(self, context, output):
+            output.SetFromVector(self._specific_force(context, context.get_continuous_state_vector().CopyToVector()))
 
         def _calc_navigation_truth(self, context, output):
-            g = self.params.gravity_m_s2
-            if T is float:
-                x = context.get_continuous_state_vector().CopyToVector()
-                scalars, rotor_moment, gear, _ = self._kernel
-                force, out = self._specific_force, self._navigation
-                quadrotor_kernel.specific_force(x, self._wind(context), scalars, rotor_moment, gear,
-                                                self.params._hot.inv_mass, force)
-                navigation_kernel.truth_navigation(context.get_time(), x, force, g, 0.0, out)
-                output.SetFromVector(out)
-                return
-            inv_m = self.params._hot.inv_mass
             x = context.get_continuous_state_vector().CopyToVector()
-            force = [f * inv_m for f in self._loads.Eval(context).force_body]
-            output.SetFromVector(truth_navigation(context.get_time(), x[:STATE_SIZE], force, g))
+            force, t, g = self._specific_force(context, x), context.get_time(), self.params.gravity_m_s2
+            if T is float:
+                navigation_kernel.truth_navigation(t, x, force, g, 0.0, self._navigation)
+                output.SetFromVector(self._navigation)
+            else:
+                output.SetFromVector(truth_navigation(t, x[:STATE_SIZE], force, g))
 
         def specific_force_rows(self, states, rotor_speeds_rad_s, winds_world=None) -> np.ndarray:
             """The ``specific_force_body`` output (m/s^2, FLU) of each row, ``(N, 3)``, from rigid-body states
