@@ -236,28 +236,28 @@ def FixedWingPlant_(T):
             da, de, dr, thr = _deflections(c[0], c[1], c[2], c[3], self.params)
             output.SetFromVector(np.array([vt, alpha, beta, da, de, dr, thr]))
 
-        def _calc_specific_force(self, context, output):
-            if T is float:  # the compiled wrench (the same arithmetic as the generic path)
+        def _specific_force(self, context):
+            """The ``specific_force_body`` (m/s^2, FLU): the compiled wrench into a buffer for floats (the same
+            arithmetic as the generic path), the evaluated wrench otherwise."""
+            if T is float:
                 kernel.specific_force(context.get_continuous_state_vector().get_value(),
                                       self.controls_port.Eval(context), self._wind(context), self._packed, self._force)
-                output.SetFromVector(self._force)
-                return
+                return self._force
             inv_m = self.params._gains[2]
             _, (force, *_) = self._evaluate(context)
-            output.SetFromVector(np.array([force[0] * inv_m, force[1] * inv_m, force[2] * inv_m]))
+            return np.array([force[0] * inv_m, force[1] * inv_m, force[2] * inv_m])
+
+        def _calc_specific_force(self, context, output):
+            output.SetFromVector(self._specific_force(context))
 
         def _calc_navigation_truth(self, context, output):
-            g = self.params.mass.gravity_m_s2
-            if T is float:  # the compiled specific force and truth record (the same arithmetic as the generic path)
-                x = context.get_continuous_state_vector().get_value()
-                kernel.specific_force(x, self.controls_port.Eval(context), self._wind(context), self._packed,
-                                      self._force)
-                navigation_kernel.truth_navigation(context.get_time(), x, self._force, g, 0.0, self._navigation)
+            force, t, g = self._specific_force(context), context.get_time(), self.params.mass.gravity_m_s2
+            x = context.get_continuous_state_vector().CopyToVector()
+            if T is float:  # the compiled truth record (the same arithmetic as the generic path)
+                navigation_kernel.truth_navigation(t, x, force, g, 0.0, self._navigation)
                 output.SetFromVector(self._navigation)
-                return
-            s, (force, *_) = self._evaluate(context)
-            inv_m = self.params._gains[2]
-            output.SetFromVector(truth_navigation(context.get_time(), s, [f * inv_m for f in force], g))
+            else:
+                output.SetFromVector(truth_navigation(t, x, force, g))
 
         def _rows(self, compiled, size, states, controls, winds_world):
             if T is not float:
