@@ -10,13 +10,15 @@ the events pending there (``Simulator.AdvancePendingEvents``), and every probe i
 of derivative and witness evaluations per row (a fifth of the work of a 1 kHz diagram logged every
 5 ms). When the diagram's events all lie on a known grid (``event_grid_s``: every periodic event at an
 integer multiple of it, and no event at those instants changes the continuous state), the rows are read
-without it: the continuous state ``x(t)`` is kept at the end of ``AdvanceTo(t)``; ``AdvanceTo`` the next
-grid instant dispatches the events of ``t`` (and integrates to the next instant, before its events);
-there the context is set back to ``(t, x(t))``, which with the discrete state after the events of
-``t`` is exactly the post-event context of ``t``, every probe is read, and the context is restored
-(nothing of it is kept by the integrator between steps): the same table bit for bit, and no
-zero-length steps. The last row is read after ``AdvancePendingEvents`` (the simulation ends at the last
-output time, post-event).
+without it, by a simulator monitor (called by Drake after every step) while the simulator advances in
+about a hundred ``AdvanceTo`` calls: at the end of the step that lands on a row's instant ``t`` (before
+its events) the monitor keeps the continuous state ``x(t)``; at the end of the next step (after the
+events of ``t``, and before those of any later instant, a witness event included) it sets the context
+back to ``(t, x(t))``, which with the discrete state after the events of ``t`` is exactly the
+post-event context of ``t``, reads every probe, and restores the context (nothing of it is kept by
+the integrator between steps): the same table bit for bit, no zero-length steps, and no
+``AdvanceTo`` per row (each costs the active witness functions and the call). The last row is read
+after ``AdvancePendingEvents`` (the simulation ends at the last output time, post-event).
 
 A :class:`StateProbe` reads columns straight from a subsystem's continuous state (a plant's state and rotor
 speeds, say), without evaluating the Python output port that would copy them.
@@ -36,6 +38,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+from pydrake.systems.framework import EventStatus
 
 
 @dataclass(frozen=True)
@@ -103,12 +106,13 @@ def record(simulator, probes, times, progress=None, event_grid_s: float | None =
 
     ``event_grid_s``: every periodic event of the diagram lies on ``n * event_grid_s`` (the base tick) and no
     event there changes the continuous state. With it and output times on the grid at least one grid step
-    apart, the simulator stops at the grid instants as Drake computes them (``n * event_grid_s``: an output
-    time ``k * step`` an ulp past an event would cost a step of 1e-15 s) and the rows are read without
-    zero-length steps (module docstring); otherwise after ``AdvancePendingEvents``.
+    apart, the rows are read by a monitor at the grid instants as Drake computes them (``n * event_grid_s``),
+    without zero-length steps (module docstring); otherwise (or when the simulator already has a monitor, or
+    its time is past the first output time) after ``AdvancePendingEvents``.
 
     ``progress(fraction)``, when given, is called about a hundred times. A Ctrl-C (SIGINT, main
-    thread) during the run is held until the current row is recorded and then raised here as
+    thread) during the run is held until the current row (on the grid: the current hundredth) is recorded
+    and then raised here as
     ``KeyboardInterrupt``: raised inside a Python callback that Drake's C++ is running, it would
     reach the caller as a RuntimeError of the simulator instead.
     """
@@ -120,31 +124,24 @@ def record(simulator, probes, times, progress=None, event_grid_s: float | None =
              for p, a, b in zip(probes, ends[:-1], ends[1:]) if isinstance(p, Probe)]
     slots += [(p, p.system.GetMyContextFromRoot(context), a, b)
               for p, a, b in zip(probes, ends[:-1], ends[1:]) if isinstance(p, StateProbe)]
-    grid = _grid_ticks(times, event_grid_s)  # output times as grid ticks: AdvanceTo lands exactly on the events
-    mutable = simulator.get_mutable_context()
+    grid = _grid_ticks(times, event_grid_s)  # output times as grid ticks: rows read by a monitor (module docstring)
     every = max(1, len(times) // 100)
     interrupted = []
     held = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, lambda *_: interrupted.append(True)) if held else None
     last = len(times) - 1
+    first = 0
     try:
-        for k, t in enumerate(times):
+        if grid is not None and simulator.get_monitor() is None and context.get_time() <= grid[0] * event_grid_s:
+            first = _record_on_grid(simulator, times, grid, event_grid_s, data, slots, progress, interrupted, every)
+        for k in range(first, len(times)):
+            t = times[k]
             row = data[k]
             row[0] = t
-            if grid is not None and k < last:
-                if t > context.get_time():
-                    simulator.AdvanceTo(grid[k] * event_grid_s)
-                x = context.get_continuous_state_vector().CopyToVector()
-                simulator.AdvanceTo((grid[k] + 1) * event_grid_s)  # the events of t, then on to the next instant
-                now, ahead = context.get_time(), context.get_continuous_state_vector().CopyToVector()
-                mutable.SetTimeAndContinuousState(grid[k] * event_grid_s, x)  # the post-event context of t
-                _read(row, slots)
-                mutable.SetTimeAndContinuousState(now, ahead)
-            else:
-                if t > context.get_time():
-                    simulator.AdvanceTo(t if grid is None else grid[k] * event_grid_s)
-                simulator.AdvancePendingEvents()
-                _read(row, slots)
+            if t > context.get_time():
+                simulator.AdvanceTo(t if grid is None else grid[k] * event_grid_s)
+            simulator.AdvancePendingEvents()
+            _read(row, slots)
             if interrupted:
                 raise KeyboardInterrupt
             if progress is not None and (k % every == 0 or k == last):
@@ -156,6 +153,69 @@ def record(simulator, probes, times, progress=None, event_grid_s: float | None =
         if isinstance(p, Derived):
             data[:, a:b] = p.compute(data[:, [columns.index(c) for c in p.inputs]])
     return columns, data
+
+
+class _GridRows:
+    """The simulator monitor of :func:`_record_on_grid`: called after every step, it keeps ``x(t)`` at the end of
+    the step that lands on a row's grid instant ``t`` (before its events), and at the end of the first step past
+    ``t`` (after the events of ``t``, before any later one) reads the row from the post-event context of ``t``:
+    time and continuous state set back to ``(t, x(t))``, the probes read, the context restored."""
+
+    def __init__(self, simulator, times, instants, data, slots, stop: int):
+        self.mutable = simulator.get_mutable_context()
+        self.times, self.instants, self.data, self.slots, self.stop = times, instants, data, slots, stop
+        self.next = 0  # the next row to read
+        self.kept = None  # x(t) of that row, once its instant is reached
+        self.error = None
+        self._ok = EventStatus.DidNothing()
+
+    def __call__(self, context):
+        try:
+            t = context.get_time()
+            k = self.next
+            if self.kept is not None and t > self.instants[k] * (1.0 + 1e-12) + 1e-15:
+                now, ahead = t, context.get_continuous_state_vector().CopyToVector()
+                self.mutable.SetTimeAndContinuousState(self.instants[k], self.kept)
+                row = self.data[k]
+                row[0] = self.times[k]
+                _read(row, self.slots)
+                self.mutable.SetTimeAndContinuousState(now, ahead)
+                self.kept = None
+                k = self.next = k + 1
+            if k < self.stop and t == self.instants[k]:  # (again at Initialize: its events may set the state)
+                self.kept = context.get_continuous_state_vector().CopyToVector()
+            return self._ok
+        except BaseException as error:  # raised again by _record_on_grid, outside Drake's C++
+            self.error = error
+            return EventStatus.Failed(None, f"recording row {self.next}: {error}")
+
+
+def _record_on_grid(simulator, times, grid, event_grid_s, data, slots, progress, interrupted, every) -> int:
+    """Rows ``0 .. len(times) - 2`` of :func:`record` read by a :class:`_GridRows` monitor while the simulator
+    advances in about a hundred ``AdvanceTo`` calls (progress and Ctrl-C between them); returns the index of the
+    first row left to read (the last one, read after its events)."""
+    last = len(times) - 1
+    instants = [k * event_grid_s for k in grid]
+    rows = _GridRows(simulator, times, instants, data, slots, last)
+    simulator.set_monitor(rows)
+    try:
+        rows(simulator.get_context())  # the context now: the first row's instant is kept if it is there
+        for stop in list(range(every, last, every)) + [last]:
+            try:
+                simulator.AdvanceTo(instants[stop])
+            except RuntimeError:
+                if rows.error is not None:
+                    raise rows.error from None
+                raise
+            if rows.error is not None:
+                raise rows.error
+            if interrupted:
+                raise KeyboardInterrupt
+            if progress is not None:
+                progress(rows.next / len(times))
+    finally:
+        simulator.clear_monitor()
+    return rows.next
 
 
 def event_grid(base_s: float, periods) -> float | None:

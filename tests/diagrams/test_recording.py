@@ -181,3 +181,84 @@ def test_a_state_probe_outside_the_state_is_refused():
     system = ClockAndCounter()
     with pytest.raises(ValueError, match=r"state probe c: entries 1..2 of layout clock lie outside the 1 continuous"):
         StateProbe.of("c", system, CLOCK, first=1)
+
+
+class ClockCounterAndWitness(LeafSystem):
+    """x' = 1, count += 1 at every 0.25 s tick, and ``crossed`` set to 1 by a witness event when x crosses ``at``;
+    outputs ``count`` and ``crossed`` (one discrete group ``[count, crossed]``)."""
+
+    def __init__(self, at: float):
+        super().__init__()
+        from pydrake.systems.framework import UnrestrictedUpdateEvent, WitnessFunctionDirection
+
+        self.DeclareContinuousState(1)
+        self.DeclareDiscreteState(2)
+        self.DeclarePeriodicDiscreteUpdateEvent(0.25, 0.0, self._tick)
+        self._witness = self.MakeWitnessFunction(
+            "clock_at", WitnessFunctionDirection.kNegativeThenNonNegative,
+            lambda c: c.get_continuous_state_vector()[0] - at, UnrestrictedUpdateEvent(self._cross))
+        self.one = VectorLayout("one", [Field("v", 1, "1", "value")])
+        self.count_port = self.one.declare_output(
+            self, lambda c, o: o.SetAtIndex(0, c.get_discrete_state_vector()[0]), "count", {self.xd_ticket()})
+        self.crossed_port = self.one.declare_output(
+            self, lambda c, o: o.SetAtIndex(0, c.get_discrete_state_vector()[1]), "crossed", {self.xd_ticket()})
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        derivatives.get_mutable_vector().SetAtIndex(0, 1.0)
+
+    def DoGetWitnessFunctions(self, context):
+        return [self._witness]
+
+    def _tick(self, context, discrete_state):
+        discrete_state.get_mutable_vector().SetAtIndex(0, context.get_discrete_state_vector()[0] + 1.0)
+
+    def _cross(self, context, event, state):
+        state.get_mutable_discrete_state().get_mutable_vector().SetAtIndex(1, 1.0)
+
+
+def test_a_witness_event_just_after_a_row_instant_is_not_in_that_row():
+    # The row at 0.25 is the post-event context of 0.25: the witness event at 0.26 (inside the next grid step)
+    # belongs to the row at 0.5, on the grid as in general.
+    tables = []
+    for g in (None, 0.25):
+        system = ClockCounterAndWitness(0.26)
+        probes = [Probe.of("n", system.count_port, system.one), Probe.of("w", system.crossed_port, system.one)]
+        tables.append(record(make_simulator(system), probes, output_times(1.0, 0.25), event_grid_s=g)[1])
+    np.testing.assert_array_equal(tables[0][:, 2], [0, 0, 1, 1, 1])
+    np.testing.assert_array_equal(tables[1], tables[0])
+
+
+def test_an_error_while_reading_a_row_on_the_grid_is_raised_as_itself():
+    system = ClockAndCounterPorts()
+
+    def fails_late(context, output):
+        if context.get_time() > 0.6:
+            raise ValueError("probe failed at the row")
+        output.SetAtIndex(0, 0.0)
+
+    port = system.one.declare_output(system, fails_late, "late")
+    simulator = make_simulator(system)
+    with pytest.raises(ValueError, match="probe failed at the row"):
+        record(simulator, [Probe.of("late", port, system.one)], output_times(1.0, 0.25), event_grid_s=0.25)
+    assert simulator.get_monitor() is None  # the recorder's monitor is gone
+    assert simulator.get_context().get_time() < 1.0  # stopped at the failing row, not run to the end
+
+
+def test_a_sigint_on_the_grid_is_raised_as_keyboard_interrupt_and_the_monitor_is_cleared():
+    import os
+    import signal
+
+    system = ClockAndCounterPorts()
+    simulator = make_simulator(system)
+    calls = []
+
+    def progress(fraction):
+        calls.append(fraction)
+        if len(calls) == 3:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    previous = signal.getsignal(signal.SIGINT)
+    with pytest.raises(KeyboardInterrupt):
+        record(simulator, [Probe.of("c", system.port, CLOCK)], output_times(1.0, 0.001), progress, event_grid_s=0.001)
+    assert signal.getsignal(signal.SIGINT) is previous and simulator.get_monitor() is None
+    assert 3 <= len(calls) <= 4 and simulator.get_context().get_time() < 0.1  # at the next hundredth, not the end
