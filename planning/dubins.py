@@ -177,10 +177,12 @@ def candidates(start_xy, start_heading, goal_xy, goal_heading, radius) -> dict[F
 
 def plan(start_xy, start_heading, goal_xy, goal_heading, radius, allow_three_turn_paths: bool = True) -> DubinsPath:
     """The globally shortest Dubins path (ties keep the earlier word of LSL, RSR, LSR, RSL, RLR, LRL)."""
+    boundary = _boundary(start_xy, start_heading, goal_xy, goal_heading, radius)
     best = None
-    for path in candidates(start_xy, start_heading, goal_xy, goal_heading, radius).values():
-        if path.family in THREE_TURN and not allow_three_turn_paths:
+    for family in Family:
+        if family in THREE_TURN and not allow_three_turn_paths:
             continue
+        path = _candidate(*boundary, family)
         if path.feasible and (best is None or path.length < best.length):
             best = path
     return best  # LSL is always feasible

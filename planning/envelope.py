@@ -37,14 +37,12 @@ from .dubins_polynomial import (
     ACTIVE_SEGMENT_LENGTH,
     STANDARD_GRAVITY,
     SmoothPath,
-    State,
     coordinated_roll_angle,
     coordinated_roll_rate,
     junction_fractions,
-    sample,
-    sample_segments,
     smooth,
 )
+from .dubins_polynomial.evaluation import _active_geometry, _curvatures, _select
 
 __all__ = [
     "ENVELOPE_SLACK",
@@ -145,20 +143,20 @@ def _legs(plan) -> tuple[SmoothPath, ...]:
     return legs
 
 
-def _leg_states(leg: SmoothPath, samples_per_leg: int) -> tuple[State, State | None, np.ndarray, np.ndarray]:
-    """Grid states, junction states (both sides of each interior junction), and their fractions."""
+def _leg_curvatures(leg: SmoothPath, samples_per_leg: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(kappa, dkappa/dsigma, fraction)`` at the grid fractions, then on both sides of each interior junction:
+    the curvature fields of :func:`~planning.dubins_polynomial.sample` and
+    :func:`~planning.dubins_polynomial.sample_segments` at those points (the same numbers, in one pass)."""
     f = np.linspace(0.0, 1.0, samples_per_leg)
-    grid = sample(leg, f)
+    seg, s = _select(_active_geometry(leg), f)
     L = leg.segment_distances
-    active = [i for i, d in enumerate(L, start=1) if d > ACTIVE_SEGMENT_LENGTH]
-    seg, s = [], []
-    for prev, nxt in zip(active, active[1:]):
-        seg += [prev, nxt]
-        s += [L[prev - 1], 0.0]
-    if not seg:
-        return grid, None, f, np.zeros(0)
-    fj = np.repeat(junction_fractions(leg), 2)
-    return grid, sample_segments(leg, np.array(seg, dtype=int), np.array(s)), f, fj
+    active = [i for i, d in enumerate(L) if d > ACTIVE_SEGMENT_LENGTH]
+    sides = [(i, side) for prev, nxt in zip(active, active[1:]) for i, side in ((prev, L[prev]), (nxt, 0.0))]
+    if sides:
+        seg = np.concatenate([seg, [i for i, _ in sides]])
+        s = np.concatenate([s, [side for _, side in sides]])
+        f = np.concatenate([f, np.repeat(junction_fractions(leg), 2)])
+    return (*_curvatures(leg, seg, s), f)
 
 
 def check_envelope(plan, limits: EnvelopeLimits, samples_per_leg: int = 401) -> EnvelopeCheck:
@@ -176,13 +174,11 @@ def check_envelope(plan, limits: EnvelopeLimits, samples_per_leg: int = 401) -> 
     V, g = limits.speed, limits.g
     kappa, kappa_d, leg_of, frac_of = [], [], [], []
     for n, leg in enumerate(legs):
-        grid, junction, f, fj = _leg_states(leg, samples_per_leg)
-        parts = [grid] + ([junction] if junction is not None else [])
-        for part, fr in zip(parts, (f, fj)):
-            kappa.append(part.curvature)
-            kappa_d.append(part.curvature_derivative)
-            leg_of.append(np.full(fr.size, n))
-            frac_of.append(fr)
+        k, kd, fr = _leg_curvatures(leg, samples_per_leg)
+        kappa.append(k)
+        kappa_d.append(kd)
+        leg_of.append(np.full(fr.size, n))
+        frac_of.append(fr)
     kappa = np.concatenate(kappa)
     kappa_d = np.concatenate(kappa_d)
     leg_of = np.concatenate(leg_of)

@@ -176,12 +176,20 @@ def _unit_inverse(m: int) -> np.ndarray:
     return M
 
 
+@lru_cache(maxsize=None)
+def _exponents(m: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(-(0 .. 2m-1), (0 .. m-1) twice)`` as floats (read-only): the exponents of :func:`_scales`."""
+    out = (-np.arange(2 * m, dtype=float), np.tile(np.arange(m, dtype=float), 2))
+    for a in out:
+        a.setflags(write=False)
+    return out
+
+
 def _scales(m: int, L: float) -> tuple[np.ndarray, np.ndarray]:
     """``(1 / L**i for i < 2m, L**j for the 2m boundary rows)`` of the scaled form."""
+    inverse, boundary = _exponents(m)
     with np.errstate(over="ignore", under="ignore", divide="ignore", invalid="ignore"):
-        inverse_powers = L ** -np.arange(2 * m, dtype=float)
-        row_scale = np.tile(L ** np.arange(m, dtype=float), 2)
-    return inverse_powers, row_scale
+        return L ** inverse, L ** boundary
 
 
 def hermite_coefficient_map(m: int, length) -> HermiteMap:

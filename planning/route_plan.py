@@ -251,29 +251,36 @@ class _Choice(NamedTuple):
 
 def _plan_leg(a: dubins.Pose, b: dubins.Pose, limits: RouteLimits, radii=None, max_turn: float | None = None) -> _Choice:
     """The shortest smooth leg ``a -> b`` over ``radii`` (default: the search grid and the natural radii)
-    and its verdict; ``max_turn`` (rad) rejects Dubins words that turn more (loops, S-bends), None allows them."""
+    and its verdict; ``max_turn`` (rad) rejects Dubins words that turn more (loops, S-bends), None allows them.
+
+    A smooth leg is as long as its Dubins path (the nominal length), so the Dubins paths are smoothed and
+    checked shortest first (ties in ``radii`` order) and the first that fits is the answer; only when none
+    fits are they all checked, for the one with the least peak bank (the first of ``radii`` on ties)."""
     r_min = limits.minimum_turn_radius_m
     if radii is None:
         radii = [f * r_min for f in limits.radius_factors] + [r for r in _natural_radii(a, b) if r >= r_min]
     env = limits.envelope
-    best, fallback = None, None
+    paths = []
     for R in radii:
         path = dubins.plan((a.x, a.y), a.heading, (b.x, b.y), b.heading, R, allow_three_turn_paths=False)
         t, _, q = path.segment_lengths
-        if max_turn is not None and t + q > max_turn + 1e-9:
-            continue
+        if max_turn is None or t + q <= max_turn + 1e-9:
+            paths.append(path)
+    checked = {}  # index in radii order -> (leg, check)
+    for j in sorted(range(len(paths)), key=lambda i: paths[i].length):
         try:
-            leg = smooth(path, 0.0, 0.0, 0.0, 0.0)
+            leg = smooth(paths[j], 0.0, 0.0, 0.0, 0.0)
         except ValueError:
             continue
         c = check_envelope(leg, env)
-        fits = c.passed and c.max_abs_bank_angle <= limits.planning_bank_rad + 1e-12
-        if fits and (best is None or leg.length < best[0].length):
-            best = (leg, c)
+        if c.passed and c.max_abs_bank_angle <= limits.planning_bank_rad + 1e-12:
+            return _Choice(leg, True, c.max_abs_bank_angle, "")
+        checked[j] = (leg, c)
+    fallback = None
+    for j in sorted(checked):
+        leg, c = checked[j]
         if fallback is None or c.max_abs_bank_angle < fallback[1].max_abs_bank_angle:
             fallback = (leg, c)
-    if best is not None:
-        return _Choice(best[0], True, best[1].max_abs_bank_angle, "")
     if fallback is None:
         return _Choice(None, False, math.inf, "no radius gives a regular smooth path within the turn")
     c = fallback[1]
@@ -434,62 +441,68 @@ def _corner_legs(runs: list[_Run], closed: bool, limits: RouteLimits, radius_m: 
         return 0.5 * runs[r].length if both_ends(r) else runs[r].length
 
     r_min, r_cap = limits.minimum_turn_radius_m, limits.radius_factors[-1] * limits.minimum_turn_radius_m
+
+    def plan_of(g: list) -> _Plan:  # a group's leg (the same every time the merging loop meets the group)
+        i0, i1 = g[0], g[-1]
+        r_in, r_out = i0, (i1 + 1) % m
+        total = abs(sum(turn[i] for i in g))
+        if len(g) == 1:
+            half = math.tan(0.5 * abs(turn[i0]))
+            d_max = min(avail(r_in), avail(r_out))
+            if radius_m is not None:
+                radii, setback = [radius_m], radius_m * half
+            else:  # the largest radius the straights allow, up to the search's largest: the gentlest arc
+                radii, setback = [min(d_max / half if half > 1e-12 else math.inf, r_cap)], None
+            if setback is not None and setback > d_max + 1e-9:
+                a = _Pose(runs[r_in].pose(runs[r_in].length - d_max), r_in, runs[r_in].length - d_max)
+                b = _Pose(runs[r_out].pose(d_max), r_out, d_max)
+                return _Plan(a, b, _Choice(None, False, math.inf,
+                                           f"a {math.degrees(abs(turn[i0])):.0f} deg corner at radius {radius_m:.3g} m needs "
+                                           f"{setback:.3g} m of straight on each side, the route has {d_max:.3g} m"))
+            best = None
+            for R in radii:
+                if R < r_min - 1e-12 and radius_m is None:
+                    continue
+                s = R * half if radius_m is None else setback
+                a = _Pose(runs[r_in].pose(runs[r_in].length - s), r_in, runs[r_in].length - s)
+                b = _Pose(runs[r_out].pose(s), r_out, s)
+                c = _arc_leg(a.pose, b.pose, R, turn[i0], limits)
+                best = (a, b, c) if best is None or (c.fits and not best[2].fits) else best
+                if c.fits:
+                    break
+            if best is None:
+                s = d_max
+                a = _Pose(runs[r_in].pose(runs[r_in].length - s), r_in, runs[r_in].length - s)
+                b = _Pose(runs[r_out].pose(s), r_out, s)
+                best = (a, b, _Choice(None, False, math.inf,
+                                      f"a {math.degrees(abs(turn[i0])):.0f} deg corner with {d_max:.3g} m of "
+                                      f"straight on each side needs a radius below the minimum {r_min:.3g} m"))
+            return _Plan(*best)
+        # merged corners: one turn between the outer straights, the closest to the route that fits
+        radii = [radius_m] if radius_m is not None else None
+        top = min(avail(r_in), avail(r_out))
+        best, best_len = None, math.inf
+        for k in range(1, _MERGED_SETBACKS + 1):
+            s = top * k / _MERGED_SETBACKS
+            a = _Pose(runs[r_in].pose(runs[r_in].length - s), r_in, runs[r_in].length - s)
+            b = _Pose(runs[r_out].pose(s), r_out, s)
+            c = _plan_leg(a.pose, b.pose, limits, radii, total)
+            length = (_deviation(c.path, [runs[i].end for i in g], a.pose, b.pose)
+                      if c.path is not None else math.inf)
+            if best is None or (c.fits and (not best[2].fits or length < best_len)) or (
+                    not best[2].fits and not c.fits and c.peak_bank < best[2].peak_bank):
+                best, best_len = (a, b, c), length
+        return _Plan(*best)
+
+    memo: dict = {}
     groups = [[i] for i in corners]
     while True:
         plans, bad = [], []
         for g in groups:
-            i0, i1 = g[0], g[-1]
-            r_in, r_out = i0, (i1 + 1) % m
-            total = abs(sum(turn[i] for i in g))
-            if len(g) == 1:
-                half = math.tan(0.5 * abs(turn[i0]))
-                d_max = min(avail(r_in), avail(r_out))
-                if radius_m is not None:
-                    radii, setback = [radius_m], radius_m * half
-                else:  # the largest radius the straights allow, up to the search's largest: the gentlest arc
-                    radii, setback = [min(d_max / half if half > 1e-12 else math.inf, r_cap)], None
-                if setback is not None and setback > d_max + 1e-9:
-                    a = _Pose(runs[r_in].pose(runs[r_in].length - d_max), r_in, runs[r_in].length - d_max)
-                    b = _Pose(runs[r_out].pose(d_max), r_out, d_max)
-                    plans.append(_Plan(a, b, _Choice(None, False, math.inf,
-                                 f"a {math.degrees(abs(turn[i0])):.0f} deg corner at radius {radius_m:.3g} m needs "
-                                 f"{setback:.3g} m of straight on each side, the route has {d_max:.3g} m")))
-                    bad.append(len(plans) - 1)
-                    continue
-                best = None
-                for R in radii:
-                    if R < r_min - 1e-12 and radius_m is None:
-                        continue
-                    s = R * half if radius_m is None else setback
-                    a = _Pose(runs[r_in].pose(runs[r_in].length - s), r_in, runs[r_in].length - s)
-                    b = _Pose(runs[r_out].pose(s), r_out, s)
-                    c = _arc_leg(a.pose, b.pose, R, turn[i0], limits)
-                    best = (a, b, c) if best is None or (c.fits and not best[2].fits) else best
-                    if c.fits:
-                        break
-                if best is None:
-                    s = d_max
-                    a = _Pose(runs[r_in].pose(runs[r_in].length - s), r_in, runs[r_in].length - s)
-                    b = _Pose(runs[r_out].pose(s), r_out, s)
-                    best = (a, b, _Choice(None, False, math.inf,
-                                          f"a {math.degrees(abs(turn[i0])):.0f} deg corner with {d_max:.3g} m of "
-                                          f"straight on each side needs a radius below the minimum {r_min:.3g} m"))
-                plans.append(_Plan(*best))
-            else:  # merged corners: one turn between the outer straights, the closest to the route that fits
-                radii = [radius_m] if radius_m is not None else None
-                top = min(avail(r_in), avail(r_out))
-                best, best_len = None, math.inf
-                for k in range(1, _MERGED_SETBACKS + 1):
-                    s = top * k / _MERGED_SETBACKS
-                    a = _Pose(runs[r_in].pose(runs[r_in].length - s), r_in, runs[r_in].length - s)
-                    b = _Pose(runs[r_out].pose(s), r_out, s)
-                    c = _plan_leg(a.pose, b.pose, limits, radii, total)
-                    length = (_deviation(c.path, [runs[i].end for i in g], a.pose, b.pose)
-                              if c.path is not None else math.inf)
-                    if best is None or (c.fits and (not best[2].fits or length < best_len)) or (
-                            not best[2].fits and not c.fits and c.peak_bank < best[2].peak_bank):
-                        best, best_len = (a, b, c), length
-                plans.append(_Plan(*best))
+            key = tuple(g)
+            if key not in memo:
+                memo[key] = plan_of(g)
+            plans.append(memo[key])
             if not plans[-1].choice.fits:
                 bad.append(len(plans) - 1)
         if not bad:

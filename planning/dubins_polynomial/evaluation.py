@@ -97,6 +97,28 @@ def _frozen(*values):
     return out
 
 
+def _offset_frame(geo: _Geometry, D: np.ndarray, seg: np.ndarray, s: np.ndarray):
+    """``(P, a, sig, _frame_components(...))`` of :func:`_evaluate` (the part the curvature needs), elementwise;
+    raises ValueError at the first sample whose metric scale is ``<= 1e-10``."""
+    P = _offset_derivatives(D, seg, s)
+    k = np.asarray(geo.curvatures)[seg]
+    P0, P1, P2, P3 = P.T
+    a = 1.0 - k * P0
+    sig = np.sqrt(a * a + P1 * P1)
+    bad = ~(sig > METRIC_SCALE_FLOOR)
+    if bad.any():
+        j = int(np.argmax(bad))
+        raise _singular(int(np.ravel(seg)[j]) + 1, np.ravel(sig)[j], np.ravel(s)[j])
+    return P, a, sig, _frame_components(k, a, P1, P2, P3, sig)
+
+
+def _curvatures(smooth_path: SmoothPath, seg: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(curvature, curvature_derivative)`` of :func:`_evaluate` on 1-D 0-based segments and clipped local
+    distances, the same numbers without the poses and frames (the envelope check needs only these)."""
+    components = _offset_frame(_geometry_of(smooth_path.path), smooth_path._matrix, seg, s)[3]
+    return components[6], components[7]
+
+
 def _evaluate(geo: _Geometry, D: np.ndarray, seg, s) -> State:
     """The one evaluator: the State on 0-based segments ``seg`` at clipped local distances ``s`` (m).
 
@@ -116,16 +138,8 @@ def _evaluate(geo: _Geometry, D: np.ndarray, seg, s) -> State:
             m = seg == i
             if m.any():
                 x[m], y[m], th[m] = advance(geo.poses[i], geo.kinds[i], s[m] / geo.radius, geo.radius)
-    P = _offset_derivatives(D, seg, s)
-    k = np.asarray(geo.curvatures)[seg]
-    P0, P1, P2, P3 = P.T
-    a = 1.0 - k * P0
-    sig = np.sqrt(a * a + P1 * P1)
-    bad = ~(sig > METRIC_SCALE_FLOOR)
-    if bad.any():
-        j = int(np.argmax(bad))
-        raise _singular(int(np.ravel(seg)[j]) + 1, np.ravel(sig)[j], np.ravel(s)[j])
-    Tt, Tn, T2t, T2n, T3t, T3n, kappa, kappa_d = _frame_components(k, a, P1, P2, P3, sig)
+    P, a, sig, (Tt, Tn, T2t, T2n, T3t, T3n, kappa, kappa_d) = _offset_frame(geo, D, seg, s)
+    P0, P1 = P.T[:2]
     ct, st = np.cos(th), np.sin(th)
     tangent, normal = np.stack([ct, st], axis=-1), np.stack([-st, ct], axis=-1)
     nominal = np.stack([x, y], axis=-1)

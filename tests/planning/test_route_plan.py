@@ -193,3 +193,44 @@ def test_bad_waypoints_are_refused():
         rp.plan_route([(0, 0), (1, 1)], LIMITS)
     with pytest.raises(ValueError, match="every segment has zero length"):
         rp.plan_route([(1, 1, 3), (1, 1, 3)], LIMITS)
+
+
+def exhaustive_leg(a, b, limits, radii, max_turn):
+    """The leg search written out: every radius's Dubins path smoothed and checked; the shortest that fits,
+    else the least peak bank (first in radius order on ties)."""
+    best = fallback = None
+    for R in radii:
+        path = rp.dubins.plan((a.x, a.y), a.heading, (b.x, b.y), b.heading, R, allow_three_turn_paths=False)
+        t, _, q = path.segment_lengths
+        if max_turn is not None and t + q > max_turn + 1e-9:
+            continue
+        try:
+            leg = rp.smooth(path, 0.0, 0.0, 0.0, 0.0)
+        except ValueError:
+            continue
+        c = rp.check_envelope(leg, limits.envelope)
+        if c.passed and c.max_abs_bank_angle <= limits.planning_bank_rad + 1e-12 and (
+                best is None or leg.length < best[0].length):
+            best = (leg, c)
+        if fallback is None or c.max_abs_bank_angle < fallback[1].max_abs_bank_angle:
+            fallback = (leg, c)
+    return (best or fallback), best is not None
+
+
+@pytest.mark.parametrize("a, b, max_turn", [
+    ((-4.75, -8.0, math.pi), (-4.75, 2.0, 0.0), math.pi),  # the mission's half circle: fits
+    ((0.0, 0.0, 0.0), (4.0, 4.0, math.pi / 2), math.pi / 2),  # too tight for every radius: the least bank
+    ((0.0, 0.0, 0.0), (25.0, 9.0, 0.0), None),  # an S-bend
+    ((0.0, 0.0, 0.0), (3.0, 4.0, math.pi), None),
+])
+def test_the_leg_search_stops_at_the_shortest_fit_with_the_exhaustive_answer(a, b, max_turn):
+    """The shortest-first search (stopping at the first leg that fits) against the exhaustive search over every
+    radius: the same leg (coefficients to the bit) and verdict."""
+    a, b = rp.dubins.Pose(*a), rp.dubins.Pose(*b)
+    r_min = LIMITS.minimum_turn_radius_m
+    radii = [f * r_min for f in LIMITS.radius_factors] + [r for r in rp._natural_radii(a, b) if r >= r_min]
+    (leg, check), fits = exhaustive_leg(a, b, LIMITS, radii, max_turn)
+    choice = rp._plan_leg(a, b, LIMITS, None, max_turn)
+    assert choice.fits == fits
+    assert choice.path.path == leg.path and np.array_equal(choice.path.coefficients, leg.coefficients)
+    assert choice.peak_bank == check.max_abs_bank_angle
