@@ -234,3 +234,26 @@ def test_the_leg_search_stops_at_the_shortest_fit_with_the_exhaustive_answer(a, 
     assert choice.fits == fits
     assert choice.path.path == leg.path and np.array_equal(choice.path.coefficients, leg.coefficients)
     assert choice.peak_bank == check.max_abs_bank_angle
+
+
+@pytest.mark.parametrize("waypoints", [MISSION, PATTERN])
+def test_the_planned_route_is_the_exhaustive_searchs(waypoints, monkeypatch):
+    """The whole route planned with the exhaustive leg search (every radius smoothed and checked) in place of the
+    shortest-first one: the same samples to 1e-12."""
+    fast = rp.plan_route(waypoints, LIMITS)
+
+    def exhaustive(a, b, limits, radii=None, max_turn=None):
+        r_min = limits.minimum_turn_radius_m
+        if radii is None:
+            radii = [f * r_min for f in limits.radius_factors] + [r for r in rp._natural_radii(a, b) if r >= r_min]
+        found, fits = exhaustive_leg(a, b, limits, radii, max_turn)
+        if found is None:
+            return rp._Choice(None, False, math.inf, "none")
+        return rp._Choice(found[0], fits, found[1].max_abs_bank_angle, "" if fits else "outside")
+
+    monkeypatch.setattr(rp, "_plan_leg", exhaustive)
+    slow = rp.plan_route(waypoints, LIMITS)
+    assert fast.size == slow.size and fast.cycle_start == slow.cycle_start
+    for name in ("x", "y", "course", "curvature", "altitude", "distance"):
+        np.testing.assert_allclose(getattr(fast, name), getattr(slow, name), rtol=0, atol=1e-12)
+    assert np.array_equal(fast.segment, slow.segment)
