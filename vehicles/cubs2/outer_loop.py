@@ -108,7 +108,7 @@ from planning.route_plan import PlannedRoute, RouteLimits, plan_route
 from systems.avionics import NAVIGATION_ESTIMATE
 from systems.layouts import Field, VectorLayout
 
-from . import gains
+from . import gains, outer_loop_kernel
 from .takeoff import Phase, TakeoffParameters, TakeoffState, takeoff_initial_state, takeoff_step
 
 
@@ -368,6 +368,7 @@ def _offsets():
 
 
 _SLICES, STATE_SIZE = _offsets()
+_PATH_INDEX = _SLICES[-1].start + _MEMORY.slice("path_index").start
 
 
 def pack_state(state: OuterLoopState, params: OuterLoopParameters) -> np.ndarray:
@@ -467,17 +468,29 @@ class OuterLoop(LeafSystem):
         self._groups = tuple(self.DeclareDiscreteState(BasicVector(x0[sl])) for sl in _SLICES)
         assert [int(index) for index in self._groups] == list(range(len(_SLICES)))
         self.DeclarePeriodicDiscreteUpdateEvent(params.sample_period_s, 0.0, self._update)
+        self._packed, self._headings = outer_loop_kernel.pack(params)
+        self._preview_time_s = params.path_following.preview_time_s
+        self._work, self._new = np.empty(outer_loop_kernel.WORK_SIZE), np.empty(STATE_SIZE)
         ports = [layout.declare_state_output(self, index, name)
                  for layout, name, index in zip(_OUTPUT_LAYOUTS, _OUTPUT_NAMES, self._groups)]
         self.command_port, self.setpoints_port, self.tecs_commands_port, self.estimate_port, self.status_port = ports
 
+    def tick(self, x: np.ndarray, nav: np.ndarray) -> np.ndarray:
+        """The next flat state (:func:`pack_state`) of the tick from the flat state ``x`` and the navigation record
+        ``nav``: :func:`outer_loop_tick` compiled (:mod:`vehicles.cubs2.outer_loop_kernel`, tested against it)
+        around the path projection. The returned array is reused by the next call."""
+        work, new = self._work, self._new
+        outer_loop_kernel.estimate(x, nav, self._packed, work)
+        path = self.params.planned_route
+        ref = path.project(float(work[0]), float(work[1]), int(round(x[_PATH_INDEX])))
+        kappa_ff = path.curvature_ahead(ref.index, math.hypot(work[6], work[7]) * self._preview_time_s)
+        outer_loop_kernel.law(x, work, self._packed, self._headings, ref.cross_track_m, ref.course_rad, ref.altitude_m,
+                              kappa_ff, ref.segment, ref.index, new)
+        return new
+
     def _update(self, context, discrete_state):
-        x = []
-        for group in context.get_discrete_state().get_data():  # the groups in _SLICES order (the only ones)
-            x += group.get_value().tolist()
-        state = unpack_state(x)
-        measurement = measurement_from_navigation(self.navigation_estimate_port.Eval(context), state.estimator.previous)
-        new = pack_state(outer_loop_tick(self.params, state, measurement), self.params)
+        x = np.concatenate([group.get_value() for group in context.get_discrete_state().get_data()])  # _SLICES order
+        new = self.tick(x, self.navigation_estimate_port.Eval(context))
         for index, sl in zip(self._groups, _SLICES):
             discrete_state.set_value(index, new[sl])
 
