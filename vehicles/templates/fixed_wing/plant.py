@@ -143,6 +143,9 @@ def FixedWingPlant_(T):
             self.DeclareContinuousState(BasicVector_[T](self.x0.tolist()), 3, 3, 7)
             self.controls_port = CONTROLS.declare_input(self)
             self.wind_world_port = WIND_WORLD.declare_input(self)
+            if T is float:
+                self._hot = (self.controls_port.Eval, self.wind_world_port.HasValue, self.wind_world_port.Eval,
+                             self._derivative)
 
             gear = self.params.gear
             self.contact_force_layout = contact_force_layout(gear.wheel_names)
@@ -211,10 +214,11 @@ def FixedWingPlant_(T):
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             if T is float:  # the compiled wrench and rigid body (the same arithmetic as the generic path),
-                # reading the state through its BasicVector view (no copy)
-                kernel.derivative(context.get_continuous_state_vector().get_value(), self.controls_port.Eval(context),
-                                  self._wind(context), self._packed, self._derivative)
-                derivatives.SetFromVector(self._derivative)  # one call: cheaper than writing through a view
+                # reading the state through its BasicVector view (no copy), with the port calls bound once
+                controls, has_wind, wind, out = self._hot
+                kernel.derivative(context.get_continuous_state_vector().get_value(), controls(context),
+                                  wind(context) if has_wind(context) else _STILL_AIR, self._packed, out)
+                derivatives.SetFromVector(out)  # one call: cheaper than writing through a view
                 return
             x = context.get_continuous_state_vector().CopyToVector()
             force, moment, *_ = _wrench(x.tolist(), self.controls_port.Eval(context).tolist(), self.params,
