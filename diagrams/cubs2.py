@@ -54,16 +54,18 @@ state, the surrogate's controls and (with wind) ``wind.wind_world``, by the plan
 (:class:`diagrams.recording.Derived`: the same arithmetic as the ports, so the same table).
 
 Cost (this machine, one core, recording included; ``bench/missions.py --worker . cubs2 NAME``): in flight a
-simulated second costs about 28 ms on an idle core: the 200 Hz stabilizer hold bounds the steps (about 200-250
-per second, 3 derivatives each, about 7 us of Python per derivative, most of it pybind port and vector
-access), the 50 Hz outer loop (about 150 us per tick, its pure-Python law and six state groups), the compiled
-stabilizer sample (about 14 us) and the mission logic (about 3 ms per second in the pattern). On the gear the
+simulated second costs about 20 ms on an idle core: the 200 Hz stabilizer hold bounds the steps (about 200-250
+per second, 3 derivatives each, about 6.5 us of Python and pybind per derivative), the 50 Hz outer loop (about
+60 us per tick, compiled: :meth:`~vehicles.cubs2.outer_loop.OuterLoop.tick`), the compiled stabilizer sample
+(about 13 us) and the mission logic (about 2-3 ms per second in the pattern). On the gear the
 explicit RK3 is held at about 0.65 ms steps by the stiff pitch mode about the main wheels that the tail-wheel
 damper sets (eigenvalue about -3.9e3 1/s at rest; RK3's real-axis limit 2.51/3.9e3 s): about 1500 steps, 5600
-derivatives and 3000 lift-off witness calls per second, about 95 ms per simulated second, so the pattern's
-20 s of landing roll and rest are about half its cost. An exact reformulation keeps that eigenvalue; only a
-model change (a rest state) or another integrator would lift the bound. The mission's build plans its
-route (:attr:`~vehicles.cubs2.outer_loop.OuterLoopParameters.planned_route`, about 0.7 s CPU, counted by the
+derivatives (a fifth of them in the 360 steps per second that error control rejects) and 3000 lift-off witness
+calls per second, about 85 ms per simulated second, so the pattern's 20 s of landing roll and rest are about
+half its cost. An exact reformulation keeps that eigenvalue; only a model change (a rest state) or another
+integrator would lift the bound (measured: Radau1 at the same accuracy while parked, RK3 elsewhere, flies the
+pattern in about 1 s less, within 0.05 mm of the reference). The mission's build plans its route
+(:attr:`~vehicles.cubs2.outer_loop.OuterLoopParameters.planned_route`, about 0.27 s CPU, counted by the
 benchmark). `qualify cubs2` (six scenarios, all reports) takes about 65 s.
 
 These closed loops verify the open outer loop through an approximate surrogate; they do not

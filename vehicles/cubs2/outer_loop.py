@@ -68,7 +68,10 @@ the physical sign: its parameters are nose-up angles and more climb pulls the no
 Drake: :class:`OuterLoop` runs the tick in one periodic discrete update (0.02 s, offset 0: the
 first tick is at t = 0). Its discrete state has one group per output (this tick's outputs, so
 every output port is a state output port) and one for the memory (estimator, TECS, attitude and
-takeoff); :func:`pack_state` and :func:`unpack_state` convert the whole of it.
+takeoff); :func:`pack_state` and :func:`unpack_state` convert the whole of it. The update runs
+:func:`outer_loop_tick` compiled on that flat state (:meth:`OuterLoop.tick`,
+:mod:`vehicles.cubs2.outer_loop_kernel`: the same arithmetic, tested against it to 1e-12); the pure function
+stays the definition.
 """
 
 from __future__ import annotations
@@ -453,7 +456,9 @@ class OuterLoop(LeafSystem):
 
     Composed with :class:`~vehicles.cubs2.surrogate.OnboardStabilizerSurrogate` as a separate
     system, the sticks reach the 200 Hz hold one hold period (5 ms) later than in the reference's
-    same-instant order (see that class). Cost: about 70 us per tick (this machine).
+    same-instant order (see that class). Cost (this machine, inside a mission): about 60 us per tick, of which
+the compiled tick about 5 us and the path projection about 12 us; the rest is the port and state access (the
+navigation record's evaluation, six state groups read and written).
 
     Not scalar-templated: a sampled controller with modes and discrete state; Drake's
     ``Linearize`` does not apply to its closed loop with the continuous plant.
