@@ -457,8 +457,8 @@ class OuterLoop(LeafSystem):
     Composed with :class:`~vehicles.cubs2.surrogate.OnboardStabilizerSurrogate` as a separate
     system, the sticks reach the 200 Hz hold one hold period (5 ms) later than in the reference's
     same-instant order (see that class). Cost (this machine, inside a mission): about 60 us per tick, of which
-the compiled tick about 5 us and the path projection about 12 us; the rest is the port and state access (the
-navigation record's evaluation, six state groups read and written).
+    the compiled tick about 5 us and the path projection about 12 us; the rest is the port and state access (the
+    navigation record's evaluation, six state groups read and written).
 
     Not scalar-templated: a sampled controller with modes and discrete state; Drake's
     ``Linearize`` does not apply to its closed loop with the continuous plant.
