@@ -70,11 +70,11 @@ from .error_state import (
 from .records import AIDING, AIDING_SENSORS, Source
 from .status import (
     NOT_ATTEMPTED,
-    EstimatorStatus,
     Outcome,
     Recovery,
     consecutive_rejections,
     correction_report,
+    pack_status,
     tally_correction,
 )
 from .strapdown import NO_WINDOW, EstimatorState, RejectionRuns, StrapdownEstimator, admit_imu, count_samples
@@ -585,6 +585,8 @@ class EskfEstimator(StrapdownEstimator):
             for v in (lad.covariance_inflate_window_s, lad.covariance_inflate_time_constant_s,
                       lad.aiding_divergent_window_s, lad.aiding_stale_timeout_s)
         ) and lad.aiding_divergent_window_s > lad.covariance_inflate_window_s
+        self._common_elapsed_s = lad.covariance_inflate_window_s if self._configured else -math.inf
+        """A tick is common (:meth:`_fast_step`) while the anchor's rejection clock is below this: ladder stage 0."""
 
     # -- filter operations --
 
@@ -635,7 +637,52 @@ class EskfEstimator(StrapdownEstimator):
 
     # -- the step --
 
+    def _fast_step(self, imu, aiding) -> bool:
+        """The common tick (:meth:`~estimators.strapdown.StrapdownEstimator._admit_common`, the recovery ladder at
+        stage 0) with the same arithmetic as :meth:`_step` in fewer Python steps; False (nothing done) when the
+        tick needs :meth:`_step`: a test checks that both give the same state."""
+        s: EstimatorState = self._state
+        if not s.elapsed_s < self._common_elapsed_s:
+            return False
+        admitted = self._admit_common(imu, aiding)
+        if admitted is None:
+            return False
+        dt, time_s, modes, invalid = admitted
+        T = self.sample_period_s
+        timeout = self._ladder.aiding_stale_timeout_s
+        stale = tuple([0.0 if mode is not None and not rec.non_finite_fields() else st + T
+                       for rec, mode, st in zip(aiding, modes, s.stale_s)])
+        present = next((sensor.source for sensor, st in zip(AIDING_SENSORS, stale) if st <= timeout), Source.NONE)
+        anchor = int(present) if present != Source.NONE else s.anchor_source
+        returned = present != Source.NONE and s.stale_s[present - 1] > timeout
+        x, P, _ = self._propagate(s.nominal, s.covariance, dt, imu.angular_velocity_body, imu.specific_force_body)
+        x = self._held_on_ground(s, x)
+        P_limited = np.empty((TANGENT_LENGTH, TANGENT_LENGTH))
+        if tick_kernel.limit_covariance(P, self._limits, P_limited):
+            P = P_limited
+        corrected = self._correct_common(x, P, aiding, modes)
+        if corrected is None:
+            return False
+        x, P, index, mode, report = corrected
+        consecutive, elapsed = s.consecutive, s.elapsed_s
+        if present == Source.NONE:
+            pass
+        elif anchor != s.anchor_source or returned:
+            consecutive, elapsed = 0, 0.0
+        elif index >= 0 and report.source == present:
+            consecutive, elapsed = (0, 0.0) if report.accepted else (consecutive + 1, elapsed + T)
+        else:
+            elapsed = elapsed + T
+        accepted = list(s.accepted_counts)
+        accepted[0] += 1
+        counters = (list(s.source_consecutive), list(s.test_ratios), accepted, list(s.rejected_counts))
+        self._commit_common(x, P, imu, True, dt, time_s, index, mode, report, invalid, counters,
+                            (consecutive, elapsed, anchor, stale))
+        return True
+
     def _step(self, reset, imu, aiding):
+        if not reset and self._fast_step(imu, aiding):
+            return
         s: EstimatorState = self._state
         T = self.sample_period_s
         lad = self._ladder
@@ -737,14 +784,14 @@ class EskfEstimator(StrapdownEstimator):
                 tally_correction(report, src_c, ratios, accepted, rejected)
             # 9. the landed mode
             last_aided, aided = self._aided(s, bool(flags), time_s)
-            landed = self._landed_mode(s, x, P, imu, adm, runs.rejecting, aided)
+            landed = self._landed_mode(s, x, P, imu, adm.usable, runs.rejecting, aided)
             x, P, window, stationary, reference = landed.nominal, landed.covariance, landed.window, \
                 landed.stationary, landed.reference
             held = landed.held
             hold_count += int(held)
             x = checks.readonly(x) if x.flags.writeable else x
             P = checks.readonly(P) if P.flags.writeable else P
-        status = EstimatorStatus(
+        status = pack_status(
             initialized=initialized, prediction_accepted=predicted, **flags,
             consecutive_rejected_corrections=consecutive, rejection_elapsed_s=elapsed,
             **consecutive_rejections(src_c),
@@ -761,11 +808,11 @@ class EskfEstimator(StrapdownEstimator):
             source_consecutive=tuple(src_c), anchor_source=anchor, stale_s=stale,
             held_angular_velocity=adm.held_w, held_specific_force=adm.held_f, held_timestamp_s=adm.held_t,
             accepted_counts=tuple(accepted), rejected_counts=tuple(rejected), invalid_counts=tuple(invalid),
-            test_ratios=tuple(ratios), tick_count=s.tick_count + 1, status=status,
+            test_ratios=tuple(ratios), tick_count=s.tick_count + 1, status_vector=checks.readonly(status),
             time_s=time_s, imu_window=window, stationary=stationary, landed_reference=reference, holding=held,
             last_aided_s=last_aided,
             ground_hold_ticks=hold_count,
             **runs.state_fields(),
             last_reports=tuple(reports),
         )
-        return self._commit(state)
+        self._state = state

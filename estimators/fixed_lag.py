@@ -206,6 +206,12 @@ class FixedLagEstimator:
         status = self.step(reset, imu, **aiding)
         return self.estimate(), status
 
+    def tick_packed(self, reset, imu, aiding: tuple):
+        """:meth:`tick` with the aiding records in table order; ``(estimate, status)`` both packed (the backend's
+        :meth:`~estimators.strapdown.StrapdownEstimator.tick_packed`)."""
+        status = self.step(reset, imu, **dict(zip(AIDING, aiding)))
+        return self.estimate(), status.to_vector()
+
     @property
     def status(self):
         """The backend status of the present tick."""
@@ -237,6 +243,9 @@ class FixedLagEstimator:
 
     def accelerometer_bias(self) -> np.ndarray:
         return self._present().accelerometer_bias()
+
+    def imu_bias_estimate(self) -> np.ndarray:
+        return self._present().imu_bias_estimate()
 
     # -- the wrapper tick --
 

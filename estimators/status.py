@@ -147,6 +147,21 @@ def _packer():
 _pack = _packer()
 
 
+def _field_packer():
+    """``pack_status(**fields) -> np.ndarray``: the same list display over keyword-only parameters named after
+    the fields (the flags default to 0), so a tick packs its status without building an :class:`EstimatorStatus`."""
+    flags = {flag for s in AIDING_SENSORS for flag, _ in s.flags}
+    params = ", ".join(f"{name}=0.0" if name in flags else name for name, _, _ in _STATUS_FIELDS)
+    entries = ", ".join(name if f.size == 1 else f"*{name}" for name, _, f in _STATUS_FIELDS)
+    return eval(f"lambda *, {params}: array([{entries}], dtype=float)", {"array": np.array})  # noqa: S307
+
+
+pack_status = _field_packer()
+"""The packed :data:`ESTIMATOR_STATUS` of the fields given by keyword (every field but the per-sensor
+``*_correction_accepted`` flags, which default to 0): what :meth:`EstimatorStatus.to_vector` gives for the
+status of the same fields."""
+
+
 def _to_vector(self) -> np.ndarray:
     """The packed :data:`ESTIMATOR_STATUS` (scalar fields as one entry, tuples entry by entry)."""
     return _pack(self)

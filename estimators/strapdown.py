@@ -81,7 +81,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections import namedtuple
-from dataclasses import dataclass, field, fields
+from typing import NamedTuple
 
 import numpy as np
 
@@ -93,6 +93,7 @@ from .config import EstimatorConfig
 from .error_state import (
     ACCEL_BIAS,
     ATTITUDE,
+    BIASES,
     ERR_POSITION,
     ERR_VELOCITY,
     FINITE_LIMIT,
@@ -110,6 +111,7 @@ from .records import (
     ImuRecord,
     MocapRecord,
     OpticalFlowRecord,
+    Source,
     aiding_records,
 )
 from .status import (
@@ -117,26 +119,31 @@ from .status import (
     CorrectionReport,
     EstimatorStatus,
     Outcome,
+    Recovery,
+    consecutive_rejections,
     correction_flags,
     navigation_estimate,
+    pack_status,
     report_fields,
+    tally_correction,
 )
 
 _readonly = checks.readonly
 
 NO_WINDOW = _readonly(np.empty((0, 9)))
 """The empty IMU window of the landed mode (rows ``w, f, v``)."""
+INITIAL_STATUS = _readonly(EstimatorStatus().to_vector())
+"""The packed status before the first tick."""
 
 # --- persistent state ----------------------------------------------------------------------
 
 
-@dataclass(frozen=True, slots=True)
-class EstimatorState:
+class EstimatorState(NamedTuple):
     """The whole persistent state of a strapdown estimator: an immutable value (treat as opaque).
 
     ``nominal`` (16) and ``covariance`` (15x15) are read-only arrays; a tick builds a
-    new state instead of mutating this one, so a snapshot is the state itself and
-    deep copies are free.
+    new state instead of mutating this one (a tuple: one ``_replace``), so a snapshot is
+    the state itself and deep copies are free.
     """
 
     nominal: np.ndarray
@@ -155,10 +162,11 @@ class EstimatorState:
     invalid_counts: tuple = (0,) * (1 + len(AIDING))
     test_ratios: tuple = (0.0,) * len(AIDING)
     tick_count: int = 0
-    status: EstimatorStatus = EstimatorStatus()
+    status_vector: np.ndarray = INITIAL_STATUS
+    """The status of the last tick, packed (:data:`~estimators.status.ESTIMATOR_STATUS`; read-only)."""
     time_s: float = math.nan
     """The validity time of the state: the timestamp of the last IMU sample integrated (NaN: none yet)."""
-    imu_window: np.ndarray = field(default_factory=lambda: NO_WINDOW)
+    imu_window: np.ndarray = NO_WINDOW
     """The last finite IMU samples ``(w_x, w_y, w_z, f_x, f_y, f_z)`` with the estimated velocity after each
     (``v_x, v_y, v_z``), for the stationary detection: a read-only (n, 9) array."""
     stationary: bool = False
@@ -181,11 +189,17 @@ class EstimatorState:
     last_reports: tuple = (NOT_ATTEMPTED,) * len(AIDING)
     """The last attempted correction of each aiding source."""
 
+    @property
+    def status(self) -> EstimatorStatus:
+        """The status of the last tick (unpacked from :attr:`status_vector`)."""
+        return EstimatorStatus.from_vector(self.status_vector)
+
     def __deepcopy__(self, memo):
         return self
 
     def __copy__(self):
         return self
+
 
 class RejectionRuns:
     """The runs of gate rejections of one tick, per aiding source, of the position and of the velocity a
@@ -313,7 +327,8 @@ class StrapdownEstimator(ABC):
 
     def step(self, reset: bool, imu: ImuRecord, **aiding) -> EstimatorStatus:
         """One estimator period without publication; returns the :class:`EstimatorStatus`."""
-        return self._step(bool(reset), imu, aiding_records(aiding))
+        self._step(bool(reset), imu, aiding_records(aiding))
+        return self.status
 
     def tick(self, reset: bool, imu: ImuRecord, **aiding):
         """One estimator period; returns ``(estimate, status)``: the packed NAVIGATION_ESTIMATE and the status."""
@@ -322,9 +337,16 @@ class StrapdownEstimator(ABC):
 
     # -- the filter operations, implemented by each filter --
 
+    def tick_packed(self, reset: bool, imu: ImuRecord, aiding: tuple):
+        """:meth:`tick` with the aiding records in table order (``aiding``, as :data:`~estimators.records.NO_AIDING`);
+        returns ``(estimate, status)`` both packed (the status as :data:`~estimators.status.ESTIMATOR_STATUS`,
+        read-only): what the estimator LeafSystem publishes, without building an :class:`EstimatorStatus`."""
+        self._step(bool(reset), imu, aiding)
+        return self.estimate(), self._state.status_vector
+
     @abstractmethod
-    def _step(self, reset: bool, imu: ImuRecord, aiding: tuple) -> EstimatorStatus:
-        """One period with the aiding records in table order."""
+    def _step(self, reset: bool, imu: ImuRecord, aiding: tuple) -> None:
+        """One period with the aiding records in table order (sets the new state)."""
 
     @abstractmethod
     def _predict(self, nominal, covariance, angular_velocity, specific_force, dt):
@@ -479,11 +501,11 @@ class StrapdownEstimator(ABC):
         runs.reset(index)
         return reset[0], reset[1], True
 
-    def _landed_mode(self, state: EstimatorState, nominal, covariance, imu: ImuRecord, adm: ImuAdmission,
+    def _landed_mode(self, state: EstimatorState, nominal, covariance, imu: ImuRecord, usable: bool,
                      rejecting: bool, aided: bool):
-        """The stationary (landed) mode (:class:`~estimators.config.StationaryDetection`) after a usable IMU
-        sample: a :class:`Landed` (the state, with the velocity held at zero when the mode holds it, and the
-        detector's memory).
+        """The stationary (landed) mode (:class:`~estimators.config.StationaryDetection`) after an IMU sample
+        (``usable``: :attr:`ImuAdmission.usable`): a :class:`Landed` (the state, with the velocity held at zero
+        when the mode holds it, and the detector's memory).
 
         The detector runs always; the mode *holds* the estimate only when the vehicle is landed and something
         is wrong: an aiding source is in a run of gate rejections (``rejecting``), no aiding sample was fused
@@ -494,7 +516,7 @@ class StrapdownEstimator(ABC):
         cfg = self.config.stationary
         if not cfg.enabled:
             return Landed(nominal, covariance, NO_WINDOW, False, (), False)
-        if not adm.usable:
+        if not usable:
             return Landed(nominal, covariance, state.imu_window, state.stationary, state.landed_reference, False)
         w, f = imu.angular_velocity_body, imu.specific_force_body
         x = nominal
@@ -539,6 +561,90 @@ class StrapdownEstimator(ABC):
         return dict(imu_interval_s=adm.interval_s if integrated else 0.0, reset_source=int(reset_source),
                     stationary=stationary, ground_hold_ticks=ground_hold_ticks, **report_fields(reports),
                     **runs.status_fields())
+
+    # -- the common tick (both filters' fast path) --
+
+    def _admit_common(self, imu: ImuRecord, aiding: tuple):
+        """The admission of a *common* tick, or None when the tick needs the filter's general step.
+
+        Common: initialised (the caller has checked that there is no reset), a fresh valid finite IMU sample,
+        and no run of gate rejections going on for any source (so the reset policy cannot fire and the landed
+        mode sees no rejection). Returns ``(dt, time_s, modes, invalid)``: the IMU interval and the state time
+        after it (:func:`admit_imu`), the correction mode of each new aiding record (None: nothing to fuse) and
+        the invalid counts (:func:`count_samples`).
+        """
+        s = self._state
+        if not (s.initialized and imu.fresh and imu.valid and imu.is_finite()) or any(s.gate_runs) \
+                or any(s.velocity_runs):
+            return None
+        t = imu.timestamp_s
+        dt = imu_interval(s.time_s, t, self.sample_period_s)
+        time_s = t if not math.isfinite(s.time_s) or t > s.time_s else s.time_s + dt
+        invalid = s.invalid_counts
+        modes = []
+        for i, rec in enumerate(aiding):
+            mode = None
+            if rec.fresh:
+                if rec.valid:
+                    mode = self._step_mode(i, rec)
+                else:
+                    invalid = invalid[: i + 1] + (invalid[i + 1] + 1,) + invalid[i + 2 :]
+            modes.append(mode)
+        return dt, time_s, modes, invalid
+
+    def _correct_common(self, nominal, covariance, aiding: tuple, modes):
+        """The one correction of a common tick: the first new record in priority order. Returns
+        ``(nominal, covariance, index, mode, report)`` (index -1 when there was nothing to fuse), or None when the
+        gate refused it (its parts and the reset policy belong to the general step)."""
+        for i, mode in enumerate(modes):
+            if mode is not None:
+                x, P, report = self._correct_with(i, nominal, covariance, aiding[i], self._gate, mode)
+                if report.outcome == Outcome.REJECTED_GATE:
+                    return None
+                return x, P, i, mode, report
+        return nominal, covariance, -1, None, NOT_ATTEMPTED
+
+    def _commit_common(self, nominal, covariance, imu: ImuRecord, predicted: bool, dt: float, time_s: float,
+                       index: int, mode, report, invalid, counters, clock) -> None:
+        """Book a common tick: the tallies of its correction, the landed mode, the status and the new state.
+
+        ``counters`` are the per-source consecutive rejections and test ratios and the accepted and rejected
+        counts (lists, the prediction already booked), ``clock`` ``(consecutive, elapsed_s, anchor_source,
+        stale_s)`` of the filter's rejection clock.
+        """
+        s = self._state
+        src_c, ratios, accepted, rejected = counters
+        consecutive, elapsed, anchor, stale = clock
+        reports, flags = s.last_reports, {}
+        if index >= 0:
+            tally_correction(report, src_c, ratios, accepted, rejected)
+            reports = reports[:index] + (report,) + reports[index + 1 :]
+            flags = correction_flags(report, mode)
+        last_aided, aided = self._aided(s, bool(flags), time_s)
+        landed = self._landed_mode(s, nominal, covariance, imu, True, False, aided)
+        x, P = landed.nominal, landed.covariance
+        hold_count = s.ground_hold_ticks + int(landed.held)
+        accepted, rejected, src_c, ratios = tuple(accepted), tuple(rejected), tuple(src_c), tuple(ratios)
+        status = pack_status(
+            initialized=True, prediction_accepted=predicted, **flags, consecutive_rejected_corrections=consecutive,
+            rejection_elapsed_s=elapsed, **consecutive_rejections(src_c), correction_outcome=int(report.outcome),
+            correction_source=int(report.source), correction_dimension=report.dimension,
+            normalized_innovation_squared=report.nis, recovery_stage=int(Recovery.NOMINAL), imu_payload_held=False,
+            anchor_source=anchor, accepted_counts=accepted, rejected_counts=rejected, invalid_counts=invalid,
+            innovation_test_ratios=ratios, imu_interval_s=dt if predicted else 0.0, reset_source=int(Source.NONE),
+            stationary=landed.stationary, ground_hold_ticks=hold_count, **report_fields(reports),
+            gate_rejection_runs=s.gate_runs, velocity_rejection_runs=s.velocity_runs, reset_counts=s.reset_counts,
+        )
+        status.setflags(write=False)
+        self._state = s._replace(
+            nominal=_readonly(x) if x.flags.writeable else x, covariance=_readonly(P) if P.flags.writeable else P,
+            consecutive=consecutive, elapsed_s=elapsed, source_consecutive=src_c, anchor_source=anchor, stale_s=stale,
+            held_angular_velocity=imu.angular_velocity_body, held_specific_force=imu.specific_force_body,
+            held_timestamp_s=imu.timestamp_s, accepted_counts=accepted, rejected_counts=rejected,
+            invalid_counts=invalid, test_ratios=ratios, tick_count=s.tick_count + 1, status_vector=status,
+            time_s=time_s, imu_window=landed.window, stationary=landed.stationary, landed_reference=landed.reference,
+            holding=landed.held, last_aided_s=last_aided, ground_hold_ticks=hold_count, last_reports=reports,
+        )
 
     # -- bare operations on the current state --
 
@@ -620,6 +726,11 @@ class StrapdownEstimator(ABC):
     def gyroscope_bias(self) -> np.ndarray:
         return np.array(self._state.nominal[GYRO_BIAS])
 
+    def imu_bias_estimate(self) -> np.ndarray:
+        """The packed :data:`~estimators.status.IMU_BIAS_ESTIMATE` (gyroscope, accelerometer): a read-only view of
+        the immutable state."""
+        return self._state.nominal[BIASES]
+
     def accelerometer_bias(self) -> np.ndarray:
         return np.array(self._state.nominal[ACCEL_BIAS])
 
@@ -653,15 +764,9 @@ class StrapdownEstimator(ABC):
         sr = record.ground_distance_variance_m2 if n.optical_flow_range_m2 is None else n.optical_flow_range_m2
         return Sv, sr
 
-    def _commit(self, state: EstimatorState) -> EstimatorStatus:
-        self._state = state
-        return state.status
-
 
 def _replace(state: EstimatorState, **changes) -> EstimatorState:
-    kw = {f.name: getattr(state, f.name) for f in fields(state)}
-    kw.update(changes)
-    return EstimatorState(**kw)
+    return state._replace(**changes)
 
 
 MAXIMUM_IMU_GAP_S = 10.0

@@ -69,8 +69,15 @@ class _SystemState:
 
 
 def _readonly(a) -> np.ndarray:
-    """A read-only float copy (the backend's arrays are never shared with the published state)."""
+    """A read-only float copy."""
     a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    """``a`` itself made read-only: an array the backend handed over (a new one, or one of its immutable state),
+    published without a copy."""
     a.setflags(write=False)
     return a
 
@@ -129,7 +136,8 @@ class StrapdownEstimatorSystem(LeafSystem):
             port = layout.declare_input(self)
             self.sensor_ports[layout.name] = port
             setattr(self, f"{layout.name}_port", port)
-        self._sensor_port_list = tuple(self.sensor_ports.values())
+        self._readers = tuple((port, record, invalid)
+                              for port, (_, record, invalid) in zip(self.sensor_ports.values(), _INPUTS))
         self.reset_port = self.DeclareVectorInputPort("reset", 1)
         initial = _SystemState(
             backend=backend.snapshot(), sequences=(-math.inf,) * len(_INPUTS), estimate=_readonly(_initial_estimate()),
@@ -158,28 +166,25 @@ class StrapdownEstimatorSystem(LeafSystem):
         s: _SystemState = context.get_abstract_state(self._state_index).get_value()
         records = []
         sequences = list(s.sequences)
-        for i, (_, record_type, invalid) in enumerate(_INPUTS):
-            port = self._sensor_port_list[i]
+        for i, (port, record_type, invalid) in enumerate(self._readers):
             if not port.HasValue(context):
                 records.append(invalid)
                 continue
-            v = port.Eval(context)
+            v = port.Eval(context)  # a fresh copy: the record takes it
             seq = float(v[_SEQUENCE])
+            fresh = False
             if math.isfinite(seq):  # a NaN counter never reads as advanced
-                records.append(record_type.from_sample(v, seq != sequences[i]))
+                fresh = seq != sequences[i]
                 sequences[i] = seq
-            else:
-                records.append(record_type.from_sample(v, False))
+            records.append(record_type.from_sample(v, fresh))
         reset = bool(self.reset_port.HasValue(context) and self.reset_port.Eval(context)[0] > 0.5)
         b = self.backend
         b.restore(s.backend)
-        estimate, status = b.tick(reset, records[0], **dict(zip(AIDING, records[1:])))
-        P = b.navigation_covariance_local()
+        estimate, status = b.tick_packed(reset, records[0], tuple(records[1:]))
         new = _SystemState(
-            backend=b.snapshot(), sequences=tuple(sequences), estimate=_readonly(estimate),
-            status=_readonly(status.to_vector()), covariance=_readonly(P.reshape(36)),
-            biases=_readonly(np.concatenate([b.gyroscope_bias(), b.accelerometer_bias()])),
-            fixed_lag=_readonly(b.fixed_lag_status.to_vector()) if self._wrapped else s.fixed_lag,
+            backend=b.snapshot(), sequences=tuple(sequences), estimate=_frozen(estimate), status=_frozen(status),
+            covariance=_frozen(b.navigation_covariance_local().reshape(36)), biases=b.imu_bias_estimate(),
+            fixed_lag=_frozen(b.fixed_lag_status.to_vector()) if self._wrapped else s.fixed_lag,
         )
         state.get_mutable_abstract_state(self._state_index).set_value(new)
         return EventStatus.Succeeded()

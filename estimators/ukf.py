@@ -61,11 +61,11 @@ from .error_state import (
 from .records import AIDING_SENSORS, Source
 from .status import (
     NOT_ATTEMPTED,
-    EstimatorStatus,
     Outcome,
     Recovery,
     consecutive_rejections,
     correction_report,
+    pack_status,
     tally_correction,
 )
 from .strapdown import NO_WINDOW, EstimatorState, RejectionRuns, StrapdownEstimator, admit_imu, count_samples
@@ -334,7 +334,39 @@ class UkfEstimator(StrapdownEstimator):
         res = self._unscented(nominal, covariance, Z, z, R, gate, chi)
         return self._finish(nominal, covariance, res, Source.OPTICAL_FLOW, 3, gate)
 
+    def _fast_step(self, imu, aiding) -> bool:
+        """The common tick (:meth:`~estimators.strapdown.StrapdownEstimator._admit_common`) with the same
+        arithmetic as :meth:`_step` in fewer Python steps; False (nothing done) when the tick needs
+        :meth:`_step`: a test checks that both give the same state."""
+        admitted = self._admit_common(imu, aiding)
+        if admitted is None:
+            return False
+        dt, time_s, modes, invalid = admitted
+        s: EstimatorState = self._state
+        accepted, rejected = list(s.accepted_counts), list(s.rejected_counts)
+        x, P, predicted = self._propagate(s.nominal, s.covariance, dt, imu.angular_velocity_body,
+                                          imu.specific_force_body)
+        if predicted:
+            x = self._held_on_ground(s, x)
+            accepted[0] += 1
+        else:
+            rejected[0] += 1
+        corrected = self._correct_common(x, P, aiding, modes)
+        if corrected is None:
+            return False
+        x, P, index, mode, report = corrected
+        src_c = list(s.source_consecutive)
+        if index >= 0:  # the clock is the worst source's count after this tick's tally (as _step's)
+            src_c[index] = 0 if report.accepted else src_c[index] + 1
+        worst = max(src_c)
+        counters = (list(s.source_consecutive), list(s.test_ratios), accepted, rejected)
+        self._commit_common(x, P, imu, predicted, dt, time_s, index, mode, report, invalid, counters,
+                            (worst, self.sample_period_s * worst, int(report.source), s.stale_s))
+        return True
+
     def _step(self, reset, imu, aiding):
+        if not reset and self._fast_step(imu, aiding):
+            return
         s: EstimatorState = self._state
         T = self.sample_period_s
         adm = admit_imu(s, imu, T)
@@ -392,7 +424,7 @@ class UkfEstimator(StrapdownEstimator):
             tally_correction(report, src_c, ratios, accepted, rejected)
         if initialized and s.initialized and not reset:
             last_aided, aided = self._aided(s, bool(flags), time_s)
-            landed = self._landed_mode(s, x, P, imu, adm, runs.rejecting, aided)
+            landed = self._landed_mode(s, x, P, imu, adm.usable, runs.rejecting, aided)
             x, P, window, stationary, reference = landed.nominal, landed.covariance, landed.window, \
                 landed.stationary, landed.reference
             held = landed.held
@@ -400,7 +432,7 @@ class UkfEstimator(StrapdownEstimator):
         x = checks.readonly(x) if x.flags.writeable else x
         P = checks.readonly(P) if P.flags.writeable else P
         worst = max(src_c)
-        status = EstimatorStatus(
+        status = pack_status(
             initialized=initialized, prediction_accepted=predicted, **flags,
             consecutive_rejected_corrections=worst, rejection_elapsed_s=T * worst, **consecutive_rejections(src_c),
             correction_outcome=int(report.outcome), correction_source=int(report.source),
@@ -417,14 +449,14 @@ class UkfEstimator(StrapdownEstimator):
             source_consecutive=tuple(src_c), anchor_source=int(report.source),
             held_angular_velocity=adm.held_w, held_specific_force=adm.held_f, held_timestamp_s=adm.held_t,
             accepted_counts=tuple(accepted), rejected_counts=tuple(rejected), invalid_counts=tuple(invalid),
-            test_ratios=tuple(ratios), tick_count=s.tick_count + 1, status=status,
+            test_ratios=tuple(ratios), tick_count=s.tick_count + 1, status_vector=checks.readonly(status),
             time_s=time_s, imu_window=window, stationary=stationary, landed_reference=reference, holding=held,
             last_aided_s=last_aided,
             ground_hold_ticks=hold_count,
             **runs.state_fields(),
             last_reports=tuple(reports),
         )
-        return self._commit(state)
+        self._state = state
 
 
 def _block(A, B) -> np.ndarray:
