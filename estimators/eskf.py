@@ -637,24 +637,16 @@ class EskfEstimator(StrapdownEstimator):
 
     # -- the step --
 
-    def _fast_step(self, imu, aiding) -> bool:
+    def _fast_step(self, imu, aiding):
         """The common tick (:meth:`~estimators.strapdown.StrapdownEstimator._admit_common`, the recovery ladder at
-        stage 0) with the same arithmetic as :meth:`_step` in fewer Python steps; False (nothing done) when the
-        tick needs :meth:`_step`: a test checks that both give the same state."""
-        s: EstimatorState = self._state
-        if not s.elapsed_s < self._common_elapsed_s:
-            return False
-        admitted = self._admit_common(imu, aiding)
+        stage 0): the prediction, the covariance limits and the correction as in :meth:`_step`, the bookkeeping
+        compiled (:func:`~estimators.common_tick.book_tick`). Returns the packed estimate, or False (nothing
+        done) when the tick needs :meth:`_step`; a test checks that both give the same state."""
+        admitted = self._admit_common(imu, aiding, self._common_elapsed_s)
         if admitted is None:
             return False
-        dt, time_s, modes, invalid = admitted
-        T = self.sample_period_s
-        timeout = self._ladder.aiding_stale_timeout_s
-        stale = tuple([0.0 if mode is not None and not rec.non_finite_fields() else st + T
-                       for rec, mode, st in zip(aiding, modes, s.stale_s)])
-        present = next((sensor.source for sensor, st in zip(AIDING_SENSORS, stale) if st <= timeout), Source.NONE)
-        anchor = int(present) if present != Source.NONE else s.anchor_source
-        returned = present != Source.NONE and s.stale_s[present - 1] > timeout
+        dt, time_s, modes, aid = admitted
+        s: EstimatorState = self._state
         x, P, _ = self._propagate(s.nominal, s.covariance, dt, imu.angular_velocity_body, imu.specific_force_body)
         x = self._held_on_ground(s, x)
         P_limited = np.empty((TANGENT_LENGTH, TANGENT_LENGTH))
@@ -664,25 +656,13 @@ class EskfEstimator(StrapdownEstimator):
         if corrected is None:
             return False
         x, P, index, mode, report = corrected
-        consecutive, elapsed = s.consecutive, s.elapsed_s
-        if present == Source.NONE:
-            pass
-        elif anchor != s.anchor_source or returned:
-            consecutive, elapsed = 0, 0.0
-        elif index >= 0 and report.source == present:
-            consecutive, elapsed = (0, 0.0) if report.accepted else (consecutive + 1, elapsed + T)
-        else:
-            elapsed = elapsed + T
-        accepted = list(s.accepted_counts)
-        accepted[0] += 1
-        counters = (list(s.source_consecutive), list(s.test_ratios), accepted, list(s.rejected_counts))
-        self._commit_common(x, P, imu, True, dt, time_s, index, mode, report, invalid, counters,
-                            (consecutive, elapsed, anchor, stale))
-        return True
+        return self._commit_common(x, P, imu, True, dt, time_s, aid, index, mode, report)
 
     def _step(self, reset, imu, aiding):
-        if not reset and self._fast_step(imu, aiding):
-            return
+        if not reset:
+            estimate = self._fast_step(imu, aiding)
+            if estimate is not False:
+                return estimate
         s: EstimatorState = self._state
         T = self.sample_period_s
         lad = self._ladder
@@ -803,7 +783,7 @@ class EskfEstimator(StrapdownEstimator):
             **self._recovery_status(adm, integrated, reset_source, stationary, held, hold_count, reports,
                                     runs),
         )
-        state = EstimatorState(
+        state = EstimatorState.make(
             nominal=x, covariance=P, initialized=initialized, consecutive=consecutive, elapsed_s=elapsed,
             source_consecutive=tuple(src_c), anchor_source=anchor, stale_s=stale,
             held_angular_velocity=adm.held_w, held_specific_force=adm.held_f, held_timestamp_s=adm.held_t,

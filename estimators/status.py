@@ -120,6 +120,9 @@ def _status_fields() -> list:
 _STATUS_FIELDS = _status_fields()
 ESTIMATOR_STATUS = VectorLayout("estimator_status", [f for _, _, f in _STATUS_FIELDS])
 
+STATUS_AT = {f.name: ESTIMATOR_STATUS.slice(f.name).start for _, _, f in _STATUS_FIELDS}
+"""``{status field: index of its first entry}`` in the packed :data:`ESTIMATOR_STATUS`."""
+
 NAVIGATION_COVARIANCE_LOCAL = VectorLayout("navigation_covariance_local", [
     Field("covariance", 36, "m^2, m^2/s, m^2/s^2",
           "P[0:6, 0:6]: position and velocity error covariance in the body-local tangent axes (row-major 6x6)"),

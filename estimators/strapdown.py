@@ -88,7 +88,7 @@ import numpy as np
 from geometry import checks, quaternion
 from systems.avionics import NAVIGATION_ESTIMATE
 
-from . import tick_kernel
+from . import common_tick, tick_kernel
 from .config import EstimatorConfig
 from .error_state import (
     ACCEL_BIAS,
@@ -110,20 +110,21 @@ from .records import (
     GpsRecord,
     ImuRecord,
     MocapRecord,
+    SENSORS,
     OpticalFlowRecord,
     Source,
     aiding_records,
 )
 from .status import (
+    ESTIMATOR_STATUS,
     NOT_ATTEMPTED,
     CorrectionReport,
     EstimatorStatus,
     Outcome,
+    STATUS_AT,
     Recovery,
-    consecutive_rejections,
     correction_flags,
     navigation_estimate,
-    pack_status,
     report_fields,
     tally_correction,
 )
@@ -135,59 +136,117 @@ NO_WINDOW = _readonly(np.empty((0, 9)))
 INITIAL_STATUS = _readonly(EstimatorStatus().to_vector())
 """The packed status before the first tick."""
 
+_STATUS_AT = np.array([STATUS_AT[name] for name in common_tick.STATUS_ENTRIES], dtype=np.int64)
+"""The index of each :data:`estimators.common_tick.STATUS_ENTRIES` field in the packed status."""
+_ALL_FLAGS = np.array([STATUS_AT[flag] for sensor in AIDING_SENSORS for flag, _ in sensor.flags], dtype=np.int64)
+_NO_FLAGS = np.empty(0, dtype=np.int64)
+_NO_REPORT = np.array([NOT_ATTEMPTED.outcome, NOT_ATTEMPTED.source, NOT_ATTEMPTED.dimension, NOT_ATTEMPTED.nis,
+                       NOT_ATTEMPTED.test_ratio, NOT_ATTEMPTED.gate_limit, NOT_ATTEMPTED.largest_residual,
+                       NOT_ATTEMPTED.largest_residual_row], dtype=float)
+if [STATUS_AT[f"{sensor.name}_consecutive_rejections"] for sensor in AIDING_SENSORS] != \
+        [STATUS_AT[f"{AIDING[0]}_consecutive_rejections"] + i for i in range(len(AIDING))]:
+    raise ValueError("the per-sensor consecutive rejections of ESTIMATOR_STATUS must be contiguous, in table order")
+
 # --- persistent state ----------------------------------------------------------------------
+
+
+BOOK_DEFAULTS = {
+    "initialized": False, "consecutive": 0, "elapsed_s": 0.0, "anchor_source": 0, "held_timestamp_s": 0.0,
+    "tick_count": 0, "time_s": math.nan, "stationary": False, "holding": False, "last_aided_s": math.nan,
+    "ground_hold_ticks": 0, "source_consecutive": (0,) * len(AIDING), "stale_s": (FINITE_LIMIT,) * len(AIDING),
+    "test_ratios": (0.0,) * len(AIDING), "gate_runs": (0,) * len(AIDING), "gate_run_start_s": (math.nan,) * len(AIDING),
+    "velocity_runs": (0,) * len(AIDING), "velocity_run_start_s": (math.nan,) * len(AIDING),
+    "reset_counts": (0,) * len(AIDING), "accepted_counts": (0,) * len(SENSORS), "rejected_counts": (0,) * len(SENSORS),
+    "invalid_counts": (0,) * len(SENSORS), "landed_reference": (),
+}
+"""The book fields of a new :class:`EstimatorState` (:data:`estimators.common_tick.BOOK_FIELDS`):
+
+``initialized``, ``consecutive`` (rejections of the anchor source), ``elapsed_s`` (its rejection clock),
+``anchor_source``, ``held_timestamp_s`` (of the held IMU payload), ``tick_count``; ``time_s``: the validity time
+of the state, the timestamp of the last IMU sample integrated (NaN: none yet); ``stationary`` (the landed mode's
+verdict), ``holding`` (the landed mode held the estimate on the last tick, so the next prediction keeps the
+position), ``last_aided_s`` (state time of the last tick that fused an aiding sample; NaN: none yet),
+``ground_hold_ticks``; per aiding source (table order) ``source_consecutive``, ``stale_s``, ``test_ratios``,
+``gate_runs`` (consecutive gate rejections of what it measures of the position since its last acceptance or
+reset) with ``gate_run_start_s`` (state time of the run's first rejection; NaN: no run), the same for the
+velocity (``velocity_runs``, ``velocity_run_start_s``), ``reset_counts``; per sensor ``accepted_counts``,
+``rejected_counts``, ``invalid_counts``; ``landed_reference``: the world specific force the landed mode started
+with (empty when not landed)."""
+
+
+def _pack_book(values: dict) -> np.ndarray:
+    entries = []
+    for name, _, size in common_tick.BOOK_FIELDS:
+        v = values[name]
+        if name == "landed_reference":
+            entries += [1.0, *v] if len(v) else [0.0] * size
+        elif size == 1:
+            entries.append(v)
+        else:
+            entries += v
+    book = np.array(entries, dtype=float)
+    book.setflags(write=False)
+    return book
+
+
+def _book_reader(offset: int, kind, size: int, name: str):
+    if name == "landed_reference":
+        return lambda self: tuple(self.book[offset + 1 : offset + size].tolist()) if self.book[offset] else ()
+    if size == 1:
+        return lambda self: kind(self.book[offset])
+    return lambda self: tuple(map(kind, self.book[offset : offset + size].tolist()))
+
+
+INITIAL_BOOK = _pack_book(BOOK_DEFAULTS)
 
 
 class EstimatorState(NamedTuple):
     """The whole persistent state of a strapdown estimator: an immutable value (treat as opaque).
 
     ``nominal`` (16) and ``covariance`` (15x15) are read-only arrays; a tick builds a
-    new state instead of mutating this one (a tuple: one ``_replace``), so a snapshot is
-    the state itself and deep copies are free.
+    new state instead of mutating this one, so a snapshot is the state itself and
+    deep copies are free. The counters, timers and flags live packed in ``book``
+    (:data:`estimators.common_tick.BOOK_FIELDS`, what the compiled common tick reads and
+    writes) and read back by name as attributes (:data:`BOOK_DEFAULTS` says what each is);
+    :meth:`make` and :meth:`with_fields` take them by name.
     """
 
     nominal: np.ndarray
     covariance: np.ndarray
-    initialized: bool = False
-    consecutive: int = 0
-    elapsed_s: float = 0.0
-    source_consecutive: tuple = (0,) * len(AIDING)
-    anchor_source: int = 0
-    stale_s: tuple = (FINITE_LIMIT,) * len(AIDING)
+    book: np.ndarray = INITIAL_BOOK
+    """The packed counters, timers and flags (read-only)."""
     held_angular_velocity: np.ndarray = None
     held_specific_force: np.ndarray = None
-    held_timestamp_s: float = 0.0
-    accepted_counts: tuple = (0,) * (1 + len(AIDING))
-    rejected_counts: tuple = (0,) * (1 + len(AIDING))
-    invalid_counts: tuple = (0,) * (1 + len(AIDING))
-    test_ratios: tuple = (0.0,) * len(AIDING)
-    tick_count: int = 0
     status_vector: np.ndarray = INITIAL_STATUS
     """The status of the last tick, packed (:data:`~estimators.status.ESTIMATOR_STATUS`; read-only)."""
-    time_s: float = math.nan
-    """The validity time of the state: the timestamp of the last IMU sample integrated (NaN: none yet)."""
     imu_window: np.ndarray = NO_WINDOW
     """The last finite IMU samples ``(w_x, w_y, w_z, f_x, f_y, f_z)`` with the estimated velocity after each
     (``v_x, v_y, v_z``), for the stationary detection: a read-only (n, 9) array."""
-    stationary: bool = False
-    holding: bool = False
-    """The landed mode held the estimate on the last tick (so the next prediction keeps the position)."""
-    last_aided_s: float = math.nan
-    """State time of the last tick that fused an aiding sample (NaN: none yet)."""
-    landed_reference: tuple = ()
-    """The world specific force the landed mode started with (empty when not landed)."""
-    ground_hold_ticks: int = 0
-    gate_runs: tuple = (0,) * len(AIDING)
-    """Consecutive gate rejections of what each aiding source measures of the position (table order) since
-    its last acceptance or reset."""
-    gate_run_start_s: tuple = (math.nan,) * len(AIDING)
-    """State time of the first rejection of each run (NaN: no run)."""
-    velocity_runs: tuple = (0,) * len(AIDING)
-    """The same for the velocity (GPS velocity, optical flow)."""
-    velocity_run_start_s: tuple = (math.nan,) * len(AIDING)
-    reset_counts: tuple = (0,) * len(AIDING)
     last_reports: tuple = (NOT_ATTEMPTED,) * len(AIDING)
     """The last attempted correction of each aiding source."""
+
+    @classmethod
+    def make(cls, nominal, covariance, held_angular_velocity=None, held_specific_force=None,
+             status_vector=INITIAL_STATUS, imu_window=NO_WINDOW, last_reports=(NOT_ATTEMPTED,) * len(AIDING),
+             **book_fields) -> EstimatorState:
+        """A state from its fields by name (the book fields of :data:`BOOK_DEFAULTS` defaulted)."""
+        unknown = set(book_fields) - set(BOOK_DEFAULTS)
+        if unknown:
+            raise ValueError(f"EstimatorState has no fields {sorted(unknown)}")
+        return cls(nominal, covariance, _pack_book({**BOOK_DEFAULTS, **book_fields}), held_angular_velocity,
+                   held_specific_force, status_vector, imu_window, last_reports)
+
+    def with_fields(self, **changes) -> EstimatorState:
+        """A copy with the fields named in ``changes`` (book fields too) replaced."""
+        own = {name: changes.pop(name) for name in list(changes) if name in self._fields}
+        state = self._replace(**own) if own else self
+        if not changes:
+            return state
+        unknown = set(changes) - set(BOOK_DEFAULTS)
+        if unknown:
+            raise ValueError(f"EstimatorState has no fields {sorted(unknown)}")
+        book = {name: getattr(self, name) for name in BOOK_DEFAULTS}
+        return state._replace(book=_pack_book({**book, **changes}))
 
     @property
     def status(self) -> EstimatorStatus:
@@ -199,6 +258,14 @@ class EstimatorState(NamedTuple):
 
     def __copy__(self):
         return self
+
+
+_offset = 0
+for _name, _kind, _size in common_tick.BOOK_FIELDS:
+    setattr(EstimatorState, _name, property(_book_reader(_offset, _kind, _size, _name)))
+    _offset += _size
+if _offset != common_tick.BOOK_LENGTH or set(BOOK_DEFAULTS) != {n for n, _, _ in common_tick.BOOK_FIELDS}:
+    raise ValueError("estimators.common_tick.BOOK_FIELDS and BOOK_DEFAULTS must name the same fields")
 
 
 class RejectionRuns:
@@ -306,6 +373,21 @@ class StrapdownEstimator(ABC):
         self._noise = config.measurement_noise
         self._initial_covariance = _readonly(config.initial_variances.matrix())
         self._corrections = tuple(getattr(self, s.correct) for s in AIDING_SENSORS)
+        self._flags_at = tuple({mode: np.array([STATUS_AT[flag] for flag in set_flags], dtype=np.int64)
+                                for mode, set_flags in sensor.modes.items()} for sensor in AIDING_SENSORS)
+        p = np.empty(common_tick.PARAMETER_LENGTH)
+        p[common_tick.P_PERIOD] = config.sample_period_s
+        p[common_tick.P_STALE_TIMEOUT] = config.recovery.aiding_stale_timeout_s
+        p[common_tick.P_ENABLED] = 1.0 if st.enabled else 0.0
+        p[common_tick.P_WINDOW] = self._window_length
+        p[common_tick.P_MAXIMUM_HEIGHT] = st.maximum_height_m
+        p[common_tick.P_GYROSCOPE_LIMIT] = st.gyroscope_limit_rad_s
+        p[common_tick.P_STD_FACTOR] = st.accelerometer_std_factor
+        p[common_tick.P_MAXIMUM_SPEED] = st.maximum_speed_m_s
+        p[common_tick.P_PLANE_OFFSET] = config.terrain_plane.offset_m
+        p[common_tick.P_RECENT] = _RECENT
+        p[common_tick.P_LIMIT] = FINITE_LIMIT
+        self._common_parameters = _readonly(p)
         self._state = EstimatorState(
             nominal=_readonly(config.initial_nominal()),
             covariance=_readonly(np.zeros((TANGENT_LENGTH, TANGENT_LENGTH))),
@@ -341,12 +423,16 @@ class StrapdownEstimator(ABC):
         """:meth:`tick` with the aiding records in table order (``aiding``, as :data:`~estimators.records.NO_AIDING`);
         returns ``(estimate, status)`` both packed (the status as :data:`~estimators.status.ESTIMATOR_STATUS`,
         read-only): what the estimator LeafSystem publishes, without building an :class:`EstimatorStatus`."""
-        self._step(bool(reset), imu, aiding)
-        return self.estimate(), self._state.status_vector
+        estimate = self._step(bool(reset), imu, aiding)
+        return self.estimate() if estimate is None else estimate, self._state.status_vector
+
+    _common_kind = common_tick.ESKF
+    """The rejection clock of the compiled common tick (:func:`~estimators.common_tick.book_tick`)."""
 
     @abstractmethod
-    def _step(self, reset: bool, imu: ImuRecord, aiding: tuple) -> None:
-        """One period with the aiding records in table order (sets the new state)."""
+    def _step(self, reset: bool, imu: ImuRecord, aiding: tuple):
+        """One period with the aiding records in table order: sets the new state; returns the packed estimate
+        when it computed it (the common tick), else None."""
 
     @abstractmethod
     def _predict(self, nominal, covariance, angular_velocity, specific_force, dt):
@@ -564,33 +650,41 @@ class StrapdownEstimator(ABC):
 
     # -- the common tick (both filters' fast path) --
 
-    def _admit_common(self, imu: ImuRecord, aiding: tuple):
+    def _admit_common(self, imu: ImuRecord, aiding: tuple, elapsed_limit_s: float = math.inf):
         """The admission of a *common* tick, or None when the tick needs the filter's general step.
 
-        Common: initialised (the caller has checked that there is no reset), a fresh valid finite IMU sample,
-        and no run of gate rejections going on for any source (so the reset policy cannot fire and the landed
-        mode sees no rejection). Returns ``(dt, time_s, modes, invalid)``: the IMU interval and the state time
-        after it (:func:`admit_imu`), the correction mode of each new aiding record (None: nothing to fuse) and
-        the invalid counts (:func:`count_samples`).
+        Common: initialised (the caller has checked that there is no reset), the anchor's rejection clock below
+        ``elapsed_limit_s``, a fresh valid finite IMU sample, and no run of gate rejections going on for any
+        source (so the reset policy cannot fire and the landed mode sees no rejection). Returns ``(dt, time_s,
+        modes, aid)``: the IMU interval and the state time after it (:func:`admit_imu`), the correction mode of
+        each new aiding record (None: nothing to fuse) and the per-source bits of
+        :func:`~estimators.common_tick.book_tick` (a new record, a finite one: with the ESKF's stale timers only,
+        a fresh invalid one).
         """
-        s = self._state
-        if not (s.initialized and imu.fresh and imu.valid and imu.is_finite()) or any(s.gate_runs) \
-                or any(s.velocity_runs):
+        b = self._state.book.tolist()
+        if not (b[common_tick.INITIALIZED] and b[common_tick.ELAPSED] < elapsed_limit_s and imu.fresh and imu.valid
+                and imu.is_finite()) or any(b[common_tick.GATE_RUNS : common_tick.GATE_RUN_START]) \
+                or any(b[common_tick.VELOCITY_RUNS : common_tick.VELOCITY_RUN_START]):
             return None
-        t = imu.timestamp_s
-        dt = imu_interval(s.time_s, t, self.sample_period_s)
-        time_s = t if not math.isfinite(s.time_s) or t > s.time_s else s.time_s + dt
-        invalid = s.invalid_counts
+        t, state_t = imu.timestamp_s, b[common_tick.TIME]
+        dt = imu_interval(state_t, t, self.sample_period_s)
+        time_s = t if not math.isfinite(state_t) or t > state_t else state_t + dt
+        aid = 0
         modes = []
+        stale_timers = self._common_kind == common_tick.ESKF
         for i, rec in enumerate(aiding):
             mode = None
             if rec.fresh:
                 if rec.valid:
                     mode = self._step_mode(i, rec)
+                    if mode is not None:
+                        aid |= common_tick.HAS_MODE << (3 * i)
+                        if stale_timers and not rec.non_finite_fields():
+                            aid |= common_tick.DELIVERED << (3 * i)
                 else:
-                    invalid = invalid[: i + 1] + (invalid[i + 1] + 1,) + invalid[i + 2 :]
+                    aid |= common_tick.FRESH_INVALID << (3 * i)
             modes.append(mode)
-        return dt, time_s, modes, invalid
+        return dt, time_s, modes, aid
 
     def _correct_common(self, nominal, covariance, aiding: tuple, modes):
         """The one correction of a common tick: the first new record in priority order. Returns
@@ -605,46 +699,31 @@ class StrapdownEstimator(ABC):
         return nominal, covariance, -1, None, NOT_ATTEMPTED
 
     def _commit_common(self, nominal, covariance, imu: ImuRecord, predicted: bool, dt: float, time_s: float,
-                       index: int, mode, report, invalid, counters, clock) -> None:
-        """Book a common tick: the tallies of its correction, the landed mode, the status and the new state.
-
-        ``counters`` are the per-source consecutive rejections and test ratios and the accepted and rejected
-        counts (lists, the prediction already booked), ``clock`` ``(consecutive, elapsed_s, anchor_source,
-        stale_s)`` of the filter's rejection clock.
-        """
+                       aid: int, index: int, mode, report):
+        """Book a common tick after the filter's prediction (``predicted``: it succeeded) and correction (source
+        ``index``, -1 none, with its ``mode`` and ``report``): the compiled :func:`~estimators.common_tick.book_tick`
+        sets the new state; returns the packed estimate (None when it must be published as invalid)."""
         s = self._state
-        src_c, ratios, accepted, rejected = counters
-        consecutive, elapsed, anchor, stale = clock
-        reports, flags = s.last_reports, {}
         if index >= 0:
-            tally_correction(report, src_c, ratios, accepted, rejected)
-            reports = reports[:index] + (report,) + reports[index + 1 :]
-            flags = correction_flags(report, mode)
-        last_aided, aided = self._aided(s, bool(flags), time_s)
-        landed = self._landed_mode(s, nominal, covariance, imu, True, False, aided)
-        x, P = landed.nominal, landed.covariance
-        hold_count = s.ground_hold_ticks + int(landed.held)
-        accepted, rejected, src_c, ratios = tuple(accepted), tuple(rejected), tuple(src_c), tuple(ratios)
-        status = pack_status(
-            initialized=True, prediction_accepted=predicted, **flags, consecutive_rejected_corrections=consecutive,
-            rejection_elapsed_s=elapsed, **consecutive_rejections(src_c), correction_outcome=int(report.outcome),
-            correction_source=int(report.source), correction_dimension=report.dimension,
-            normalized_innovation_squared=report.nis, recovery_stage=int(Recovery.NOMINAL), imu_payload_held=False,
-            anchor_source=anchor, accepted_counts=accepted, rejected_counts=rejected, invalid_counts=invalid,
-            innovation_test_ratios=ratios, imu_interval_s=dt if predicted else 0.0, reset_source=int(Source.NONE),
-            stationary=landed.stationary, ground_hold_ticks=hold_count, **report_fields(reports),
-            gate_rejection_runs=s.gate_runs, velocity_rejection_runs=s.velocity_runs, reset_counts=s.reset_counts,
-        )
-        status.setflags(write=False)
-        self._state = s._replace(
-            nominal=_readonly(x) if x.flags.writeable else x, covariance=_readonly(P) if P.flags.writeable else P,
-            consecutive=consecutive, elapsed_s=elapsed, source_consecutive=src_c, anchor_source=anchor, stale_s=stale,
-            held_angular_velocity=imu.angular_velocity_body, held_specific_force=imu.specific_force_body,
-            held_timestamp_s=imu.timestamp_s, accepted_counts=accepted, rejected_counts=rejected,
-            invalid_counts=invalid, test_ratios=ratios, tick_count=s.tick_count + 1, status_vector=status,
-            time_s=time_s, imu_window=landed.window, stationary=landed.stationary, landed_reference=landed.reference,
-            holding=landed.held, last_aided_s=last_aided, ground_hold_ticks=hold_count, last_reports=reports,
-        )
+            rep = np.array([report.outcome, report.source, report.dimension, report.nis, report.test_ratio,
+                            report.gate_limit, report.largest_residual, report.largest_residual_row], dtype=float)
+            flags = self._flags_at[index][mode]
+            reports = s.last_reports[:index] + (report,) + s.last_reports[index + 1 :]
+        else:
+            rep, flags, reports = _NO_REPORT, _NO_FLAGS, s.last_reports
+        book, status = np.empty(common_tick.BOOK_LENGTH), np.empty(ESTIMATOR_STATUS.size)
+        x, estimate = np.empty(16), np.empty(NAVIGATION_ESTIMATE.size)
+        plane = self._plane
+        window, published = common_tick.book_tick(
+            self._common_kind, s.book, s.status_vector, s.imu_window, nominal, imu.angular_velocity_body,
+            imu.specific_force_body, imu.timestamp_s, dt, time_s, predicted, aid, index, rep, flags, _ALL_FLAGS,
+            self._common_parameters, self._accel_sigma, self._gyro_sigma, plane.normal_world, plane.offset_m,
+            self._gravity_vector, _STATUS_AT, book, status, x, estimate)
+        for a in (book, status, x, window):
+            a.setflags(write=False)
+        self._state = EstimatorState(x, _readonly(covariance) if covariance.flags.writeable else covariance, book,
+                                     imu.angular_velocity_body, imu.specific_force_body, status, window, reports)
+        return estimate if published else None
 
     # -- bare operations on the current state --
 
@@ -766,7 +845,7 @@ class StrapdownEstimator(ABC):
 
 
 def _replace(state: EstimatorState, **changes) -> EstimatorState:
-    return state._replace(**changes)
+    return state.with_fields(**changes)
 
 
 MAXIMUM_IMU_GAP_S = 10.0

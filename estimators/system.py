@@ -28,7 +28,7 @@ functions of :mod:`estimators.eskf` and :mod:`estimators.ukf` directly.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -51,8 +51,7 @@ _INPUTS = ((avionics.IMU_SAMPLE, ImuRecord, NO_IMU),) + tuple(
 """``(layout, record type, invalid record)`` of every sensor input, IMU first, then the aiding table's order."""
 
 
-@dataclass(frozen=True, slots=True)
-class _SystemState:
+class _SystemState(NamedTuple):
     backend: object
     sequences: tuple  # last sequence seen per sensor input (_INPUTS order)
     estimate: np.ndarray

@@ -40,7 +40,7 @@ import numpy as np
 from geometry import checks, linalg, quaternion
 
 from . import _manifold as M
-from . import eskf, eskf_kernel, tick_kernel, ukf_kernel
+from . import common_tick, eskf, eskf_kernel, tick_kernel, ukf_kernel
 from .config import EstimatorConfig, TerrainPlane
 from .error_state import (
     ACCEL_BIAS,
@@ -334,39 +334,33 @@ class UkfEstimator(StrapdownEstimator):
         res = self._unscented(nominal, covariance, Z, z, R, gate, chi)
         return self._finish(nominal, covariance, res, Source.OPTICAL_FLOW, 3, gate)
 
-    def _fast_step(self, imu, aiding) -> bool:
-        """The common tick (:meth:`~estimators.strapdown.StrapdownEstimator._admit_common`) with the same
-        arithmetic as :meth:`_step` in fewer Python steps; False (nothing done) when the tick needs
-        :meth:`_step`: a test checks that both give the same state."""
+    _common_kind = common_tick.UKF
+
+    def _fast_step(self, imu, aiding):
+        """The common tick (:meth:`~estimators.strapdown.StrapdownEstimator._admit_common`): the prediction and the
+        correction as in :meth:`_step`, the bookkeeping compiled (:func:`~estimators.common_tick.book_tick`).
+        Returns the packed estimate, or False (nothing done) when the tick needs :meth:`_step`; a test checks
+        that both give the same state."""
         admitted = self._admit_common(imu, aiding)
         if admitted is None:
             return False
-        dt, time_s, modes, invalid = admitted
+        dt, time_s, modes, aid = admitted
         s: EstimatorState = self._state
-        accepted, rejected = list(s.accepted_counts), list(s.rejected_counts)
         x, P, predicted = self._propagate(s.nominal, s.covariance, dt, imu.angular_velocity_body,
                                           imu.specific_force_body)
         if predicted:
             x = self._held_on_ground(s, x)
-            accepted[0] += 1
-        else:
-            rejected[0] += 1
         corrected = self._correct_common(x, P, aiding, modes)
         if corrected is None:
             return False
         x, P, index, mode, report = corrected
-        src_c = list(s.source_consecutive)
-        if index >= 0:  # the clock is the worst source's count after this tick's tally (as _step's)
-            src_c[index] = 0 if report.accepted else src_c[index] + 1
-        worst = max(src_c)
-        counters = (list(s.source_consecutive), list(s.test_ratios), accepted, rejected)
-        self._commit_common(x, P, imu, predicted, dt, time_s, index, mode, report, invalid, counters,
-                            (worst, self.sample_period_s * worst, int(report.source), s.stale_s))
-        return True
+        return self._commit_common(x, P, imu, predicted, dt, time_s, aid, index, mode, report)
 
     def _step(self, reset, imu, aiding):
-        if not reset and self._fast_step(imu, aiding):
-            return
+        if not reset:
+            estimate = self._fast_step(imu, aiding)
+            if estimate is not False:
+                return estimate
         s: EstimatorState = self._state
         T = self.sample_period_s
         adm = admit_imu(s, imu, T)
@@ -444,7 +438,7 @@ class UkfEstimator(StrapdownEstimator):
             **self._recovery_status(adm, integrated, reset_source, stationary, held, hold_count, reports,
                                     runs),
         )
-        state = EstimatorState(
+        state = EstimatorState.make(
             nominal=x, covariance=P, initialized=initialized, consecutive=worst, elapsed_s=T * worst,
             source_consecutive=tuple(src_c), anchor_source=int(report.source),
             held_angular_velocity=adm.held_w, held_specific_force=adm.held_f, held_timestamp_s=adm.held_t,
