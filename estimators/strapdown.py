@@ -136,10 +136,11 @@ NO_WINDOW = _readonly(np.empty((0, 9)))
 INITIAL_STATUS = _readonly(EstimatorStatus().to_vector())
 """The packed status before the first tick."""
 
-_STATUS_AT = np.array([STATUS_AT[name] for name in common_tick.STATUS_ENTRIES], dtype=np.int64)
-"""The index of each :data:`estimators.common_tick.STATUS_ENTRIES` field in the packed status."""
+_STATUS_LAYOUT = common_tick.status_layout(STATUS_AT)
+_STATUS_LAYOUT.setflags(write=False)
 _ALL_FLAGS = np.array([STATUS_AT[flag] for sensor in AIDING_SENSORS for flag, _ in sensor.flags], dtype=np.int64)
 _NO_FLAGS = np.empty(0, dtype=np.int64)
+_NO_REFERENCE = _readonly(np.zeros(3))
 _NO_REPORT = np.array([NOT_ATTEMPTED.outcome, NOT_ATTEMPTED.source, NOT_ATTEMPTED.dimension, NOT_ATTEMPTED.nis,
                        NOT_ATTEMPTED.test_ratio, NOT_ATTEMPTED.gate_limit, NOT_ATTEMPTED.largest_residual,
                        NOT_ATTEMPTED.largest_residual_row], dtype=float)
@@ -378,15 +379,6 @@ class StrapdownEstimator(ABC):
         p = np.empty(common_tick.PARAMETER_LENGTH)
         p[common_tick.P_PERIOD] = config.sample_period_s
         p[common_tick.P_STALE_TIMEOUT] = config.recovery.aiding_stale_timeout_s
-        p[common_tick.P_ENABLED] = 1.0 if st.enabled else 0.0
-        p[common_tick.P_WINDOW] = self._window_length
-        p[common_tick.P_MAXIMUM_HEIGHT] = st.maximum_height_m
-        p[common_tick.P_GYROSCOPE_LIMIT] = st.gyroscope_limit_rad_s
-        p[common_tick.P_STD_FACTOR] = st.accelerometer_std_factor
-        p[common_tick.P_MAXIMUM_SPEED] = st.maximum_speed_m_s
-        p[common_tick.P_PLANE_OFFSET] = config.terrain_plane.offset_m
-        p[common_tick.P_RECENT] = _RECENT
-        p[common_tick.P_LIMIT] = FINITE_LIMIT
         self._common_parameters = _readonly(p)
         self._state = EstimatorState(
             nominal=_readonly(config.initial_nominal()),
@@ -423,16 +415,15 @@ class StrapdownEstimator(ABC):
         """:meth:`tick` with the aiding records in table order (``aiding``, as :data:`~estimators.records.NO_AIDING`);
         returns ``(estimate, status)`` both packed (the status as :data:`~estimators.status.ESTIMATOR_STATUS`,
         read-only): what the estimator LeafSystem publishes, without building an :class:`EstimatorStatus`."""
-        estimate = self._step(bool(reset), imu, aiding)
-        return self.estimate() if estimate is None else estimate, self._state.status_vector
+        self._step(bool(reset), imu, aiding)
+        return self.estimate(), self._state.status_vector
 
     _common_kind = common_tick.ESKF
     """The rejection clock of the compiled common tick (:func:`~estimators.common_tick.book_tick`)."""
 
     @abstractmethod
-    def _step(self, reset: bool, imu: ImuRecord, aiding: tuple):
-        """One period with the aiding records in table order: sets the new state; returns the packed estimate
-        when it computed it (the common tick), else None."""
+    def _step(self, reset: bool, imu: ImuRecord, aiding: tuple) -> None:
+        """One period with the aiding records in table order (sets the new state)."""
 
     @abstractmethod
     def _predict(self, nominal, covariance, angular_velocity, specific_force, dt):
@@ -699,10 +690,10 @@ class StrapdownEstimator(ABC):
         return nominal, covariance, -1, None, NOT_ATTEMPTED
 
     def _commit_common(self, nominal, covariance, imu: ImuRecord, predicted: bool, dt: float, time_s: float,
-                       aid: int, index: int, mode, report):
+                       aid: int, index: int, mode, report) -> None:
         """Book a common tick after the filter's prediction (``predicted``: it succeeded) and correction (source
-        ``index``, -1 none, with its ``mode`` and ``report``): the compiled :func:`~estimators.common_tick.book_tick`
-        sets the new state; returns the packed estimate (None when it must be published as invalid)."""
+        ``index``, -1 none, with its ``mode`` and ``report``): the landed mode, then the compiled
+        :func:`~estimators.common_tick.book_tick`; sets the new state."""
         s = self._state
         if index >= 0:
             rep = np.array([report.outcome, report.source, report.dimension, report.nis, report.test_ratio,
@@ -711,19 +702,21 @@ class StrapdownEstimator(ABC):
             reports = s.last_reports[:index] + (report,) + s.last_reports[index + 1 :]
         else:
             rep, flags, reports = _NO_REPORT, _NO_FLAGS, s.last_reports
+        last_aided, aided = self._aided(s, report.accepted, time_s)
+        landed = self._landed_mode(s, nominal, covariance, imu, True, False, aided)
+        bits = (common_tick.STATIONARY_BIT if landed.stationary else 0) | (common_tick.HELD_BIT if landed.held else 0)
+        reference = np.array(landed.reference, dtype=float) if landed.reference else _NO_REFERENCE
         book, status = np.empty(common_tick.BOOK_LENGTH), np.empty(ESTIMATOR_STATUS.size)
-        x, estimate = np.empty(16), np.empty(NAVIGATION_ESTIMATE.size)
-        plane = self._plane
-        window, published = common_tick.book_tick(
-            self._common_kind, s.book, s.status_vector, s.imu_window, nominal, imu.angular_velocity_body,
-            imu.specific_force_body, imu.timestamp_s, dt, time_s, predicted, aid, index, rep, flags, _ALL_FLAGS,
-            self._common_parameters, self._accel_sigma, self._gyro_sigma, plane.normal_world, plane.offset_m,
-            self._gravity_vector, _STATUS_AT, book, status, x, estimate)
-        for a in (book, status, x, window):
-            a.setflags(write=False)
-        self._state = EstimatorState(x, _readonly(covariance) if covariance.flags.writeable else covariance, book,
-                                     imu.angular_velocity_body, imu.specific_force_body, status, window, reports)
-        return estimate if published else None
+        common_tick.book_tick(self._common_kind, s.book, s.status_vector, imu.timestamp_s, dt, time_s, predicted, aid,
+                              index, rep, flags, _ALL_FLAGS, self._common_parameters, last_aided, bits, reference,
+                              _STATUS_LAYOUT, STATUS_AT["initialized"], STATUS_AT["prediction_accepted"],
+                              STATUS_AT["imu_interval_s"], book, status)
+        book.setflags(write=False)
+        status.setflags(write=False)
+        x, P = landed.nominal, covariance
+        self._state = EstimatorState(_readonly(x) if x.flags.writeable else x,
+                                     _readonly(P) if P.flags.writeable else P, book, imu.angular_velocity_body,
+                                     imu.specific_force_body, status, landed.window, reports)
 
     # -- bare operations on the current state --
 
