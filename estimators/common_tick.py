@@ -5,7 +5,7 @@ recovery ladder at stage 0, no run of gate rejections, at most one correction, w
 refuse (:meth:`estimators.strapdown.StrapdownEstimator._admit_common`). On such a tick the filter
 predicts and corrects with its compiled kernels, runs the landed mode, and :func:`book_tick` does the rest
 in one call: the sample counts and per-source tallies, the stale timers, anchor and rejection clock (ESKF)
-or the worst-source clock (UKF), and the packed status. It is the float form of that part of the filters' general steps
+or the worst-source clock (UKF), the packed status and the published estimate. It is the float form of that part of the filters' general steps
 (:meth:`estimators.eskf.EskfEstimator._step`, :meth:`estimators.ukf.UkfEstimator._step`), which stay the
 one definition and run every other tick; a test runs flights through both and compares every field.
 
@@ -24,6 +24,7 @@ from numba import types
 from systems.jit import BOOL, F8, I8, IN1, INT_IN1, OUT1, kernel
 
 from .records import AIDING, SENSORS
+from .tick_kernel import publish
 
 INT_IN2 = types.Array(types.int64, 2, "C", readonly=True)
 """A C-contiguous int64 matrix the kernel only reads (the status layout)."""
@@ -81,9 +82,9 @@ def status_layout(at: dict) -> np.ndarray:
     rows += [(ZERO, 0, at[name]) for name in ("recovery_stage", "imu_payload_held", "reset_source")]
     return np.array(rows, dtype=np.int64)
 
-P_PERIOD, P_STALE_TIMEOUT = range(2)
-PARAMETER_LENGTH = 2
-"""Entries of ``params``: the period (s), the aiding stale timeout (s)."""
+P_PERIOD, P_STALE_TIMEOUT, P_LIMIT = range(3)
+PARAMETER_LENGTH = 3
+"""Entries of ``params``: the period (s), the aiding stale timeout (s), the finite limit."""
 
 ESKF, UKF = 0, 1
 """``kind``: the rejection clock of :meth:`estimators.eskf.EskfEstimator._step` or of the UKF's."""
@@ -94,13 +95,16 @@ STATIONARY_BIT, HELD_BIT = 1, 2
 """Bits of ``landed``: the landed mode's verdict, and whether it held the estimate on this tick."""
 
 
-@kernel((I8, IN1, IN1, F8, F8, F8, BOOL, I8, I8, IN1, INT_IN1, INT_IN1, IN1, F8, I8, IN1, INT_IN2, I8, I8, I8, OUT1,
-         OUT1))
-def book_tick(kind, book, status, t_imu, dt, time_s, predicted, aid, index, report, flags, all_flags, params,
-              last_aided, landed, reference, layout, at_initialized, at_predicted, at_interval, book_out, status_out):
-    """The bookkeeping of a common tick into ``book_out`` and ``status_out`` (from ``book`` and ``status``).
+@kernel((I8, IN1, IN1, IN1, IN1, IN1, IN1, F8, F8, F8, BOOL, I8, I8, IN1, INT_IN1, INT_IN1, IN1, F8, I8, IN1, INT_IN2,
+         I8, I8, I8, OUT1, OUT1, OUT1))
+def book_tick(kind, book, status, x, w, f, gravity, t_imu, dt, time_s, predicted, aid, index, report, flags,
+              all_flags, params, last_aided, landed, reference, layout, at_initialized, at_predicted, at_interval,
+              book_out, status_out, estimate_out):
+    """The bookkeeping of a common tick into ``book_out`` and ``status_out`` (from ``book`` and ``status``), and the
+    NAVIGATION_ESTIMATE of the new nominal ``x`` into ``estimate_out``; False when it is not publishable (the
+    caller publishes the invalid record).
 
-    ``t_imu``: the IMU sample's stamp; ``dt``, ``time_s``: its interval and the state time after it; ``predicted``:
+    ``w``, ``f``, ``t_imu``: the IMU sample (``gravity``: the configured one); ``dt``, ``time_s``: its interval and the state time after it; ``predicted``:
     the prediction succeeded; ``aid``: the per-source bits; ``index``: the corrected source (table order, -1 none)
     with its ``report`` and the status ``flags`` (indices) an acceptance sets, ``all_flags`` every per-sensor flag
     (cleared first); ``last_aided``: the state time of the last fused aiding sample after this tick; ``landed``:
@@ -192,3 +196,5 @@ def book_tick(kind, book, status, t_imu, dt, time_s, predicted, aid, index, repo
     status_out[at_initialized] = 1.0
     status_out[at_predicted] = 1.0 if predicted else 0.0
     status_out[at_interval] = dt if predicted else 0.0
+    # the estimate (StrapdownEstimator.estimate: the state is initialised)
+    return publish(x, w, f, gravity, t_imu, True, book_out[TICK_COUNT], params[P_LIMIT], estimate_out)

@@ -637,11 +637,12 @@ class EskfEstimator(StrapdownEstimator):
 
     # -- the step --
 
-    def _fast_step(self, imu, aiding) -> bool:
+    def _fast_step(self, imu, aiding):
         """The common tick (:meth:`~estimators.strapdown.StrapdownEstimator._admit_common`, the recovery ladder at
         stage 0): the prediction, the covariance limits and the correction as in :meth:`_step`, the landed mode,
-        the bookkeeping compiled (:func:`~estimators.common_tick.book_tick`). False (nothing done) when the tick
-        needs :meth:`_step`; a test checks that both give the same state."""
+        the bookkeeping compiled (:func:`~estimators.common_tick.book_tick`). Returns the packed estimate (None:
+        publish it as invalid), or False (nothing done) when the tick needs :meth:`_step`; a test checks that both
+        give the same state."""
         admitted = self._admit_common(imu, aiding, self._common_elapsed_s)
         if admitted is None:
             return False
@@ -656,12 +657,13 @@ class EskfEstimator(StrapdownEstimator):
         if corrected is None:
             return False
         x, P, index, mode, report = corrected
-        self._commit_common(x, P, imu, True, dt, time_s, aid, index, mode, report)
-        return True
+        return self._commit_common(x, P, imu, True, dt, time_s, aid, index, mode, report)
 
     def _step(self, reset, imu, aiding):
-        if not reset and self._fast_step(imu, aiding):
-            return
+        if not reset:
+            estimate = self._fast_step(imu, aiding)
+            if estimate is not False:
+                return estimate
         s: EstimatorState = self._state
         T = self.sample_period_s
         lad = self._ladder

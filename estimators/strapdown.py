@@ -136,8 +136,9 @@ NO_WINDOW = _readonly(np.empty((0, 9)))
 INITIAL_STATUS = _readonly(EstimatorStatus().to_vector())
 """The packed status before the first tick."""
 
-_STATUS_LAYOUT = common_tick.status_layout(STATUS_AT)
-_STATUS_LAYOUT.setflags(write=False)
+_STATUS_LAYOUT = _readonly(common_tick.status_layout(STATUS_AT))
+_AT_INITIALIZED, _AT_PREDICTED, _AT_INTERVAL = (STATUS_AT[name] for name in (
+    "initialized", "prediction_accepted", "imu_interval_s"))
 _ALL_FLAGS = np.array([STATUS_AT[flag] for sensor in AIDING_SENSORS for flag, _ in sensor.flags], dtype=np.int64)
 _NO_FLAGS = np.empty(0, dtype=np.int64)
 _NO_REFERENCE = _readonly(np.zeros(3))
@@ -365,6 +366,10 @@ class StrapdownEstimator(ABC):
         self.sample_period_s = config.sample_period_s
         st = config.stationary
         self._window_length = max(3, int(round(st.window_s / config.sample_period_s)))
+        self._stationary_enabled = st.enabled
+        self._landed_limits = (st.gyroscope_limit_rad_s, st.accelerometer_std_factor, st.maximum_height_m,
+                               st.maximum_speed_m_s)
+        """The limits of :func:`tick_kernel.landed_test` (gyroscope, std factor, height, speed)."""
         self._accel_sigma = np.sqrt(np.diagonal(config.process_noise.accelerometer_m2_s3) / config.sample_period_s)
         self._gyro_sigma = np.sqrt(np.diagonal(config.process_noise.gyroscope_rad2_s) / config.sample_period_s)
         self._gravity = config.gravity_world_m_s2
@@ -379,6 +384,7 @@ class StrapdownEstimator(ABC):
         p = np.empty(common_tick.PARAMETER_LENGTH)
         p[common_tick.P_PERIOD] = config.sample_period_s
         p[common_tick.P_STALE_TIMEOUT] = config.recovery.aiding_stale_timeout_s
+        p[common_tick.P_LIMIT] = FINITE_LIMIT
         self._common_parameters = _readonly(p)
         self._state = EstimatorState(
             nominal=_readonly(config.initial_nominal()),
@@ -415,15 +421,16 @@ class StrapdownEstimator(ABC):
         """:meth:`tick` with the aiding records in table order (``aiding``, as :data:`~estimators.records.NO_AIDING`);
         returns ``(estimate, status)`` both packed (the status as :data:`~estimators.status.ESTIMATOR_STATUS`,
         read-only): what the estimator LeafSystem publishes, without building an :class:`EstimatorStatus`."""
-        self._step(bool(reset), imu, aiding)
-        return self.estimate(), self._state.status_vector
+        estimate = self._step(bool(reset), imu, aiding)
+        return self.estimate() if estimate is None else estimate, self._state.status_vector
 
     _common_kind = common_tick.ESKF
     """The rejection clock of the compiled common tick (:func:`~estimators.common_tick.book_tick`)."""
 
     @abstractmethod
-    def _step(self, reset: bool, imu: ImuRecord, aiding: tuple) -> None:
-        """One period with the aiding records in table order (sets the new state)."""
+    def _step(self, reset: bool, imu: ImuRecord, aiding: tuple):
+        """One period with the aiding records in table order: sets the new state; returns the packed estimate
+        when it computed it (the common tick), else None."""
 
     @abstractmethod
     def _predict(self, nominal, covariance, angular_velocity, specific_force, dt):
@@ -590,8 +597,7 @@ class StrapdownEstimator(ABC):
         sigma (an accelerometer fault: a resting vehicle cannot accelerate into the ground). While the aiding
         is accepted the filter is left alone, so a healthy run is unchanged.
         """
-        cfg = self.config.stationary
-        if not cfg.enabled:
+        if not self._stationary_enabled:
             return Landed(nominal, covariance, NO_WINDOW, False, (), False)
         if not usable:
             return Landed(nominal, covariance, state.imu_window, state.stationary, state.landed_reference, False)
@@ -600,17 +606,16 @@ class StrapdownEstimator(ABC):
         window = _readonly(tick_kernel.window_append(state.imu_window, self._window_length, w, f, x[VELOCITY]))
         up = self._plane.normal_world
         height = float(up @ x[POSITION]) - self._plane.offset_m
-        if not state.stationary and (height > cfg.maximum_height_m or len(window) < self._window_length):
+        stationary = state.stationary
+        if not stationary and (height > self._landed_limits[2] or len(window) < self._window_length):
             return Landed(nominal, covariance, window, False, (), False)  # flying: the cheap tests first
         # the compiled landed_test (estimators.tick_kernel, tested against it)
-        reference = np.array(state.landed_reference) if state.stationary else np.zeros(3)
-        landed, drop = tick_kernel.landed_test(
-            window, state.stationary, reference, f, w, x, up, height, self._accel_sigma, self._gyro_sigma,
-            cfg.gyroscope_limit_rad_s, cfg.accelerometer_std_factor, cfg.maximum_height_m, cfg.maximum_speed_m_s,
-            _RECENT, reference)
-        reference = tuple(reference.tolist()) if landed or state.stationary else ()
+        reference = np.array(state.landed_reference) if stationary else np.zeros(3)
+        landed, drop = tick_kernel.landed_test(window, stationary, reference, f, w, x, up, height, self._accel_sigma,
+                                               self._gyro_sigma, *self._landed_limits, _RECENT, reference)
         if not landed:
             return Landed(nominal, covariance, window, False, (), False)
+        reference = tuple(reference.tolist())
         if not (rejecting or not aided or drop):
             return Landed(nominal, covariance, window, True, reference, False)
         x1 = np.array(nominal)
@@ -690,10 +695,11 @@ class StrapdownEstimator(ABC):
         return nominal, covariance, -1, None, NOT_ATTEMPTED
 
     def _commit_common(self, nominal, covariance, imu: ImuRecord, predicted: bool, dt: float, time_s: float,
-                       aid: int, index: int, mode, report) -> None:
+                       aid: int, index: int, mode, report):
         """Book a common tick after the filter's prediction (``predicted``: it succeeded) and correction (source
         ``index``, -1 none, with its ``mode`` and ``report``): the landed mode, then the compiled
-        :func:`~estimators.common_tick.book_tick`; sets the new state."""
+        :func:`~estimators.common_tick.book_tick`; sets the new state and returns the packed estimate (None when
+        it must be published as invalid)."""
         s = self._state
         if index >= 0:
             rep = np.array([report.outcome, report.source, report.dimension, report.nis, report.test_ratio,
@@ -706,17 +712,20 @@ class StrapdownEstimator(ABC):
         landed = self._landed_mode(s, nominal, covariance, imu, True, False, aided)
         bits = (common_tick.STATIONARY_BIT if landed.stationary else 0) | (common_tick.HELD_BIT if landed.held else 0)
         reference = np.array(landed.reference, dtype=float) if landed.reference else _NO_REFERENCE
-        book, status = np.empty(common_tick.BOOK_LENGTH), np.empty(ESTIMATOR_STATUS.size)
-        common_tick.book_tick(self._common_kind, s.book, s.status_vector, imu.timestamp_s, dt, time_s, predicted, aid,
-                              index, rep, flags, _ALL_FLAGS, self._common_parameters, last_aided, bits, reference,
-                              _STATUS_LAYOUT, STATUS_AT["initialized"], STATUS_AT["prediction_accepted"],
-                              STATUS_AT["imu_interval_s"], book, status)
+        x, P = landed.nominal, covariance
+        book, status, estimate = (np.empty(common_tick.BOOK_LENGTH), np.empty(ESTIMATOR_STATUS.size),
+                                  np.empty(NAVIGATION_ESTIMATE.size))
+        published = common_tick.book_tick(
+            self._common_kind, s.book, s.status_vector, x, imu.angular_velocity_body, imu.specific_force_body,
+            self._gravity_vector, imu.timestamp_s, dt, time_s, predicted, aid, index, rep, flags, _ALL_FLAGS,
+            self._common_parameters, last_aided, bits, reference, _STATUS_LAYOUT, _AT_INITIALIZED, _AT_PREDICTED,
+            _AT_INTERVAL, book, status, estimate)
         book.setflags(write=False)
         status.setflags(write=False)
-        x, P = landed.nominal, covariance
         self._state = EstimatorState(_readonly(x) if x.flags.writeable else x,
                                      _readonly(P) if P.flags.writeable else P, book, imu.angular_velocity_body,
                                      imu.specific_force_body, status, landed.window, reports)
+        return estimate if published else None
 
     # -- bare operations on the current state --
 

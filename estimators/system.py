@@ -34,6 +34,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import EventStatus, LeafSystem
 
+from geometry import checks
 from systems import avionics
 
 from .fixed_lag import FIXED_LAG_STATUS, FixedLagEstimator
@@ -67,16 +68,14 @@ class _SystemState(NamedTuple):
         return self
 
 
+_readonly_view = checks.readonly
+"""``a`` itself made read-only: an array the backend handed over (a new one, or one of its immutable state) is
+published without a copy."""
+
+
 def _readonly(a) -> np.ndarray:
     """A read-only float copy."""
     a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    """``a`` itself made read-only: an array the backend handed over (a new one, or one of its immutable state),
-    published without a copy."""
     a.setflags(write=False)
     return a
 
@@ -181,9 +180,9 @@ class StrapdownEstimatorSystem(LeafSystem):
         b.restore(s.backend)
         estimate, status = b.tick_packed(reset, records[0], tuple(records[1:]))
         new = _SystemState(
-            backend=b.snapshot(), sequences=tuple(sequences), estimate=_frozen(estimate), status=_frozen(status),
-            covariance=_frozen(b.navigation_covariance_local().reshape(36)), biases=b.imu_bias_estimate(),
-            fixed_lag=_frozen(b.fixed_lag_status.to_vector()) if self._wrapped else s.fixed_lag,
+            backend=b.snapshot(), sequences=tuple(sequences), estimate=_readonly_view(estimate), status=_readonly_view(status),
+            covariance=_readonly_view(b.navigation_covariance_local().reshape(36)), biases=b.imu_bias_estimate(),
+            fixed_lag=_readonly_view(b.fixed_lag_status.to_vector()) if self._wrapped else s.fixed_lag,
         )
         state.get_mutable_abstract_state(self._state_index).set_value(new)
         return EventStatus.Succeeded()

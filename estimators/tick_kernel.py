@@ -17,6 +17,8 @@ relative), so there is one behaviour; the filters call the kernels on their floa
   magnitude).
 
 Compiled under the project's policy (:func:`systems.jit.kernel`). Layouts as in :mod:`estimators.eskf_kernel`.
+:func:`publish` states its types: the compiled common tick (:func:`estimators.common_tick.book_tick`) calls the
+same single version the filters call from Python.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ import math
 import numpy as np
 
 from systems import navigation_kernel
-from systems.jit import F8, I8, IN1, IN2, OUT1, OUT2, kernel, mm, t_mm
+from systems.jit import BOOL, F8, I8, IN1, IN2, OUT1, OUT2, kernel, mm, t_mm
 
 from . import eskf_kernel as ek
 from .error_state import RANGE_DENOMINATOR_LIMIT
@@ -35,7 +37,7 @@ GPS_JOINT, GPS_POSITION, GPS_VELOCITY = 0, 1, 2
 """The GPS correction modes of :func:`gps_measurement` (``joint``, ``position``, ``velocity``)."""
 
 
-@kernel()
+@kernel((IN1, IN1, IN1, IN1, F8, BOOL, F8, F8, OUT1))
 def publish(x, w_m, f_m, g, t, valid, sequence, limit, out):
     """The NAVIGATION_ESTIMATE of nominal ``x`` with the measured rates into ``out`` (34); False (``out`` untouched)
     when the state, the bias-corrected rates or the quaternion are not usable (entries not below ``limit``)."""

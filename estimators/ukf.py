@@ -336,11 +336,11 @@ class UkfEstimator(StrapdownEstimator):
 
     _common_kind = common_tick.UKF
 
-    def _fast_step(self, imu, aiding) -> bool:
+    def _fast_step(self, imu, aiding):
         """The common tick (:meth:`~estimators.strapdown.StrapdownEstimator._admit_common`): the prediction and the
         correction as in :meth:`_step`, the landed mode, the bookkeeping compiled
-        (:func:`~estimators.common_tick.book_tick`). False (nothing done) when the tick needs :meth:`_step`; a
-        test checks that both give the same state."""
+        (:func:`~estimators.common_tick.book_tick`). Returns the packed estimate (None: publish it as invalid), or
+        False (nothing done) when the tick needs :meth:`_step`; a test checks that both give the same state."""
         admitted = self._admit_common(imu, aiding)
         if admitted is None:
             return False
@@ -354,12 +354,13 @@ class UkfEstimator(StrapdownEstimator):
         if corrected is None:
             return False
         x, P, index, mode, report = corrected
-        self._commit_common(x, P, imu, predicted, dt, time_s, aid, index, mode, report)
-        return True
+        return self._commit_common(x, P, imu, predicted, dt, time_s, aid, index, mode, report)
 
     def _step(self, reset, imu, aiding):
-        if not reset and self._fast_step(imu, aiding):
-            return
+        if not reset:
+            estimate = self._fast_step(imu, aiding)
+            if estimate is not False:
+                return estimate
         s: EstimatorState = self._state
         T = self.sample_period_s
         adm = admit_imu(s, imu, T)
