@@ -144,8 +144,11 @@ def _trusted(cls, **values):
     the per-field checks of ``__post_init__``: the ``from_sample`` constructors, which read a packed sample."""
     record = object.__new__(cls)
     for name, value in values.items():
-        object.__setattr__(record, name, value)
+        _set(record, name, value)
     return record
+
+
+_set = object.__setattr__
 
 
 # --- records -----------------------------------------------------------------------------------
@@ -170,11 +173,15 @@ class ImuRecord:
 
     @classmethod
     def from_sample(cls, vector, fresh: bool) -> ImuRecord:
-        """From a packed :data:`systems.avionics.IMU_SAMPLE`."""
+        """From a packed :data:`systems.avionics.IMU_SAMPLE` (the record holds read-only views of one copy)."""
         v, f = _sample(avionics.IMU_SAMPLE, vector)
-        return _trusted(cls, timestamp_s=float(v[0]), valid=bool(v[1] > 0.5), fresh=bool(fresh),
-                        angular_velocity_body=v[f["angular_velocity_body"]],
-                        specific_force_body=v[f["specific_force_body"]])
+        record = object.__new__(cls)  # _trusted, written out: one per tick of every estimator
+        _set(record, "timestamp_s", float(v[0]))
+        _set(record, "valid", bool(v[1] > 0.5))
+        _set(record, "fresh", bool(fresh))
+        _set(record, "angular_velocity_body", v[f["angular_velocity_body"]])
+        _set(record, "specific_force_body", v[f["specific_force_body"]])
+        return record
 
     def is_finite(self) -> bool:
         return (abs(self.timestamp_s) < FINITE_LIMIT and tick_kernel.below(self.angular_velocity_body, FINITE_LIMIT)

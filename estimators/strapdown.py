@@ -24,6 +24,17 @@ the tangent ordering stay private: the published :data:`systems.avionics.NAVIGAT
 holds algorithm-independent state only; :meth:`~StrapdownEstimator.navigation_covariance_local`
 and the bias accessors are the reference's extra outputs (for consistency tests).
 
+The common tick
+---------------
+Most ticks are *common* (initialised, a fresh valid finite IMU sample, no run of gate
+rejections, the ESKF's recovery ladder at stage 0, no correction the gate refused): each
+filter's ``_fast_step`` predicts and corrects as its general ``_step`` does and hands the
+bookkeeping to the compiled :func:`estimators.common_tick.book_tick` over the state's packed
+``book``; every other tick, and a common one that turns out not to be (a gate rejection),
+runs the general step from the unchanged state. ``tests/estimators/test_common_tick.py``
+runs both through the same flights and compares every field bit for bit.
+:meth:`~StrapdownEstimator.tick_packed` is the LeafSystem's tick (packed estimate and status).
+
 Corrections dispatch through the aiding table: a record's
 :meth:`~estimators.records.GpsRecord.correction_mode` names the correction, the
 table entry's ``correct`` the filter method that performs it.

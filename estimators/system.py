@@ -15,8 +15,9 @@ A periodic unrestricted update at the backend's ``sample_period_s`` (from
 ``t = 0``) runs one backend tick. A sample is *fresh* on the first tick its
 ``sequence`` differs from the last one this system saw, so each sample is fused
 once however long its sensor holds it. The abstract state holds the backend's
-immutable snapshot, the last sequences and the published outputs; the outputs
-are copies of that state (no algebraic loop; they change only at ticks, so a
+immutable snapshot, the last sequences and the published outputs (read-only
+arrays the backend handed over: ``tick_packed`` publishes without building a
+status record or copying); the outputs are read from that state (no algebraic loop; they change only at ticks, so a
 consumer ticking at the same instant reads the previous tick's estimate —
 the one-period skew of simultaneous discrete updates).
 
