@@ -140,29 +140,21 @@ def _default(kind, f: Field):
     return tuple([kind()] * f.size)
 
 
-def _packer():
-    """``status -> np.ndarray``: one list display of every field (scalars as one entry, tuples unpacked), written
-    out once from :data:`_STATUS_FIELDS` (the fastest packing Python has: no loop, no per-field dispatch)."""
-    entries = ", ".join(f"s.{name}" if f.size == 1 else f"*s.{name}" for name, _, f in _STATUS_FIELDS)
-    return eval(f"lambda s: array([{entries}], dtype=float)", {"array": np.array})  # noqa: S307 - generated from the field table
+def _packer(parameters: str, prefix: str):
+    """A function ``(parameters) -> np.ndarray``: one list display of every field read as ``<prefix><name>``
+    (scalars as one entry, tuples unpacked), written out once from :data:`_STATUS_FIELDS` (the fastest packing
+    Python has: no loop, no per-field dispatch)."""
+    entries = ", ".join(f"{prefix}{name}" if f.size == 1 else f"*{prefix}{name}" for name, _, f in _STATUS_FIELDS)
+    return eval(f"lambda {parameters}: array([{entries}], dtype=float)", {"array": np.array})  # noqa: S307 - generated from the field table
 
 
-_pack = _packer()
-
-
-def _field_packer():
-    """``pack_status(**fields) -> np.ndarray``: the same list display over keyword-only parameters named after
-    the fields (the flags default to 0), so a tick packs its status without building an :class:`EstimatorStatus`."""
-    flags = {flag for s in AIDING_SENSORS for flag, _ in s.flags}
-    params = ", ".join(f"{name}=0.0" if name in flags else name for name, _, _ in _STATUS_FIELDS)
-    entries = ", ".join(name if f.size == 1 else f"*{name}" for name, _, f in _STATUS_FIELDS)
-    return eval(f"lambda *, {params}: array([{entries}], dtype=float)", {"array": np.array})  # noqa: S307
-
-
-pack_status = _field_packer()
+_FLAGS = {flag for s in AIDING_SENSORS for flag, _ in s.flags}
+_pack = _packer("s", "s.")
+pack_status = _packer("*, " + ", ".join(f"{name}=0.0" if name in _FLAGS else name for name, _, _ in _STATUS_FIELDS),
+                      "")
 """The packed :data:`ESTIMATOR_STATUS` of the fields given by keyword (every field but the per-sensor
 ``*_correction_accepted`` flags, which default to 0): what :meth:`EstimatorStatus.to_vector` gives for the
-status of the same fields."""
+status of the same fields, without building an :class:`EstimatorStatus`."""
 
 
 def _to_vector(self) -> np.ndarray:

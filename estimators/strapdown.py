@@ -118,26 +118,23 @@ from .records import (
     AIDING,
     AIDING_BY_RECORD,
     AIDING_SENSORS,
+    SENSORS,
     GpsRecord,
     ImuRecord,
     MocapRecord,
-    SENSORS,
     OpticalFlowRecord,
-    Source,
     aiding_records,
 )
 from .status import (
     ESTIMATOR_STATUS,
     NOT_ATTEMPTED,
+    STATUS_AT,
     CorrectionReport,
     EstimatorStatus,
     Outcome,
-    STATUS_AT,
-    Recovery,
     correction_flags,
     navigation_estimate,
     report_fields,
-    tally_correction,
 )
 
 _readonly = checks.readonly

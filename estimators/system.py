@@ -39,7 +39,7 @@ from geometry import checks
 from systems import avionics
 
 from .fixed_lag import FIXED_LAG_STATUS, FixedLagEstimator
-from .records import AIDING, AIDING_SENSORS, NO_IMU, ImuRecord
+from .records import AIDING_SENSORS, NO_IMU, ImuRecord
 from .status import ESTIMATOR_STATUS, IMU_BIAS_ESTIMATE, NAVIGATION_COVARIANCE_LOCAL, EstimatorStatus
 
 FLOW_MISSION_PERIOD_S = 0.01

@@ -19,6 +19,7 @@ from estimator_flight import flow_records, mission_config, synthetic_flight
 
 from estimators import common_tick, eskf, ukf
 from estimators.records import NO_FLOW, NO_GPS, NO_MOCAP, GpsRecord, ImuRecord
+from estimators.status import EstimatorStatus, pack_status
 from estimators.strapdown import BOOK_DEFAULTS, EstimatorState
 
 ARRAYS = ("nominal", "covariance", "book", "status_vector", "imu_window", "held_angular_velocity",
@@ -151,3 +152,24 @@ def test_unknown_state_fields_are_refused_by_name():
         state.with_fields(gate_run=(1, 0, 0))
     with pytest.raises(ValueError, match="tick"):
         EstimatorState.make(np.zeros(16), np.eye(15), tick=3)
+
+
+def test_pack_status_packs_what_the_status_record_packs():
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        values = {}
+        for f in dataclasses.fields(EstimatorStatus):
+            default = f.default
+            draw = (lambda: bool(rng.integers(2))) if isinstance(default, bool) else \
+                (lambda: float(rng.standard_normal())) if isinstance(default, float) else \
+                (lambda: int(rng.integers(100))) if isinstance(default, int) else None
+            if draw is None:  # a tuple field: its entries' kind
+                kind = type(default[0])
+                draw = (lambda: float(rng.standard_normal())) if kind is float else (lambda: int(rng.integers(100)))
+                values[f.name] = tuple(draw() for _ in default)
+            else:
+                values[f.name] = draw()
+        status = EstimatorStatus(**values)
+        packed = pack_status(**values)
+        assert np.array_equal(packed, status.to_vector())
+        assert EstimatorStatus.from_vector(packed) == status
