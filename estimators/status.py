@@ -162,15 +162,30 @@ def _to_vector(self) -> np.ndarray:
     return _pack(self)
 
 
+def _unpacker():
+    """``(cls, entries) -> status``: the constructor call with every field converted from its entries of the list
+    ``entries`` (bools ``> 0.5``, ints truncated, floats as they are), written out once from :data:`_STATUS_FIELDS`."""
+    def entry(kind, i):
+        return f"(v[{i}] > 0.5)" if kind is bool else f"int(v[{i}])" if kind is int else f"v[{i}]"
+
+    args = []
+    for name, kind, f in _STATUS_FIELDS:
+        start = ESTIMATOR_STATUS.slice(name).start
+        args.append(entry(kind, start) if f.size == 1 else
+                    "(" + ", ".join(entry(kind, start + k) for k in range(f.size)) + ",)")
+    return eval(f"lambda cls, v: cls({', '.join(args)})")  # noqa: S307 - generated from the field table
+
+
+_unpack = _unpacker()
+
+
 def _from_vector(cls, vector):
     """The status of a packed :data:`ESTIMATOR_STATUS`."""
-    u = ESTIMATOR_STATUS.unpack(np.asarray(vector, dtype=float))
-    kw = {}
-    for name, kind, f in _STATUS_FIELDS:
-        v = getattr(u, name)
-        convert = (lambda x: bool(x > 0.5)) if kind is bool else kind
-        kw[name] = convert(v) if f.size == 1 else tuple(convert(x) for x in v)
-    return cls(**kw)
+    v = np.asarray(vector, dtype=float)
+    if v.shape != (ESTIMATOR_STATUS.size,):
+        raise ValueError(f"layout {ESTIMATOR_STATUS.name}: expected a vector of {ESTIMATOR_STATUS.size}, got shape "
+                         f"{v.shape}")
+    return _unpack(cls, v.tolist())
 
 
 def _accepted_flags(self) -> dict:
