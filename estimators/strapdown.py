@@ -423,8 +423,6 @@ class StrapdownEstimator(ABC):
         status = self.step(reset, imu, **aiding)
         return self.estimate(), status
 
-    # -- the filter operations, implemented by each filter --
-
     def tick_packed(self, reset: bool, imu: ImuRecord, aiding: tuple):
         """:meth:`tick` with the aiding records in table order (``aiding``, as :data:`~estimators.records.NO_AIDING`);
         returns ``(estimate, status)`` both packed (the status as :data:`~estimators.status.ESTIMATOR_STATUS`,
@@ -432,8 +430,7 @@ class StrapdownEstimator(ABC):
         estimate = self._step(bool(reset), imu, aiding)
         return self.estimate() if estimate is None else estimate, self._state.status_vector
 
-    _common_kind = common_tick.ESKF
-    """The rejection clock of the compiled common tick (:func:`~estimators.common_tick.book_tick`)."""
+    # -- the filter operations, implemented by each filter --
 
     @abstractmethod
     def _step(self, reset: bool, imu: ImuRecord, aiding: tuple):
@@ -653,6 +650,9 @@ class StrapdownEstimator(ABC):
                     **runs.status_fields())
 
     # -- the common tick (both filters' fast path) --
+
+    _common_kind = common_tick.ESKF
+    """The rejection clock of the compiled common tick (:func:`~estimators.common_tick.book_tick`)."""
 
     def _admit_common(self, imu: ImuRecord, aiding: tuple, elapsed_limit_s: float = math.inf):
         """The admission of a *common* tick, or None when the tick needs the filter's general step.

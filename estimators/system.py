@@ -125,7 +125,7 @@ class StrapdownEstimatorSystem(LeafSystem):
 
     def __init__(self, backend):
         super().__init__()
-        if not all(hasattr(backend, a) for a in ("sample_period_s", "snapshot", "restore", "tick")):
+        if not all(hasattr(backend, a) for a in ("sample_period_s", "snapshot", "restore", "tick_packed")):
             raise ValueError(f"backend must be a StrapdownEstimator or FixedLagEstimator, got {backend!r}")
         self.backend = backend
         self.period_s = float(backend.sample_period_s)
