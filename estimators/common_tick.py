@@ -3,11 +3,14 @@
 Most ticks of a flight are common: the filter initialised, a fresh valid finite IMU sample, the
 recovery ladder at stage 0, no run of gate rejections, at most one correction, which the gate did not
 refuse (:meth:`estimators.strapdown.StrapdownEstimator._admit_common`). On such a tick the filter
-predicts and corrects with its compiled kernels, runs the landed mode, and :func:`book_tick` does the rest
-in one call: the sample counts and per-source tallies, the stale timers, anchor and rejection clock (ESKF)
-or the worst-source clock (UKF), the packed status and the published estimate. It is the float form of that part of the filters' general steps
+predicts and corrects with its compiled kernels, runs the landed mode (the general code), and
+:func:`book_tick` does the rest in one call: the sample counts and per-source tallies, the stale timers,
+anchor and rejection clock (ESKF) or the worst-source clock (UKF), the packed status and the published
+estimate. It is the float form of that part of the filters' general steps
 (:meth:`estimators.eskf.EskfEstimator._step`, :meth:`estimators.ukf.UkfEstimator._step`), which stay the
 one definition and run every other tick; a test runs flights through both and compares every field.
+The landed mode's statistics stay out of the kernel on purpose: linking
+:func:`estimators.tick_kernel.landed_test` into it would cost about 2 s of compilation on a first run.
 
 The *book* is the packed scalar part of :class:`estimators.strapdown.EstimatorState`: the counters,
 timers, runs and flags named by :data:`BOOK_FIELDS` (one float entry per scalar, in order); the state
@@ -104,13 +107,13 @@ def book_tick(kind, book, status, x, w, f, gravity, t_imu, dt, time_s, predicted
     NAVIGATION_ESTIMATE of the new nominal ``x`` into ``estimate_out``; False when it is not publishable (the
     caller publishes the invalid record).
 
-    ``w``, ``f``, ``t_imu``: the IMU sample (``gravity``: the configured one); ``dt``, ``time_s``: its interval and the state time after it; ``predicted``:
-    the prediction succeeded; ``aid``: the per-source bits; ``index``: the corrected source (table order, -1 none)
-    with its ``report`` and the status ``flags`` (indices) an acceptance sets, ``all_flags`` every per-sensor flag
-    (cleared first); ``last_aided``: the state time of the last fused aiding sample after this tick; ``landed``:
-    the landed mode's verdict (:data:`STATIONARY_BIT`, :data:`HELD_BIT`) with its ``reference`` (3); ``layout``
-    (:func:`status_layout`) and the indices of the status entries ``initialized``, ``prediction_accepted``,
-    ``imu_interval_s``: where the status entries come from.
+    ``w``, ``f``, ``t_imu``: the IMU sample (``gravity``: the configured one); ``dt``, ``time_s``: its interval and
+    the state time after it; ``predicted``: the prediction succeeded; ``aid``: the per-source bits; ``index``: the
+    corrected source (table order, -1 none) with its ``report`` and the status ``flags`` (indices) an acceptance
+    sets, ``all_flags`` every per-sensor flag (cleared first); ``last_aided``: the state time of the last fused
+    aiding sample after this tick; ``landed``: the landed mode's verdict (:data:`STATIONARY_BIT`, :data:`HELD_BIT`)
+    with its ``reference`` (3); ``layout`` (:func:`status_layout`) and the indices of the status entries
+    ``initialized``, ``prediction_accepted``, ``imu_interval_s``: where the status entries come from.
     """
     T = params[P_PERIOD]
     for k in range(book.shape[0]):

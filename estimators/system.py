@@ -181,7 +181,8 @@ class StrapdownEstimatorSystem(LeafSystem):
         b.restore(s.backend)
         estimate, status = b.tick_packed(reset, records[0], tuple(records[1:]))
         new = _SystemState(
-            backend=b.snapshot(), sequences=tuple(sequences), estimate=_readonly_view(estimate), status=_readonly_view(status),
+            backend=b.snapshot(), sequences=tuple(sequences), estimate=_readonly_view(estimate),
+            status=_readonly_view(status),
             covariance=_readonly_view(b.navigation_covariance_local().reshape(36)), biases=b.imu_bias_estimate(),
             fixed_lag=_readonly_view(b.fixed_lag_status.to_vector()) if self._wrapped else s.fixed_lag,
         )
