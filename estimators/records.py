@@ -271,12 +271,17 @@ class GpsRecord:
     def from_sample(cls, vector, fresh: bool) -> GpsRecord:
         """From a packed :data:`systems.avionics.GPS_SAMPLE` (the geodetic fix is informational and not read)."""
         v, f = _sample(avionics.GPS_SAMPLE, vector)
-        return _trusted(cls, timestamp_s=float(v[0]), valid=bool(v[1] > 0.5), fresh=bool(fresh),
-                        position_valid=bool(v[f["position_valid"].start] > 0.5),
-                        velocity_valid=bool(v[f["velocity_valid"].start] > 0.5),
-                        position_world=v[f["position_world"]], velocity_world=v[f["velocity_world"]],
-                        position_covariance_world=v[f["position_covariance_world"]].reshape(3, 3),
-                        velocity_covariance_world=v[f["velocity_covariance_world"]].reshape(3, 3))
+        record = object.__new__(cls)  # _trusted, written out: one per tick of a GPS mission
+        _set(record, "timestamp_s", float(v[0]))
+        _set(record, "valid", bool(v[1] > 0.5))
+        _set(record, "fresh", bool(fresh))
+        _set(record, "position_valid", bool(v[f["position_valid"].start] > 0.5))
+        _set(record, "velocity_valid", bool(v[f["velocity_valid"].start] > 0.5))
+        _set(record, "position_world", v[f["position_world"]])
+        _set(record, "velocity_world", v[f["velocity_world"]])
+        _set(record, "position_covariance_world", v[f["position_covariance_world"]].reshape(3, 3))
+        _set(record, "velocity_covariance_world", v[f["velocity_covariance_world"]].reshape(3, 3))
+        return record
 
     def non_finite_fields(self) -> tuple:
         """The names of the fields holding NaN or Inf (empty for a usable sample)."""
@@ -321,13 +326,17 @@ class OpticalFlowRecord:
     def from_sample(cls, vector, fresh: bool) -> OpticalFlowRecord:
         """From a packed :data:`systems.avionics.OPTICAL_FLOW_SAMPLE` (the raw flow rate is informational)."""
         v, f = _sample(avionics.OPTICAL_FLOW_SAMPLE, vector)
-        return _trusted(cls, timestamp_s=float(v[0]), valid=bool(v[1] > 0.5), fresh=bool(fresh),
-                        velocity_body=v[f["velocity_body"]],
-                        velocity_covariance_body=v[f["velocity_covariance_body"]].reshape(2, 2),
-                        ground_distance_m=float(v[f["ground_distance_m"].start]),
-                        ground_distance_variance_m2=float(v[f["ground_distance_variance_m2"].start]),
-                        integration_time_s=float(v[f["integration_time_s"].start]),
-                        quality=float(v[f["quality"].start]))
+        record = object.__new__(cls)  # _trusted, written out: one per tick of a flow mission
+        _set(record, "timestamp_s", float(v[0]))
+        _set(record, "valid", bool(v[1] > 0.5))
+        _set(record, "fresh", bool(fresh))
+        _set(record, "velocity_body", v[f["velocity_body"]])
+        _set(record, "velocity_covariance_body", v[f["velocity_covariance_body"]].reshape(2, 2))
+        _set(record, "ground_distance_m", float(v[f["ground_distance_m"].start]))
+        _set(record, "ground_distance_variance_m2", float(v[f["ground_distance_variance_m2"].start]))
+        _set(record, "integration_time_s", float(v[f["integration_time_s"].start]))
+        _set(record, "quality", float(v[f["quality"].start]))
+        return record
 
     def non_finite_fields(self) -> tuple:
         """The names of the fields holding NaN or Inf (empty for a usable sample; the informational
