@@ -120,6 +120,9 @@ def _status_fields() -> list:
 _STATUS_FIELDS = _status_fields()
 ESTIMATOR_STATUS = VectorLayout("estimator_status", [f for _, _, f in _STATUS_FIELDS])
 
+STATUS_AT = {f.name: ESTIMATOR_STATUS.slice(f.name).start for _, _, f in _STATUS_FIELDS}
+"""``{status field: index of its first entry}`` in the packed :data:`ESTIMATOR_STATUS`."""
+
 NAVIGATION_COVARIANCE_LOCAL = VectorLayout("navigation_covariance_local", [
     Field("covariance", 36, "m^2, m^2/s, m^2/s^2",
           "P[0:6, 0:6]: position and velocity error covariance in the body-local tangent axes (row-major 6x6)"),
@@ -137,14 +140,21 @@ def _default(kind, f: Field):
     return tuple([kind()] * f.size)
 
 
-def _packer():
-    """``status -> np.ndarray``: one list display of every field (scalars as one entry, tuples unpacked), written
-    out once from :data:`_STATUS_FIELDS` (the fastest packing Python has: no loop, no per-field dispatch)."""
-    entries = ", ".join(f"s.{name}" if f.size == 1 else f"*s.{name}" for name, _, f in _STATUS_FIELDS)
-    return eval(f"lambda s: array([{entries}], dtype=float)", {"array": np.array})  # noqa: S307 - generated from the field table
+def _packer(parameters: str, prefix: str):
+    """A function ``(parameters) -> np.ndarray``: one list display of every field read as ``<prefix><name>``
+    (scalars as one entry, tuples unpacked), written out once from :data:`_STATUS_FIELDS` (the fastest packing
+    Python has: no loop, no per-field dispatch)."""
+    entries = ", ".join(f"{prefix}{name}" if f.size == 1 else f"*{prefix}{name}" for name, _, f in _STATUS_FIELDS)
+    return eval(f"lambda {parameters}: array([{entries}], dtype=float)", {"array": np.array})  # noqa: S307 - generated from the field table
 
 
-_pack = _packer()
+_FLAGS = {flag for s in AIDING_SENSORS for flag, _ in s.flags}
+_pack = _packer("s", "s.")
+pack_status = _packer("*, " + ", ".join(f"{name}=0.0" if name in _FLAGS else name for name, _, _ in _STATUS_FIELDS),
+                      "")
+"""The packed :data:`ESTIMATOR_STATUS` of the fields given by keyword (every field but the per-sensor
+``*_correction_accepted`` flags, which default to 0): what :meth:`EstimatorStatus.to_vector` gives for the
+status of the same fields, without building an :class:`EstimatorStatus`."""
 
 
 def _to_vector(self) -> np.ndarray:
@@ -152,15 +162,30 @@ def _to_vector(self) -> np.ndarray:
     return _pack(self)
 
 
+def _unpacker():
+    """``(cls, entries) -> status``: the constructor call with every field converted from its entries of the list
+    ``entries`` (bools ``> 0.5``, ints truncated, floats as they are), written out once from :data:`_STATUS_FIELDS`."""
+    def entry(kind, i):
+        return f"(v[{i}] > 0.5)" if kind is bool else f"int(v[{i}])" if kind is int else f"v[{i}]"
+
+    args = []
+    for name, kind, f in _STATUS_FIELDS:
+        start = ESTIMATOR_STATUS.slice(name).start
+        args.append(entry(kind, start) if f.size == 1 else
+                    "(" + ", ".join(entry(kind, start + k) for k in range(f.size)) + ",)")
+    return eval(f"lambda cls, v: cls({', '.join(args)})")  # noqa: S307 - generated from the field table
+
+
+_unpack = _unpacker()
+
+
 def _from_vector(cls, vector):
     """The status of a packed :data:`ESTIMATOR_STATUS`."""
-    u = ESTIMATOR_STATUS.unpack(np.asarray(vector, dtype=float))
-    kw = {}
-    for name, kind, f in _STATUS_FIELDS:
-        v = getattr(u, name)
-        convert = (lambda x: bool(x > 0.5)) if kind is bool else kind
-        kw[name] = convert(v) if f.size == 1 else tuple(convert(x) for x in v)
-    return cls(**kw)
+    v = np.asarray(vector, dtype=float)
+    if v.shape != (ESTIMATOR_STATUS.size,):
+        raise ValueError(f"layout {ESTIMATOR_STATUS.name}: expected a vector of {ESTIMATOR_STATUS.size}, got shape "
+                         f"{v.shape}")
+    return _unpack(cls, v.tolist())
 
 
 def _accepted_flags(self) -> dict:

@@ -24,6 +24,17 @@ the tangent ordering stay private: the published :data:`systems.avionics.NAVIGAT
 holds algorithm-independent state only; :meth:`~StrapdownEstimator.navigation_covariance_local`
 and the bias accessors are the reference's extra outputs (for consistency tests).
 
+The common tick
+---------------
+Most ticks are *common* (initialised, a fresh valid finite IMU sample, no run of gate
+rejections, the ESKF's recovery ladder at stage 0, no correction the gate refused): each
+filter's ``_fast_step`` predicts and corrects as its general ``_step`` does and hands the
+bookkeeping to the compiled :func:`estimators.common_tick.book_tick` over the state's packed
+``book``; every other tick, and a common one that turns out not to be (a gate rejection),
+runs the general step from the unchanged state. ``tests/estimators/test_common_tick.py``
+runs both through the same flights and compares every field bit for bit.
+:meth:`~StrapdownEstimator.tick_packed` is the LeafSystem's tick (packed estimate and status).
+
 Corrections dispatch through the aiding table: a record's
 :meth:`~estimators.records.GpsRecord.correction_mode` names the correction, the
 table entry's ``correct`` the filter method that performs it.
@@ -81,18 +92,19 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections import namedtuple
-from dataclasses import dataclass, field, fields
+from typing import NamedTuple
 
 import numpy as np
 
 from geometry import checks, quaternion
 from systems.avionics import NAVIGATION_ESTIMATE
 
-from . import tick_kernel
+from . import common_tick, tick_kernel
 from .config import EstimatorConfig
 from .error_state import (
     ACCEL_BIAS,
     ATTITUDE,
+    BIASES,
     ERR_POSITION,
     ERR_VELOCITY,
     FINITE_LIMIT,
@@ -106,6 +118,7 @@ from .records import (
     AIDING,
     AIDING_BY_RECORD,
     AIDING_SENSORS,
+    SENSORS,
     GpsRecord,
     ImuRecord,
     MocapRecord,
@@ -113,7 +126,9 @@ from .records import (
     aiding_records,
 )
 from .status import (
+    ESTIMATOR_STATUS,
     NOT_ATTEMPTED,
+    STATUS_AT,
     CorrectionReport,
     EstimatorStatus,
     Outcome,
@@ -126,66 +141,142 @@ _readonly = checks.readonly
 
 NO_WINDOW = _readonly(np.empty((0, 9)))
 """The empty IMU window of the landed mode (rows ``w, f, v``)."""
+INITIAL_STATUS = _readonly(EstimatorStatus().to_vector())
+"""The packed status before the first tick."""
+
+_STATUS_LAYOUT = _readonly(common_tick.status_layout(STATUS_AT))
+_AT_INITIALIZED, _AT_PREDICTED, _AT_INTERVAL = (STATUS_AT[name] for name in (
+    "initialized", "prediction_accepted", "imu_interval_s"))
+_ALL_FLAGS = np.array([STATUS_AT[flag] for sensor in AIDING_SENSORS for flag, _ in sensor.flags], dtype=np.int64)
+_NO_FLAGS = np.empty(0, dtype=np.int64)
+_NO_REFERENCE = _readonly(np.zeros(3))
+_NO_REPORT = np.array([NOT_ATTEMPTED.outcome, NOT_ATTEMPTED.source, NOT_ATTEMPTED.dimension, NOT_ATTEMPTED.nis,
+                       NOT_ATTEMPTED.test_ratio, NOT_ATTEMPTED.gate_limit, NOT_ATTEMPTED.largest_residual,
+                       NOT_ATTEMPTED.largest_residual_row], dtype=float)
+if [STATUS_AT[f"{sensor.name}_consecutive_rejections"] for sensor in AIDING_SENSORS] != \
+        [STATUS_AT[f"{AIDING[0]}_consecutive_rejections"] + i for i in range(len(AIDING))]:
+    raise ValueError("the per-sensor consecutive rejections of ESTIMATOR_STATUS must be contiguous, in table order")
 
 # --- persistent state ----------------------------------------------------------------------
 
 
-@dataclass(frozen=True, slots=True)
-class EstimatorState:
+BOOK_DEFAULTS = {
+    "initialized": False, "consecutive": 0, "elapsed_s": 0.0, "anchor_source": 0, "held_timestamp_s": 0.0,
+    "tick_count": 0, "time_s": math.nan, "stationary": False, "holding": False, "last_aided_s": math.nan,
+    "ground_hold_ticks": 0, "source_consecutive": (0,) * len(AIDING), "stale_s": (FINITE_LIMIT,) * len(AIDING),
+    "test_ratios": (0.0,) * len(AIDING), "gate_runs": (0,) * len(AIDING), "gate_run_start_s": (math.nan,) * len(AIDING),
+    "velocity_runs": (0,) * len(AIDING), "velocity_run_start_s": (math.nan,) * len(AIDING),
+    "reset_counts": (0,) * len(AIDING), "accepted_counts": (0,) * len(SENSORS), "rejected_counts": (0,) * len(SENSORS),
+    "invalid_counts": (0,) * len(SENSORS), "landed_reference": (),
+}
+"""The book fields of a new :class:`EstimatorState` (:data:`estimators.common_tick.BOOK_FIELDS`):
+
+``initialized``, ``consecutive`` (rejections of the anchor source), ``elapsed_s`` (its rejection clock),
+``anchor_source``, ``held_timestamp_s`` (of the held IMU payload), ``tick_count``; ``time_s``: the validity time
+of the state, the timestamp of the last IMU sample integrated (NaN: none yet); ``stationary`` (the landed mode's
+verdict), ``holding`` (the landed mode held the estimate on the last tick, so the next prediction keeps the
+position), ``last_aided_s`` (state time of the last tick that fused an aiding sample; NaN: none yet),
+``ground_hold_ticks``; per aiding source (table order) ``source_consecutive``, ``stale_s``, ``test_ratios``,
+``gate_runs`` (consecutive gate rejections of what it measures of the position since its last acceptance or
+reset) with ``gate_run_start_s`` (state time of the run's first rejection; NaN: no run), the same for the
+velocity (``velocity_runs``, ``velocity_run_start_s``), ``reset_counts``; per sensor ``accepted_counts``,
+``rejected_counts``, ``invalid_counts``; ``landed_reference``: the world specific force the landed mode started
+with (empty when not landed)."""
+
+
+def _pack_book(values: dict) -> np.ndarray:
+    entries = []
+    for name, _, size in common_tick.BOOK_FIELDS:
+        v = values[name]
+        if name == "landed_reference":
+            entries += [1.0, *v] if len(v) else [0.0] * size
+        elif size == 1:
+            entries.append(v)
+        else:
+            entries += v
+    book = np.array(entries, dtype=float)
+    book.setflags(write=False)
+    return book
+
+
+def _book_reader(offset: int, kind, size: int, name: str):
+    if name == "landed_reference":
+        return lambda self: tuple(self.book[offset + 1 : offset + size].tolist()) if self.book[offset] else ()
+    if size == 1:
+        return lambda self: kind(self.book[offset])
+    return lambda self: tuple(map(kind, self.book[offset : offset + size].tolist()))
+
+
+INITIAL_BOOK = _pack_book(BOOK_DEFAULTS)
+
+
+class EstimatorState(NamedTuple):
     """The whole persistent state of a strapdown estimator: an immutable value (treat as opaque).
 
     ``nominal`` (16) and ``covariance`` (15x15) are read-only arrays; a tick builds a
     new state instead of mutating this one, so a snapshot is the state itself and
-    deep copies are free.
+    deep copies are free. The counters, timers and flags live packed in ``book``
+    (:data:`estimators.common_tick.BOOK_FIELDS`, what the compiled common tick reads and
+    writes) and read back by name as attributes (:data:`BOOK_DEFAULTS` says what each is);
+    :meth:`make` and :meth:`with_fields` take them by name.
     """
 
     nominal: np.ndarray
     covariance: np.ndarray
-    initialized: bool = False
-    consecutive: int = 0
-    elapsed_s: float = 0.0
-    source_consecutive: tuple = (0,) * len(AIDING)
-    anchor_source: int = 0
-    stale_s: tuple = (FINITE_LIMIT,) * len(AIDING)
+    book: np.ndarray = INITIAL_BOOK
+    """The packed counters, timers and flags (read-only)."""
     held_angular_velocity: np.ndarray = None
     held_specific_force: np.ndarray = None
-    held_timestamp_s: float = 0.0
-    accepted_counts: tuple = (0,) * (1 + len(AIDING))
-    rejected_counts: tuple = (0,) * (1 + len(AIDING))
-    invalid_counts: tuple = (0,) * (1 + len(AIDING))
-    test_ratios: tuple = (0.0,) * len(AIDING)
-    tick_count: int = 0
-    status: EstimatorStatus = EstimatorStatus()
-    time_s: float = math.nan
-    """The validity time of the state: the timestamp of the last IMU sample integrated (NaN: none yet)."""
-    imu_window: np.ndarray = field(default_factory=lambda: NO_WINDOW)
+    status_vector: np.ndarray = INITIAL_STATUS
+    """The status of the last tick, packed (:data:`~estimators.status.ESTIMATOR_STATUS`; read-only)."""
+    imu_window: np.ndarray = NO_WINDOW
     """The last finite IMU samples ``(w_x, w_y, w_z, f_x, f_y, f_z)`` with the estimated velocity after each
     (``v_x, v_y, v_z``), for the stationary detection: a read-only (n, 9) array."""
-    stationary: bool = False
-    holding: bool = False
-    """The landed mode held the estimate on the last tick (so the next prediction keeps the position)."""
-    last_aided_s: float = math.nan
-    """State time of the last tick that fused an aiding sample (NaN: none yet)."""
-    landed_reference: tuple = ()
-    """The world specific force the landed mode started with (empty when not landed)."""
-    ground_hold_ticks: int = 0
-    gate_runs: tuple = (0,) * len(AIDING)
-    """Consecutive gate rejections of what each aiding source measures of the position (table order) since
-    its last acceptance or reset."""
-    gate_run_start_s: tuple = (math.nan,) * len(AIDING)
-    """State time of the first rejection of each run (NaN: no run)."""
-    velocity_runs: tuple = (0,) * len(AIDING)
-    """The same for the velocity (GPS velocity, optical flow)."""
-    velocity_run_start_s: tuple = (math.nan,) * len(AIDING)
-    reset_counts: tuple = (0,) * len(AIDING)
     last_reports: tuple = (NOT_ATTEMPTED,) * len(AIDING)
     """The last attempted correction of each aiding source."""
+
+    @classmethod
+    def make(cls, nominal, covariance, held_angular_velocity=None, held_specific_force=None,
+             status_vector=INITIAL_STATUS, imu_window=NO_WINDOW, last_reports=(NOT_ATTEMPTED,) * len(AIDING),
+             **book_fields) -> EstimatorState:
+        """A state from its fields by name (the book fields of :data:`BOOK_DEFAULTS` defaulted)."""
+        unknown = set(book_fields) - set(BOOK_DEFAULTS)
+        if unknown:
+            raise ValueError(f"EstimatorState has no fields {sorted(unknown)}")
+        return cls(nominal, covariance, _pack_book({**BOOK_DEFAULTS, **book_fields}), held_angular_velocity,
+                   held_specific_force, status_vector, imu_window, last_reports)
+
+    def with_fields(self, **changes) -> EstimatorState:
+        """A copy with the fields named in ``changes`` (book fields too) replaced."""
+        own = {name: changes.pop(name) for name in list(changes) if name in self._fields}
+        state = self._replace(**own) if own else self
+        if not changes:
+            return state
+        unknown = set(changes) - set(BOOK_DEFAULTS)
+        if unknown:
+            raise ValueError(f"EstimatorState has no fields {sorted(unknown)}")
+        book = {name: getattr(self, name) for name in BOOK_DEFAULTS}
+        return state._replace(book=_pack_book({**book, **changes}))
+
+    @property
+    def status(self) -> EstimatorStatus:
+        """The status of the last tick (unpacked from :attr:`status_vector`)."""
+        return EstimatorStatus.from_vector(self.status_vector)
 
     def __deepcopy__(self, memo):
         return self
 
     def __copy__(self):
         return self
+
+
+_offset = 0
+for _name, _kind, _size in common_tick.BOOK_FIELDS:
+    setattr(EstimatorState, _name, property(_book_reader(_offset, _kind, _size, _name)))
+    _offset += _size
+if _offset != common_tick.BOOK_LENGTH or set(BOOK_DEFAULTS) != {n for n, _, _ in common_tick.BOOK_FIELDS}:
+    raise ValueError("estimators.common_tick.BOOK_FIELDS and BOOK_DEFAULTS must name the same fields")
+
 
 class RejectionRuns:
     """The runs of gate rejections of one tick, per aiding source, of the position and of the velocity a
@@ -283,6 +374,10 @@ class StrapdownEstimator(ABC):
         self.sample_period_s = config.sample_period_s
         st = config.stationary
         self._window_length = max(3, int(round(st.window_s / config.sample_period_s)))
+        self._stationary_enabled = st.enabled
+        self._landed_limits = (st.gyroscope_limit_rad_s, st.accelerometer_std_factor, st.maximum_height_m,
+                               st.maximum_speed_m_s)
+        """The limits of :func:`tick_kernel.landed_test` (gyroscope, std factor, height, speed)."""
         self._accel_sigma = np.sqrt(np.diagonal(config.process_noise.accelerometer_m2_s3) / config.sample_period_s)
         self._gyro_sigma = np.sqrt(np.diagonal(config.process_noise.gyroscope_rad2_s) / config.sample_period_s)
         self._gravity = config.gravity_world_m_s2
@@ -292,6 +387,13 @@ class StrapdownEstimator(ABC):
         self._noise = config.measurement_noise
         self._initial_covariance = _readonly(config.initial_variances.matrix())
         self._corrections = tuple(getattr(self, s.correct) for s in AIDING_SENSORS)
+        self._flags_at = tuple({mode: np.array([STATUS_AT[flag] for flag in set_flags], dtype=np.int64)
+                                for mode, set_flags in sensor.modes.items()} for sensor in AIDING_SENSORS)
+        p = np.empty(common_tick.PARAMETER_LENGTH)
+        p[common_tick.P_PERIOD] = config.sample_period_s
+        p[common_tick.P_STALE_TIMEOUT] = config.recovery.aiding_stale_timeout_s
+        p[common_tick.P_LIMIT] = FINITE_LIMIT
+        self._common_parameters = _readonly(p)
         self._state = EstimatorState(
             nominal=_readonly(config.initial_nominal()),
             covariance=_readonly(np.zeros((TANGENT_LENGTH, TANGENT_LENGTH))),
@@ -313,18 +415,27 @@ class StrapdownEstimator(ABC):
 
     def step(self, reset: bool, imu: ImuRecord, **aiding) -> EstimatorStatus:
         """One estimator period without publication; returns the :class:`EstimatorStatus`."""
-        return self._step(bool(reset), imu, aiding_records(aiding))
+        self._step(bool(reset), imu, aiding_records(aiding))
+        return self.status
 
     def tick(self, reset: bool, imu: ImuRecord, **aiding):
         """One estimator period; returns ``(estimate, status)``: the packed NAVIGATION_ESTIMATE and the status."""
         status = self.step(reset, imu, **aiding)
         return self.estimate(), status
 
+    def tick_packed(self, reset: bool, imu: ImuRecord, aiding: tuple):
+        """:meth:`tick` with the aiding records in table order (``aiding``, as :data:`~estimators.records.NO_AIDING`);
+        returns ``(estimate, status)`` both packed (the status as :data:`~estimators.status.ESTIMATOR_STATUS`,
+        read-only): what the estimator LeafSystem publishes, without building an :class:`EstimatorStatus`."""
+        estimate = self._step(bool(reset), imu, aiding)
+        return self.estimate() if estimate is None else estimate, self._state.status_vector
+
     # -- the filter operations, implemented by each filter --
 
     @abstractmethod
-    def _step(self, reset: bool, imu: ImuRecord, aiding: tuple) -> EstimatorStatus:
-        """One period with the aiding records in table order."""
+    def _step(self, reset: bool, imu: ImuRecord, aiding: tuple):
+        """One period with the aiding records in table order: sets the new state; returns the packed estimate
+        when it computed it (the common tick), else None."""
 
     @abstractmethod
     def _predict(self, nominal, covariance, angular_velocity, specific_force, dt):
@@ -479,11 +590,11 @@ class StrapdownEstimator(ABC):
         runs.reset(index)
         return reset[0], reset[1], True
 
-    def _landed_mode(self, state: EstimatorState, nominal, covariance, imu: ImuRecord, adm: ImuAdmission,
+    def _landed_mode(self, state: EstimatorState, nominal, covariance, imu: ImuRecord, usable: bool,
                      rejecting: bool, aided: bool):
-        """The stationary (landed) mode (:class:`~estimators.config.StationaryDetection`) after a usable IMU
-        sample: a :class:`Landed` (the state, with the velocity held at zero when the mode holds it, and the
-        detector's memory).
+        """The stationary (landed) mode (:class:`~estimators.config.StationaryDetection`) after an IMU sample
+        (``usable``: :attr:`ImuAdmission.usable`): a :class:`Landed` (the state, with the velocity held at zero
+        when the mode holds it, and the detector's memory).
 
         The detector runs always; the mode *holds* the estimate only when the vehicle is landed and something
         is wrong: an aiding source is in a run of gate rejections (``rejecting``), no aiding sample was fused
@@ -491,27 +602,25 @@ class StrapdownEstimator(ABC):
         sigma (an accelerometer fault: a resting vehicle cannot accelerate into the ground). While the aiding
         is accepted the filter is left alone, so a healthy run is unchanged.
         """
-        cfg = self.config.stationary
-        if not cfg.enabled:
+        if not self._stationary_enabled:
             return Landed(nominal, covariance, NO_WINDOW, False, (), False)
-        if not adm.usable:
+        if not usable:
             return Landed(nominal, covariance, state.imu_window, state.stationary, state.landed_reference, False)
         w, f = imu.angular_velocity_body, imu.specific_force_body
         x = nominal
         window = _readonly(tick_kernel.window_append(state.imu_window, self._window_length, w, f, x[VELOCITY]))
         up = self._plane.normal_world
         height = float(up @ x[POSITION]) - self._plane.offset_m
-        if not state.stationary and (height > cfg.maximum_height_m or len(window) < self._window_length):
+        stationary = state.stationary
+        if not stationary and (height > self._landed_limits[2] or len(window) < self._window_length):
             return Landed(nominal, covariance, window, False, (), False)  # flying: the cheap tests first
         # the compiled landed_test (estimators.tick_kernel, tested against it)
-        reference = np.array(state.landed_reference) if state.stationary else np.zeros(3)
-        landed, drop = tick_kernel.landed_test(
-            window, state.stationary, reference, f, w, x, up, height, self._accel_sigma, self._gyro_sigma,
-            cfg.gyroscope_limit_rad_s, cfg.accelerometer_std_factor, cfg.maximum_height_m, cfg.maximum_speed_m_s,
-            _RECENT, reference)
-        reference = tuple(reference.tolist()) if landed or state.stationary else ()
+        reference = np.array(state.landed_reference) if stationary else np.zeros(3)
+        landed, drop = tick_kernel.landed_test(window, stationary, reference, f, w, x, up, height, self._accel_sigma,
+                                               self._gyro_sigma, *self._landed_limits, _RECENT, reference)
         if not landed:
             return Landed(nominal, covariance, window, False, (), False)
+        reference = tuple(reference.tolist())
         if not (rejecting or not aided or drop):
             return Landed(nominal, covariance, window, True, reference, False)
         x1 = np.array(nominal)
@@ -539,6 +648,92 @@ class StrapdownEstimator(ABC):
         return dict(imu_interval_s=adm.interval_s if integrated else 0.0, reset_source=int(reset_source),
                     stationary=stationary, ground_hold_ticks=ground_hold_ticks, **report_fields(reports),
                     **runs.status_fields())
+
+    # -- the common tick (both filters' fast path) --
+
+    _common_kind = common_tick.ESKF
+    """The rejection clock of the compiled common tick (:func:`~estimators.common_tick.book_tick`)."""
+
+    def _admit_common(self, imu: ImuRecord, aiding: tuple, elapsed_limit_s: float = math.inf):
+        """The admission of a *common* tick, or None when the tick needs the filter's general step.
+
+        Common: initialised (the caller has checked that there is no reset), the anchor's rejection clock below
+        ``elapsed_limit_s``, a fresh valid finite IMU sample, and no run of gate rejections going on for any
+        source (so the reset policy cannot fire and the landed mode sees no rejection). Returns ``(dt, time_s,
+        modes, aid)``: the IMU interval and the state time after it (:func:`admit_imu`), the correction mode of
+        each new aiding record (None: nothing to fuse) and the per-source bits of
+        :func:`~estimators.common_tick.book_tick` (a new record, a finite one: with the ESKF's stale timers only,
+        a fresh invalid one).
+        """
+        b = self._state.book.tolist()
+        if not (b[common_tick.INITIALIZED] and b[common_tick.ELAPSED] < elapsed_limit_s and imu.fresh and imu.valid
+                and imu.is_finite()) or any(b[common_tick.GATE_RUNS : common_tick.GATE_RUN_START]) \
+                or any(b[common_tick.VELOCITY_RUNS : common_tick.VELOCITY_RUN_START]):
+            return None
+        t, state_t = imu.timestamp_s, b[common_tick.TIME]
+        dt = imu_interval(state_t, t, self.sample_period_s)
+        time_s = t if not math.isfinite(state_t) or t > state_t else state_t + dt
+        aid = 0
+        modes = []
+        stale_timers = self._common_kind == common_tick.ESKF
+        for i, rec in enumerate(aiding):
+            mode = None
+            if rec.fresh:
+                if rec.valid:
+                    mode = self._step_mode(i, rec)
+                    if mode is not None:
+                        aid |= common_tick.HAS_MODE << (3 * i)
+                        if stale_timers and not rec.non_finite_fields():
+                            aid |= common_tick.DELIVERED << (3 * i)
+                else:
+                    aid |= common_tick.FRESH_INVALID << (3 * i)
+            modes.append(mode)
+        return dt, time_s, modes, aid
+
+    def _correct_common(self, nominal, covariance, aiding: tuple, modes):
+        """The one correction of a common tick: the first new record in priority order. Returns
+        ``(nominal, covariance, index, mode, report)`` (index -1 when there was nothing to fuse), or None when the
+        gate refused it (its parts and the reset policy belong to the general step)."""
+        for i, mode in enumerate(modes):
+            if mode is not None:
+                x, P, report = self._correct_with(i, nominal, covariance, aiding[i], self._gate, mode)
+                if report.outcome == Outcome.REJECTED_GATE:
+                    return None
+                return x, P, i, mode, report
+        return nominal, covariance, -1, None, NOT_ATTEMPTED
+
+    def _commit_common(self, nominal, covariance, imu: ImuRecord, predicted: bool, dt: float, time_s: float,
+                       aid: int, index: int, mode, report):
+        """Book a common tick after the filter's prediction (``predicted``: it succeeded) and correction (source
+        ``index``, -1 none, with its ``mode`` and ``report``): the landed mode, then the compiled
+        :func:`~estimators.common_tick.book_tick`; sets the new state and returns the packed estimate (None when
+        it must be published as invalid)."""
+        s = self._state
+        if index >= 0:
+            rep = np.array([report.outcome, report.source, report.dimension, report.nis, report.test_ratio,
+                            report.gate_limit, report.largest_residual, report.largest_residual_row], dtype=float)
+            flags = self._flags_at[index][mode]
+            reports = s.last_reports[:index] + (report,) + s.last_reports[index + 1 :]
+        else:
+            rep, flags, reports = _NO_REPORT, _NO_FLAGS, s.last_reports
+        last_aided, aided = self._aided(s, report.accepted, time_s)
+        landed = self._landed_mode(s, nominal, covariance, imu, True, False, aided)
+        bits = (common_tick.STATIONARY_BIT if landed.stationary else 0) | (common_tick.HELD_BIT if landed.held else 0)
+        reference = np.array(landed.reference, dtype=float) if landed.reference else _NO_REFERENCE
+        x, P = landed.nominal, covariance
+        book, status, estimate = (np.empty(common_tick.BOOK_LENGTH), np.empty(ESTIMATOR_STATUS.size),
+                                  np.empty(NAVIGATION_ESTIMATE.size))
+        published = common_tick.book_tick(
+            self._common_kind, s.book, s.status_vector, x, imu.angular_velocity_body, imu.specific_force_body,
+            self._gravity_vector, imu.timestamp_s, dt, time_s, predicted, aid, index, rep, flags, _ALL_FLAGS,
+            self._common_parameters, last_aided, bits, reference, _STATUS_LAYOUT, _AT_INITIALIZED, _AT_PREDICTED,
+            _AT_INTERVAL, book, status, estimate)
+        book.setflags(write=False)
+        status.setflags(write=False)
+        self._state = EstimatorState(_readonly(x) if x.flags.writeable else x,
+                                     _readonly(P) if P.flags.writeable else P, book, imu.angular_velocity_body,
+                                     imu.specific_force_body, status, landed.window, reports)
+        return estimate if published else None
 
     # -- bare operations on the current state --
 
@@ -620,6 +815,11 @@ class StrapdownEstimator(ABC):
     def gyroscope_bias(self) -> np.ndarray:
         return np.array(self._state.nominal[GYRO_BIAS])
 
+    def imu_bias_estimate(self) -> np.ndarray:
+        """The packed :data:`~estimators.status.IMU_BIAS_ESTIMATE` (gyroscope, accelerometer): a read-only view of
+        the immutable state."""
+        return self._state.nominal[BIASES]
+
     def accelerometer_bias(self) -> np.ndarray:
         return np.array(self._state.nominal[ACCEL_BIAS])
 
@@ -653,15 +853,9 @@ class StrapdownEstimator(ABC):
         sr = record.ground_distance_variance_m2 if n.optical_flow_range_m2 is None else n.optical_flow_range_m2
         return Sv, sr
 
-    def _commit(self, state: EstimatorState) -> EstimatorStatus:
-        self._state = state
-        return state.status
-
 
 def _replace(state: EstimatorState, **changes) -> EstimatorState:
-    kw = {f.name: getattr(state, f.name) for f in fields(state)}
-    kw.update(changes)
-    return EstimatorState(**kw)
+    return state.with_fields(**changes)
 
 
 MAXIMUM_IMU_GAP_S = 10.0

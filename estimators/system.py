@@ -15,8 +15,9 @@ A periodic unrestricted update at the backend's ``sample_period_s`` (from
 ``t = 0``) runs one backend tick. A sample is *fresh* on the first tick its
 ``sequence`` differs from the last one this system saw, so each sample is fused
 once however long its sensor holds it. The abstract state holds the backend's
-immutable snapshot, the last sequences and the published outputs; the outputs
-are copies of that state (no algebraic loop; they change only at ticks, so a
+immutable snapshot, the last sequences and the published outputs (read-only
+arrays the backend handed over: ``tick_packed`` publishes without building a
+status record or copying); the outputs are read from that state (no algebraic loop; they change only at ticks, so a
 consumer ticking at the same instant reads the previous tick's estimate —
 the one-period skew of simultaneous discrete updates).
 
@@ -28,16 +29,17 @@ functions of :mod:`estimators.eskf` and :mod:`estimators.ukf` directly.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import EventStatus, LeafSystem
 
+from geometry import checks
 from systems import avionics
 
 from .fixed_lag import FIXED_LAG_STATUS, FixedLagEstimator
-from .records import AIDING, AIDING_SENSORS, NO_IMU, ImuRecord
+from .records import AIDING_SENSORS, NO_IMU, ImuRecord
 from .status import ESTIMATOR_STATUS, IMU_BIAS_ESTIMATE, NAVIGATION_COVARIANCE_LOCAL, EstimatorStatus
 
 FLOW_MISSION_PERIOD_S = 0.01
@@ -51,8 +53,7 @@ _INPUTS = ((avionics.IMU_SAMPLE, ImuRecord, NO_IMU),) + tuple(
 """``(layout, record type, invalid record)`` of every sensor input, IMU first, then the aiding table's order."""
 
 
-@dataclass(frozen=True, slots=True)
-class _SystemState:
+class _SystemState(NamedTuple):
     backend: object
     sequences: tuple  # last sequence seen per sensor input (_INPUTS order)
     estimate: np.ndarray
@@ -68,8 +69,13 @@ class _SystemState:
         return self
 
 
+_readonly_view = checks.readonly
+"""``a`` itself made read-only: an array the backend handed over (a new one, or one of its immutable state) is
+published without a copy."""
+
+
 def _readonly(a) -> np.ndarray:
-    """A read-only float copy (the backend's arrays are never shared with the published state)."""
+    """A read-only float copy."""
     a = np.array(a, dtype=float)
     a.setflags(write=False)
     return a
@@ -119,7 +125,7 @@ class StrapdownEstimatorSystem(LeafSystem):
 
     def __init__(self, backend):
         super().__init__()
-        if not all(hasattr(backend, a) for a in ("sample_period_s", "snapshot", "restore", "tick")):
+        if not all(hasattr(backend, a) for a in ("sample_period_s", "snapshot", "restore", "tick_packed")):
             raise ValueError(f"backend must be a StrapdownEstimator or FixedLagEstimator, got {backend!r}")
         self.backend = backend
         self.period_s = float(backend.sample_period_s)
@@ -129,7 +135,8 @@ class StrapdownEstimatorSystem(LeafSystem):
             port = layout.declare_input(self)
             self.sensor_ports[layout.name] = port
             setattr(self, f"{layout.name}_port", port)
-        self._sensor_port_list = tuple(self.sensor_ports.values())
+        self._readers = tuple((port, record, invalid)
+                              for port, (_, record, invalid) in zip(self.sensor_ports.values(), _INPUTS))
         self.reset_port = self.DeclareVectorInputPort("reset", 1)
         initial = _SystemState(
             backend=backend.snapshot(), sequences=(-math.inf,) * len(_INPUTS), estimate=_readonly(_initial_estimate()),
@@ -158,28 +165,26 @@ class StrapdownEstimatorSystem(LeafSystem):
         s: _SystemState = context.get_abstract_state(self._state_index).get_value()
         records = []
         sequences = list(s.sequences)
-        for i, (_, record_type, invalid) in enumerate(_INPUTS):
-            port = self._sensor_port_list[i]
+        for i, (port, record_type, invalid) in enumerate(self._readers):
             if not port.HasValue(context):
                 records.append(invalid)
                 continue
-            v = port.Eval(context)
+            v = port.Eval(context)  # a fresh copy: the record takes it
             seq = float(v[_SEQUENCE])
+            fresh = False
             if math.isfinite(seq):  # a NaN counter never reads as advanced
-                records.append(record_type.from_sample(v, seq != sequences[i]))
+                fresh = seq != sequences[i]
                 sequences[i] = seq
-            else:
-                records.append(record_type.from_sample(v, False))
+            records.append(record_type.from_sample(v, fresh))
         reset = bool(self.reset_port.HasValue(context) and self.reset_port.Eval(context)[0] > 0.5)
         b = self.backend
         b.restore(s.backend)
-        estimate, status = b.tick(reset, records[0], **dict(zip(AIDING, records[1:])))
-        P = b.navigation_covariance_local()
+        estimate, status = b.tick_packed(reset, records[0], tuple(records[1:]))
         new = _SystemState(
-            backend=b.snapshot(), sequences=tuple(sequences), estimate=_readonly(estimate),
-            status=_readonly(status.to_vector()), covariance=_readonly(P.reshape(36)),
-            biases=_readonly(np.concatenate([b.gyroscope_bias(), b.accelerometer_bias()])),
-            fixed_lag=_readonly(b.fixed_lag_status.to_vector()) if self._wrapped else s.fixed_lag,
+            backend=b.snapshot(), sequences=tuple(sequences), estimate=_readonly_view(estimate),
+            status=_readonly_view(status),
+            covariance=_readonly_view(b.navigation_covariance_local().reshape(36)), biases=b.imu_bias_estimate(),
+            fixed_lag=_readonly_view(b.fixed_lag_status.to_vector()) if self._wrapped else s.fixed_lag,
         )
         state.get_mutable_abstract_state(self._state_index).set_value(new)
         return EventStatus.Succeeded()
