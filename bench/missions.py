@@ -5,8 +5,9 @@ run pays its own imports and kernel loading, as a user's does), ``--rounds`` tim
 interleaved with the same missions of the ``--baseline`` commit (default: the commit before the
 mission speed-up), checked out into a temporary git worktree. Prints, per mission, the median
 CPU seconds of the simulation (one core: ``time.process_time`` around the recording), the
-real-time factor (simulated s per CPU s) and the speed-up against the baseline measured in the
-same run (numba's one-time runtime initialisation, about 0.3 s per process, is done before the
+real-time factor (simulated s per CPU s; ``best RTF`` from the fastest round: on a shared virtual machine
+one process of the same deterministic flight can run 30% slower than the next) and the speed-up against the
+baseline measured in the same run (numba's one-time runtime initialisation, about 0.3 s per process, is done before the
 timer starts). When RotorPy is importable it also prints its 3 m box (SE(3) control, minimum snap,
 5 ms step) for scale; it is not a dependency. Nothing here asserts a time.
 
@@ -196,14 +197,15 @@ def main() -> None:
             if "baseline" in trees:
                 subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(trees["baseline"])],
                                check=False, capture_output=True)
-    print(f"{'mission':<26} {'sim s':>6} {'CPU s':>7} {'wall s':>7} {'RTF':>6}"
+    print(f"{'mission':<26} {'sim s':>6} {'CPU s':>7} {'wall s':>7} {'RTF':>6} {'best RTF':>9}"
           + ("" if args.no_baseline else f" {'base RTF':>9} {'speed-up':>9}"))
     for v, n in selected:
         now = times[("now", v, n)]
         cpu = statistics.median(r["cpu_s"] for r in now)
         wall = statistics.median(r["wall_s"] for r in now)
         sim = now[0]["simulated_s"]
-        line = f"{v + '/' + n:<26} {sim:6.1f} {cpu:7.2f} {wall:7.2f} {sim / cpu:6.2f}"
+        best = min(r["cpu_s"] for r in now)
+        line = f"{v + '/' + n:<26} {sim:6.1f} {cpu:7.2f} {wall:7.2f} {sim / cpu:6.2f} {sim / best:9.2f}"
         if not args.no_baseline and times[("baseline", v, n)]:
             base = statistics.median(r["cpu_s"] for r in times[("baseline", v, n)])
             line += f" {sim / base:9.2f} {base / cpu:9.2f}"
