@@ -59,8 +59,19 @@ def worker(tree: str, vehicle: str, name: str, duration_s: float) -> dict:
     start_cpu, start_wall = time.process_time(), time.perf_counter()
     flight.fly(mission, duration_s=duration)
     end_wall = time.perf_counter()
+    _wait_for_precompile()
     return {"cpu_s": time.process_time() - start_cpu, "wall_s": end_wall - start_wall, "simulated_s": duration,
             "process_s": end_wall - _PROCESS_START}
+
+
+def _wait_for_precompile() -> None:
+    """A helper compiling kernels ahead (a first flight on a cold cache: ``systems.precompile``) is waited for, so
+    that its time counts with this process's (``process_s`` and the CPU seconds of the cold-start table)."""
+    try:
+        from systems import precompile
+    except ImportError:  # a tree without it
+        return
+    precompile.wait()
 
 
 def _warm_numba() -> None:

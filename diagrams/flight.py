@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from systems import precompile
 from systems.simulation import make_simulator
 from vehicles import registry
 
@@ -52,6 +53,8 @@ def shortened(mission, duration_s: float):
 def fly(mission, duration_s: float | None = None, noise: bool = True, seed: int | None = None,
         progress=None) -> Flown:
     """Simulate ``mission`` (or its first ``duration_s``); ``progress(fraction)`` is called about 100 times.
+    On a cold numba cache the mission's ``kernel_modules`` are compiled in a second process meanwhile
+    (:mod:`systems.precompile`).
 
     Inside :func:`served`, a flight it holds for this mission object (whole, same ``noise`` and ``seed``) is taken
     from there: the diagram is built here, the table comes from where it was flown."""
@@ -65,6 +68,7 @@ def fly(mission, duration_s: float | None = None, noise: bool = True, seed: int 
     if duration_s is not None:
         mission = shortened(mission, duration_s)
     built = build(mission, noise, seed)
+    precompile.start(built.kernel_modules)  # on a cold cache only: compiled while this flight compiles the rest
     simulator = make_simulator(built.diagram, accuracy=MISSION_ACCURACY)
     times = output_times(mission.duration_s, mission.output_step_s)
     start = time.perf_counter()

@@ -42,6 +42,9 @@ class MissionDiagram:
     event_grid_s: float | None = None
     """The base tick every periodic event of the diagram lies on (s), or None: lets
     :func:`diagrams.recording.record` read the rows without zero-length steps."""
+    kernel_modules: tuple = ()
+    """Modules of compiled kernels the flight runs that :func:`diagrams.flight.fly` may have compiled ahead in a
+    second process on a cold cache (:mod:`systems.precompile`)."""
 
     def __post_init__(self):
         object.__setattr__(self, "systems", MappingProxyType(dict(self.systems)))

@@ -143,4 +143,5 @@ def build(mission: MultirotorMission, vehicle, noise: bool = True, seed: int | N
         systems["wind"] = wind
         periods.append(wind.config.sample_period_s)
     return MissionDiagram(mission, vehicle, diagram, systems, (), tuple(probes), x0, suite, config,
-                          event_grid_s=event_grid(controller.rate_period_s, periods))
+                          event_grid_s=event_grid(controller.rate_period_s, periods),
+                          kernel_modules=BACKENDS[mission.estimator].kernel_modules)

@@ -566,6 +566,8 @@ class EskfEstimator(StrapdownEstimator):
     """
 
     name = "eskf"
+    kernel_modules = ("estimators.eskf_kernel", "estimators.tick_kernel", "estimators.common_tick")
+    """The modules of the compiled kernels a tick runs (:mod:`systems.precompile` compiles them ahead)."""
 
     def __init__(self, config: EstimatorConfig | None = None):
         super().__init__(config)

@@ -359,6 +359,8 @@ class StrapdownEstimator(ABC):
     """
 
     name = "strapdown"
+    kernel_modules: tuple = ()
+    """The modules of the compiled kernels a tick runs (:mod:`systems.precompile` compiles them ahead)."""
     step_modes: dict = {}
     """``{sensor: correction modes a tick may use}``; a sensor not listed may use every mode."""
 

@@ -251,6 +251,8 @@ class UkfEstimator(StrapdownEstimator):
     """
 
     name = "ukf"
+    kernel_modules = ("estimators.ukf_kernel", "estimators.tick_kernel", "estimators.common_tick")
+    """The modules of the compiled kernels a tick runs (:mod:`systems.precompile` compiles them ahead)."""
     step_modes = {"gps": ("joint",)}
     """A tick fuses GPS only when position and velocity are both valid (the seed UKF step)."""
 
