@@ -177,9 +177,13 @@ def to_matrix(angles, sequence: str = "B321") -> np.ndarray:
 def from_matrix(R, sequence: str = "B321") -> np.ndarray:
     """Euler angles [rad] (3,) of rotation matrix ``R`` (body to world) in convention ``sequence``.
 
-    Shoemake's extraction on the effective extrinsic axis order; angles lie in the
-    principal ranges of the module docstring, and the gimbal-lock rule there applies
-    below :data:`SINGULAR_TOLERANCE`. ``R`` is not checked for orthonormality.
+    Shoemake's extraction on the effective extrinsic axis order, except that the third angle is
+    computed from the order-1 entries given the first (Day's form): near gimbal lock the first and
+    third angles each come from entries of size ``|cos a2|`` (``|sin a2|``), whose rounding would
+    make them err by 1e-16 over that size, while their combination is fixed by the order-1 entries;
+    so the angles rebuild ``R`` to rounding everywhere (Shoemake's own: 4e-6 at ``|cos a2|`` 1e-10).
+    Angles lie in the principal ranges of the module docstring, and the gimbal-lock rule there
+    applies below :data:`SINGULAR_TOLERANCE`. ``R`` is not checked for orthonormality.
     """
     M = matrix(R, 3, 3, "R")
     plan = _PLANS.get(sequence) if isinstance(sequence, str) else None
@@ -196,7 +200,8 @@ def from_matrix(R, sequence: str = "B321") -> np.ndarray:
             sg = -1.0 if odd else 1.0  # odd parity: the solution with middle angle in [0, pi]
             a1 = atan2(sg * rij, sg * rik)
             a2 = atan2(m.sqrt(s2), r[i][i])
-            a3 = atan2(sg * r[j][i], -sg * r[k][i])
+            s1, c1 = m.sin(a1), m.cos(a1)  # a3 from the order-1 entries, given a1 (robust near the lock)
+            a3 = atan2(c1 * r[k][j] - s1 * r[k][k], c1 * r[j][j] - s1 * r[j][k])
         else:
             a1 = atan2(-r[j][k], r[j][j])
             a2 = atan2(s2, r[i][i])  # 0 or pi; s2 (not its sqrt) keeps derivatives finite
@@ -209,7 +214,8 @@ def from_matrix(R, sequence: str = "B321") -> np.ndarray:
         if c2 > _SINGULAR_T2:
             a1 = atan2(r[k][j], r[k][k])
             a2 = atan2(-r[k][i], m.sqrt(c2))
-            a3 = atan2(rji, rii)
+            s1, c1 = m.sin(a1), m.cos(a1)  # a3 from the order-1 entries, given a1 (robust near the lock)
+            a3 = atan2(s1 * r[i][k] - c1 * r[i][j], c1 * r[j][j] - s1 * r[j][k])
         else:
             a1 = atan2(-r[j][k], r[j][j])
             a2 = atan2(-r[k][i], c2)  # +-pi/2

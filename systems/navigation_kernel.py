@@ -41,7 +41,8 @@ def _attitude(w, a, b, c, p, q, r, out):
     if c2 > _SINGULAR_T2:
         roll = math.atan2(r21, r22)
         pitch = math.atan2(-r20, math.sqrt(c2))
-        yaw = math.atan2(r10, r00)
+        sr, cr = math.sin(roll), math.cos(roll)  # yaw given roll, as geometry.euler.from_matrix
+        yaw = math.atan2(sr * r02 - cr * r01, cr * r11 - sr * r12)
     else:
         roll = math.atan2(-r12, r11)
         pitch = math.atan2(-r20, c2)

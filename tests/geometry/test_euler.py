@@ -10,10 +10,10 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 from truths import Rx, Ry, Rz, autodiff_value_and_jacobian, central_difference, quat_to_matrix, rodrigues
 
-from geometry import euler
+from geometry import euler, quaternion
 
 PI = math.pi
 REFERENCE_ANGLES = (0.31, 0.67, -0.42)  # Tests/LieGroupTests/allEulerSequencesPass.mo
@@ -115,6 +115,7 @@ def test_reference_matrix_round_trip_and_ranges(sequence):
 
 @settings(max_examples=60, deadline=None)
 @given(q=quaternions, sequence=st.sampled_from(euler.SEQUENCES))
+@example(q=(0.0, 1.0, 1e-10, 1.0), sequence="B321")  # pitch 1e-10 from -pi/2: Shoemake's third angle erred 4e-6
 def test_random_rotation_round_trip(q, sequence):
     R = random_rotation(q)
     angles = euler.from_matrix(R, sequence)
@@ -274,3 +275,22 @@ def test_bad_input():
         euler.elementary(1, [0.1, 0.2])
     with pytest.raises(ValueError, match="margin"):
         euler.in_nonsingular_chart(REFERENCE_ANGLES, "B321", margin=1.0)
+
+
+@pytest.mark.parametrize("sequence", euler.SEQUENCES)
+@pytest.mark.parametrize("distance", [1e-3, 1e-6, 1e-9, 1e-10, 1e-11])
+def test_rotations_near_gimbal_lock_round_trip_to_rounding(sequence, distance):
+    """Just outside the gimbal-lock tolerance the first and third angles each rest on entries of size ``distance``.
+    Built from a quaternion (as a navigation record's matrix is), those entries carry rounding of 1e-16 absolute;
+    the matrix the angles rebuild must still be the given one to rounding (Shoemake's third angle erred by about
+    1e-16 / distance: 5e-5 at 1e-11)."""
+    rng = np.random.default_rng(int(distance ** -0.25))
+    proper = sequence[1:] in PROPER
+    for _ in range(20):
+        a1, a3 = rng.uniform(-PI, PI, 2)
+        side = rng.choice([-1.0, 1.0])
+        a2 = (rng.choice([0.0, PI]) + side * distance) if proper else side * (PI / 2 - distance)
+        R = quat_to_matrix(quaternion.from_matrix(euler.to_matrix([a1, a2, a3], sequence)))
+        angles = euler.from_matrix(R, sequence)
+        assert_in_principal_range(angles, sequence)
+        assert np.max(np.abs(euler.to_matrix(angles, sequence) - R)) < 1e-14

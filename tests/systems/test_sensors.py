@@ -650,6 +650,7 @@ def test_compiled_navigation_record_reproduces_the_generic_record():
     out = np.empty(avionics.NAVIGATION_ESTIMATE.size)
     quaternions = [rng.normal(size=4) * rng.uniform(0.5, 2.0) for _ in range(300)]
     quaternions.append(np.array([-np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0]))
+    quaternions.append(np.array([0.0, 1.0, 1e-10, 1.0]))  # pitch 1e-10 rad from -pi/2: yaw given roll in both
     for k, q in enumerate(quaternions):
         p, v, a, w = (rng.normal(size=3) * 3 for _ in range(4))
         valid = k % 2 == 0
