@@ -64,6 +64,13 @@ R_OUTCOME, R_SOURCE, R_DIMENSION, R_NIS, R_RATIO, R_GATE_LIMIT, R_LARGEST, R_ROW
 """Entries of ``report`` (a :class:`~estimators.status.CorrectionReport`'s fields)."""
 
 
+def report_entries(report) -> np.ndarray:
+    """The ``report`` argument of :func:`book_tick`: a :class:`~estimators.status.CorrectionReport`'s fields at
+    :data:`R_OUTCOME` ... :data:`R_ROW`."""
+    return np.array([report.outcome, report.source, report.dimension, report.nis, report.test_ratio,
+                     report.gate_limit, report.largest_residual, report.largest_residual_row], dtype=float)
+
+
 def status_layout(at: dict) -> np.ndarray:
     """The ``layout`` rows of :func:`book_tick` for a status whose fields start at ``at`` (``{field: index}``; the
     per-source consecutive rejections ``<source>_consecutive_rejections`` contiguous in table order)."""

@@ -150,9 +150,7 @@ _AT_INITIALIZED, _AT_PREDICTED, _AT_INTERVAL = (STATUS_AT[name] for name in (
 _ALL_FLAGS = np.array([STATUS_AT[flag] for sensor in AIDING_SENSORS for flag, _ in sensor.flags], dtype=np.int64)
 _NO_FLAGS = np.empty(0, dtype=np.int64)
 _NO_REFERENCE = _readonly(np.zeros(3))
-_NO_REPORT = np.array([NOT_ATTEMPTED.outcome, NOT_ATTEMPTED.source, NOT_ATTEMPTED.dimension, NOT_ATTEMPTED.nis,
-                       NOT_ATTEMPTED.test_ratio, NOT_ATTEMPTED.gate_limit, NOT_ATTEMPTED.largest_residual,
-                       NOT_ATTEMPTED.largest_residual_row], dtype=float)
+_NO_REPORT = _readonly(common_tick.report_entries(NOT_ATTEMPTED))
 if [STATUS_AT[f"{sensor.name}_consecutive_rejections"] for sensor in AIDING_SENSORS] != \
         [STATUS_AT[f"{AIDING[0]}_consecutive_rejections"] + i for i in range(len(AIDING))]:
     raise ValueError("the per-sensor consecutive rejections of ESTIMATOR_STATUS must be contiguous, in table order")
@@ -712,8 +710,7 @@ class StrapdownEstimator(ABC):
         it must be published as invalid)."""
         s = self._state
         if index >= 0:
-            rep = np.array([report.outcome, report.source, report.dimension, report.nis, report.test_ratio,
-                            report.gate_limit, report.largest_residual, report.largest_residual_row], dtype=float)
+            rep = common_tick.report_entries(report)
             flags = self._flags_at[index][mode]
             reports = s.last_reports[:index] + (report,) + s.last_reports[index + 1 :]
         else:
@@ -746,9 +743,9 @@ class StrapdownEstimator(ABC):
                            c.initial_velocity_world_m_s,
                            c.initial_attitude if attitude is None else attitude,
                            c.initial_gyroscope_bias_body_rad_s, c.initial_accelerometer_bias_body_m_s2)
-        self._state = _replace(self._state, nominal=_readonly(x), covariance=self._initial_covariance,
-                               initialized=True, time_s=math.nan, imu_window=NO_WINDOW, stationary=False,
-                               landed_reference=())
+        self._state = self._state.with_fields(nominal=_readonly(x), covariance=self._initial_covariance,
+                                              initialized=True, time_s=math.nan, imu_window=NO_WINDOW,
+                                              stationary=False, landed_reference=())
 
     def predict(self, imu: ImuRecord, dt: float | None = None) -> bool:
         """One held-input prediction over ``dt`` (default: the sample period) with this IMU sample; True on success.
@@ -761,7 +758,7 @@ class StrapdownEstimator(ABC):
         s = self._state
         x, P, ok = self._predict(s.nominal, s.covariance, imu.angular_velocity_body, imu.specific_force_body, dt)
         if ok:
-            self._state = _replace(s, nominal=_readonly(x), covariance=_readonly(P))
+            self._state = s.with_fields(nominal=_readonly(x), covariance=_readonly(P))
         return ok
 
     def correct(self, record, gate: float | None = None, mode: str | None = None) -> CorrectionReport:
@@ -785,7 +782,7 @@ class StrapdownEstimator(ABC):
         s = self._state
         x, P, rep = self._correct_with(sensor.source - 1, s.nominal, s.covariance, record, gate, mode)
         if rep.accepted:
-            self._state = _replace(s, nominal=_readonly(x), covariance=_readonly(P))
+            self._state = s.with_fields(nominal=_readonly(x), covariance=_readonly(P))
         return rep
 
     # -- outputs --
@@ -854,10 +851,6 @@ class StrapdownEstimator(ABC):
         Sv = record.velocity_covariance_body if n.optical_flow_velocity_m2_s2 is None else n.optical_flow_velocity_m2_s2
         sr = record.ground_distance_variance_m2 if n.optical_flow_range_m2 is None else n.optical_flow_range_m2
         return Sv, sr
-
-
-def _replace(state: EstimatorState, **changes) -> EstimatorState:
-    return state.with_fields(**changes)
 
 
 MAXIMUM_IMU_GAP_S = 10.0

@@ -15,7 +15,6 @@ from estimators.config import EstimatorConfig, InitialVariances, ProcessNoise, T
 from estimators.error_state import inject, local_error, nominal_vector
 from estimators.records import GpsRecord, ImuRecord, MocapRecord, OpticalFlowRecord
 from estimators.status import Outcome
-from estimators.strapdown import _replace
 from geometry import quaternion
 from systems import avionics
 
@@ -152,7 +151,7 @@ def test_unscented_rejection_codes(filt):
     broken = filt.snapshot()
     bad_P = P.copy()
     bad_P[0, 0] = -1.0
-    filt.restore(_replace(broken, covariance=bad_P))
+    filt.restore(broken.with_fields(covariance=bad_P))
     assert filt.correct(far).outcome == Outcome.REJECTED_FACTORIZATION
 
 
