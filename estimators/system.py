@@ -69,18 +69,6 @@ class _SystemState(NamedTuple):
         return self
 
 
-_readonly_view = checks.readonly
-"""``a`` itself made read-only: an array the backend handed over (a new one, or one of its immutable state) is
-published without a copy."""
-
-
-def _readonly(a) -> np.ndarray:
-    """A read-only float copy."""
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
-
-
 def _initial_estimate() -> np.ndarray:
     """The published value before the first tick: invalid, zeros, identity attitude."""
     return avionics.navigation_estimate(0.0, np.zeros(3), np.zeros(3), np.zeros(3), [1.0, 0.0, 0.0, 0.0],
@@ -139,9 +127,10 @@ class StrapdownEstimatorSystem(LeafSystem):
                               for port, (_, record, invalid) in zip(self.sensor_ports.values(), _INPUTS))
         self.reset_port = self.DeclareVectorInputPort("reset", 1)
         initial = _SystemState(
-            backend=backend.snapshot(), sequences=(-math.inf,) * len(_INPUTS), estimate=_readonly(_initial_estimate()),
-            status=_readonly(EstimatorStatus().to_vector()), covariance=_readonly(np.zeros(36)),
-            biases=_readonly(np.zeros(6)), fixed_lag=_readonly(np.zeros(FIXED_LAG_STATUS.size)),
+            backend=backend.snapshot(), sequences=(-math.inf,) * len(_INPUTS),
+            estimate=checks.readonly(_initial_estimate()), status=checks.readonly(EstimatorStatus().to_vector()),
+            covariance=checks.readonly(np.zeros(36)), biases=checks.readonly(np.zeros(6)),
+            fixed_lag=checks.readonly(np.zeros(FIXED_LAG_STATUS.size)),
         )
         self._state_index = self.DeclareAbstractState(AbstractValue.Make(initial))
         state_only = {self.abstract_state_ticket(self._state_index)}
@@ -181,10 +170,10 @@ class StrapdownEstimatorSystem(LeafSystem):
         b.restore(s.backend)
         estimate, status = b.tick_packed(reset, records[0], tuple(records[1:]))
         new = _SystemState(
-            backend=b.snapshot(), sequences=tuple(sequences), estimate=_readonly_view(estimate),
-            status=_readonly_view(status),
-            covariance=_readonly_view(b.navigation_covariance_local().reshape(36)), biases=b.imu_bias_estimate(),
-            fixed_lag=_readonly_view(b.fixed_lag_status.to_vector()) if self._wrapped else s.fixed_lag,
+            backend=b.snapshot(), sequences=tuple(sequences), estimate=checks.readonly(estimate),
+            status=checks.readonly(status),
+            covariance=checks.readonly(b.navigation_covariance_local().reshape(36)), biases=b.imu_bias_estimate(),
+            fixed_lag=checks.readonly(b.fixed_lag_status.to_vector()) if self._wrapped else s.fixed_lag,
         )
         state.get_mutable_abstract_state(self._state_index).set_value(new)
         return EventStatus.Succeeded()
