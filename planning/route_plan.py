@@ -446,6 +446,11 @@ def _corner_legs(runs: list[_Run], closed: bool, limits: RouteLimits, radius_m: 
         i0, i1 = g[0], g[-1]
         r_in, r_out = i0, (i1 + 1) % m
         total = abs(sum(turn[i] for i in g))
+
+        def ends(s: float) -> tuple[_Pose, _Pose]:  # the leg's ends, ``s`` before and after the corner(s)
+            return (_Pose(runs[r_in].pose(runs[r_in].length - s), r_in, runs[r_in].length - s),
+                    _Pose(runs[r_out].pose(s), r_out, s))
+
         if len(g) == 1:
             half = math.tan(0.5 * abs(turn[i0]))
             d_max = min(avail(r_in), avail(r_out))
@@ -454,26 +459,22 @@ def _corner_legs(runs: list[_Run], closed: bool, limits: RouteLimits, radius_m: 
             else:  # the largest radius the straights allow, up to the search's largest: the gentlest arc
                 radii, setback = [min(d_max / half if half > 1e-12 else math.inf, r_cap)], None
             if setback is not None and setback > d_max + 1e-9:
-                a = _Pose(runs[r_in].pose(runs[r_in].length - d_max), r_in, runs[r_in].length - d_max)
-                b = _Pose(runs[r_out].pose(d_max), r_out, d_max)
+                a, b = ends(d_max)
                 return _Plan(a, b, _Choice(None, False, math.inf,
-                                           f"a {math.degrees(abs(turn[i0])):.0f} deg corner at radius {radius_m:.3g} m needs "
-                                           f"{setback:.3g} m of straight on each side, the route has {d_max:.3g} m"))
+                                           f"a {math.degrees(abs(turn[i0])):.0f} deg corner at radius {radius_m:.3g} m "
+                                           f"needs {setback:.3g} m of straight on each side, the route has {d_max:.3g} m"))
             best = None
             for R in radii:
                 if R < r_min - 1e-12 and radius_m is None:
                     continue
                 s = R * half if radius_m is None else setback
-                a = _Pose(runs[r_in].pose(runs[r_in].length - s), r_in, runs[r_in].length - s)
-                b = _Pose(runs[r_out].pose(s), r_out, s)
+                a, b = ends(s)
                 c = _arc_leg(a.pose, b.pose, R, turn[i0], limits)
                 best = (a, b, c) if best is None or (c.fits and not best[2].fits) else best
                 if c.fits:
                     break
             if best is None:
-                s = d_max
-                a = _Pose(runs[r_in].pose(runs[r_in].length - s), r_in, runs[r_in].length - s)
-                b = _Pose(runs[r_out].pose(s), r_out, s)
+                a, b = ends(d_max)
                 best = (a, b, _Choice(None, False, math.inf,
                                       f"a {math.degrees(abs(turn[i0])):.0f} deg corner with {d_max:.3g} m of "
                                       f"straight on each side needs a radius below the minimum {r_min:.3g} m"))
@@ -484,8 +485,7 @@ def _corner_legs(runs: list[_Run], closed: bool, limits: RouteLimits, radius_m: 
         best, best_len = None, math.inf
         for k in range(1, _MERGED_SETBACKS + 1):
             s = top * k / _MERGED_SETBACKS
-            a = _Pose(runs[r_in].pose(runs[r_in].length - s), r_in, runs[r_in].length - s)
-            b = _Pose(runs[r_out].pose(s), r_out, s)
+            a, b = ends(s)
             c = _plan_leg(a.pose, b.pose, limits, radii, total)
             length = (_deviation(c.path, [runs[i].end for i in g], a.pose, b.pose)
                       if c.path is not None else math.inf)
