@@ -50,13 +50,13 @@ from pydrake.systems.framework import (
     OutputPortSelection,
 )
 from pydrake.systems.primitives import ConstantVectorSource_, Linearize
-from pydrake.systems.scalar_conversion import TemplateSystem
 
 from controllers import lti
 from controllers.multirotor.allocation import RotorAllocation
 from controllers.multirotor.log_linear import FLAT_REFERENCE, LogLinearParameters, log_linear_law
 from controllers.multirotor.rate_loop import RateLoopParameters
 from geometry import checks
+from systems.template_system import TemplateSystem
 
 __all__ = [
     "ContinuousCascade",

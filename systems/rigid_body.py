@@ -31,12 +31,12 @@ import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.symbolic import Expression
 from pydrake.systems.framework import BasicVector_, ContinuousStateIndex, LeafSystem_
-from pydrake.systems.scalar_conversion import TemplateSystem
 
 from geometry import checks, quaternion
 from geometry._scalar import vector
 
 from .layouts import Field, VectorLayout
+from .template_system import TemplateSystem
 
 STATE_SIZE = 13
 POSITION = slice(0, 3)

@@ -25,7 +25,6 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
 from pydrake.systems.primitives import Linearize
-from pydrake.systems.scalar_conversion import TemplateSystem
 
 from geometry import quaternion
 from geometry.checks import nonnegative, positive, real
@@ -37,6 +36,7 @@ from systems import navigation_kernel
 from systems.avionics import NAVIGATION_ESTIMATE, rotor_command_layout
 from systems.layouts import Field, VectorLayout
 from systems.rigid_body import SPECIFIC_FORCE, STATE, STATE_SIZE, WORLD_VELOCITY, WRENCH
+from systems.template_system import TemplateSystem
 from systems.truth_navigation import truth_navigation
 from systems.wind import WIND_WORLD
 

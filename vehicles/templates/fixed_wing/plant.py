@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import BasicVector_, ContinuousStateIndex, LeafSystem_
-from pydrake.systems.scalar_conversion import TemplateSystem
 
 from geometry import quaternion
 from geometry._scalar import unit_quaternion, vector
@@ -14,6 +13,7 @@ from systems import contact_kernel
 from systems import navigation_kernel
 from systems import rigid_body as rb
 from systems.avionics import NAVIGATION_ESTIMATE
+from systems.template_system import TemplateSystem
 from systems.truth_navigation import truth_navigation
 from systems.wind import WIND_WORLD
 
