@@ -34,15 +34,13 @@ from geometry import checks
 from . import dubins
 from .dubins import Pose
 from .dubins_polynomial import (
-    ACTIVE_SEGMENT_LENGTH,
     STANDARD_GRAVITY,
     SmoothPath,
     coordinated_roll_angle,
     coordinated_roll_rate,
-    junction_fractions,
+    sample_curvatures,
     smooth,
 )
-from .dubins_polynomial.evaluation import _active_geometry, _curvatures, _select
 
 __all__ = [
     "ENVELOPE_SLACK",
@@ -143,22 +141,6 @@ def _legs(plan) -> tuple[SmoothPath, ...]:
     return legs
 
 
-def _leg_curvatures(leg: SmoothPath, samples_per_leg: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(kappa, dkappa/dsigma, fraction)`` at the grid fractions, then on both sides of each interior junction:
-    the curvature fields of :func:`~planning.dubins_polynomial.sample` and
-    :func:`~planning.dubins_polynomial.sample_segments` at those points (the same numbers, in one pass)."""
-    f = np.linspace(0.0, 1.0, samples_per_leg)
-    seg, s = _select(_active_geometry(leg), f)
-    L = leg.segment_distances
-    active = [i for i, d in enumerate(L) if d > ACTIVE_SEGMENT_LENGTH]
-    sides = [(i, side) for prev, nxt in zip(active, active[1:]) for i, side in ((prev, L[prev]), (nxt, 0.0))]
-    if sides:
-        seg = np.concatenate([seg, [i for i, _ in sides]])
-        s = np.concatenate([s, [side for _, side in sides]])
-        f = np.concatenate([f, np.repeat(junction_fractions(leg), 2)])
-    return (*_curvatures(leg, seg, s), f)
-
-
 def check_envelope(plan, limits: EnvelopeLimits, samples_per_leg: int = 401) -> EnvelopeCheck:
     """Check a smooth path (or a sequence of legs) against ``limits``.
 
@@ -174,7 +156,7 @@ def check_envelope(plan, limits: EnvelopeLimits, samples_per_leg: int = 401) -> 
     V, g = limits.speed, limits.g
     kappa, kappa_d, leg_of, frac_of = [], [], [], []
     for n, leg in enumerate(legs):
-        k, kd, fr = _leg_curvatures(leg, samples_per_leg)
+        k, kd, fr = sample_curvatures(leg, np.linspace(0.0, 1.0, samples_per_leg), junction_sides=True)
         kappa.append(k)
         kappa_d.append(kd)
         leg_of.append(np.full(fr.size, n))

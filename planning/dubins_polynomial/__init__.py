@@ -24,7 +24,7 @@ one module a job, every public name re-exported by this package:
 ``evaluation``
     One evaluator for a point and for many: :func:`evaluate`, :func:`evaluate_segment` and
     the vectorised :func:`sample`/:func:`sample_segments` (a float argument gives a State of
-    floats, an array a State of arrays); :func:`nominal_curvature`, :func:`nominal_curvatures`,
+    floats, an array a State of arrays) and :func:`sample_curvatures` (their curvature fields alone); :func:`nominal_curvature`, :func:`nominal_curvatures`,
     :func:`junction_fractions`.
 ``seed``
     :func:`smooth_offsets`, the septic seed: ``P = P' = 0`` at every junction and end, the
@@ -55,6 +55,7 @@ from .evaluation import (
     nominal_curvature,
     nominal_curvatures,
     sample,
+    sample_curvatures,
     sample_segments,
 )
 from .optimizer import invert_normal_derivatives, joint_optimize_offsets, smooth, smooth_offset_coefficients
@@ -89,6 +90,7 @@ __all__ = [
     "evaluate_segment",
     "evaluate",
     "sample",
+    "sample_curvatures",
     "sample_segments",
     "junction_fractions",
     "derivative_cost",

@@ -112,13 +112,6 @@ def _offset_frame(geo: _Geometry, D: np.ndarray, seg: np.ndarray, s: np.ndarray)
     return P, a, sig, _frame_components(k, a, P1, P2, P3, sig)
 
 
-def _curvatures(smooth_path: SmoothPath, seg: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(curvature, curvature_derivative)`` of :func:`_evaluate` on 1-D 0-based segments and clipped local
-    distances, the same numbers without the poses and frames (the envelope check needs only these)."""
-    components = _offset_frame(_geometry_of(smooth_path.path), smooth_path._matrix, seg, s)[3]
-    return components[6], components[7]
-
-
 def _evaluate(geo: _Geometry, D: np.ndarray, seg, s) -> State:
     """The one evaluator: the State on 0-based segments ``seg`` at clipped local distances ``s`` (m).
 
@@ -292,6 +285,12 @@ def sample(smooth_path: SmoothPath, fractions) -> State:
     Returns a State of arrays: ``(N,)`` scalars, ``(N, 2)`` vectors, ``(N, 4)`` offset derivatives.
     """
     _require_smooth(smooth_path)
+    geo = _active_geometry(smooth_path)
+    return _evaluate(geo, smooth_path._matrix, *_select(geo, _fractions(fractions)))
+
+
+def _fractions(fractions) -> np.ndarray:
+    """1-D fractions of the nominal length, each in [0, 1] (ValueError naming the first five that are not)."""
     try:
         f = np.array(fractions, dtype=float).ravel()
     except (TypeError, ValueError):
@@ -299,8 +298,28 @@ def sample(smooth_path: SmoothPath, fractions) -> State:
     ok = np.isfinite(f) & (f >= 0.0) & (f <= 1.0)
     if not np.all(ok):
         raise ValueError(f"fractions must be within [0, 1], got {f[~ok][:5].tolist()}")
+    return f
+
+
+def sample_curvatures(smooth_path: SmoothPath, fractions, junction_sides: bool = False) -> tuple:
+    """``(curvature, curvature_derivative, fractions)``: the ``curvature`` and ``curvature_derivative`` fields of
+    :func:`sample` at the 1-D ``fractions`` (the same floats, without the poses and frames), and with
+    ``junction_sides`` after them the fields of :func:`sample_segments` at the end of the earlier and the start of
+    the later active segment of each interior junction, whose fractions (:func:`junction_fractions`, each
+    twice) follow the given ones."""
+    _require_smooth(smooth_path)
+    f = _fractions(fractions)
     geo = _active_geometry(smooth_path)
-    return _evaluate(geo, smooth_path._matrix, *_select(geo, f))
+    seg, s = _select(geo, f)
+    if junction_sides:
+        sides = [(i, side) for prev, nxt in zip(geo.active, geo.active[1:])
+                 for i, side in ((prev, geo.lengths[prev]), (nxt, 0.0))]
+        if sides:
+            seg = np.concatenate([seg, [i for i, _ in sides]])
+            s = np.concatenate([s, [side for _, side in sides]])
+            f = np.concatenate([f, np.repeat(junction_fractions(smooth_path), 2)])
+    components = _offset_frame(geo, smooth_path._matrix, seg, s)[3]
+    return components[6], components[7], f
 
 
 def sample_segments(smooth_path: SmoothPath, segment_indices, distances) -> State:

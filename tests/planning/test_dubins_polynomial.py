@@ -194,6 +194,36 @@ def test_one_evaluator_scalar_calls_equal_array_calls(paper):
                     assert_scalar_state_is_the_array_row(one, other, j)
 
 
+def test_sample_curvatures_are_the_sampled_states_curvatures_exactly(paper):
+    """The curvature-only pass against the full evaluator (sample and sample_segments): the same floats, sample for
+    sample, at the fractions and on both sides of every interior junction between active segments."""
+    rng = np.random.default_rng(11)
+    straight = dp.SmoothPath(dubins.plan((0.0, 0.0), 0.0, (10.0, 0.0), 0.0, 1.0), np.zeros((3, 8)))  # one active
+    paths = [*paper.values(), dp.smooth(PLANNED, 0.2, -0.3, 0.05, -0.04), straight]
+    for smooth in paths:
+        fractions = np.concatenate([np.linspace(0.0, 1.0, 41), rng.random(16)])
+        grid = dp.sample(smooth, fractions)
+        kappa, kappa_d, f = dp.sample_curvatures(smooth, fractions)
+        assert np.array_equal(kappa, grid.curvature) and np.array_equal(kappa_d, grid.curvature_derivative)
+        assert np.array_equal(f, fractions)
+        L = smooth.segment_distances
+        active = [i for i, d in enumerate(L, start=1) if d > dp.ACTIVE_SEGMENT_LENGTH]
+        seg = [i for prev, nxt in zip(active, active[1:]) for i in (prev, nxt)]
+        ends = [x for prev, _ in zip(active, active[1:]) for x in (L[prev - 1], 0.0)]
+        kappa, kappa_d, f = dp.sample_curvatures(smooth, fractions, junction_sides=True)
+        assert len(kappa) == len(fractions) + len(seg) == len(f)
+        assert np.array_equal(f, np.concatenate([fractions, np.repeat(dp.junction_fractions(smooth), 2)]))
+        if seg:
+            sides = dp.sample_segments(smooth, np.array(seg, dtype=int), np.array(ends))
+            assert np.array_equal(kappa, np.concatenate([grid.curvature, sides.curvature]))
+            assert np.array_equal(kappa_d, np.concatenate([grid.curvature_derivative, sides.curvature_derivative]))
+    assert dp.sample_curvatures(straight, [0.5], junction_sides=True)[0].shape == (1,)  # no junction, no sides
+    with pytest.raises(ValueError, match=r"fractions must be within \[0, 1\], got \[1.5\]"):
+        dp.sample_curvatures(paths[0], [0.2, 1.5])
+    with pytest.raises(ValueError, match="smooth_path must be a SmoothPath"):
+        dp.sample_curvatures(PLANNED, [0.2])
+
+
 def test_exact_junction_belongs_to_the_earlier_segment(paper):
     smooth = paper["case1"]
     L = smooth.segment_distances

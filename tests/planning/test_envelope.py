@@ -171,20 +171,3 @@ def test_bad_input(legs):
     with pytest.raises(ValueError, match="radius must be > 0"):
         ev.smooth_flight_plan(WAYPOINTS, 0.0)
     assert isinstance(dubins.Pose(*WAYPOINTS[0]), tuple)
-
-
-def test_the_curvature_pass_gives_the_sampled_states_curvatures_exactly(legs):
-    """The envelope's curvature-only pass against the full evaluator (sample and sample_segments): the same
-    floats, sample for sample, on the grid and on both sides of every junction."""
-    for leg in legs:
-        kappa, kappa_d, fractions = ev._leg_curvatures(leg, 401)
-        grid = dp.sample(leg, np.linspace(0.0, 1.0, 401))
-        L = leg.segment_distances
-        active = [i for i, d in enumerate(L, start=1) if d > dp.ACTIVE_SEGMENT_LENGTH]
-        seg = [i for prev, nxt in zip(active, active[1:]) for i in (prev, nxt)]
-        s = [x for prev, _ in zip(active, active[1:]) for x in (L[prev - 1], 0.0)]
-        junction = dp.sample_segments(leg, np.array(seg, dtype=int), np.array(s))
-        assert np.array_equal(kappa, np.concatenate([grid.curvature, junction.curvature]))
-        assert np.array_equal(kappa_d, np.concatenate([grid.curvature_derivative, junction.curvature_derivative]))
-        assert np.array_equal(fractions[:401], np.linspace(0.0, 1.0, 401))
-        assert np.array_equal(fractions[401:], np.repeat(dp.junction_fractions(leg), 2))
