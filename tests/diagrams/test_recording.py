@@ -64,7 +64,8 @@ def test_a_probe_must_match_its_layout():
         Probe.of("c", system.port, VectorLayout("wrong", [Field("x", 1, "s", "")]))
 
 
-def test_a_sigint_during_the_run_is_raised_as_keyboard_interrupt_after_the_row():
+@pytest.mark.parametrize("event_grid_s", [None, 0.001])  # the general path, and the grid path's monitor
+def test_a_sigint_during_the_run_is_raised_as_keyboard_interrupt_after_the_row(event_grid_s):
     import os
     import signal
 
@@ -79,9 +80,12 @@ def test_a_sigint_during_the_run_is_raised_as_keyboard_interrupt_after_the_row()
 
     previous = signal.getsignal(signal.SIGINT)
     with pytest.raises(KeyboardInterrupt):
-        record(simulator, [Probe.of("c", system.port, CLOCK)], output_times(1.0, 0.001), progress)
+        record(simulator, [Probe.of("c", system.port, CLOCK)], output_times(1.0, 0.001), progress,
+               event_grid_s=event_grid_s)
     assert signal.getsignal(signal.SIGINT) is previous  # the handler is restored
-    assert 3 <= len(rows) <= 4  # raised at the next row, not at the end of the run
+    assert simulator.get_monitor() is None  # the recorder's monitor (on the grid) is cleared
+    # raised at the next row (on the grid: the next hundredth), not at the end of the run
+    assert 3 <= len(rows) <= 4 and simulator.get_context().get_time() < 0.1
 
 
 def test_derived_columns_are_computed_from_recorded_ones_in_their_place():
@@ -242,23 +246,3 @@ def test_an_error_while_reading_a_row_on_the_grid_is_raised_as_itself():
         record(simulator, [Probe.of("late", port, system.one)], output_times(1.0, 0.25), event_grid_s=0.25)
     assert simulator.get_monitor() is None  # the recorder's monitor is gone
     assert simulator.get_context().get_time() < 1.0  # stopped at the failing row, not run to the end
-
-
-def test_a_sigint_on_the_grid_is_raised_as_keyboard_interrupt_and_the_monitor_is_cleared():
-    import os
-    import signal
-
-    system = ClockAndCounterPorts()
-    simulator = make_simulator(system)
-    calls = []
-
-    def progress(fraction):
-        calls.append(fraction)
-        if len(calls) == 3:
-            os.kill(os.getpid(), signal.SIGINT)
-
-    previous = signal.getsignal(signal.SIGINT)
-    with pytest.raises(KeyboardInterrupt):
-        record(simulator, [Probe.of("c", system.port, CLOCK)], output_times(1.0, 0.001), progress, event_grid_s=0.001)
-    assert signal.getsignal(signal.SIGINT) is previous and simulator.get_monitor() is None
-    assert 3 <= len(calls) <= 4 and simulator.get_context().get_time() < 0.1  # at the next hundredth, not the end
