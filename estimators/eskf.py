@@ -639,33 +639,18 @@ class EskfEstimator(StrapdownEstimator):
 
     # -- the step --
 
-    def _fast_step(self, imu, aiding):
-        """The common tick (:meth:`~estimators.strapdown.StrapdownEstimator._admit_common`, the recovery ladder at
-        stage 0): the prediction, the covariance limits and the correction as in :meth:`_step`, the landed mode,
-        the bookkeeping compiled (:func:`~estimators.common_tick.book_tick`). Returns the packed estimate (None:
-        publish it as invalid), or False (nothing done) when the tick needs :meth:`_step`; a test checks that both
-        give the same state."""
-        admitted = self._admit_common(imu, aiding, self._common_elapsed_s)
-        if admitted is None:
-            return False
-        dt, time_s, modes, aid = admitted
-        s: EstimatorState = self._state
-        x, P, _ = self._propagate(s.nominal, s.covariance, dt, imu.angular_velocity_body, imu.specific_force_body)
-        x = self._held_on_ground(s, x)
+    def _common_prediction(self, state, dt, imu):
+        """The prediction of a common tick as in :meth:`_step`: propagated, held on the ground, the covariance
+        limits applied."""
+        x, P, _ = self._propagate(state.nominal, state.covariance, dt, imu.angular_velocity_body,
+                                  imu.specific_force_body)
+        x = self._held_on_ground(state, x)
         P_limited = np.empty((TANGENT_LENGTH, TANGENT_LENGTH))
         if tick_kernel.limit_covariance(P, self._limits, P_limited):
             P = P_limited
-        corrected = self._correct_common(x, P, aiding, modes)
-        if corrected is None:
-            return False
-        x, P, index, mode, report = corrected
-        return self._commit_common(x, P, imu, True, dt, time_s, aid, index, mode, report)
+        return x, P, True
 
     def _step(self, reset, imu, aiding):
-        if not reset:
-            estimate = self._fast_step(imu, aiding)
-            if estimate is not False:
-                return estimate
         s: EstimatorState = self._state
         T = self.sample_period_s
         lad = self._ladder

@@ -349,11 +349,12 @@ class StrapdownEstimator(ABC):
     (``mocap``, ``gps``, ``optical_flow``). ``predict(imu)`` and
     ``correct(record)`` are the bare filter operations on the current state. The
     persistent state is one immutable :class:`EstimatorState` (``snapshot`` /
-    ``restore``). Each filter implements ``_predict``, ``_step``, one
-    correction method per aiding sensor (the table's ``correct`` name; GPS through
-    ``_gps_correction``, which the landed mode and the reset share), and may
-    override ``_hold``; the IMU intervals, coasting, GPS parts, the reset policy and
-    the landed mode are shared here (module docstring).
+    ``restore``). Each filter implements ``_predict``, ``_step`` (the general step),
+    ``_common_prediction`` (the common tick's prediction), one correction method per
+    aiding sensor (the table's ``correct`` name; GPS through ``_gps_correction``,
+    which the landed mode and the reset share), and may override ``_hold``; the IMU
+    intervals, coasting, GPS parts, the reset policy, the landed mode and the common
+    tick are shared here (module docstring).
     """
 
     name = "strapdown"
@@ -415,7 +416,7 @@ class StrapdownEstimator(ABC):
 
     def step(self, reset: bool, imu: ImuRecord, **aiding) -> EstimatorStatus:
         """One estimator period without publication; returns the :class:`EstimatorStatus`."""
-        self._step(bool(reset), imu, aiding_records(aiding))
+        self._period(bool(reset), imu, aiding_records(aiding))
         return self.status
 
     def tick(self, reset: bool, imu: ImuRecord, **aiding):
@@ -427,15 +428,30 @@ class StrapdownEstimator(ABC):
         """:meth:`tick` with the aiding records in table order (``aiding``, as :data:`~estimators.records.NO_AIDING`);
         returns ``(estimate, status)`` both packed (the status as :data:`~estimators.status.ESTIMATOR_STATUS`,
         read-only): what the estimator LeafSystem publishes, without building an :class:`EstimatorStatus`."""
-        estimate = self._step(bool(reset), imu, aiding)
+        estimate = self._period(bool(reset), imu, aiding)
         return self.estimate() if estimate is None else estimate, self._state.status_vector
+
+    def _period(self, reset: bool, imu: ImuRecord, aiding: tuple):
+        """One period with the aiding records in table order: the common tick (:meth:`_fast_step`) when it applies,
+        else the filter's general :meth:`_step`; returns the packed estimate when the common tick computed it, else
+        None."""
+        if not reset:
+            estimate = self._fast_step(imu, aiding)
+            if estimate is not False:
+                return estimate
+        self._step(reset, imu, aiding)
+        return None
 
     # -- the filter operations, implemented by each filter --
 
     @abstractmethod
-    def _step(self, reset: bool, imu: ImuRecord, aiding: tuple):
-        """One period with the aiding records in table order: sets the new state; returns the packed estimate
-        when it computed it (the common tick), else None."""
+    def _step(self, reset: bool, imu: ImuRecord, aiding: tuple) -> None:
+        """The general step: one period with the aiding records in table order; sets the new state."""
+
+    @abstractmethod
+    def _common_prediction(self, state: EstimatorState, dt: float, imu: ImuRecord):
+        """``(nominal, covariance, predicted)``: the prediction of a common tick over ``dt`` from ``state``, as the
+        filter's :meth:`_step` predicts (the held ground position and, for the ESKF, the covariance limits)."""
 
     @abstractmethod
     def _predict(self, nominal, covariance, angular_velocity, specific_force, dt):
@@ -653,6 +669,24 @@ class StrapdownEstimator(ABC):
 
     _common_kind = common_tick.ESKF
     """The rejection clock of the compiled common tick (:func:`~estimators.common_tick.book_tick`)."""
+    _common_elapsed_s = math.inf
+    """A tick is common while the anchor's rejection clock is below this (the ESKF: its recovery ladder at stage 0)."""
+
+    def _fast_step(self, imu: ImuRecord, aiding: tuple):
+        """The common tick (:meth:`_admit_common`): the filter's prediction (:meth:`_common_prediction`) and
+        correction as in its :meth:`_step`, the landed mode, the bookkeeping compiled
+        (:func:`~estimators.common_tick.book_tick`). Returns the packed estimate (None: publish it as invalid), or
+        False (nothing done) when the tick needs :meth:`_step`; a test checks that both give the same state."""
+        admitted = self._admit_common(imu, aiding, self._common_elapsed_s)
+        if admitted is None:
+            return False
+        dt, time_s, modes, aid = admitted
+        x, P, predicted = self._common_prediction(self._state, dt, imu)
+        corrected = self._correct_common(x, P, aiding, modes)
+        if corrected is None:
+            return False
+        x, P, index, mode, report = corrected
+        return self._commit_common(x, P, imu, predicted, dt, time_s, aid, index, mode, report)
 
     def _admit_common(self, imu: ImuRecord, aiding: tuple, elapsed_limit_s: float = math.inf):
         """The admission of a *common* tick, or None when the tick needs the filter's general step.

@@ -338,31 +338,16 @@ class UkfEstimator(StrapdownEstimator):
 
     _common_kind = common_tick.UKF
 
-    def _fast_step(self, imu, aiding):
-        """The common tick (:meth:`~estimators.strapdown.StrapdownEstimator._admit_common`): the prediction and the
-        correction as in :meth:`_step`, the landed mode, the bookkeeping compiled
-        (:func:`~estimators.common_tick.book_tick`). Returns the packed estimate (None: publish it as invalid), or
-        False (nothing done) when the tick needs :meth:`_step`; a test checks that both give the same state."""
-        admitted = self._admit_common(imu, aiding)
-        if admitted is None:
-            return False
-        dt, time_s, modes, aid = admitted
-        s: EstimatorState = self._state
-        x, P, predicted = self._propagate(s.nominal, s.covariance, dt, imu.angular_velocity_body,
+    def _common_prediction(self, state, dt, imu):
+        """The prediction of a common tick as in :meth:`_step`: propagated, and held on the ground when it
+        succeeded."""
+        x, P, predicted = self._propagate(state.nominal, state.covariance, dt, imu.angular_velocity_body,
                                           imu.specific_force_body)
         if predicted:
-            x = self._held_on_ground(s, x)
-        corrected = self._correct_common(x, P, aiding, modes)
-        if corrected is None:
-            return False
-        x, P, index, mode, report = corrected
-        return self._commit_common(x, P, imu, predicted, dt, time_s, aid, index, mode, report)
+            x = self._held_on_ground(state, x)
+        return x, P, predicted
 
     def _step(self, reset, imu, aiding):
-        if not reset:
-            estimate = self._fast_step(imu, aiding)
-            if estimate is not False:
-                return estimate
         s: EstimatorState = self._state
         T = self.sample_period_s
         adm = admit_imu(s, imu, T)
