@@ -7,7 +7,8 @@ the ``k``-th derivative is per ``m**k``.
 
 Functions (the reference is CogniPilot/modelica_models ``Polynomials``):
 
-- :func:`falling_factorial` ``n (n-1) ... (n-k+1)`` (1 for ``k = 0``).
+- :func:`falling_factorial` ``n (n-1) ... (n-k+1)`` (1 for ``k = 0``); :func:`derivative_factors` those
+  factors for the coefficients of a ``k``-th derivative.
 - :func:`evaluate_derivative` ``p^(k)(x)`` by Horner's rule, vectorised over ``x``.
 - :func:`hermite_coefficients` the minimum-degree (``2m - 1``) polynomial matching value
   and ``m - 1`` derivatives at ``x = 0`` and ``x = L``; :func:`hermite_coefficient_map`
@@ -46,6 +47,7 @@ __all__ = [
     "HermiteFit",
     "HermiteMap",
     "falling_factorial",
+    "derivative_factors",
     "evaluate_derivative",
     "hermite_coefficients",
     "hermite_coefficient_map",
@@ -121,8 +123,11 @@ def falling_factorial(n, k: int):
 
 
 @lru_cache(maxsize=None)
-def _derivative_factors(n: int, k: int) -> np.ndarray:
-    """``ff(i, k)`` for ``i = k .. n-1`` (read-only)."""
+def derivative_factors(n: int, k: int) -> np.ndarray:
+    """``ff(i, k)`` for ``i = k .. n-1`` (read-only, cached): the factors that turn the coefficients ``c_k ..
+    c_{n-1}`` of a polynomial with ``n`` coefficients into those of its ``k``-th derivative (empty for
+    ``k >= n``)."""
+    n, k = _count("n", n, 0), _count("k", k, 0)
     f = np.array([float(falling_factorial(i, k)) for i in range(k, n)])
     f.setflags(write=False)
     return f
@@ -134,7 +139,7 @@ def derivative_coefficients(c, k: int = 0) -> np.ndarray:
     k = _count("k", k, 0)
     if k >= coeffs.size:
         return np.zeros(1)
-    return coeffs[k:] * _derivative_factors(coeffs.size, k)
+    return coeffs[k:] * derivative_factors(coeffs.size, k)
 
 
 def evaluate_derivative(c, x, k: int = 0):
@@ -248,7 +253,7 @@ def derivative_cost_matrix(n: int, k: int, length) -> np.ndarray:
     if k >= n:
         return Q
     i = np.arange(k, n)
-    f = _derivative_factors(n, k)
+    f = derivative_factors(n, k)
     e = (i[:, None] + i[None, :] - 2 * k + 1).astype(float)
     Q[k:, k:] = f[:, None] * f[None, :] * L**e / e
     return Q

@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..dubins import DubinsPath, segment_start_poses
-from ..polynomials import _derivative_factors
+from ..polynomials import derivative_factors
 
 ACTIVE_SEGMENT_LENGTH = 1e-10
 """m: segments at most this long are skipped by evaluation, the seed and the certificate."""
@@ -120,7 +120,7 @@ def _derivative_matrix(C: np.ndarray) -> np.ndarray:
     n = C.shape[1]
     D = np.zeros((3, n, 4))
     for j in range(min(4, n)):
-        D[:, : n - j, j] = C[:, j:] * _derivative_factors(n, j)
+        D[:, : n - j, j] = C[:, j:] * derivative_factors(n, j)
     return D
 
 

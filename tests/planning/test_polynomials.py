@@ -39,6 +39,19 @@ def test_falling_factorial_matches_perm():
     np.testing.assert_array_equal(poly.falling_factorial(np.array([2.5, 4.0]), 2), [2.5 * 1.5, 12.0])
 
 
+def test_derivative_factors_are_the_falling_factorials_numpy_differentiates_with():
+    c = np.random.default_rng(3).normal(size=8)
+    for k in range(10):
+        f = poly.derivative_factors(8, k)
+        assert f.tolist() == [float(math.perm(i, k)) for i in range(k, 8)] and not f.flags.writeable
+        if k < 8:  # numpy's own derivative of the same coefficients (its repeated products round apart)
+            np.testing.assert_allclose(c[k:] * f, np.polynomial.polynomial.polyder(c, k), rtol=1e-14, atol=0)
+    with pytest.raises(ValueError, match="n must be an integer >= 0, got -1"):
+        poly.derivative_factors(-1, 2)
+    with pytest.raises(ValueError, match="k must be an integer >= 0, got 1.5"):
+        poly.derivative_factors(4, 1.5)
+
+
 def test_evaluate_derivative_against_numpy_vectorised():
     rng = np.random.default_rng(1)
     c = rng.normal(size=8)
