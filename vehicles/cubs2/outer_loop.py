@@ -372,6 +372,9 @@ def _offsets():
 
 _SLICES, STATE_SIZE = _offsets()
 _PATH_INDEX = _SLICES[-1].start + _MEMORY.slice("path_index").start
+if [sl.start for sl in _SLICES] + [STATE_SIZE] != [getattr(outer_loop_kernel, name) for name in (
+        "COMMAND", "SETPOINTS", "TECS_COMMANDS", "ESTIMATE", "STATUS", "MEMORY", "STATE_SIZE")]:
+    raise ValueError("vehicles.cubs2.outer_loop_kernel's state offsets must be those of the outer loop's groups")
 
 
 def pack_state(state: OuterLoopState, params: OuterLoopParameters) -> np.ndarray:
